@@ -1,0 +1,28 @@
+"""mol_drum: granular convection in a highly filled rotating drum, by the method of lines.
+
+The model of Yoneta, Ebata & Inagaki (tracer advection-diffusion in a steady two-layer
+convection field; units mm and h) discretised by conservative finite volumes and integrated
+by SUNDIALS CVODE.
+
+>>> from mol_drum import Scene, Grid, solve
+>>> result = solve(Scene.paper(), Grid(nx=69, n_inner=4, n_surface=3))
+>>> result.diagram.shape
+(601, 69)
+"""
+
+from .grid import Grid, Mesh
+from .integrators import INTEGRATORS, IntegrationError, get_integrator
+from .operator import SCHEMES, assemble
+from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
+from .progress import NoProgress, TextProgress
+from .result import Result
+from .scene import Scene
+from .solve import solve
+from .velocity import VelocityField
+
+__version__ = "0.1.0"
+
+__all__ = ["Scene", "Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "Grid",
+           "Mesh", "VelocityField", "solve", "Result", "assemble", "SCHEMES", "INTEGRATORS",
+           "get_integrator", "IntegrationError", "NoProgress", "TextProgress",
+           "__version__"]

@@ -1,0 +1,45 @@
+"""Time integrators by name.
+
+``INTEGRATORS`` maps a name to a factory taking keyword options; the contract a backend
+fulfils is the docstring of :class:`~mol_drum.integrators.base.Integrator`.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+from .base import IntegrationError, Integrator
+from .cvode import CVODEIntegrator, superlu_available
+from .expm import ExpmIntegrator
+from .scipy_bdf import ScipyBDFIntegrator
+
+__all__ = ["INTEGRATORS", "DEFAULT_INTEGRATOR", "get_integrator", "Integrator",
+           "IntegrationError", "CVODEIntegrator", "ScipyBDFIntegrator", "ExpmIntegrator",
+           "superlu_available"]
+
+#: name -> factory(**options) -> Integrator
+INTEGRATORS = {
+    "cvode": CVODEIntegrator,
+    "cvode-gmres-radial": partial(CVODEIntegrator, linsolver="gmres", preconditioner="radial"),
+    "cvode-gmres": partial(CVODEIntegrator, linsolver="gmres", preconditioner=None),
+    "cvode-band": partial(CVODEIntegrator, linsolver="band"),
+    "cvode-sparse": partial(CVODEIntegrator, linsolver="sparse"),
+    "scipy-bdf": ScipyBDFIntegrator,
+    "expm": ExpmIntegrator,
+}
+
+DEFAULT_INTEGRATOR = "cvode"
+
+
+def get_integrator(name: str | Integrator = DEFAULT_INTEGRATOR, **options) -> Integrator:
+    """An integrator instance: a registered name (with options) or an Integrator as is."""
+    if isinstance(name, Integrator):
+        if options:
+            raise ValueError("options cannot be given with an Integrator instance")
+        return name
+    try:
+        factory = INTEGRATORS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
+                         f"got {name!r}") from None
+    return factory(**options)

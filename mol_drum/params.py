@@ -1,0 +1,321 @@
+"""Model parameters as frozen, validated dataclasses (MODEL.md; lengths in mm, times in h).
+
+Every class validates in ``__post_init__`` and raises ``ValueError`` naming the field and the
+allowed range. Variants are made with :func:`dataclasses.replace`; ``to_dict``/``from_dict``
+round-trip every class (unknown keys raise).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "INTERFACE_RULES"]
+
+#: Face-diffusivity rules at the layer boundary r_b (see :class:`Diffusion`).
+INTERFACE_RULES = ("harmonic", "arithmetic")
+
+#: The camera's frame interval in the paper: one diagram row every 30 s (in h).
+CAMERA_INTERVAL_H = 30.0 / 3600.0
+
+
+class _DictRoundTrip:
+    """``to_dict``/``from_dict`` for the parameter dataclasses (tuples become lists)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]):
+        """Build from a dict; unknown keys raise ``ValueError`` listing the allowed ones."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{cls.__name__} expects a table of keys, got {data!r}")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; "
+                             f"allowed: {sorted(names)}")
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class Geometry(_DictRoundTrip):
+    """Coaxial drum; all lengths in mm.
+
+    Parameters
+    ----------
+    r_inner : float
+        Inner cylinder radius r_i (mm), default 20.
+    r_outer : float
+        Outer (transparent) cylinder radius r_s (mm), default 40.
+    length : float
+        Drum length L (mm), default 345.
+    surface_thickness : float
+        Thickness r_s - r_b of the avalanche (surface) layer (mm), default 3.6: the paper's
+        "r_b is set at 3.6 mm" read as a thickness (MODEL.md, Geometry). Must lie in
+        (0, r_outer - r_inner).
+    """
+
+    r_inner: float = 20.0
+    r_outer: float = 40.0
+    length: float = 345.0
+    surface_thickness: float = 3.6
+
+    def __post_init__(self):
+        for name in ("r_inner", "r_outer", "length", "surface_thickness"):
+            _set_float(self, name)
+        _require(self.r_inner > 0, "r_inner", self.r_inner, "r_inner > 0 mm")
+        _require(self.r_outer > self.r_inner, "r_outer", self.r_outer,
+                 f"r_outer > r_inner = {self.r_inner} mm")
+        _require(self.length > 0, "length", self.length, "length > 0 mm")
+        gap = self.r_outer - self.r_inner
+        _require(0 < self.surface_thickness < gap, "surface_thickness", self.surface_thickness,
+                 f"0 < surface_thickness < r_outer - r_inner = {gap} mm")
+
+    @property
+    def r_boundary(self) -> float:
+        """Layer boundary r_b = r_s - surface_thickness (mm)."""
+        return self.r_outer - self.surface_thickness
+
+    @property
+    def volume(self) -> float:
+        """Annular volume pi (r_s^2 - r_i^2) L (mm^3)."""
+        return math.pi * (self.r_outer**2 - self.r_inner**2) * self.length
+
+
+
+@dataclass(frozen=True)
+class SurfaceFlow(_DictRoundTrip):
+    """Fourier coefficients of the surface axial velocity, Eq. (3); mm/h.
+
+    .. math:: v_x^s(x) = \\sum_k A_k \\sin(2k\\pi\\tilde x) + B_k \\cos((2k-1)\\pi\\tilde x),
+              \\quad \\tilde x = x/L - 1/2
+
+    Any number of harmonics; ``A`` and ``B`` may differ in length (missing terms are zero).
+    The defaults A = (20, 6, 3, 1.5), B = (0, 0, 0, 0) are *illustrative* (MODEL.md): the
+    paper's fitted values are in its unavailable Supplemental B. Pass your own.
+    """
+
+    A: tuple = (20.0, 6.0, 3.0, 1.5)
+    B: tuple = (0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        for name in ("A", "B"):
+            vals = getattr(self, name)
+            try:
+                arr = np.atleast_1d(np.asarray(vals, dtype=float))
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be a sequence of finite numbers (mm/h), "
+                                 f"got {vals!r}") from None
+            if arr.ndim != 1:
+                raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be finite (mm/h), got {vals!r}")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
+
+    @property
+    def is_mirror_symmetric(self) -> bool:
+        """True when B = 0: v_x^s is odd about L/2 and the flow mirror-symmetric."""
+        return all(b == 0.0 for b in self.B)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when every coefficient vanishes (no flow)."""
+        return all(a == 0.0 for a in self.A) and self.is_mirror_symmetric
+
+
+
+@dataclass(frozen=True)
+class Diffusion(_DictRoundTrip):
+    """Diffusivities per layer and direction (mm^2/h) and the rule at the layer boundary.
+
+    Parameters
+    ----------
+    surface_axial, surface_radial : float
+        D_x^s and D_r^s, default 30 (the paper's simulation value).
+    inner_axial, inner_radial : float
+        D_x^i and D_r^i, default 0 (no diffusion in the bulk).
+    interface : {"harmonic", "arithmetic"}
+        Face diffusivity on r = r_b. ``"harmonic"`` (default) is the distance-weighted
+        harmonic mean, i.e. the two half-cell resistances in series: zero when either side
+        is zero. ``"arithmetic"`` averages the two sides.
+    """
+
+    surface_axial: float = 30.0
+    surface_radial: float = 30.0
+    inner_axial: float = 0.0
+    inner_radial: float = 0.0
+    interface: str = "harmonic"
+
+    def __post_init__(self):
+        for name in ("surface_axial", "surface_radial", "inner_axial", "inner_radial"):
+            _set_float(self, name)
+            value = getattr(self, name)
+            _require(value >= 0, name, value, "a finite diffusivity >= 0 mm^2/h")
+        if self.interface not in INTERFACE_RULES:
+            raise ValueError(f"interface must be one of {INTERFACE_RULES}, "
+                             f"got {self.interface!r}")
+
+    @property
+    def is_zero(self) -> bool:
+        """True when there is no diffusion anywhere."""
+        return max(self.surface_axial, self.surface_radial,
+                   self.inner_axial, self.inner_radial) == 0.0
+
+    @property
+    def max(self) -> float:
+        """Largest diffusivity (mm^2/h)."""
+        return max(self.surface_axial, self.surface_radial,
+                   self.inner_axial, self.inner_radial)
+
+
+
+@dataclass(frozen=True)
+class Pulses(_DictRoundTrip):
+    """Coloured pulses spanning the whole depth r_i..r_s (Fig. 1a).
+
+    .. math:: \\phi_0(x) = \\sum_k \\tfrac12\\left[\\tanh\\frac{x-c_k+w/2}{\\delta}
+              - \\tanh\\frac{x-c_k-w/2}{\\delta}\\right]
+
+    (clipped to 1 where pulses overlap); ``edge`` = delta = 0 gives sharp top-hats.
+
+    Parameters
+    ----------
+    count : int
+        Number of pulses, default 7.
+    centres : tuple of float or None
+        Pulse centres (mm). ``None`` (default) spaces ``count`` pulses at k L/(count+1).
+    width : float
+        Pulse width w (mm), default 5.
+    edge : float
+        Edge smoothing delta (mm), default 0.5; 0 for top-hats.
+    """
+
+    count: int = 7
+    centres: tuple | None = None
+    width: float = 5.0
+    edge: float = 0.5
+
+    def __post_init__(self):
+        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) \
+                or self.count < 1:
+            raise ValueError(f"count must be an integer >= 1, got {self.count!r}")
+        object.__setattr__(self, "count", int(self.count))
+        if self.centres is not None:
+            try:
+                c = np.atleast_1d(np.asarray(self.centres, dtype=float))
+            except (TypeError, ValueError):
+                raise ValueError(f"centres must be a sequence of numbers (mm), "
+                                 f"got {self.centres!r}") from None
+            if c.ndim != 1 or c.size != self.count or not np.all(np.isfinite(c)):
+                raise ValueError(f"centres must be {self.count} finite positions (mm) "
+                                 f"(one per pulse), got {self.centres!r}")
+            object.__setattr__(self, "centres", tuple(float(v) for v in c))
+        _set_float(self, "width")
+        _set_float(self, "edge")
+        _require(self.width > 0, "width", self.width, "width > 0 mm")
+        _require(self.edge >= 0, "edge", self.edge, "edge >= 0 mm")
+
+    def centres_mm(self, length: float) -> np.ndarray:
+        """Pulse centres (mm) in a drum of ``length`` mm."""
+        if self.centres is not None:
+            return np.asarray(self.centres)
+        return length * np.arange(1, self.count + 1) / (self.count + 1)
+
+    def profile(self, x: np.ndarray, length: float) -> np.ndarray:
+        """phi_0 at axial positions ``x`` (mm), dimensionless in [0, 1]."""
+        x = np.asarray(x, dtype=float)
+        phi = np.zeros_like(x)
+        half = 0.5 * self.width
+        for c in self.centres_mm(length):
+            if self.edge == 0.0:
+                phi += (np.abs(x - c) < half) + 0.5 * (np.abs(x - c) == half)
+            else:
+                phi += 0.5 * (np.tanh((x - c + half) / self.edge)
+                              - np.tanh((x - c - half) / self.edge))
+        return np.minimum(phi, 1.0)
+
+    def is_mirror_symmetric(self, length: float) -> bool:
+        """True when the centres are symmetric about L/2 (to 1e-9 mm)."""
+        c = np.sort(self.centres_mm(length))
+        return bool(np.allclose(c + c[::-1], length, rtol=0, atol=1e-9))
+
+
+
+@dataclass(frozen=True)
+class Observe(_DictRoundTrip):
+    """What a run keeps (and computes): nothing else is stored.
+
+    Parameters
+    ----------
+    diagram_every : float or None
+        Interval (h) of the surface spatio-temporal diagram, phi in the outermost cell row;
+        default 30 s = 1/120 h, as the camera (601 rows over 5 h). ``None``: no diagram.
+    snapshots : tuple of float or None
+        Times (h) at which the whole field phi(r, x) is kept. ``None`` (default) means the
+        end of the run only; ``()`` keeps none.
+    mass : bool
+        Record the total tracer int phi 2 pi r dr dx (mm^3) at every diagram time (or at
+        the snapshot times and the ends of the run when there is no diagram). Default True.
+    """
+
+    diagram_every: float | None = CAMERA_INTERVAL_H
+    snapshots: tuple | None = None
+    mass: bool = True
+
+    def __post_init__(self):
+        if self.diagram_every is not None:
+            _set_float(self, "diagram_every")
+            _require(self.diagram_every > 0, "diagram_every", self.diagram_every,
+                     "diagram_every > 0 h (or None for no diagram)")
+        if self.snapshots is not None:
+            try:
+                s = np.atleast_1d(np.asarray(self.snapshots, dtype=float))
+            except (TypeError, ValueError):
+                raise ValueError(f"snapshots must be a sequence of times (h), "
+                                 f"got {self.snapshots!r}") from None
+            if s.ndim != 1 or not np.all(np.isfinite(s)):
+                raise ValueError(f"snapshots must be finite times (h), got {self.snapshots!r}")
+            object.__setattr__(self, "snapshots", tuple(float(v) for v in s))
+        if not isinstance(self.mass, (bool, np.bool_)):
+            raise ValueError(f"mass must be True or False, got {self.mass!r}")
+
+    def diagram_times(self, duration: float) -> np.ndarray:
+        """Diagram sample times (h): 0, every, 2 every, ... up to ``duration`` inclusive."""
+        if self.diagram_every is None:
+            return np.empty(0)
+        n = int(np.floor(duration / self.diagram_every * (1 + 1e-12))) + 1
+        return np.arange(n) * self.diagram_every
+
+    def snapshot_times(self, duration: float) -> np.ndarray:
+        """Snapshot times (h), sorted; the end of the run when ``snapshots`` is None."""
+        if self.snapshots is None:
+            return np.array([duration])
+        return np.unique(np.asarray(self.snapshots, dtype=float))
+
+
+
+def _set_float(obj, name):
+    value = getattr(obj, name)
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(f):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    object.__setattr__(obj, name, f)
+
+
+def _require(ok, name, value, allowed):
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is out of range: need {allowed}")

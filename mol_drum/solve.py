@@ -1,0 +1,100 @@
+"""The one entry point: scene -> mesh -> operator -> integrator -> observers -> Result."""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from .grid import DEFAULT_GRID, Grid
+from .initial import initial_field
+from .integrators import DEFAULT_INTEGRATOR, get_integrator
+from .observers import Observers
+from .operator import assemble
+from .progress import NoProgress
+from .result import Result
+from .scene import Scene
+
+__all__ = ["solve", "DEFAULT_RTOL", "DEFAULT_ATOL"]
+
+log = logging.getLogger(__name__)
+
+#: Default CVODE tolerances (phi is dimensionless, of order 1).
+DEFAULT_RTOL = 1e-4
+DEFAULT_ATOL = 1e-7
+
+
+def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = "upwind",
+          integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
+          atol: float = DEFAULT_ATOL, progress=None, **integrator_options) -> Result:
+    """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
+
+    Parameters
+    ----------
+    scene : Scene, optional
+        Default :meth:`Scene.paper`.
+    grid : Grid, optional
+        Default :data:`mol_drum.grid.DEFAULT_GRID`, 345 x (16 + 12) cells.
+    scheme : str
+        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "upwind").
+    integrator : str or Integrator
+        A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
+        GMRES preconditioned by the radial lines) or an instance.
+    rtol, atol : float
+        Integrator tolerances, defaults 1e-4 and 1e-7.
+    progress : object with ``update(t, t_end)``, optional
+        E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
+    **integrator_options
+        Passed to the integrator's factory (e.g. ``krylov_dim=10``).
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    ValueError
+        Bad options (naming the option and the allowed values).
+    mol_drum.integrators.IntegrationError
+        The integrator failed; carries its message and the time reached.
+    """
+    scene = Scene.paper() if scene is None else scene
+    grid = DEFAULT_GRID if grid is None else grid
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    _check_tolerance("rtol", rtol)
+    _check_tolerance("atol", atol)
+    method = get_integrator(integrator, **integrator_options)
+    progress = NoProgress() if progress is None else progress
+
+    start = time.perf_counter()
+    mesh = grid.build(scene.geometry)
+    op = assemble(mesh, scene, scheme)
+    y0 = initial_field(mesh, scene.initial, scene.geometry.length)
+    obs = Observers(mesh, scene.observe, scene.duration)
+    assembled = time.perf_counter()
+    log.info("assembled %s in %.3f s", mesh, assembled - start)
+    stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+    progress.close()
+    if not obs.complete:
+        raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
+                           "was recorded")
+    stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz), **stats,
+             "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
+    return Result(x=mesh.x_centres.copy(), r=mesh.r_centres.copy(),
+                  diagram_times=obs.diagram_times, diagram=obs.diagram,
+                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
+                  scene=scene, grid=grid, scheme=scheme, method=repr(method),
+                  rtol=float(rtol), atol=float(atol), stats=stats)
+
+
+def _check_tolerance(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (np.isfinite(v) and 0 < v < 1):
+        raise ValueError(f"{name} = {value!r} is out of range: need 0 < {name} < 1")

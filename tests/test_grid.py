@@ -1,0 +1,38 @@
+import numpy as np
+import pytest
+import sksundae
+
+from mol_drum import Geometry, Grid, Scene, assemble
+
+
+def test_rb_is_a_face_and_layers_uniform():
+    g = Geometry()
+    m = Grid(10, 5, 3).build(g)
+    assert m.r_faces[5] == pytest.approx(g.r_boundary)
+    assert np.allclose(np.diff(m.r_faces[:6]), (g.r_boundary - g.r_inner) / 5)
+    assert np.allclose(np.diff(m.r_faces[5:]), g.surface_thickness / 3)
+    assert m.is_surface.tolist() == [False] * 5 + [True] * 3
+
+
+def test_volumes_and_face_areas_are_exact():
+    g = Geometry()
+    m = Grid(17, 3, 4).build(g)
+    assert m.volumes.sum() == pytest.approx(g.volume, rel=1e-13)
+    assert m.area_r[-1].sum() == pytest.approx(2 * np.pi * g.r_outer * g.length, rel=1e-13)
+    assert m.area_x.sum() == pytest.approx(np.pi * (g.r_outer**2 - g.r_inner**2), rel=1e-13)
+
+
+def test_ordering_is_r_fastest():
+    m = Grid(4, 2, 1).build(Geometry())
+    f = np.arange(m.n_r * m.n_x).reshape(m.n_r, m.n_x)
+    y = m.flatten(f)
+    assert y[m.index(2, 1)] == f[2, 1]
+    np.testing.assert_array_equal(m.unflatten(y), f)
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "central"])
+def test_bandwidth_is_the_radial_cell_count(scheme):
+    grid = Grid(7, 3, 2)
+    op = assemble(grid.build(Geometry()), Scene.paper(), scheme)
+    assert (op.lband, op.uband) == (grid.n_r, grid.n_r)
+    assert sksundae.jacband.bandwidth(op.A.toarray()) == (grid.n_r, grid.n_r)
