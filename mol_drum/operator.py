@@ -27,37 +27,52 @@ from .grid import Mesh
 from .scene import Scene
 
 __all__ = ["AdvectionScheme", "Operator", "SCHEMES", "assemble", "face_fluxes",
-           "get_scheme"]
+           "get_scheme", "limited_increment"]
 
 
 @dataclass(frozen=True)
 class AdvectionScheme:
-    """A linear face-value rule for advection.
+    """A rule for the advective face value phi_f.
 
     Attributes
     ----------
     name : str
     order : int
-        Formal order of accuracy on smooth solutions (measured by the convergence tests).
+        Formal order of the whole two-dimensional scheme on smooth solutions, what the
+        grid-refinement tests measure. Face fluxes are Q_f times one face value (midpoint
+        quadrature across the face), so no scheme here exceeds 2.
+    reconstruction_order : int
+        Order of the one-dimensional face reconstruction from cell averages (kappa: 3).
     bounded : bool
         True when the scheme cannot create new extrema (phi stays in [0, 1]).
     weights : callable
-        ``weights(Q, centres, faces) -> {offset: w}``: along a line of n cells with n - 1
-        interior faces (face i between cells i and i + 1), the face value is
-        ``phi_f = sum(w[offset] * phi[i + offset]) / Q``, i.e. ``w`` already carries the
-        flux Q (shape (n - 1, m) for m parallel lines). Weights that would reach outside the
-        line must be zero (the scheme handles its own wall stencils).
+        The linear part: ``weights(Q, faces) -> {offset: w}``. Along a line of n cells with
+        face coordinates ``faces`` (n + 1, mm) and n - 1 interior faces (face i between
+        cells i and i + 1), the advective flux is ``Q phi_f = sum(w[offset] * phi[i +
+        offset])``, so ``w`` carries Q (shape (n - 1, m) for m parallel lines). A stencil
+        reaching one cell past a wall takes the wall cell's mirror image (phi_ghost =
+        phi of the wall cell), which is also exact at a symmetry plane.
+    limiter : callable or None
+        For a nonlinear (flux-limited) scheme: ``limiter(ratio) -> psi`` and the flux is
+        upwind + 1/2 Q psi(ratio) (phi_D - phi_U) with ratio = (phi_U - phi_UU) /
+        (phi_D - phi_U); ``weights`` is then the upwind part, which also serves as the
+        approximate (conservative) Jacobian.
+    reach : int
+        Cells on each side of a face that the linear stencil uses (1: two-point schemes,
+        half-bandwidth n_r; 2: kappa, half-bandwidth 2 n_r).
     """
 
     name: str
     order: int
+    reconstruction_order: int
     bounded: bool
     weights: Callable
+    limiter: Callable | None = None
+    reach: int = 1
 
     @property
-    def reach(self) -> int:
-        """How many cells beyond the face the stencil reaches (1 for two-point schemes)."""
-        return 1
+    def is_linear(self) -> bool:
+        return self.limiter is None
 
 
 @dataclass(frozen=True)
@@ -70,13 +85,20 @@ class Operator:
         dphi/dt = A @ phi (1/h); int32 index arrays (SUNDIALS' sparse solver needs them).
     radial : scipy.sparse.csr_matrix, shape (n, n)
         The radial-face part of A (tridiagonal in the r-fastest order): each radial line's
-        block, used as an exactly conservative preconditioner.
+        block, used as an exactly conservative preconditioner. For a scheme reaching two
+        cells (kappa) it is the radial part with upwind advection instead, so that it stays
+        tridiagonal and conservative.
     volumes : ndarray, shape (n,)
         Cell volumes (mm^3) in state order; ``volumes @ A == 0``.
     lband, uband : int
         Lower/upper half-bandwidths of A, read off its structure.
     mesh : Mesh
     scheme : str
+    correction : callable or None
+        For a flux-limited scheme, ``correction(y) -> (n,)``, the limited anti-diffusive
+        part of dphi/dt; A is then the upwind part (and the approximate Jacobian).
+    has_diffusion : bool
+        Whether any diffusive conductance was assembled (the stiff part of the problem).
     """
 
     A: sp.csr_matrix
@@ -86,14 +108,23 @@ class Operator:
     uband: int
     mesh: Mesh
     scheme: str
+    correction: Callable | None = None
+    has_diffusion: bool = True
 
     @property
     def n(self) -> int:
         return self.A.shape[0]
 
+    @property
+    def is_linear(self) -> bool:
+        """True when dphi/dt = A phi exactly (A is then the exact Jacobian)."""
+        return self.correction is None
+
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
         """Fill ``out`` with dphi/dt at state ``y`` (in place)."""
         out[:] = self.A @ y
+        if self.correction is not None:
+            out += self.correction(y)
 
 
 def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
@@ -106,9 +137,9 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
     Gx, Gr = _conductances(mesh, scene)
     nr, nx = mesh.n_r, mesh.n_x
     # Axial faces: lines are the radial rows j; cells along a line are k = 0..nx-1.
-    axial = _face_triplets(adv, Qx.T, Gx.T, mesh.x_centres, mesh.x_faces[1:-1])
+    axial = _face_triplets(adv, Qx.T, Gx.T, mesh.x_faces)
     # Radial faces: lines are the axial columns k; cells along a line are j = 0..nr-1.
-    radial = _face_triplets(adv, Qr, Gr, mesh.r_centres, mesh.r_faces[1:-1])
+    radial = _face_triplets(adv, Qr, Gr, mesh.r_faces)
     vol = mesh.volumes
 
     def to_matrix(trip, along_x):
@@ -133,9 +164,15 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
     A_ax = to_matrix(axial, True)
     A_rad = to_matrix(radial, False)
     A = _csr32(A_ax + A_rad)
+    if adv.reach > 1:
+        A_rad = to_matrix(_face_triplets(SCHEMES["upwind"], Qr, Gr, mesh.r_faces), False)
     lband, uband = _bandwidth(A)
+    correction = None
+    if not adv.is_linear and (np.any(Qx) or np.any(Qr)):
+        correction = _LimitedCorrection(mesh, Qx, Qr, adv.limiter)
     return Operator(A=A, radial=A_rad, volumes=mesh.volume_vector, lband=lband, uband=uband,
-                    mesh=mesh, scheme=adv.name)
+                    mesh=mesh, scheme=adv.name, correction=correction,
+                    has_diffusion=bool(np.any(Gx) or np.any(Gr)))
 
 
 def face_fluxes(mesh: Mesh, scene: Scene):
@@ -183,13 +220,15 @@ def _conductances(mesh: Mesh, scene: Scene):
     return Gx, np.broadcast_to(Gr, (mesh.n_r - 1, mesh.n_x))
 
 
-def _face_triplets(adv: AdvectionScheme, Q, G, centres, faces):
+def _face_triplets(adv: AdvectionScheme, Q, G, faces):
     """(face, cell, line, weight) of F_f = sum_s w_s phi_s along lines of cells.
 
-    ``Q`` and ``G`` have shape (n - 1, m): n cells per line, m lines.
+    ``Q`` and ``G`` have shape (n - 1, m): n cells per line, m lines; ``faces`` (n + 1,).
+    A stencil cell one past a wall is mapped to its mirror image, the wall cell itself.
     """
     n_f, m = Q.shape
-    stencil = dict(adv.weights(Q, centres, faces)) if np.any(Q) else {}
+    n = n_f + 1
+    stencil = dict(adv.weights(Q, faces)) if n_f and np.any(Q) else {}
     # Diffusion: F = -G (phi_p - phi_m) -> +G on the minus cell, -G on the plus cell.
     stencil[0] = stencil.get(0, 0.0) + G
     stencil[1] = stencil.get(1, 0.0) - G
@@ -198,23 +237,149 @@ def _face_triplets(adv: AdvectionScheme, Q, G, centres, faces):
     for offset, w in stencil.items():
         w = np.broadcast_to(w, (n_f, m))
         cell = f_idx + offset
-        keep = (w != 0) & (cell >= 0) & (cell <= n_f)
-        if np.any((w != 0) & ~((cell >= 0) & (cell <= n_f))):
-            raise AssertionError(f"scheme {adv.name} reaches outside the line")
+        if np.any((w != 0) & ((cell < -1) | (cell > n))):
+            raise AssertionError(f"scheme {adv.name} reaches more than one cell past a wall")
+        cell = np.clip(cell, 0, n - 1)          # mirror ghosts: -1 -> 0, n -> n - 1
+        keep = w != 0
         for lst, arr in zip(out, (f_idx, cell, line, w)):
             lst.append(arr[keep])
     return tuple(np.concatenate(a) if a else np.empty(0) for a in out)
 
 
-def _upwind_weights(Q, centres, faces):
+def _upwind_weights(Q, faces):
     """First-order upwind: phi_f = phi_m if Q > 0 else phi_p."""
     return {0: np.maximum(Q, 0.0), 1: np.minimum(Q, 0.0)}
 
 
-def _central_weights(Q, centres, faces):
+def _central_weights(Q, faces):
     """Second-order central: linear interpolation between the two centres."""
-    theta = ((faces - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]
+    centres = 0.5 * (faces[1:] + faces[:-1])
+    inner = faces[1:-1]
+    theta = ((inner - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]
     return {0: (1 - theta) * Q, 1: theta * Q}
+
+
+def _kappa_weights(Q, faces):
+    """Third-order upwind-biased (kappa = 1/3) reconstruction.
+
+    The face value of the quadratic whose averages over the two upstream cells and the
+    downstream cell equal the cell values; on a uniform line it is the kappa = 1/3 scheme
+    phi_f = -1/6 phi_UU + 5/6 phi_U + 1/3 phi_D, and on the non-uniform line across r_b it
+    stays third order. Half-bandwidth 2 n_r.
+    """
+    ext = _mirror_extend(faces)          # ghost cells of the wall cells' widths
+    n_f = faces.size - 2
+    idx = np.arange(n_f) + 1             # minus cell of each face in the extended line
+    w_pos = _reconstruction_weights(ext, idx[:, None] + np.array([-1, 0, 1]), ext[idx + 1])
+    w_neg = _reconstruction_weights(ext, idx[:, None] + np.array([0, 1, 2]), ext[idx + 1])
+    pos, neg = np.maximum(Q, 0.0), np.minimum(Q, 0.0)
+    return {-1: w_pos[:, :1] * pos,
+            0: w_pos[:, 1:2] * pos + w_neg[:, :1] * neg,
+            1: w_pos[:, 2:3] * pos + w_neg[:, 1:2] * neg,
+            2: w_neg[:, 2:3] * neg}
+
+
+def _mirror_extend(faces):
+    """Face coordinates with one mirrored ghost cell added beyond each wall."""
+    return np.concatenate([[2 * faces[0] - faces[1]], faces, [2 * faces[-1] - faces[-2]]])
+
+
+def _reconstruction_weights(faces, cells, at):
+    """Weights w (n, 3) with p(at) = sum_s w_s avg_s(p) for every quadratic p.
+
+    ``cells`` (n, 3) index the cells [faces[c], faces[c + 1]]; exact cell averages of the
+    monomials 1, xi, xi^2 (xi measured from ``at``) make a 3 x 3 system per face.
+    """
+    a = faces[cells] - at[:, None]
+    b = faces[cells + 1] - at[:, None]
+    k = np.arange(3)
+    moments = (b[..., None] ** (k + 1) - a[..., None] ** (k + 1)) / ((k + 1) * (b - a)[..., None])
+    # p(0) = c_0; averages = moments @ c  ->  w = moments^{-T} e_0
+    e0 = np.broadcast_to(np.eye(3)[0], a.shape)[..., None]
+    return np.linalg.solve(np.swapaxes(moments, 1, 2), e0)[..., 0]
+
+
+def _van_leer(ratio):
+    """van Leer's limiter psi(r) = (r + |r|) / (1 + |r|): smooth, TVD, psi(1) = 1."""
+    return (ratio + np.abs(ratio)) / (1.0 + np.abs(ratio))
+
+
+class _LimitedCorrection:
+    r"""The anti-diffusive part of a flux-limited scheme: gathers, a limiter, one scatter.
+
+    On every interior face (axial and radial together), with U, UU upstream and D downstream
+    of the face (by the sign of Q), a the distance from U's centre to the face and d+, d-
+    the centre distances U-D and UU-U,
+
+    .. math:: F - F_{upwind} = Q \frac{a}{d_+} \min\left(\psi(\hat r), \frac{d_+}{a}\right)
+              (\phi_D - \phi_U), \quad
+              \hat r = \frac{(\phi_U - \phi_{UU})/d_-}{(\phi_D - \phi_U)/d_+}
+
+    which is exact for linear data on any spacing (second order across the cell-size jump
+    at r_b), reduces to 1/2 psi(r) (phi_D - phi_U) on uniform lines, and keeps phi_f
+    between phi_U and phi_D. The flux is divided into the two cells like any face flux
+    (-F/V_m, +F/V_p, a precomputed sparse scatter), so it conserves the tracer exactly.
+    Cells past a wall are the wall cell's mirror image.
+    """
+
+    def __init__(self, mesh: Mesh, Qx, Qr, limiter):
+        self.limiter = limiter
+        nr, nx = mesh.n_r, mesh.n_x
+        parts = [_limited_faces(Qx.T, mesh.x_faces, lambda pos, line: mesh.index(line, pos)),
+                 _limited_faces(Qr, mesh.r_faces, lambda pos, line: mesh.index(pos, line))]
+        cat = lambda i: np.concatenate([p[i] for p in parts])  # noqa: E731
+        self.Q, self.uu, self.u, self.d, self.g_a, self.g_r, m, p = (cat(i) for i in range(8))
+        vol = mesh.volume_vector
+        faces = np.arange(self.Q.size)
+        self.scatter = sp.csr_matrix(
+            (np.r_[-1.0 / vol[m], 1.0 / vol[p]], (np.r_[m, p], np.r_[faces, faces])),
+            shape=(nr * nx, self.Q.size))
+
+    def __call__(self, y):
+        inc = limited_increment(y[self.uu], y[self.u], y[self.d], self.limiter,
+                                self.g_a, self.g_r)
+        return self.scatter @ (self.Q * inc)
+
+
+def _limited_faces(Q, faces, flat):
+    """Per interior face along lines: Q, flat indices of UU, U, D, a/d+, d+/d-, minus, plus.
+
+    ``Q`` (n - 1, m) along m lines of n cells with face coordinates ``faces`` (n + 1);
+    ``flat(position, line)`` gives the state index. Faces with Q = 0 are dropped.
+    """
+    n = faces.size - 1
+    ext = _mirror_extend(faces)
+    c = 0.5 * (ext[1:] + ext[:-1])                  # centres, ghosts at 0 and n + 1
+    i = np.arange(n - 1)                           # face i between cells i and i + 1
+    f = faces[1:-1]
+    pos = Q > 0
+    # positive flow: UU = i-1, U = i, D = i+1; negative: UU = i+2, U = i+1, D = i
+    a = np.where(pos, (f - c[i + 1])[:, None], (c[i + 2] - f)[:, None])
+    d_plus = (c[i + 2] - c[i + 1])[:, None]
+    d_minus = np.where(pos, (c[i + 1] - c[i])[:, None], (c[i + 3] - c[i + 2])[:, None])
+    uu = np.where(pos, (i - 1)[:, None], (i + 2)[:, None])
+    u = np.where(pos, i[:, None], (i + 1)[:, None])
+    d = np.where(pos, (i + 1)[:, None], i[:, None])
+    line = np.broadcast_to(np.arange(Q.shape[1]), Q.shape)
+    keep = Q != 0
+    to_flat = lambda k: flat(np.clip(np.broadcast_to(k, Q.shape), 0, n - 1), line)[keep]  # noqa: E731
+    return (Q[keep], to_flat(uu), to_flat(u), to_flat(d),
+            np.broadcast_to(a / d_plus, Q.shape)[keep],
+            np.broadcast_to(d_plus / d_minus, Q.shape)[keep],
+            to_flat(i[:, None]), to_flat(i[:, None] + 1))
+
+
+def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
+    """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
+
+    ``a_over_dplus`` = a/d+ and ``dplus_over_dminus`` = d+/d- carry the spacing (1/2 and 1
+    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)); zero where phi_D = phi_U.
+    ``limiter`` maps the slope ratio to psi in [0, 2].
+    """
+    jump = phi_d - phi_u
+    safe = np.where(jump != 0, jump, 1.0)
+    ratio = np.where(jump != 0, (phi_u - phi_uu) / safe, 0.0) * dplus_over_dminus
+    return a_over_dplus * np.minimum(limiter(ratio), 1.0 / a_over_dplus) * jump
 
 
 def _csr32(M) -> sp.csr_matrix:
@@ -238,8 +403,14 @@ def _bandwidth(A) -> tuple[int, int]:
 #: Advection schemes by name.
 SCHEMES = {
     s.name: s for s in (
-        AdvectionScheme("upwind", order=1, bounded=True, weights=_upwind_weights),
-        AdvectionScheme("central", order=2, bounded=False, weights=_central_weights),
+        AdvectionScheme("upwind", order=1, reconstruction_order=1, bounded=True,
+                        weights=_upwind_weights),
+        AdvectionScheme("central", order=2, reconstruction_order=2, bounded=False,
+                        weights=_central_weights),
+        AdvectionScheme("kappa", order=2, reconstruction_order=3, bounded=False,
+                        weights=_kappa_weights, reach=2),
+        AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
+                        weights=_upwind_weights, limiter=_van_leer),
     )
 }
 

@@ -70,11 +70,30 @@ class Result:
         return float(np.max(np.abs(self.mass - self.mass[0])) / abs(self.mass[0]))
 
     @property
+    def phi_range(self) -> tuple[float, float]:
+        """(min, max) of phi over everything kept: the over/undershoot of the scheme."""
+        kept = [a.ravel() for a in (self.diagram, *self.snapshots.values()) if a.size]
+        if not kept:
+            return float("nan"), float("nan")
+        allv = np.concatenate(kept)
+        return float(allv.min()), float(allv.max())
+
+    @property
     def final(self) -> np.ndarray:
         """The last snapshot phi(r, x), shape (n_r, n_x)."""
         if not self.snapshots:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
+
+    def to_csv(self, folder) -> list:
+        """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
+        from .export import write_csv
+        return write_csv(self, folder)
+
+    def save(self, folder, **options) -> list:
+        """Save to ``folder`` for :func:`mol_drum.load`; see :func:`mol_drum.export.save`."""
+        from .export import save
+        return save(self, folder, **options)
 
     def summary(self) -> str:
         """A few lines for a terminal."""
@@ -91,10 +110,8 @@ class Result:
             f"{self.mass.size} tracer values",
             f"  tracer    relative drift {self.mass_drift:.2e}",
         ]
-        if self.diagram.size:
-            lo = min(self.diagram.min(), *(v.min() for v in self.snapshots.values()))
-            hi = max(self.diagram.max(), *(v.max() for v in self.snapshots.values()))
-            lines.append(f"  range     phi in [{lo:.4f}, {hi:.4f}]")
+        lo, hi = self.phi_range
+        lines.append(f"  range     phi in [{lo:.4g}, {hi:.4g}] (over/undershoot of the scheme)")
         return "\n".join(lines)
 
     def __repr__(self):

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from mol_drum import (Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow, solve)
+from mol_drum import (SCHEMES, Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow,
+                      solve)
 
 NO_FLOW = SurfaceFlow(A=(0,), B=(0,))
 
@@ -62,7 +63,10 @@ def _self_convergence(scheme):
     fields = []
     for k in range(4):
         grid = Grid(12 * 2**k, 4 * 2**k, 2 * 2**k)
-        fields.append((grid, solve(scene, grid, scheme=scheme, integrator="expm").final))
+        linear = SCHEMES[scheme].is_linear
+        res = solve(scene, grid, scheme=scheme, integrator="expm" if linear else "cvode",
+                    rtol=1e-10, atol=1e-12)
+        fields.append((grid, res.final))
     errs = []
     for (g1, f1), (g2, f2) in zip(fields[:-1], fields[1:]):
         V2 = g2.build(scene.geometry).volumes
@@ -73,8 +77,9 @@ def _self_convergence(scheme):
     return np.log2(errs[:-1] / errs[1:])
 
 
-@pytest.mark.parametrize("scheme, order", [("upwind", 1), ("central", 2)])
-def test_refinement_order(scheme, order):
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_refinement_order(scheme):
+    order = SCHEMES[scheme].order
     rates = _self_convergence(scheme)
     assert rates[-1] > order - 0.15, rates
     assert rates[-1] < order + 0.5, rates
