@@ -80,6 +80,19 @@ class Scene:
         """The default scene of MODEL.md: the paper's drum, illustrative flow, 5 h."""
         return cls()
 
+    @classmethod
+    def from_toml(cls, path) -> "Scene":
+        """The scene of a scene file (its [grid]/[solver] tables are ignored here; see
+        :func:`mol_drum.scenefile.read_scene_file`). ValueError names the file and key."""
+        from .scenefile import read_scene_file
+        return read_scene_file(path).scene
+
+    def to_toml(self, path) -> None:
+        """Write this scene to ``path`` as a commented scene file; ValueError when the
+        initial condition is a callable (see :func:`mol_drum.scenefile.write_scene_file`)."""
+        from .scenefile import write_scene_file
+        write_scene_file(path, self)
+
     @property
     def velocity(self) -> VelocityField:
         """The convection field of this scene."""
