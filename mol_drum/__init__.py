@@ -10,6 +10,7 @@ by SUNDIALS CVODE.
 (601, 69)
 """
 
+from .export import load
 from .grid import Grid, Mesh
 from .integrators import INTEGRATORS, IntegrationError, get_integrator
 from .operator import SCHEMES, assemble
@@ -24,5 +25,5 @@ __version__ = "0.1.0"
 
 __all__ = ["Scene", "Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "Grid",
            "Mesh", "VelocityField", "solve", "Result", "assemble", "SCHEMES", "INTEGRATORS",
-           "get_integrator", "IntegrationError", "NoProgress", "TextProgress",
+           "get_integrator", "IntegrationError", "load", "NoProgress", "TextProgress",
            "__version__"]
