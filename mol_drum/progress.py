@@ -21,44 +21,59 @@ class NoProgress:
 class TextProgress:
     """Progress over simulated time with elapsed and remaining wall time.
 
-    On a terminal one line is redrawn as a bar; otherwise a plain line is written at most
-    every ``every_s`` seconds of wall time.
+    On a terminal one line is redrawn as a bar (at most every ``redraw_s``); otherwise a
+    plain line is written at the start, at most every ``every_s`` seconds of wall time, and
+    at the end.
 
     Parameters
     ----------
     stream : file, default sys.stderr
     every_s : float
         Minimum wall time between plain lines (s), default 5.
+    width : int
+        Bar width (characters) on a terminal.
+    redraw_s : float
+        Minimum wall time between redraws of the bar (s), default 0.1.
     """
 
-    def __init__(self, stream=None, every_s: float = 5.0, width: int = 30):
+    def __init__(self, stream=None, every_s: float = 5.0, width: int = 30,
+                 redraw_s: float = 0.1):
         self.stream = stream if stream is not None else sys.stderr
         self.every_s = every_s
         self.width = width
+        self.redraw_s = redraw_s
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._start = None
         self._last = -float("inf")
+        self._open_line = False
 
     def update(self, t: float, t_end: float) -> None:
         now = time.perf_counter()
         if self._start is None:
             self._start = now
-        done = t / t_end if t_end > 0 else 1.0
-        if not self.tty and now - self._last < self.every_s and done < 1.0:
+        done = min(t / t_end, 1.0) if t_end > 0 else 1.0
+        interval = self.redraw_s if self.tty else self.every_s
+        if now - self._last < interval and done < 1.0:
             return
         self._last = now
         elapsed = now - self._start
-        eta = elapsed * (1 - done) / done if done > 0 else float("nan")
+        remaining = (f"{elapsed * (1 - done) / done:6.1f} s" if done > 0 and elapsed > 0
+                     else "     ? s")
         text = (f"t = {t:6.3f} / {t_end:g} h  {100 * done:5.1f} %  "
-                f"elapsed {elapsed:6.1f} s  remaining {eta:6.1f} s")
+                f"elapsed {elapsed:6.1f} s  remaining {remaining}")
         if self.tty:
             n = int(round(self.width * done))
             self.stream.write(f"\r[{'#' * n}{'.' * (self.width - n)}] {text}")
-            if done >= 1.0:
+            self._open_line = done < 1.0
+            if not self._open_line:
                 self.stream.write("\n")
         else:
             self.stream.write(text + "\n")
         self.stream.flush()
 
     def close(self) -> None:
-        pass
+        """End a bar left unfinished (a failed or interrupted run); safe to call twice."""
+        if self._open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open_line = False
