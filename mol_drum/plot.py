@@ -97,8 +97,8 @@ def radial_velocity(source, name: str | None = None, n_points: int = 701):
     return fig
 
 
-def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 691,
-                n_r: int = 321):
+def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 521,
+                n_r: int = 241):
     """Fig. 3b: streamlines (contours of psi) over a heat map of the speed |v| (mm/h).
 
     The r axis is stretched :data:`R_STRETCH` times. Arrows show the sense of the flow.
@@ -127,7 +127,7 @@ def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 69
     speed = np.hypot(vx, vr)
     psi = v.psi(R, X)
     fig, ax, cax = _stretched_figure(g)
-    mesh = ax.pcolormesh(x, r, speed, cmap="viridis", shading="gouraud", rasterized=True)
+    mesh = ax.pcolormesh(x, r, speed, cmap="viridis", shading="nearest", rasterized=True)
     bound = np.max(np.abs(psi))
     if bound > 0:
         levels = np.linspace(-bound, bound, 2 * n_lines + 1)[1:-1]
@@ -274,7 +274,7 @@ def _stretched_figure(g):
     times, laid out by hand so that the figure fits the panel (margins in inches)."""
     from matplotlib.figure import Figure
 
-    left, right, bottom, top, bar, gap = 0.75, 1.0, 0.55, 0.62, 0.13, 0.12
+    left, right, bottom, top, bar, gap = 0.75, 1.0, 0.55, 0.54, 0.13, 0.12
     width = _WIDTH_IN - left - right
     height = width * R_STRETCH * (g.r_outer - g.r_inner) / g.length
     height = min(max(height, 0.6), 6.0)     # set_aspect narrows the panel beyond these

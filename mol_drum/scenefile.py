@@ -223,7 +223,7 @@ def scene_file_text(scene: Scene, grid: Grid | None = None, solver: Solver | Non
     if not isinstance(scene.initial, Pulses):
         raise ValueError("this scene's initial condition is a Python callable phi0(r, x), "
                          "which cannot be written to a scene file; only Pulses can")
-    lines = ["# mol_drum scene file: the tracer model of MODEL.md, units mm and h.",
+    lines = ["# mol_drum scene file (units: mm and h). Run it: python -m mol_drum run FILE",
              "# Every key may be left out to take its default; an unknown key is an error.",
              ""]
     if name is not None:
