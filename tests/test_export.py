@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 import mol_drum
 from mol_drum import Grid, Observe, Scene, plot, solve
 from mol_drum.export import (DEPENDENCIES, FIGURES, check_destination, load, save,
-                             snapshot_filenames, write_csv, write_png, write_run)
+                             snapshot_filenames, write_png, write_run)
 from mol_drum.observables import velocity_profiles
 
 
