@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .integrators import INTEGRATORS, get_integrator
 from .observables import velocity_profiles
 from .result import Result
 from .scenefile import Solver, read_scene_file, write_scene_file
@@ -210,7 +209,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
         Scene name, stored in scene.toml.
     integrator : str, optional
         The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`);
-        by default found from ``result.method``.
+        by default ``result.integrator``.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -226,7 +225,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     """
     from .scenefile import scene_file_text
 
-    integrator = integrator or _integrator_name(result.method)
+    integrator = integrator or result.integrator
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
                     **({"integrator": integrator} if integrator else {}))
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
@@ -266,7 +265,7 @@ def load(folder) -> Result:
     return Result(**arrays, snapshots=snapshots, scene=spec.scene, grid=spec.grid,
                   scheme=info["scheme"], method=info["method"], rtol=info["rtol"],
                   atol=info["atol"], stats=stats, success=info["success"],
-                  message=info["message"])
+                  message=info["message"], integrator=info.get("integrator") or "")
 
 
 def snapshot_filenames(times) -> dict:
@@ -298,7 +297,7 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
         "grid": result.grid.to_dict(),
         "unknowns": result.stats.get("n", result.grid.n),
         "scheme": result.scheme,
-        "integrator": integrator or _integrator_name(result.method),
+        "integrator": integrator or result.integrator or None,
         "method": result.method,
         "rtol": result.rtol,
         "atol": result.atol,
@@ -351,17 +350,6 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[dist] = None
     return out
-
-
-def _integrator_name(method: str) -> str | None:
-    """The registry name whose integrator has the repr ``method`` (None if none has)."""
-    for name in INTEGRATORS:
-        try:
-            if repr(get_integrator(name)) == method:
-                return name
-        except Exception:      # an integrator unavailable in this build
-            continue
-    return None
 
 
 def _jsonable(value):

@@ -20,6 +20,10 @@ class Observers:
     observe : Observe
     duration : float
         Length of the run (h).
+    mirror : bool
+        ``mesh`` is the left half of a mirror-symmetric drum (symmetry plane at its right
+        end): every kept row and field is completed with its mirror image and the tracer
+        doubled, so the outputs are those of the whole drum.
 
     Attributes
     ----------
@@ -28,8 +32,9 @@ class Observers:
         diagram, snapshot and tracer times, with 0 and ``duration``.
     """
 
-    def __init__(self, mesh: Mesh, observe: Observe, duration: float):
+    def __init__(self, mesh: Mesh, observe: Observe, duration: float, mirror: bool = False):
         self.mesh = mesh
+        self.mirror = mirror
         self.volumes = mesh.volume_vector
         self.diagram_times = observe.diagram_times(duration)
         self.snapshot_times = observe.snapshot_times(duration)
@@ -41,7 +46,8 @@ class Observers:
             self.mass_times = np.unique(np.r_[0.0, self.snapshot_times, duration])
         self.times = np.unique(np.r_[0.0, self.diagram_times, self.snapshot_times,
                                      self.mass_times, duration])
-        self.diagram = np.full((self.diagram_times.size, mesh.n_x), np.nan)
+        self.diagram = np.full((self.diagram_times.size, mesh.n_x * (2 if mirror else 1)),
+                               np.nan)
         self.mass = np.full(self.mass_times.size, np.nan)
         self.snapshots: dict[float, np.ndarray] = {}
         self._diagram_index = _lookup(self.diagram_times)
@@ -54,12 +60,16 @@ class Observers:
         self.n_recorded += 1
         i = self._diagram_index.get(t)
         if i is not None:
-            self.diagram[i] = surface_row(self.mesh, y)
+            self.diagram[i] = self._whole(surface_row(self.mesh, y))
         i = self._mass_index.get(t)
         if i is not None:
-            self.mass[i] = total_tracer(self.volumes, y)
+            self.mass[i] = total_tracer(self.volumes, y) * (2 if self.mirror else 1)
         if t in self._snapshot_set:
-            self.snapshots[t] = cross_section(self.mesh, y)
+            self.snapshots[t] = self._whole(cross_section(self.mesh, y))
+
+    def _whole(self, a: np.ndarray) -> np.ndarray:
+        """Complete a half-drum array (last axis x) with its mirror image."""
+        return np.concatenate([a, a[..., ::-1]], axis=-1) if self.mirror else a
 
     @property
     def complete(self) -> bool:

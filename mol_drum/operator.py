@@ -21,7 +21,6 @@ from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
-import sparse
 
 from .grid import Mesh
 from .scene import Scene
@@ -135,7 +134,6 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
     adv = get_scheme(scheme)
     Qx, Qr = face_fluxes(mesh, scene)
     Gx, Gr = _conductances(mesh, scene)
-    nr, nx = mesh.n_r, mesh.n_x
     # Axial faces: lines are the radial rows j; cells along a line are k = 0..nx-1.
     axial = _face_triplets(adv, Qx.T, Gx.T, mesh.x_faces)
     # Radial faces: lines are the axial columns k; cells along a line are j = 0..nr-1.
@@ -150,16 +148,12 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
         else:         # (position along line, line) = (j, k)
             jm, jp, jc = f, f + 1, cell
             km = kp = kc = line
-        rows_k = np.concatenate([km, kp])
-        rows_j = np.concatenate([jm, jp])
-        cols_k = np.concatenate([kc, kc])
-        cols_j = np.concatenate([jc, jc])
+        rows = mesh.index(np.concatenate([jm, jp]), np.concatenate([km, kp]))
+        cols = mesh.index(np.concatenate([jc, jc]), np.concatenate([kc, kc]))
         vals = np.concatenate([-w / vol[jm, km], w / vol[jp, kp]])
-        # The stencil as a 4-d COO over (k, j, k', j'): duplicates are summed, and the
-        # reshape to (n, n) is where the r-fastest order index = k * n_r + j is fixed.
-        coo = sparse.COO(np.array([rows_k, rows_j, cols_k, cols_j]), vals,
-                         shape=(nx, nr, nx, nr))
-        return _csr32(coo.reshape((mesh.n, mesh.n)).to_scipy_sparse())
+        # Repeated (row, col) pairs (every face adds to two diagonals) are summed by the
+        # CSR conversion in _csr32.
+        return _csr32(sp.coo_matrix((vals, (rows, cols)), shape=(mesh.n, mesh.n)))
 
     A_ax = to_matrix(axial, True)
     A_rad = to_matrix(radial, False)

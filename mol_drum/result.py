@@ -43,6 +43,8 @@ class Result:
         ``njev``, ``wall_s`` and what else the integrator reports.
     success : bool
     message : str
+    integrator : str
+        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``).
     """
 
     x: np.ndarray
@@ -61,6 +63,7 @@ class Result:
     stats: dict = field(default_factory=dict)
     success: bool = True
     message: str = "completed"
+    integrator: str = ""
 
     @property
     def mass_drift(self) -> float:

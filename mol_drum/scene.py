@@ -64,7 +64,7 @@ class Scene:
         object.__setattr__(self, "duration", duration)
         snaps = self.observe.snapshot_times(duration)
         if snaps.size and (snaps.min() < 0 or snaps.max() > duration * (1 + 1e-12)):
-            raise ValueError(f"snapshots {tuple(snaps)} are out of range: need times in "
+            raise ValueError(f"snapshots {snaps.tolist()} are out of range: need times in "
                              f"[0, duration = {duration}] h")
         if self.observe.diagram_every is not None and self.observe.diagram_every > duration:
             raise ValueError(f"diagram_every = {self.observe.diagram_every} h is out of range: "
@@ -72,7 +72,7 @@ class Scene:
         if isinstance(self.initial, Pulses):
             c = self.initial.centres_mm(self.geometry.length)
             if c.min() < 0 or c.max() > self.geometry.length:
-                raise ValueError(f"pulse centres {tuple(c)} are out of range: need "
+                raise ValueError(f"pulse centres {c.tolist()} are out of range: need "
                                  f"0 <= centre <= length = {self.geometry.length} mm")
 
     @classmethod

@@ -27,7 +27,8 @@ DEFAULT_ATOL = 1e-7
 
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = "upwind",
           integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
-          atol: float = DEFAULT_ATOL, progress=None, **integrator_options) -> Result:
+          atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
+          **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
     Parameters
@@ -43,6 +44,11 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         GMRES preconditioned by the radial lines) or an instance.
     rtol, atol : float
         Integrator tolerances, defaults 1e-4 and 1e-7.
+    symmetry : bool or None
+        Solve a mirror-symmetric scene (B = 0, pulses symmetric about L/2) on the left half
+        of the drum, with a no-flux symmetry plane at L/2, and mirror the outputs. ``None``
+        (default) does so whenever the scene is symmetric and ``grid.nx`` is even; ``False``
+        always solves the whole drum; ``True`` insists (ValueError if impossible).
     progress : object with ``update(t, t_end)``, optional
         E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
     **integrator_options
@@ -70,11 +76,13 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     method = get_integrator(integrator, **integrator_options)
     progress = NoProgress() if progress is None else progress
 
+    half = _use_half_domain(scene, grid, symmetry)
     start = time.perf_counter()
-    mesh = grid.build(scene.geometry)
+    L = scene.geometry.length
+    mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L) if half else None)
     op = assemble(mesh, scene, scheme)
-    y0 = initial_field(mesh, scene.initial, scene.geometry.length)
-    obs = Observers(mesh, scene.observe, scene.duration)
+    y0 = initial_field(mesh, scene.initial, L)
+    obs = Observers(mesh, scene.observe, scene.duration, mirror=half)
     assembled = time.perf_counter()
     log.info("assembled %s in %.3f s", mesh, assembled - start)
     stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
@@ -82,13 +90,26 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     if not obs.complete:
         raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
                            "was recorded")
-    stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz), **stats,
+    stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
+             "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    return Result(x=mesh.x_centres.copy(), r=mesh.r_centres.copy(),
+    x = np.concatenate([mesh.x_centres, L - mesh.x_centres[::-1]]) if half else mesh.x_centres
+    return Result(x=x.copy(), r=mesh.r_centres.copy(),
                   diagram_times=obs.diagram_times, diagram=obs.diagram,
                   snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
                   scene=scene, grid=grid, scheme=scheme, method=repr(method),
+                  integrator=integrator if isinstance(integrator, str) else method.name,
                   rtol=float(rtol), atol=float(atol), stats=stats)
+
+
+def _use_half_domain(scene: Scene, grid: Grid, symmetry) -> bool:
+    if symmetry not in (None, True, False):
+        raise ValueError(f"symmetry must be None, True or False, got {symmetry!r}")
+    possible = scene.is_mirror_symmetric and grid.nx % 2 == 0
+    if symmetry and not possible:
+        raise ValueError("symmetry=True needs a mirror-symmetric scene (all B_k = 0, pulses "
+                         "symmetric about L/2) and an even grid.nx")
+    return possible if symmetry is None else bool(symmetry)
 
 
 def _check_tolerance(name, value):

@@ -49,7 +49,7 @@ class CVODEIntegrator(Integrator):
     linsolver : {"gmres", "band", "sparse"}
         Newton linear solver (see the module docstring). Default "gmres".
     preconditioner : {None, "radial"}
-        Only with "gmres". Default "radial".
+        Only with "gmres". Default "radial"; not used for an operator without diffusion.
     krylov_dim : int
         Maximum Krylov dimension of GMRES, default 5 (SUNDIALS' default).
     max_steps : int
@@ -57,13 +57,19 @@ class CVODEIntegrator(Integrator):
         :class:`IntegrationError` saying so.
     max_step : float
         Largest step (h); 0 (default) means unbounded.
+    jtimes : {"operator", "dq"}
+        Jacobian-vector product of GMRES: ``"operator"`` (default) multiplies by the
+        assembled A, exact for linear schemes and the upwind part for a flux-limited one;
+        ``"dq"`` lets SUNDIALS difference the right-hand side (one extra rhs call per
+        product). Both are conservative.
     """
 
     name = "cvode"
     description = "SUNDIALS CVODE BDF via scikit-sundae"
 
     def __init__(self, linsolver: str = "gmres", preconditioner: str | None = "radial",
-                 krylov_dim: int = 5, max_steps: int = 200_000, max_step: float = 0.0):
+                 krylov_dim: int = 5, max_steps: int = 200_000, max_step: float = 0.0,
+                 jtimes: str = "operator"):
         if linsolver not in LINEAR_SOLVERS:
             raise ValueError(f"linsolver must be one of {LINEAR_SOLVERS}, got {linsolver!r}")
         if preconditioner not in PRECONDITIONERS:
@@ -80,6 +86,9 @@ class CVODEIntegrator(Integrator):
             raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         if not (np.isfinite(max_step) and max_step >= 0):
             raise ValueError(f"max_step must be >= 0 h (0: unbounded), got {max_step!r}")
+        if jtimes not in ("operator", "dq"):
+            raise ValueError(f"jtimes must be 'operator' or 'dq', got {jtimes!r}")
+        self.jtimes = jtimes
         self.linsolver = linsolver
         self.preconditioner = preconditioner
         self.krylov_dim = int(krylov_dim)
@@ -119,9 +128,12 @@ class CVODEIntegrator(Integrator):
                 counts["njtimes"] += 1
                 Jv[:] = A @ v
 
-            options.update(krylov_dim=self.krylov_dim,
-                           jactimes=sksundae.cvode.CVODEJacTimes(None, jvfn))
-            if self.preconditioner == "radial":
+            options.update(krylov_dim=self.krylov_dim)
+            if self.jtimes == "operator":
+                options["jactimes"] = sksundae.cvode.CVODEJacTimes(None, jvfn)
+            # Without diffusion nothing is stiff: the radial blocks would cost more than
+            # they save (measured: 0.26 s against 0.15 s, paper scene with D = 0, upwind).
+            if self.preconditioner == "radial" and op.has_diffusion:
                 options["precond"] = _radial_preconditioner(op, counts)
 
         with warnings.catch_warnings():
@@ -164,7 +176,8 @@ class CVODEIntegrator(Integrator):
                  "rhs_calls": counts["nfev"]}
         if self.linsolver == "gmres":
             stats.update(njtimes=counts["njtimes"], npsetup=counts["npsetup"],
-                         npsolve=counts["npsolve"])
+                         npsolve=counts["npsolve"],
+                         preconditioned="precond" in options)
         return stats
 
     @staticmethod
