@@ -377,6 +377,28 @@ def measure(cand: Candidate, scene: Scene, raw_dir: Path, repeat_below_s: float 
     return row
 
 
+def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0) -> list:
+    """Copies of ``rows`` with errors that the reference cannot measure set to NaN.
+
+    A run on a grid at least as fine in x as the reference's is compared with a solution no
+    better resolved than itself; its error is kept only where it exceeds ``factor`` times the
+    reference's own change under refinement (``change_diagram``, ``change_field``). The CSV
+    keeps every error; fronts, ratios and plots use these masked copies.
+    """
+    ref_nx = ref_meta.get("grid", {}).get("nx", np.inf)
+    floors = {"diagram_error": _f(ref_meta.get("change_diagram")),
+              "field_error": _f(ref_meta.get("change_field"))}
+    out = []
+    for r in rows:
+        r = dict(r)
+        if r.get("status") == "ok" and _f(r.get("nx")) >= ref_nx:
+            for k, floor in floors.items():
+                if not (_f(r.get(k)) > factor * floor):
+                    r[k] = float("nan")
+        out.append(r)
+    return out
+
+
 def score_rows(rows, raw_dir: Path, ref: dict) -> None:
     """Fill ``diagram_error`` and ``field_error`` of every run with raw outputs (in place)."""
     for r in rows:
@@ -450,7 +472,7 @@ def pareto_front(wall, err) -> np.ndarray:
     order = ok[np.lexsort((err[ok], wall[ok]))]
     front, best = [], np.inf
     for i in order:
-        if err[i] < best * (1 - 1e-3):   # a slower run must be measurably more accurate
+        if err[i] < best * (1 - 1e-2):   # a slower run must be measurably (1 %) more accurate
             front.append(i)
             best = err[i]
     return np.array(front, dtype=int)
@@ -528,9 +550,32 @@ def ratios(rows, defaults: dict, targets=(("diagram_error", 0.02, BASELINE, 10.0
                         "versus": comp_name, "t_candidate_s": t_a, "t_candidate_how": how_a,
                         "t_versus_s": t_b, "t_versus_how": how_b, "ratio": ratio,
                         "target_ratio": target,
-                        "met": bool(ratio >= target) if np.isfinite(ratio) else False,
+                        "met": bool(np.isfinite(ratio) and ratio >= target
+                                    and how_a not in ("not reached", "no data")),
                         "note": note,
                         "fastest_single_run": _describe(best) if best else ""})
+    return out
+
+
+def curve_times(rows, targets=(("diagram_error", 0.02), ("field_error", 0.20))) -> list:
+    """Per curve, the interpolated time to reach each target error and the fastest single
+    run that reaches it; sorted by the time at the first target."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    out = []
+    for c in sorted({r["curve"] for r in ok}):
+        rs = [r for r in ok if r["curve"] == c]
+        row = {"curve": c}
+        for metric, level in targets:
+            t, how = time_at_error([r["wall_s"] for r in rs], [r[metric] for r in rs], level)
+            best = best_at_error(rs, metric, level, family=rs[0]["family"])
+            key = f"{metric}_{level:g}"
+            row[f"t_{key}_s"] = t
+            row[f"how_{key}"] = how
+            row[f"fastest_run_{key}"] = _describe(best) if best else ""
+        out.append(row)
+    first = f"t_{targets[0][0]}_{targets[0][1]:g}_s"
+    reached = f"how_{targets[0][0]}_{targets[0][1]:g}"
+    out.sort(key=lambda r: (r[reached] == "not reached", _f(r[first])))
     return out
 
 
@@ -598,7 +643,7 @@ def read_csv(path: Path) -> list:
         for k, v in r.items():
             if k in ("curve", "family", "scheme", "integrator", "status", "candidate",
                      "versus", "note", "t_candidate_how", "t_versus_how",
-                     "fastest_single_run", "duration_h_note"):
+                     "fastest_single_run", "raw", "case"):
                 continue
             if v in ("", None):
                 r[k] = None
@@ -686,8 +731,11 @@ def plot_work_precision(rows, path: Path, title: str, marks=(0.02, 0.20),
                 color="grey")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(
+            lambda v, _: f"{100 * v:.3g} %"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.set_xlabel(f"relative L2 error of the {name}")
+        ax.set_xlabel(f"relative L2 error of the {name} (vs reference)")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title(f"{name}")
     axes[0].set_ylabel("wall time of the whole solve (s), median of repeats")
@@ -748,6 +796,7 @@ def run_scaling_case(case: ScalingCase) -> dict:
     process: see :func:`run_fresh`)."""
     scene = Scene.paper().replace(duration=case.duration_h,
                                   observe=Observe(diagram_every=1 / 120))
+    warm_up(scene, [case.scheme], [case.integrator], include_baseline=False)
     t0 = time.perf_counter()
     res = solve(scene, case.grid, scheme=case.scheme, integrator=case.integrator,
                 rtol=case.rtol, atol=case.atol)
@@ -810,15 +859,19 @@ def plot_scaling(rows, fits: dict, path: Path, title: str) -> None:
         lab = f"{integ} (time ~ N^{fits.get(integ, float('nan')):.2f})"
         axes[0].plot(n, [r["wall_s"] for r in rs], "o-", label=lab, color=f"C{i}")
         axes[1].plot(n, [r["peak_rss_mb"] for r in rs], "o-", label=integ, color=f"C{i}")
-    n_ref = np.array([1e4, 1e6])
+    import matplotlib.ticker
     for ax in axes:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("unknowns N")
         ax.grid(True, which="both", alpha=0.3)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     if ok:
-        t0 = min(r["wall_s"] for r in ok)
-        axes[0].plot(n_ref, t0 * n_ref / n_ref[0], "k:", lw=1, label="slope 1 (linear)")
+        first = min(ok, key=lambda r: r["N"])
+        n_ref = np.array([first["N"], max(r["N"] for r in ok)], float)
+        axes[0].plot(n_ref, first["wall_s"] * n_ref / n_ref[0], "k:", lw=1,
+                     label="slope 1 (linear in N)")
     axes[0].set_ylabel("wall time (s)")
     axes[1].set_ylabel("peak resident memory of the process (MiB)")
     axes[0].legend(fontsize=8)
@@ -856,7 +909,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="skip the finer grids of a curve once its predicted run time exceeds "
                         "this (s); a run is killed after 3x this")
     p.add_argument("--baseline-max-s", type=float, default=600.0,
-                   help="the same budget for the explicit baseline (s)")
+                   help="the budget of one explicit-baseline run (s): predicted longer runs are "
+                        "skipped, longer runs killed (the issue's 10 minutes)")
     p.add_argument("--scheme", default=None, help="reference/profile: advection scheme")
     p.add_argument("--integrator", default="cvode", help="reference/profile: integrator")
     p.add_argument("--level", type=int, default=3, help="reference: ladder level")
@@ -942,11 +996,13 @@ def _main_run(args, ref_path):
         key = (c.curve, c.rtol)
         budget = args.baseline_max_s if c.family == BASELINE else args.max_run_s
         prev = last_wall.get(key)
-        if prev is not None and prev[0] * _growth(prev[1], c.grid.n) > budget:
+        expo = 2.0 if c.family == BASELINE else 1.5
+        if prev is not None and prev[0] * _growth(prev[1], c.grid.n, expo) > budget:
             row = {**_row_head(c), "status": f"skipped: predicted > {budget:.0f} s"}
-            last_wall[key] = (prev[0] * _growth(prev[1], c.grid.n), c.grid.n)
+            last_wall[key] = (prev[0] * _growth(prev[1], c.grid.n, expo), c.grid.n)
         else:
-            row = measure_isolated(c, scene, raw_dir, timeout_s=3 * budget)
+            row = measure_isolated(c, scene, raw_dir,
+                                   timeout_s=budget if c.family == BASELINE else 3 * budget)
             if row.get("status") == "ok":
                 last_wall[key] = (row["wall_s"], c.grid.n)
             else:
@@ -991,8 +1047,13 @@ def _report(args, stem, ref_path, raw_dir):
     write_csv(rows, args.out / f"{stem}.csv", ROW_FIELDS)
     print()
     print(format_table(rows))
+    masked = mask_unresolved(rows, ref["meta"])
+    n_masked = sum(np.isnan(_f(m.get(k))) and np.isfinite(_f(r.get(k)))
+                   for m, r in zip(masked, rows) for k in ("diagram_error", "field_error"))
+    print(f"\n{n_masked} errors of runs as fine as the reference and within 3x its own change "
+          "under refinement are left out of the fronts, ratios and plot")
     defaults = solve_defaults()
-    rat = ratios(rows, defaults)
+    rat = ratios(masked, defaults)
     rfields = ["metric", "error_level", "candidate", "versus", "t_candidate_s",
                "t_candidate_how", "t_versus_s", "t_versus_how", "ratio", "target_ratio", "met",
                "note", "fastest_single_run"]
@@ -1005,6 +1066,15 @@ def _report(args, stem, ref_path, raw_dir):
               f"{'met' if r['met'] else 'MISSED'}; {r['note']})")
         if r["fastest_single_run"]:
             print(f"    fastest single run reaching it: {r['fastest_single_run']}")
+    times = curve_times(masked)
+    if times:
+        write_csv(times, args.out / f"{stem}_time_at_target.csv", list(times[0]))
+        print("\ntime to reach 2 % diagram error and 20 % field error, per curve "
+              "(log-log along its Pareto front; 'not reached': its most accurate run):")
+        for t in times:
+            print(f"  {t['curve']:<28} diagram 2 %: {_f(t['t_diagram_error_0.02_s']):8.3g} s "
+                  f"({t['how_diagram_error_0.02']:<12}) field 20 %: "
+                  f"{_f(t['t_field_error_0.2_s']):8.3g} s ({t['how_field_error_0.2']})")
     run_meta = {}
     if (args.out / f"{stem}_run.json").exists():
         run_meta = json.loads((args.out / f"{stem}_run.json").read_text())
@@ -1014,15 +1084,16 @@ def _report(args, stem, ref_path, raw_dir):
              f"{_short_meta(rm)['grid']} {rm['scheme']} rtol {rm['rtol']:g}\n"
              f"{m['nproc']} x {m['cpu']}, {run_meta.get('date', '')[:10]}"
              f"{'  (quick subset)' if args.quick else ''}")
-    plot_work_precision(rows, args.out / f"{stem}.png", title,
+    plot_work_precision(masked, args.out / f"{stem}.png", title,
                         ref_change=(rm.get("change_diagram"), rm.get("change_field")))
     print(f"\nwrote {args.out / (stem + '.csv')}, {args.out / (stem + '.png')}")
     return 0
 
 
-def _growth(n_prev, n_new):
-    """Predicted growth of run time from n_prev to n_new unknowns (N^1.5: more steps too)."""
-    return (n_new / max(n_prev, 1)) ** 1.5
+def _growth(n_prev, n_new, exponent=1.5):
+    """Predicted growth of run time from n_prev to n_new unknowns: N^1.5 for the implicit
+    runs (more steps too), N^2 for forward Euler (its step falls as the cell width squared)."""
+    return (n_new / max(n_prev, 1)) ** exponent
 
 
 def _short_meta(meta):
