@@ -5,8 +5,10 @@ Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 - ``"band"``: SUNDIALS' banded direct solver with its internal difference-quotient band
   Jacobian (O(N * bandwidth) memory). scikit-sundae 1.2 would allocate a dense N x N array
   for a user band Jacobian, so none is given; the difference-quotient Newton matrix is not
-  exactly conservative, and the tracer drifts at the Newton tolerance (measured in the
-  README, about 1e-8 relative over 5 h).
+  exactly conservative, and the tracer drifts at the Newton tolerance. Measured over 5 h
+  on the default grid (345 x (16 + 12), rtol 1e-4): 2.6e-11 for the smoothed pulses,
+  3.0e-6 (upwind), 2.3e-6 (kappa), 2.6e-5 (vanleer) for top-hats; the paths below stay at
+  1e-15. It is kept as the reference direct path, not the default.
 - ``"sparse"``: SuperLU_MT with the exact Jacobian A (int32 CSC): exactly conservative.
 - ``"gmres"``: matrix-free Krylov with the exact product J v = A v; every Krylov vector is a
   combination of r and A^k r, whose volume-weighted sums are those of r, so the update
