@@ -43,6 +43,7 @@ class StressCase:
     grid: Grid
     what: str
     run_baseline: bool = True
+    whole_drum: bool = False        # solve all N unknowns even for a symmetric scene
 
 
 def stress_cases(quick: bool = True) -> list[StressCase]:
@@ -70,7 +71,7 @@ def stress_cases(quick: bool = True) -> list[StressCase]:
             "million-unknowns",
             Scene(duration=0.02, observe=Observe(diagram_every=0.01, snapshots=())),
             Grid(4000, 150, 100), "10^6 unknowns, 0.02 h (72 s) simulated",
-            run_baseline=False))
+            run_baseline=False, whole_drum=True))
     return cases
 
 
@@ -78,7 +79,8 @@ def run_case(case: StressCase, scheme: str) -> dict:
     """One method-of-lines stress run; a dict of figures and the verdict ``passed``."""
     start = time.perf_counter()
     try:
-        res = solve(case.scene, case.grid, scheme=scheme)
+        res = solve(case.scene, case.grid, scheme=scheme,
+                    symmetry=False if case.whole_drum else None)
     except (IntegrationError, ValueError) as exc:
         return {"case": case.name, "method": scheme, "passed": False, "error": str(exc),
                 "wall_s": time.perf_counter() - start}
