@@ -48,6 +48,9 @@ def _convergence(fig_data, out):
         rel_h = h / h[0]
         line, = ax.loglog(rel_h, err, "o-", label=f"{label} (expected {order})")
         ax.loglog(rel_h, err[0] * rel_h ** order, ":", color=line.get_color(), lw=1)
+    ticks = [1 / 8, 1 / 4, 1 / 2, 1]
+    ax.set_xticks(ticks, ["1/8", "1/4", "1/2", "1"])
+    ax.minorticks_off()
     ax.set_xlabel("grid spacing h / h_coarsest")
     ax.set_ylabel("error (max abs, or rel. L2 for MMS)")
     ax.set_title("Analytic and manufactured solutions\n(dotted: slope of the expected order)")
