@@ -457,12 +457,14 @@ def symmetry(ctx: Context, method: str) -> Row:
     if method == "baseline":
         res = ctx.fd(scene, grid)
     else:
-        res = ctx.mol(scene, grid, method, rtol=1e-8, atol=1e-11)
+        # symmetry=False: the whole drum, not the half-domain solve mirrored (which would
+        # make this check vacuous).
+        res = ctx.mol(scene, grid, method, rtol=1e-8, atol=1e-11, symmetry=False)
     err = max(float(np.max(np.abs(res.diagram - res.diagram[:, ::-1]))),
               float(np.max(np.abs(res.final - res.final[:, ::-1]))))
     return Row(f"symmetry[{method}]", err, f"<= {SYMMETRY_BOUND:g}", err <= SYMMETRY_BOUND,
                f"max |phi(x) - phi(L - x)| over the 2 h diagram and section, {grid}"
-               + ("" if method == "baseline" else ", rtol 1e-8"))
+               + ("" if method == "baseline" else ", whole drum, rtol 1e-8"))
 
 
 BOUND_TOL = 1e-6
