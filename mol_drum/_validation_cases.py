@@ -677,3 +677,29 @@ def diffusion_readback(ctx: Context) -> Row:
                f"D = slope/2 = {D_fit:.2f} mm^2/h from {len(sel)} rows "
                f"{t0 * 60:.0f}-{t1 * 60:.0f} min x 7 pulses, vs D_x^s = {D:g} "
                f"({ctx.settings.readback_grid}, no flow)")
+
+
+# ---------------------------------------------------------------------------- stress
+
+def stress(ctx: Context, case: str) -> Row:
+    """A stability stress case (mol_drum.stress) for every scheme and the baseline."""
+    from . import stress as st
+
+    c = {k.name: k for k in st.stress_cases(quick=ctx.settings.name == "quick")}[case]
+    schemes = ["upwind", "vanleer"] if case == "largest-grid" and ctx.settings.name == "full" \
+        else list(SCHEMES)
+    runs = [st.run_case(c, s) for s in schemes]
+    if c.run_baseline:
+        runs.append(st.run_baseline_case(c))
+    parts = []
+    for r in runs:
+        if r["error"]:
+            parts.append(f"{r['method']}: {r['error']}")
+        else:
+            parts.append(f"{r['method']} phi [{r['phi_min']:.3g}, {r['phi_max']:.3g}] "
+                         f"drift {r['drift']:.2g} {r['steps']} steps {r['wall_s']:.2f} s")
+    mol = [r for r in runs if r["method"] != "baseline" and not r["error"]]
+    value = max((r["drift"] for r in mol), default=float("nan"))
+    return Row(f"stress[{case}]", value,
+               f"MOL drift <= {st.DRIFT_BOUND:g}, bounded in [0, 1]", all(r["passed"] for r in runs),
+               f"{c.what}; n = {c.grid.n}: " + "; ".join(parts))

@@ -47,7 +47,11 @@ class StressCase:
 
 
 def stress_cases(quick: bool = True) -> list[StressCase]:
-    """The cases of issue 5, item 5, on coarse grids (``quick``) or the default grid."""
+    """The cases of issue 5, item 5, on coarse grids (``quick``) or the default grid.
+
+    The same names in both modes; the largest grid has 10^6 unknowns in full mode and
+    5 * 10^4 in quick mode.
+    """
     g = Grid(69, 6, 4) if quick else Grid(345, 16, 12)
     paper = Scene.paper()
     flow = paper.flow
@@ -66,12 +70,11 @@ def stress_cases(quick: bool = True) -> list[StressCase]:
                    g, "B != 0, no mirror symmetry"),
         StressCase("one-cell-per-layer", paper, Grid(g.nx, 1, 1), "n_inner = n_surface = 1"),
     ]
-    if not quick:
-        cases.append(StressCase(
-            "million-unknowns",
-            Scene(duration=0.02, observe=Observe(diagram_every=0.01, snapshots=())),
-            Grid(4000, 150, 100), "10^6 unknowns, 0.02 h (72 s) simulated",
-            run_baseline=False, whole_drum=True))
+    big = Grid(4000, 150, 100) if not quick else Grid(1000, 30, 20)
+    cases.append(StressCase(
+        "largest-grid", Scene(duration=0.02, observe=Observe(diagram_every=0.01, snapshots=())),
+        big, f"{big.n:,} unknowns (10^6 in full mode), 0.02 h (72 s) simulated",
+        run_baseline=False, whole_drum=True))
     return cases
 
 

@@ -24,6 +24,9 @@ from pathlib import Path
 from . import _validation_cases as cases
 from ._validation_cases import FULL, QUICK, Context, Row, Settings
 from .operator import SCHEMES
+from .stress import stress_cases
+
+STRESS_NAMES = [c.name for c in stress_cases(quick=True)]
 
 __all__ = ["CHECKS", "run", "format_table", "write_csv", "main", "QUICK", "FULL", "Row",
            "Settings"]
@@ -54,6 +57,8 @@ def _registry() -> dict:
     checks["paper-upwelling"] = cases.paper_upwelling
     checks["paper-blurred-trajectories"] = cases.paper_blurred
     checks["diffusion-readback"] = cases.diffusion_readback
+    for case in STRESS_NAMES:
+        checks[f"stress[{case}]"] = partial(cases.stress, case=case)
     return checks
 
 
