@@ -119,6 +119,21 @@ class Operator:
         """True when dphi/dt = A phi exactly (A is then the exact Jacobian)."""
         return self.correction is None
 
+    def stencil(self):
+        """A as a 4-d pydata ``sparse.COO`` over (k, j, k', j'): row cell (j, k), column cell
+        (j', k'); ``stencil().coords`` give the axial and radial reach of every coupling
+        directly (e.g. ``coords[2] - coords[0]`` is the axial offset).
+
+        Built from the CSR matrix by a reshape, which is where the r-fastest order
+        index = k * n_r + j is undone. (Assembly itself goes through scipy: pydata sparse's
+        COO constructor and indexing compile numba kernels, about 1 s and 4 s in every new
+        process, more than a whole default 5 h solve.)
+        """
+        import sparse
+
+        m = self.mesh
+        return sparse.COO.from_scipy_sparse(self.A).reshape((m.n_x, m.n_r, m.n_x, m.n_r))
+
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
         """Fill ``out`` with dphi/dt at state ``y`` (in place)."""
         out[:] = self.A @ y

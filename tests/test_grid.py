@@ -36,3 +36,18 @@ def test_bandwidth_is_the_radial_cell_count(scheme):
     op = assemble(grid.build(Geometry()), Scene.paper(), scheme)
     assert (op.lband, op.uband) == (grid.n_r, grid.n_r)
     assert sksundae.jacband.bandwidth(op.A.toarray()) == (grid.n_r, grid.n_r)
+
+
+@pytest.mark.parametrize("scheme, reach", [("upwind", 1), ("central", 1), ("kappa", 2),
+                                           ("vanleer", 1)])
+def test_stencil_reach_in_4d(scheme, reach):
+    """Couplings are to axial or radial neighbours only, within the scheme's reach."""
+    grid = Grid(9, 3, 2)
+    op = assemble(grid.build(Geometry()), Scene.paper(), scheme)
+    S = op.stencil()
+    assert S.shape == (9, 5, 9, 5)
+    dk = S.coords[2] - S.coords[0]
+    dj = S.coords[3] - S.coords[1]
+    assert np.all((dk == 0) | (dj == 0))
+    assert max(np.abs(dk).max(), np.abs(dj).max()) == reach
+    np.testing.assert_array_equal(S.reshape((grid.n, grid.n)).todense(), op.A.toarray())
