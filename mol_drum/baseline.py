@@ -58,12 +58,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .grid import DEFAULT_GRID, Grid, Mesh
+from .grid import Grid, Mesh
+from .initial import from_function
 from .observers import Observers
 from .params import Pulses
 from .progress import NoProgress
 from .result import Result
 from .scene import Scene
+from .solve import scene_and_grid
 
 __all__ = ["Stencil", "stencil", "stability_limits", "solve", "DEFAULT_SAFETY",
            "DEFAULT_MAX_STEPS"]
@@ -205,12 +207,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     ValueError
         Bad scene, grid, ``dt``, ``safety`` or ``max_steps``, or more steps than ``max_steps``.
     """
-    scene = Scene.paper() if scene is None else scene
-    grid = DEFAULT_GRID if grid is None else grid
-    if not isinstance(scene, Scene):
-        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    scene, grid = scene_and_grid(scene, grid)
     if isinstance(safety, bool) or not (isinstance(safety, (int, float)) and 0 < safety <= 1):
         raise ValueError(f"safety = {safety!r} is out of range: need 0 < safety <= 1")
     if isinstance(max_steps, bool) or not (isinstance(max_steps, (int, np.integer))
@@ -351,20 +348,11 @@ def _half_node_radial_diffusivity(mesh: Mesh, scene: Scene, Dr):
 
 def _node_values(mesh: Mesh, scene: Scene) -> np.ndarray:
     """phi_0 at the nodes (point values, the finite-difference way), shape (n_x, n_r)."""
-    r = mesh.r_centres[None, :]
-    x = mesh.x_centres[:, None]
     if isinstance(scene.initial, Pulses):
         row = scene.initial.profile(mesh.x_centres, scene.geometry.length)
         u = np.repeat(row[:, None], mesh.n_r, axis=1)
     else:
-        u = np.asarray(scene.initial(r, x), dtype=float)
-        try:
-            u = np.broadcast_to(u, (mesh.n_x, mesh.n_r)).copy()
-        except ValueError:
-            raise ValueError("initial phi0(r, x) must return an array broadcastable to the "
-                             f"nodes, got shape {u.shape}") from None
-    if not np.all(np.isfinite(u)):
-        raise ValueError("initial phi0(r, x) returned non-finite values")
+        u = from_function(mesh, scene.initial).T      # point values at the nodes, checked
     return np.ascontiguousarray(u, dtype=float)
 
 

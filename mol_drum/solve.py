@@ -65,12 +65,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     mol_drum.integrators.IntegrationError
         The integrator failed; carries its message and the time reached.
     """
-    scene = Scene.paper() if scene is None else scene
-    grid = DEFAULT_GRID if grid is None else grid
-    if not isinstance(scene, Scene):
-        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    if not isinstance(grid, Grid):
-        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    scene, grid = scene_and_grid(scene, grid)
     _check_tolerance("rtol", rtol)
     _check_tolerance("atol", atol)
     method = get_integrator(integrator, **integrator_options)
@@ -100,6 +95,17 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
                   scene=scene, grid=grid, scheme=scheme, method=repr(method),
                   integrator=integrator if isinstance(integrator, str) else method.name,
                   rtol=float(rtol), atol=float(atol), stats=stats)
+
+
+def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]:
+    """The defaults (paper scene, default grid) for None; ValueError for wrong types."""
+    scene = Scene.paper() if scene is None else scene
+    grid = DEFAULT_GRID if grid is None else grid
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    return scene, grid
 
 
 def _use_half_domain(scene: Scene, grid: Grid, symmetry) -> bool:
