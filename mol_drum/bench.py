@@ -92,6 +92,10 @@ class Candidate:
     grid : Grid
     rtol, atol : float or None
         Tolerances (None for the baseline).
+    symmetry : bool or None
+        Passed to :func:`mol_drum.solve` where it takes it: False (default) solves the whole
+        drum, as the baseline does, so every candidate does the same work per cell; True or
+        None let a mirror-symmetric scene be solved on half the drum.
     """
 
     family: str
@@ -100,19 +104,26 @@ class Candidate:
     grid: Grid
     rtol: float | None = None
     atol: float | None = None
+    symmetry: bool | None = False
 
     @property
     def curve(self) -> str:
         """The work-precision curve this run belongs to."""
         if self.family == BASELINE:
             return "baseline explicit FD"
-        return f"{self.scheme} / {self.integrator}"
+        half = "" if self.symmetry is False else " (half drum)"
+        return f"{self.scheme} / {self.integrator}{half}"
 
     @property
     def label(self) -> str:
         g = self.grid
         tol = "" if self.rtol is None else f" rtol={self.rtol:g}"
         return f"{self.curve} {g.nx}x({g.n_inner}+{g.n_surface}){tol}"
+
+
+def _symmetry_option(symmetry) -> dict:
+    """``{"symmetry": symmetry}`` if this mol_drum's solve takes it, else ``{}``."""
+    return {"symmetry": symmetry} if "symmetry" in inspect.signature(solve).parameters else {}
 
 
 def ladder_grid(level: int, base: Grid = BASE_GRID) -> Grid:
@@ -196,7 +207,7 @@ def run_candidate(cand: Candidate, scene: Scene):
         res = baseline.solve(scene, cand.grid)
     else:
         res = solve(scene, cand.grid, scheme=cand.scheme, integrator=cand.integrator,
-                    rtol=cand.rtol, atol=cand.atol)
+                    rtol=cand.rtol, atol=cand.atol, **_symmetry_option(cand.symmetry))
     wall = time.perf_counter() - t0
     mesh = cand.grid.build(scene.geometry)
     if res.x.size != mesh.n_x or res.r.size != mesh.n_r:
@@ -305,6 +316,23 @@ def make_reference(scene: Scene, level: int, scheme: str, integrator: str = "cvo
     return ref
 
 
+def reference_change(coarse: dict, fine: dict) -> dict:
+    """The change of a reference under one refinement, from two stored references.
+
+    The coarse run's stored diagram must sit on its own cells (it does when the run is no
+    finer than the storage cells) and both fields on the same observation grid.
+    """
+    d = metrics.diagram_error(coarse["diagram"], coarse["diagram_x_edges"], fine["diagram"],
+                              fine["diagram_x_edges"])
+    vol = (np.pi * np.diff(fine["obs_r_edges"] ** 2)[:, None]
+           * np.diff(fine["obs_x_edges"])[None, :])
+    f = metrics.relative_l2(coarse["field_obs"], fine["field_obs"], vol)
+    cm = coarse["meta"]
+    return {"verify_grid": cm["grid"], "verify_n": cm["n"], "verify_wall_s": cm["wall_s"],
+            "verify_scheme": cm["scheme"], "verify_rtol": cm["rtol"],
+            "change_diagram": d, "change_field": f}
+
+
 def save_reference(ref: dict, path: Path) -> None:
     """Write the reference as a compressed npz (metadata as a JSON string)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -380,10 +408,11 @@ def measure(cand: Candidate, scene: Scene, raw_dir: Path, repeat_below_s: float 
 def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0) -> list:
     """Copies of ``rows`` with errors that the reference cannot measure set to NaN.
 
-    A run on a grid at least as fine in x as the reference's is compared with a solution no
-    better resolved than itself; its error is kept only where it exceeds ``factor`` times the
-    reference's own change under refinement (``change_diagram``, ``change_field``). The CSV
-    keeps every error; fronts, ratios and plots use these masked copies.
+    An error below the reference's own change under refinement (``change_diagram``,
+    ``change_field``) is not resolved by the reference; a run on a grid at least as fine in x
+    as the reference's is compared with a solution no better resolved than itself, so its
+    error is kept only above ``factor`` times that change. The CSV keeps every error; fronts,
+    ratios and plots use these masked copies.
     """
     ref_nx = ref_meta.get("grid", {}).get("nx", np.inf)
     floors = {"diagram_error": _f(ref_meta.get("change_diagram")),
@@ -391,9 +420,10 @@ def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0) -> list:
     out = []
     for r in rows:
         r = dict(r)
-        if r.get("status") == "ok" and _f(r.get("nx")) >= ref_nx:
+        if r.get("status") == "ok":
+            f = factor if _f(r.get("nx")) >= ref_nx else 1.0
             for k, floor in floors.items():
-                if not (_f(r.get(k)) > factor * floor):
+                if np.isfinite(floor) and not (_f(r.get(k)) > f * floor):
                     r[k] = float("nan")
         out.append(r)
     return out
@@ -783,6 +813,7 @@ class ScalingCase:
     rtol: float = 1e-4
     atol: float = 1e-7
     extra: dict = field(default_factory=dict)
+    symmetry: bool | None = False
 
 
 def scaling_grid(factor: float) -> Grid:
@@ -799,7 +830,7 @@ def run_scaling_case(case: ScalingCase) -> dict:
     warm_up(scene, [case.scheme], [case.integrator], include_baseline=False)
     t0 = time.perf_counter()
     res = solve(scene, case.grid, scheme=case.scheme, integrator=case.integrator,
-                rtol=case.rtol, atol=case.atol)
+                rtol=case.rtol, atol=case.atol, **_symmetry_option(case.symmetry))
     wall = time.perf_counter() - t0
     return {"integrator": case.integrator, "scheme": case.scheme, "nx": case.grid.nx,
             "n_inner": case.grid.n_inner, "n_surface": case.grid.n_surface, "N": case.grid.n,
@@ -816,7 +847,8 @@ def run_fresh(case: ScalingCase, timeout_s: float) -> dict:
     timeout."""
     spec = json.dumps({"integrator": case.integrator, "grid": asdict(case.grid),
                        "duration_h": case.duration_h, "scheme": case.scheme,
-                       "rtol": case.rtol, "atol": case.atol, "extra": case.extra})
+                       "rtol": case.rtol, "atol": case.atol, "extra": case.extra,
+                       "symmetry": case.symmetry})
     head = {"integrator": case.integrator, "scheme": case.scheme, "nx": case.grid.nx,
             "n_inner": case.grid.n_inner, "n_surface": case.grid.n_surface, "N": case.grid.n,
             "duration_h": case.duration_h, "rtol": case.rtol, **case.extra}
@@ -914,6 +946,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scheme", default=None, help="reference/profile: advection scheme")
     p.add_argument("--integrator", default="cvode", help="reference/profile: integrator")
     p.add_argument("--level", type=int, default=3, help="reference: ladder level")
+    p.add_argument("--verify-with", type=Path, default=None,
+                   help="reference: a reference npz one level coarser, already computed, to "
+                        "measure the change under refinement against (instead of solving it)")
     p.add_argument("--nx", type=int, default=690, help="profile: ladder grid with this nx")
     p.add_argument("--rtol", type=float, default=None, help="reference/profile: rtol")
     return p
@@ -952,7 +987,11 @@ def _main_reference(args, ref_path):
     print(f"reference: {scheme} / {args.integrator}, level {args.level} "
           f"({ladder_grid(args.level)}), rtol={rtol:g}, verified against level "
           f"{args.level - 1}", flush=True)
-    ref = make_reference(Scene.paper(), args.level, scheme, args.integrator, rtol, rtol * 1e-3)
+    ref = make_reference(Scene.paper(), args.level, scheme, args.integrator, rtol, rtol * 1e-3,
+                         verify=args.verify_with is None)
+    if args.verify_with is not None:
+        coarse = load_reference(args.verify_with)
+        ref["meta"].update(reference_change(coarse, ref))
     save_reference(ref, ref_path)
     m = ref["meta"]
     print(json.dumps(m, indent=1))
@@ -1050,8 +1089,8 @@ def _report(args, stem, ref_path, raw_dir):
     masked = mask_unresolved(rows, ref["meta"])
     n_masked = sum(np.isnan(_f(m.get(k))) and np.isfinite(_f(r.get(k)))
                    for m, r in zip(masked, rows) for k in ("diagram_error", "field_error"))
-    print(f"\n{n_masked} errors of runs as fine as the reference and within 3x its own change "
-          "under refinement are left out of the fronts, ratios and plot")
+    print(f"\n{n_masked} errors below the reference's own change under refinement (3x that "
+          "for runs as fine as the reference) are left out of the fronts, ratios and plot")
     defaults = solve_defaults()
     rat = ratios(masked, defaults)
     rfields = ["metric", "error_level", "candidate", "versus", "t_candidate_s",
