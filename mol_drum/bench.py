@@ -449,8 +449,16 @@ def _row_head(cand: Candidate) -> dict:
             "atol": cand.atol}
 
 
-def _child(conn, cand, scene, raw_dir):
+#: Integrators whose native libraries are not fork-safe once initialised in the parent
+#: (SuperLU_MT's threads: a forked child deadlocked at 602 unknowns); they run in a spawned
+#: child, which first warms up on its own (import and a tiny solve, not timed).
+SPAWN_INTEGRATORS = ("cvode-sparse",)
+
+
+def _child(conn, cand, scene, raw_dir, warm=False):
     try:
+        if warm:
+            warm_up(scene, [cand.scheme], [cand.integrator], cand.family == BASELINE)
         conn.send(measure(cand, scene, raw_dir))
     except BaseException as exc:   # report any failure as a row, never hang the parent
         conn.send({**_row_head(cand), "status": f"error: {type(exc).__name__}: {exc}"[:300]})
@@ -461,9 +469,10 @@ def _child(conn, cand, scene, raw_dir):
 def measure_isolated(cand: Candidate, scene: Scene, raw_dir: Path, timeout_s: float) -> dict:
     """:func:`measure` in a forked child killed after ``timeout_s`` seconds (status
     ``"timeout"``); its VmHWM is the run's own peak memory plus the inherited interpreter."""
-    ctx = mp.get_context("fork")
+    spawn = cand.integrator in SPAWN_INTEGRATORS
+    ctx = mp.get_context("spawn" if spawn else "fork")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(child, cand, scene, raw_dir))
+    proc = ctx.Process(target=_child, args=(child, cand, scene, raw_dir, spawn))
     t0 = time.perf_counter()
     proc.start()
     child.close()
@@ -1024,7 +1033,8 @@ def _main_run(args, ref_path):
     print(f"{len(cands)} candidate runs; baseline "
           f"{'included' if baseline_available() else 'NOT AVAILABLE (mol_drum.baseline missing)'}"
           f"; schemes {used_schemes}; integrators {used_integ}", flush=True)
-    jit = warm_up(scene, used_schemes, used_integ, any(c.family == BASELINE for c in cands))
+    jit = warm_up(scene, used_schemes, [i for i in used_integ if i not in SPAWN_INTEGRATORS],
+                  any(c.family == BASELINE for c in cands))
     print(f"warm-up (one-time JIT compilation, not counted in any run): {jit:.1f} s",
           flush=True)
     raw_dir = args.raw or args.out / "raw"
