@@ -1103,6 +1103,13 @@ def _report(args, stem, ref_path, raw_dir):
           "for runs as fine as the reference) are left out of the fronts, ratios and plot")
     defaults = solve_defaults()
     rat = ratios(masked, defaults)
+    if "vanleer" in SCHEMES and defaults["scheme"] != "vanleer":
+        # What the targets would read with the bounded high-resolution scheme as the default.
+        proposed = {**defaults, "scheme": "vanleer"}
+        for r in ratios(masked, proposed):
+            if r["candidate"].startswith("default"):
+                r["candidate"] = r["candidate"].replace("default:", "if default were:")
+                rat.append(r)
     rfields = ["metric", "error_level", "candidate", "versus", "t_candidate_s",
                "t_candidate_how", "t_versus_s", "t_versus_how", "ratio", "target_ratio", "met",
                "note", "fastest_single_run"]
