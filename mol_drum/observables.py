@@ -21,8 +21,13 @@ def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
 
 
 def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
-    """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3)."""
-    return float(volumes @ y)
+    """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
+
+    ``np.dot``, not ``@``: numpy's 1-d matmul went through a threaded BLAS path that cost
+    8 ms per call on this loaded 2-core machine, against 0.007 ms for ``np.dot`` (38,640
+    values), i.e. seconds over the 601 samples of a run.
+    """
+    return float(np.dot(volumes, y))
 
 
 def velocity_profiles(scene: Scene, x: np.ndarray) -> dict:
