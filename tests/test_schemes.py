@@ -8,13 +8,15 @@ from mol_drum.integrators import superlu_available
 from mol_drum.operator import limited_increment
 
 
-def _line(n):
-    """A line like r across r_b: n cells on [0, 1], 3n/4... cells 3x finer on [1, 1.25]."""
+def _line(n, jump):
+    """n cells on [0, 1], then (a jump in cell size like r_b) n cells 4x finer on [1, 1.25]."""
+    if not jump:
+        return np.linspace(0, 1.25, 2 * n + 1)
     return np.concatenate([np.linspace(0, 1, n + 1), np.linspace(1, 1.25, n + 1)[1:]])
 
 
-def _face_errors(scheme, n, sign):
-    f = _line(n)
+def _face_errors(scheme, n, sign, jump):
+    f = _line(n, jump)
     # a smooth profile, monotone on the line (limiters clip extrema to first order)
     F = lambda x: -np.cos(x) + np.exp(x)                      # noqa: E731 (antiderivative)
     exact_face = lambda x: np.sin(x) + np.exp(x)              # noqa: E731
@@ -23,7 +25,7 @@ def _face_errors(scheme, n, sign):
     Q = np.full((inner.size, 1), float(sign))
     s = SCHEMES[scheme]
     if s.is_linear:
-        w = s.weights(Q, f)
+        w = s.weights(Q, f, None)
         phi_f = np.zeros(inner.size)
         for off, wt in w.items():
             cells = np.clip(np.arange(inner.size) + off, 0, avg.size - 1)
@@ -44,15 +46,33 @@ def _face_errors(scheme, n, sign):
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
 @pytest.mark.parametrize("sign", [1, -1])
 def test_reconstruction_order(scheme, sign):
-    """Face values from exact cell averages on a line with a 4x jump in cell size."""
-    errs = np.array([_face_errors(scheme, n, sign) for n in (16, 32, 64, 128)])
+    """Face values from exact cell averages on a uniform line."""
+    errs = np.array([_face_errors(scheme, n, sign, False) for n in (16, 32, 64, 128)])
     rates = np.log2(errs[:-1] / errs[1:])
     expected = SCHEMES[scheme].reconstruction_order
     assert rates[-1] > expected - 0.2, rates
 
 
+@pytest.mark.parametrize("scheme", ["upwind", "central", "vanleer"])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_two_point_and_limited_reconstruction_keep_order_across_a_size_jump(scheme, sign):
+    """The schemes that use the cells across r_b are spacing-aware there."""
+    errs = np.array([_face_errors(scheme, n, sign, True) for n in (16, 32, 64, 128)])
+    rates = np.log2(errs[:-1] / errs[1:])
+    assert rates[-1] > SCHEMES[scheme].reconstruction_order - 0.2, rates
+
+
+def test_kappa_is_upwind_on_the_faces_around_the_interface():
+    Q = np.linspace(-1, 1, 9)[:, None]
+    w = SCHEMES["kappa"].weights(Q, np.linspace(0, 10, 11), 4)
+    for f in (3, 4, 5):
+        assert w[-1][f, 0] == 0 and w[2][f, 0] == 0
+        assert w[0][f, 0] == max(Q[f, 0], 0) and w[1][f, 0] == min(Q[f, 0], 0)
+    assert w[-1][7, 0] == pytest.approx(-Q[7, 0] / 6)
+
+
 def test_kappa_weights_on_a_uniform_line():
-    w = SCHEMES["kappa"].weights(np.ones((3, 1)), np.linspace(0, 4, 5))
+    w = SCHEMES["kappa"].weights(np.ones((3, 1)), np.linspace(0, 4, 5), None)
     np.testing.assert_allclose([w[-1][1, 0], w[0][1, 0], w[1][1, 0]], [-1 / 6, 5 / 6, 1 / 3])
 
 
