@@ -69,6 +69,10 @@ OBSERVATION_BIN_MM = 1.0
 CVODE_SOLVERS = ("cvode", "cvode-gmres", "cvode-band", "cvode-sparse")
 #: Preferred reference schemes, most accurate first.
 REFERENCE_SCHEMES = ("vanleer", "kappa", "upwind")
+#: Other defaults whose target ratios are reported too: mol_drum's first default (upwind,
+#: rtol 1e-4) and the bounded high-resolution scheme at the loosest benchmarked tolerance.
+ALTERNATE_DEFAULTS = ({"scheme": "upwind", "integrator": "cvode", "rtol": 1e-4},
+                      {"scheme": "vanleer", "integrator": "cvode", "rtol": 1e-3})
 #: The explicit baseline's integrator label.
 BASELINE = "baseline"
 
@@ -405,11 +409,12 @@ def measure(cand: Candidate, scene: Scene, raw_dir: Path, repeat_below_s: float 
     return row
 
 
-def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0) -> list:
+def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0, factor_coarser: float = 1.5
+                    ) -> list:
     """Copies of ``rows`` with errors that the reference cannot measure set to NaN.
 
-    An error below the reference's own change under refinement (``change_diagram``,
-    ``change_field``) is not resolved by the reference; a run on a grid at least as fine in x
+    An error below ``factor_coarser`` times the reference's own change under refinement
+    (``change_diagram``, ``change_field``) is not resolved by the reference; a run on a grid at least as fine in x
     as the reference's is compared with a solution no better resolved than itself, so its
     error is kept only above ``factor`` times that change. The CSV keeps every error; fronts,
     ratios and plots use these masked copies.
@@ -421,7 +426,7 @@ def mask_unresolved(rows, ref_meta: dict, factor: float = 3.0) -> list:
     for r in rows:
         r = dict(r)
         if r.get("status") == "ok":
-            f = factor if _f(r.get("nx")) >= ref_nx else 1.0
+            f = factor if _f(r.get("nx")) >= ref_nx else factor_coarser
             for k, floor in floors.items():
                 if np.isfinite(floor) and not (_f(r.get(k)) > f * floor):
                     r[k] = float("nan")
@@ -733,10 +738,11 @@ def plot_work_precision(rows, path: Path, title: str, marks=(0.02, 0.20),
 
     ok = [r for r in rows if r.get("status") == "ok"]
     curves = sorted({r["curve"] for r in ok}, key=lambda c: (c != "baseline explicit FD", c))
-    schemes = sorted({r["scheme"] for r in ok if r["family"] == "mol"})
+    schemes = sorted(set(SCHEMES) | {r["scheme"] for r in ok if r["family"] == "mol"})
     cmap = plt.get_cmap("tab10")
     colour = {s: cmap(i % 10) for i, s in enumerate(schemes)}
-    integs = sorted({r["integrator"] for r in ok if r["family"] == "mol"})
+    integs = sorted(set(CVODE_SOLVERS) | {"scipy-bdf"}
+                    | {r["integrator"] for r in ok if r["family"] == "mol"})
     styles = ["-", "--", ":", "-.", (0, (5, 1, 1, 1))]
     markers = ["o", "s", "^", "v", "D", "P"]
     style = {n: (styles[i % len(styles)], markers[i % len(markers)])
@@ -1099,13 +1105,15 @@ def _report(args, stem, ref_path, raw_dir):
     masked = mask_unresolved(rows, ref["meta"])
     n_masked = sum(np.isnan(_f(m.get(k))) and np.isfinite(_f(r.get(k)))
                    for m, r in zip(masked, rows) for k in ("diagram_error", "field_error"))
-    print(f"\n{n_masked} errors below the reference's own change under refinement (3x that "
+    print(f"\n{n_masked} errors below 1.5x the reference's own change under refinement (3x "
           "for runs as fine as the reference) are left out of the fronts, ratios and plot")
     defaults = solve_defaults()
     rat = ratios(masked, defaults)
-    if "vanleer" in SCHEMES and defaults["scheme"] != "vanleer":
-        # What the targets would read with the bounded high-resolution scheme as the default.
-        proposed = {**defaults, "scheme": "vanleer"}
+    for alt in ALTERNATE_DEFAULTS:
+        # The same targets for other candidate defaults (e.g. the default before a change).
+        proposed = {**defaults, **alt}
+        if alt["scheme"] not in SCHEMES or all(proposed[k] == defaults[k] for k in alt):
+            continue
         for r in ratios(masked, proposed):
             if r["candidate"].startswith("default"):
                 r["candidate"] = r["candidate"].replace("default:", "if default were:")
