@@ -63,7 +63,7 @@ def _parser():
                           f"(default: the file's [grid], else {DEFAULT_GRID.nx},"
                           f"{DEFAULT_GRID.n_inner},{DEFAULT_GRID.n_surface})")
     run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
-                     help="advection scheme (default: the file's, else upwind)")
+                     help="advection scheme (default: the file's, else vanleer)")
     run.add_argument("--integrator", default=None, choices=sorted(INTEGRATORS),
                      help="time integrator (default: the file's, else cvode)")
     run.add_argument("--rtol", type=float, default=None, help="relative tolerance")

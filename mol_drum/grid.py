@@ -27,16 +27,20 @@ class Grid(_DictRoundTrip):
     Parameters
     ----------
     nx : int
-        Axial cells over the drum length (default 345: 1 mm cells on the paper's drum).
+        Axial cells over the drum length (default 600: 0.575 mm on the paper's drum).
     n_inner : int
-        Radial cells across the inner layer r_i..r_b (default 16).
+        Radial cells across the inner layer r_i..r_b (default 28: 0.586 mm).
     n_surface : int
-        Radial cells across the surface layer r_b..r_s (default 12).
+        Radial cells across the surface layer r_b..r_s (default 21: 0.171 mm).
+
+    The default is the coarsest grid on which the default scheme meets 2 % diagram and 20 %
+    cross-section error on the paper scene (measured 0.27 % and 18.3 %, 1.2 s on the half
+    drum); 345 x (16 + 12), the paper-like 1 mm grid, gives 0.62 % and 32.5 %.
     """
 
-    nx: int = 345
-    n_inner: int = 16
-    n_surface: int = 12
+    nx: int = 600
+    n_inner: int = 28
+    n_surface: int = 21
 
     def __post_init__(self):
         for name in ("nx", "n_inner", "n_surface"):
@@ -125,5 +129,5 @@ class Mesh:
         return self.flatten(self.volumes)
 
 
-#: The default grid: 1 mm axial cells, 16 + 12 radial cells (9,660 unknowns).
+#: The default grid: 600 x (28 + 21) cells (29,400 unknowns; 14,700 on the half drum).
 DEFAULT_GRID = Grid()

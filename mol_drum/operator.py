@@ -26,7 +26,7 @@ from .grid import Mesh
 from .scene import Scene
 
 __all__ = ["AdvectionScheme", "Operator", "SCHEMES", "assemble", "face_fluxes",
-           "get_scheme", "limited_increment"]
+           "get_scheme", "limited_increment", "DEFAULT_SCHEME"]
 
 
 @dataclass(frozen=True)
@@ -371,13 +371,17 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
     ``a_over_dplus`` = a/d+ and ``dplus_over_dminus`` = d+/d- carry the spacing (1/2 and 1
-    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)); zero where phi_D = phi_U.
-    ``limiter`` maps the slope ratio to psi in [0, 2].
+    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)); zero where |phi_D - phi_U| <= 1e-30.
+    ``limiter`` maps the slope ratio to psi in [0, 2]; zero where |phi_D - phi_U| <= 1e-30.
     """
     jump = phi_d - phi_u
-    safe = np.where(jump != 0, jump, 1.0)
-    ratio = np.where(jump != 0, (phi_u - phi_uu) / safe, 0.0) * dplus_over_dminus
-    return a_over_dplus * np.minimum(limiter(ratio), 1.0 / a_over_dplus) * jump
+    # |jump| below 1e-30 contributes at most 2e-30 to the face value: take none, so that
+    # the ratio stays finite (a difference-quotient Jacobian perturbs phi by ~1e-8 and made
+    # jumps of 1e-300, whose ratio overflowed to inf and the limiter to nan).
+    live = np.abs(jump) > 1e-30
+    ratio = np.divide(phi_u - phi_uu, jump, out=np.zeros_like(jump), where=live)
+    psi = np.minimum(limiter(ratio * dplus_over_dminus), 1.0 / a_over_dplus)
+    return np.where(live, a_over_dplus * psi * jump, 0.0)
 
 
 def _csr32(M) -> sp.csr_matrix:
@@ -397,6 +401,10 @@ def _bandwidth(A) -> tuple[int, int]:
     d = coo.row.astype(np.int64) - coo.col
     return int(max(d.max(), 0)), int(max(-d.min(), 0))
 
+
+#: The default scheme: bounded, and the fastest curve of the work-precision benchmark at
+#: 2 % diagram and 20 % cross-section error (validation/benchmark/README.md).
+DEFAULT_SCHEME = "vanleer"
 
 #: Advection schemes by name.
 SCHEMES = {

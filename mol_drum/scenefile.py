@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .grid import Grid
-from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS
-from .operator import SCHEMES
+from .integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS
+from .operator import DEFAULT_SCHEME, SCHEMES
 from .params import (INTERFACE_RULES, Diffusion, Geometry, Observe, Pulses, SurfaceFlow,
                      _DictRoundTrip)
 from .scene import Scene
@@ -39,10 +39,6 @@ from .scene import Scene
 __all__ = ["Solver", "SceneFile", "KEYS", "read_scene_file", "write_scene_file",
            "parse_scene_text", "scene_file_text"]
 
-# The defaults of mol_drum.solve.solve; repeated rather than imported so that this module
-# does not depend on the orchestrator (tests check the two agree).
-_DEFAULT_RTOL = 1e-4
-_DEFAULT_ATOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -52,17 +48,17 @@ class Solver(_DictRoundTrip):
     Parameters
     ----------
     scheme : str
-        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "upwind").
+        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "vanleer").
     integrator : str
         Time integrator, one of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode").
     rtol, atol : float
-        Integrator tolerances, 0 < tol < 1 (defaults 1e-4 and 1e-7; phi is dimensionless).
+        Integrator tolerances, 0 < tol < 1 (defaults 1e-3 and 1e-6; phi is dimensionless).
     """
 
-    scheme: str = "upwind"
+    scheme: str = DEFAULT_SCHEME
     integrator: str = DEFAULT_INTEGRATOR
-    rtol: float = _DEFAULT_RTOL
-    atol: float = _DEFAULT_ATOL
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:

@@ -9,23 +9,20 @@ import numpy as np
 
 from .grid import DEFAULT_GRID, Grid
 from .initial import initial_field
-from .integrators import DEFAULT_INTEGRATOR, get_integrator
+from .integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
 from .observers import Observers
-from .operator import assemble
+from .operator import DEFAULT_SCHEME, assemble
 from .progress import NoProgress
 from .result import Result
 from .scene import Scene
 
-__all__ = ["solve", "DEFAULT_RTOL", "DEFAULT_ATOL"]
+__all__ = ["solve", "scene_and_grid"]
 
 log = logging.getLogger(__name__)
 
-#: Default CVODE tolerances (phi is dimensionless, of order 1).
-DEFAULT_RTOL = 1e-4
-DEFAULT_ATOL = 1e-7
 
 
-def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = "upwind",
+def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
           integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
           atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
           **integrator_options) -> Result:
@@ -36,14 +33,15 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     scene : Scene, optional
         Default :meth:`Scene.paper`.
     grid : Grid, optional
-        Default :data:`mol_drum.grid.DEFAULT_GRID`, 345 x (16 + 12) cells.
+        Default :data:`mol_drum.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
     scheme : str
-        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "upwind").
+        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "vanleer", the
+        bounded flux-limited scheme).
     integrator : str or Integrator
         A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
         GMRES preconditioned by the radial lines) or an instance.
     rtol, atol : float
-        Integrator tolerances, defaults 1e-4 and 1e-7.
+        Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
     symmetry : bool or None
         Solve a mirror-symmetric scene (B = 0, pulses symmetric about L/2) on the left half
         of the drum, with a no-flux symmetry plane at L/2, and mirror the outputs. ``None``

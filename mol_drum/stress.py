@@ -28,7 +28,8 @@ __all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK
 
 #: Relative tracer drift allowed in every stress run.
 DRIFT_BOUND = 1e-10
-#: phi may leave [0, 1] by this much for a bounded scheme (time-integration error, rtol 1e-4).
+#: phi may leave [0, 1] by this much for a bounded scheme (time-integration error at the
+#: default rtol 1e-3: vanleer reaches -5e-8).
 BOUND_SLACK = 1e-6
 #: Baseline runs that would need more forward-Euler steps than this are refused up front.
 BASELINE_MAX_STEPS = 2_000_000

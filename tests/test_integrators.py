@@ -14,14 +14,14 @@ NAMES = sorted(n for n in INTEGRATORS if n != "expm"
 def reference():
     scene = Scene(duration=1.0, observe=Observe(diagram_every=0.25, snapshots=(0.5, 1.0)))
     grid = Grid(23, 4, 3)
-    return scene, grid, solve(scene, grid, integrator="expm")
+    return scene, grid, solve(scene, grid, scheme="upwind", integrator="expm")
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_matches_exact_solution_within_tolerance(name, reference):
     scene, grid, ref = reference
     rtol, atol = 1e-6, 1e-9
-    res = solve(scene, grid, integrator=name, rtol=rtol, atol=atol)
+    res = solve(scene, grid, scheme="upwind", integrator=name, rtol=rtol, atol=atol)
     for t in ref.snapshots:
         e = (res.snapshots[t] - ref.snapshots[t]) / (atol + rtol * np.abs(ref.snapshots[t]))
         assert np.sqrt(np.mean(e**2)) < 20, (name, t)
@@ -32,7 +32,7 @@ def test_matches_exact_solution_within_tolerance(name, reference):
 def test_work_budget(name, reference):
     """A silent fall-back to a dense or per-step Jacobian would show here."""
     scene, grid, _ = reference
-    res = solve(scene, grid, integrator=name)
+    res = solve(scene, grid, integrator=name)        # default scheme (vanleer)
     assert res.stats["steps"] < 2000
     assert res.stats["njev"] <= res.stats["steps"]
 

@@ -8,7 +8,7 @@ from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceF
 from mol_drum.grid import DEFAULT_GRID
 from mol_drum.scenefile import (KEYS, TABLES, SceneFile, Solver, parse_scene_text,
                                 read_scene_file, scene_file_text, write_scene_file)
-from mol_drum.solve import DEFAULT_ATOL, DEFAULT_RTOL
+from mol_drum.integrators import DEFAULT_ATOL, DEFAULT_RTOL
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper.toml"
 

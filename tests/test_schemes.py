@@ -107,3 +107,11 @@ def test_boundedness_is_reported(scheme):
         assert lo >= -1e-8 and hi <= 1 + 1e-8, (lo, hi)
     else:
         assert lo < 0 or hi > 1, "an unbounded scheme that never overshoots: check the test"
+
+
+def test_limiter_is_finite_for_vanishing_jumps():
+    """Jumps of 1e-300 (difference-quotient perturbations) used to overflow the ratio."""
+    with np.errstate(all="raise"):
+        inc = limited_increment(np.array([0.0, 1.0, 0.5]), np.array([1e-300, 1.0, 0.5]),
+                                np.array([2e-300, 1.0 + 1e-310, 0.5]), SCHEMES["vanleer"].limiter)
+    assert np.all(np.isfinite(inc)) and np.all(inc == 0)

@@ -110,5 +110,5 @@ def test_upwind_is_bounded(tiny_grid):
 
 def test_paper_scene_in_one_call_default_grid():
     res = solve(Scene.paper())
-    assert res.diagram.shape == (601, 345)
+    assert res.diagram.shape == (601, 600) and res.scheme == "vanleer"
     assert res.mass_drift < 1e-10

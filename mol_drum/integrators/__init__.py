@@ -13,7 +13,7 @@ from .cvode import CVODEIntegrator, superlu_available
 from .expm import ExpmIntegrator
 from .scipy_bdf import ScipyBDFIntegrator
 
-__all__ = ["INTEGRATORS", "DEFAULT_INTEGRATOR", "get_integrator", "Integrator",
+__all__ = ["INTEGRATORS", "DEFAULT_INTEGRATOR", "DEFAULT_RTOL", "DEFAULT_ATOL", "get_integrator", "Integrator",
            "IntegrationError", "CVODEIntegrator", "ScipyBDFIntegrator", "ExpmIntegrator",
            "superlu_available"]
 
@@ -28,7 +28,13 @@ INTEGRATORS = {
     "expm": ExpmIntegrator,
 }
 
+#: The defaults of :func:`mol_drum.solve`, chosen by the work-precision benchmark
+#: (validation/benchmark/README.md): on the paper scene the errors are set by the grid, not
+#: the tolerance (vanleer on 345 x (16 + 12): 0.62 % diagram / 32.5 % field at rtol 1e-3
+#: and at 1e-4 alike), and rtol 1e-3 is 1.3-1.5x faster than 1e-4.
 DEFAULT_INTEGRATOR = "cvode"
+DEFAULT_RTOL = 1e-3
+DEFAULT_ATOL = 1e-6
 
 
 def get_integrator(name: str | Integrator = DEFAULT_INTEGRATOR, **options) -> Integrator:
