@@ -371,7 +371,7 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
     ``a_over_dplus`` = a/d+ and ``dplus_over_dminus`` = d+/d- carry the spacing (1/2 and 1
-    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)); zero where |phi_D - phi_U| <= 1e-30.
+    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)).
     ``limiter`` maps the slope ratio to psi in [0, 2]; zero where |phi_D - phi_U| <= 1e-30.
     """
     jump = phi_d - phi_u
