@@ -701,5 +701,6 @@ def stress(ctx: Context, case: str) -> Row:
     mol = [r for r in runs if r["method"] != "baseline" and not r["error"]]
     value = max((r["drift"] for r in mol), default=float("nan"))
     return Row(f"stress[{case}]", value,
-               f"MOL drift <= {st.DRIFT_BOUND:g}, bounded in [0, 1]", all(r["passed"] for r in runs),
+               f"MOL drift <= {st.DRIFT_BOUND:g}, bounded to {st.BOUND_SLACK:g} atol",
+               all(r["passed"] for r in runs),
                f"{c.what}; n = {c.grid.n}: " + "; ".join(parts))

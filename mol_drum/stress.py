@@ -3,7 +3,7 @@
 Each case is a scene and a grid that push one thing to its limit. For every advection
 scheme the method-of-lines solve must stay finite, conserve the tracer to
 :data:`DRIFT_BOUND`, and, for a bounded scheme, keep phi in [0, 1] to
-:data:`BOUND_SLACK` (the integrator's tolerance); the over/undershoot of the unbounded
+:data:`BOUND_SLACK` times the integrator's atol; the over/undershoot of the unbounded
 schemes is reported, never hidden. The explicit baseline runs the same cases and either
 finishes or refuses at once with its step count and what to change. A case that cannot run
 must fail with a clear error (``IntegrationError`` or ``ValueError``), never a hang or NaNs.
@@ -28,9 +28,11 @@ __all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK
 
 #: Relative tracer drift allowed in every stress run.
 DRIFT_BOUND = 1e-10
-#: phi may leave [0, 1] by this much for a bounded scheme (time-integration error at the
-#: default rtol 1e-3: vanleer reaches -5e-8).
-BOUND_SLACK = 1e-6
+#: phi may leave [0, 1] by this many times the run's atol for a bounded scheme. The
+#: semi-discrete scheme is bounded but BDF is not positivity-preserving: with no diffusion
+#: vanleer on 345 x (16 + 12) reached -2.3e-6, -5.3e-8, -3.7e-10 at rtol 1e-3, 1e-4, 1e-5
+#: (atol = rtol / 1000), an integration error that falls with the tolerance.
+BOUND_SLACK = 10.0
 #: Baseline runs that would need more forward-Euler steps than this are refused up front.
 BASELINE_MAX_STEPS = 2_000_000
 
@@ -92,7 +94,8 @@ def run_case(case: StressCase, scheme: str) -> dict:
     finite = bool(np.isfinite(lo) and np.isfinite(hi))
     drift = res.mass_drift if res.mass.size else 0.0
     bounded = SCHEMES[scheme].bounded
-    within = lo >= -BOUND_SLACK and hi <= 1 + BOUND_SLACK
+    slack = BOUND_SLACK * res.atol
+    within = lo >= -slack and hi <= 1 + slack
     return {"case": case.name, "method": scheme, "n": res.stats["n"],
             "steps": res.stats["steps"], "wall_s": res.stats["wall_s"], "drift": drift,
             "phi_min": lo, "phi_max": hi, "bounded_scheme": bounded,

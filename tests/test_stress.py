@@ -4,6 +4,7 @@ import pytest
 
 from mol_drum import SCHEMES, Diffusion, Grid, IntegrationError, Scene, solve
 from mol_drum import baseline
+from mol_drum.integrators import DEFAULT_ATOL
 from mol_drum.stress import BOUND_SLACK, DRIFT_BOUND, run_baseline_case, run_case, stress_cases
 
 CASES = stress_cases(quick=True)
@@ -16,7 +17,8 @@ def test_stress_case(case, scheme):
     assert row["passed"], row
     assert row["drift"] <= DRIFT_BOUND
     if SCHEMES[scheme].bounded:
-        assert -BOUND_SLACK <= row["phi_min"] and row["phi_max"] <= 1 + BOUND_SLACK
+        slack = BOUND_SLACK * DEFAULT_ATOL
+        assert -slack <= row["phi_min"] and row["phi_max"] <= 1 + slack
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
