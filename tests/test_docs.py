@@ -18,9 +18,13 @@ def test_readme_has_python_examples():
 
 
 def test_readme_python_examples_run():
+    """Each block runs as written and ends with a conserving Result named ``result``."""
     for block in _python_blocks():
         namespace = {}
         exec(compile(block, str(README), "exec"), namespace)   # noqa: S102
+        result = namespace["result"]
+        assert isinstance(result, mol_drum.Result)
+        assert result.mass_drift <= 1e-10
 
 
 def test_package_docstring_example():
