@@ -334,15 +334,8 @@ def _half_node_radial_diffusivity(mesh: Mesh, scene: Scene, Dr):
     half = D_m.astype(float).copy()
     across = (r[:-1] < rb) & (r[1:] > rb)
     if np.any(across):
-        dm, dp = rb - r[:-1][across], r[1:][across] - rb
-        Dm, Dp = D_m[across], D_p[across]
-        if scene.diffusion.interface == "harmonic":
-            with np.errstate(divide="ignore"):
-                resist = np.where(Dm > 0, dm / np.where(Dm > 0, Dm, 1.0), np.inf) + \
-                    np.where(Dp > 0, dp / np.where(Dp > 0, Dp, 1.0), np.inf)
-            half[across] = (dm + dp) / resist
-        else:
-            half[across] = 0.5 * (Dm + Dp)
+        half[across] = scene.diffusion.face_diffusivity(
+            D_m[across], D_p[across], rb - r[:-1][across], r[1:][across] - rb)
     return np.concatenate([[Dr[0]], half, [Dr[-1]]])
 
 

@@ -209,9 +209,8 @@ def face_fluxes(mesh: Mesh, scene: Scene):
 def _conductances(mesh: Mesh, scene: Scene):
     """Diffusive conductances G (mm^3/h) of the interior faces, shapes as in face_fluxes.
 
-    Axial: D_x A_f / Delta x. Radial: the half-cell resistances in series,
-    G = A_f / (h_m / D_m + h_p / D_p) ("harmonic", zero if either side is zero) or
-    A_f (D_m + D_p) / 2 / (h_m + h_p) ("arithmetic"); both are D A_f / Delta r inside a layer.
+    Axial: D_x A_f / Delta x. Radial: D_f A_f / (h_m + h_p) with D_f from
+    :meth:`Diffusion.face_diffusivity` (the interface rule; D A_f / Delta r inside a layer).
     """
     d = scene.diffusion
     Dx = np.where(mesh.is_surface, d.surface_axial, d.inner_axial)
@@ -222,13 +221,7 @@ def _conductances(mesh: Mesh, scene: Scene):
     h_p = (mesh.r_centres[1:] - rf)[:, None]
     D_m, D_p = Dr[:-1, None], Dr[1:, None]
     area = mesh.area_r[1:-1]
-    if d.interface == "harmonic":
-        with np.errstate(divide="ignore"):
-            resistance = np.where(D_m > 0, h_m / np.where(D_m > 0, D_m, 1), np.inf) \
-                + np.where(D_p > 0, h_p / np.where(D_p > 0, D_p, 1), np.inf)
-        Gr = area / resistance
-    else:
-        Gr = area * (0.5 * (D_m + D_p) / (h_m + h_p))
+    Gr = area * d.face_diffusivity(D_m, D_p, h_m, h_p) / (h_m + h_p)
     return Gx, np.broadcast_to(Gr, (mesh.n_r - 1, mesh.n_x))
 
 

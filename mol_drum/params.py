@@ -164,6 +164,22 @@ class Diffusion(_DictRoundTrip):
             raise ValueError(f"interface must be one of {INTERFACE_RULES}, "
                              f"got {self.interface!r}")
 
+    def face_diffusivity(self, D_m, D_p, h_m, h_p):
+        """Diffusivity (mm^2/h) of a face between two points with D_m, D_p at distances h_m,
+        h_p (mm) from it, so that the flux density is D_f (phi_p - phi_m) / (h_m + h_p).
+
+        ``"harmonic"``: the two half-resistances in series, (h_m + h_p) / (h_m/D_m + h_p/D_p),
+        zero when either side is zero; ``"arithmetic"``: (D_m + D_p) / 2. Both give D where
+        D_m = D_p = D. Arrays broadcast.
+        """
+        D_m, D_p = np.asarray(D_m, float), np.asarray(D_p, float)
+        if self.interface == "arithmetic":
+            return np.broadcast_to(0.5 * (D_m + D_p), np.broadcast(D_m, D_p, h_m, h_p).shape)
+        both = (D_m > 0) & (D_p > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            D_f = (h_m + h_p) / (h_m / np.where(both, D_m, 1.0) + h_p / np.where(both, D_p, 1.0))
+        return np.where(both, D_f, 0.0)
+
     @property
     def is_zero(self) -> bool:
         """True when there is no diffusion anywhere."""
