@@ -4,9 +4,9 @@ Every case is a function ``case(ctx, ...) -> Row`` of a :class:`Context` (the mo
 and a memo of runs shared between cases and figures). The registry, the table and the
 command line are in :mod:`mol_drum.validate`; the figures in :mod:`mol_drum._validation_plots`.
 
-Norms: ``rel_l2(a, b, w) = sqrt(sum w (a - b)^2 / sum w b^2)``, volume-weighted (w = cell
-volumes, mm^3) for fields phi(r, x) and uniformly weighted for the surface diagram (uniform
-x cells and sample times). Observed orders are log2 of the ratio of successive errors under
+Norms: :func:`mol_drum.metrics.relative_l2`, sqrt(sum w (a - b)^2 / sum w b^2),
+volume-weighted (w = cell volumes, mm^3) for fields phi(r, x) and uniformly weighted for the
+surface diagram (uniform x cells and sample times). Observed orders are log2 of the ratio of successive errors under
 halving of every spacing.
 """
 
@@ -22,12 +22,13 @@ from scipy.signal import find_peaks
 
 from . import baseline
 from .grid import Grid
+from .metrics import relative_l2
 from .operator import SCHEMES, assemble
 from .params import Diffusion, Observe, Pulses, SurfaceFlow
 from .scene import Scene
 from .solve import solve
 
-__all__ = ["Row", "Settings", "Context", "QUICK", "FULL", "rel_l2", "observed_orders"]
+__all__ = ["Row", "Settings", "Context", "QUICK", "FULL", "observed_orders"]
 
 NO_FLOW = SurfaceFlow(A=(0.0,), B=(0.0,))
 
@@ -114,13 +115,6 @@ class Context:
 
 
 # ---------------------------------------------------------------------------- helpers
-
-def rel_l2(a, b, weights=1.0) -> float:
-    """sqrt(sum w (a - b)^2 / sum w b^2)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    w = np.broadcast_to(weights, a.shape)
-    return float(np.sqrt(np.sum(w * (a - b) ** 2) / np.sum(w * b ** 2)))
-
 
 def observed_orders(errors) -> np.ndarray:
     """log2(e_l / e_{l+1}) for errors at successive halvings of the spacing."""
@@ -226,8 +220,8 @@ def agreement(ctx: Context, scheme: str) -> Row:
         grid = Grid(69 * m, 9 * m, 2 * m)
         mol, fd = ctx.mol(Scene.paper(), grid, scheme), ctx.fd(Scene.paper(), grid)
         vol = grid.build(Scene.paper().geometry).volumes
-        diag.append(rel_l2(fd.diagram, mol.diagram))
-        xsec.append(rel_l2(fd.final, mol.final, vol))
+        diag.append(relative_l2(fd.diagram, mol.diagram))
+        xsec.append(relative_l2(fd.final, mol.final, vol))
         if scheme == "upwind" and m == levels[-1]:
             ctx.figures["agreement_runs"] = (mol, fd)
     h = [345.0 / (69 * m) for m in levels]
