@@ -10,20 +10,21 @@ by SUNDIALS CVODE.
 (601, 69)
 """
 
-from .export import load
-from .grid import Grid, Mesh
-from .integrators import INTEGRATORS, IntegrationError, get_integrator
-from .operator import SCHEMES, assemble
-from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
-from .progress import NoProgress, TextProgress
-from .result import Result
-from .scene import Scene
-from .solve import solve
-from .velocity import VelocityField
+from .io import plot
+from .io.export import load
+from .model.params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
+from .model.scene import Scene
+from .model.velocity import VelocityField
+from .numerics.grid import Grid, Mesh
+from .numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
+from .numerics.operator import SCHEMES, assemble
+from .run.progress import NoProgress, TextProgress
+from .run.result import Result
+from .run.solve import solve
 
 __version__ = "0.1.0"
 
 __all__ = ["Scene", "Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "Grid",
            "Mesh", "VelocityField", "solve", "Result", "assemble", "SCHEMES", "INTEGRATORS",
-           "get_integrator", "IntegrationError", "load", "NoProgress", "TextProgress",
+           "get_integrator", "IntegrationError", "load", "plot", "NoProgress", "TextProgress",
            "__version__"]

@@ -13,7 +13,8 @@ configuration. Timings are medians of three runs; compare them only within one r
 import numpy as np
 
 import mol_drum as md
-from mol_drum import Pulses, Scene, bench
+from mol_drum import Pulses, Scene
+from mol_drum.verification import bench
 
 REFERENCE = "validation/benchmark/reference.npz"
 

@@ -1,0 +1,154 @@
+"""Command line of mol_drum.
+
+  python -m mol_drum run [SCENE.toml] [--out DIR] [--grid NX,NI,NS] [--scheme NAME]
+                         [--integrator NAME] [--rtol R] [--atol A] [--no-figures]
+                         [--quiet] [--force]
+  python -m mol_drum scene [FILE]      write the default (paper) scene file to FILE or stdout
+  python -m mol_drum plot DIR          redraw the figures of a saved run in DIR
+
+``run`` solves a scene file (default: the paper scene), shows progress on stderr and writes
+CSV tables, figures, scene.toml and run.json into DIR (default ./mol_drum_out). The file's
+[grid] and [solver] tables are defaults that the options override.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from .. import __version__
+from .export import check_destination, load, write_png, write_run
+from ..numerics.grid import DEFAULT_GRID, Grid
+from ..numerics.integrators import INTEGRATORS, IntegrationError
+from ..numerics.operator import SCHEMES
+from ..run.progress import NoProgress, TextProgress
+from ..model.scene import Scene
+from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
+from ..run.solve import solve
+
+#: Default output folder of ``run``.
+DEFAULT_OUT = "mol_drum_out"
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input)."""
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
+    except ValueError as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 2
+    except (IntegrationError, OSError) as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("mol_drum: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=__version__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="solve a scene (default: the paper scene)")
+    run.add_argument("scene", nargs="?", default=None, metavar="SCENE.toml",
+                     help="scene file (default: the paper scene, Scene.paper())")
+    run.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                     help=f"output folder (default ./{DEFAULT_OUT})")
+    run.add_argument("--grid", default=None, metavar="NX,NI,NS",
+                     help="axial cells, inner-layer cells, surface-layer cells "
+                          f"(default: the file's [grid], else {DEFAULT_GRID.nx},"
+                          f"{DEFAULT_GRID.n_inner},{DEFAULT_GRID.n_surface})")
+    run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
+                     help="advection scheme (default: the file's, else vanleer)")
+    run.add_argument("--integrator", default=None, choices=sorted(INTEGRATORS),
+                     help="time integrator (default: the file's, else cvode)")
+    run.add_argument("--rtol", type=float, default=None, help="relative tolerance")
+    run.add_argument("--atol", type=float, default=None, help="absolute tolerance")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--force", action="store_true",
+                     help="replace a previous run in the output folder")
+    scene = sub.add_parser("scene", help="write the default scene file (to edit and run)")
+    scene.add_argument("file", nargs="?", default=None, metavar="FILE",
+                       help="where to write it (default: stdout)")
+    scene.add_argument("--force", action="store_true", help="replace an existing FILE")
+    plot = sub.add_parser("plot", help="redraw the figures of a saved run")
+    plot.add_argument("folder", metavar="DIR", help="a run folder written by `run`")
+    return parser
+
+
+def _run(args, argv) -> int:
+    spec = read_scene_file(args.scene) if args.scene else SceneFile(Scene.paper())
+    name = spec.name or (Path(args.scene).stem if args.scene else "paper")
+    grid = _parse_grid(args.grid) or spec.grid or DEFAULT_GRID
+    solver = _override(spec.solver or Solver(), scheme=args.scheme,
+                       integrator=args.integrator, rtol=args.rtol, atol=args.atol)
+    out = Path(args.out)
+    check_destination(out, overwrite=args.force)
+    progress = NoProgress() if args.quiet else TextProgress()
+    if not args.quiet:
+        print(f"mol_drum: solving scene {name!r}, {spec.scene.duration:g} h, grid "
+              f"{grid.nx}x({grid.n_inner}+{grid.n_surface}) = {grid.n} unknowns, "
+              f"{solver.scheme} advection, {solver.integrator}", file=sys.stderr)
+    try:
+        result = solve(spec.scene, grid, scheme=solver.scheme, integrator=solver.integrator,
+                       rtol=solver.rtol, atol=solver.atol, progress=progress)
+    finally:
+        progress.close()
+    command = ["python", "-m", "mol_drum", *(sys.argv[1:] if argv is None else argv)]
+    files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
+                      name=name, integrator=solver.integrator, command=command)
+    size = sum(f.stat().st_size for f in files)
+    print(result.summary())
+    print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
+          f"{'' if args.no_figures else ', figures *.png'}")
+    return 0
+
+
+def _scene(args, argv) -> int:
+    text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name="paper")
+    if args.file is None:
+        sys.stdout.write(text)
+        return 0
+    path = Path(args.file)
+    if path.exists() and not args.force:
+        raise ValueError(f"{path} exists: use --force to replace it")
+    path.write_text(text, encoding="utf-8")
+    print(f"mol_drum: wrote the paper scene to {path}; edit it, then "
+          f"`python -m mol_drum run {path}`", file=sys.stderr)
+    return 0
+
+
+def _plot(args, argv) -> int:
+    folder = Path(args.folder)
+    result = load(folder)
+    name = read_scene_file(folder / "scene.toml").name
+    files = write_png(result, folder, name=name)
+    print(f"mol_drum: redrew {len(files)} figures in {folder.resolve()}")
+    return 0
+
+
+def _override(solver: Solver, **options) -> Solver:
+    """``solver`` with the options given on the command line (None = not given)."""
+    return dataclasses.replace(solver, **{k: v for k, v in options.items() if v is not None})
+
+
+def _parse_grid(text) -> Grid | None:
+    if text is None:
+        return None
+    try:
+        nx, ni, ns = (int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"--grid must be three integers NX,NI,NS, got {text!r}") from None
+    try:
+        return Grid(nx, ni, ns)
+    except ValueError as exc:
+        raise ValueError(f"--grid: {exc}") from None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""A Scene: everything a run needs except the grid and the numerical method."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Callable, Union
+
+import numpy as np
+
+from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
+from .velocity import VelocityField
+
+__all__ = ["Scene", "PAPER_DURATION_H"]
+
+#: Duration of the experiment and of the paper's simulation (h).
+PAPER_DURATION_H = 5.0
+
+Initial = Union[Pulses, Callable]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """The physical problem: drum, flow, diffusion, initial tracer, duration, observables.
+
+    Parameters
+    ----------
+    geometry : Geometry
+    flow : SurfaceFlow
+    diffusion : Diffusion
+    initial : Pulses or callable
+        The seven smoothed pulses of Fig. 1a by default, or any ``phi0(r, x)`` taking
+        broadcastable arrays (mm) and returning phi in [0, 1].
+    duration : float
+        Simulated time (h), default 5.
+    observe : Observe
+        What the run keeps (the 30 s surface diagram, the final cross-section, the tracer).
+    """
+
+    geometry: Geometry = field(default_factory=Geometry)
+    flow: SurfaceFlow = field(default_factory=SurfaceFlow)
+    diffusion: Diffusion = field(default_factory=Diffusion)
+    initial: Initial = field(default_factory=Pulses)
+    duration: float = PAPER_DURATION_H
+    observe: Observe = field(default_factory=Observe)
+
+    def __post_init__(self):
+        for name, cls in (("geometry", Geometry), ("flow", SurfaceFlow),
+                          ("diffusion", Diffusion), ("observe", Observe)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}, "
+                                 f"got {type(getattr(self, name)).__name__}")
+        if not (isinstance(self.initial, Pulses) or callable(self.initial)):
+            raise ValueError("initial must be a Pulses or a callable phi0(r, x), "
+                             f"got {type(self.initial).__name__}")
+        try:
+            duration = float(self.duration)
+        except (TypeError, ValueError):
+            raise ValueError(f"duration must be a number of hours, got {self.duration!r}") \
+                from None
+        if not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration = {self.duration!r} is out of range: need a finite "
+                             "duration > 0 h")
+        object.__setattr__(self, "duration", duration)
+        snaps = self.observe.snapshot_times(duration)
+        if snaps.size and (snaps.min() < 0 or snaps.max() > duration * (1 + 1e-12)):
+            raise ValueError(f"snapshots {snaps.tolist()} are out of range: need times in "
+                             f"[0, duration = {duration}] h")
+        if self.observe.diagram_every is not None and self.observe.diagram_every > duration:
+            raise ValueError(f"diagram_every = {self.observe.diagram_every} h is out of range: "
+                             f"need 0 < diagram_every <= duration = {duration} h")
+        if isinstance(self.initial, Pulses):
+            c = self.initial.centres_mm(self.geometry.length)
+            if c.min() < 0 or c.max() > self.geometry.length:
+                raise ValueError(f"pulse centres {c.tolist()} are out of range: need "
+                                 f"0 <= centre <= length = {self.geometry.length} mm")
+
+    @classmethod
+    def paper(cls) -> "Scene":
+        """The default scene of MODEL.md: the paper's drum, illustrative flow, 5 h."""
+        return cls()
+
+    @classmethod
+    def from_toml(cls, path) -> "Scene":
+        """The scene of a scene file (its [grid]/[solver] tables are ignored here; see
+        :func:`mol_drum.scenefile.read_scene_file`). ValueError names the file and key."""
+        from ..io.scenefile import read_scene_file
+        return read_scene_file(path).scene
+
+    def to_toml(self, path) -> None:
+        """Write this scene to ``path`` as a commented scene file; ValueError when the
+        initial condition is a callable (see :func:`mol_drum.scenefile.write_scene_file`)."""
+        from ..io.scenefile import write_scene_file
+        write_scene_file(path, self)
+
+    @property
+    def velocity(self) -> VelocityField:
+        """The convection field of this scene."""
+        return VelocityField(self.geometry, self.flow)
+
+    @property
+    def is_mirror_symmetric(self) -> bool:
+        """B = 0 and pulses symmetric about L/2: the solution is mirror-symmetric."""
+        return (self.flow.is_mirror_symmetric and isinstance(self.initial, Pulses)
+                and self.initial.is_mirror_symmetric(self.geometry.length))
+
+    def replace(self, **changes) -> "Scene":
+        """A copy with ``changes`` (same as :func:`dataclasses.replace`)."""
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,67 @@
+"""Initial tracer fields on a mesh: cell averages of the pulses, or a user function."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .grid import Mesh
+from ..model.params import Pulses
+
+__all__ = ["initial_field", "pulses", "from_function"]
+
+
+def initial_field(mesh: Mesh, initial, length: float) -> np.ndarray:
+    """phi_0 as a flat state vector (cell order of ``mesh``) for a Pulses or a callable."""
+    if isinstance(initial, Pulses):
+        return mesh.flatten(pulses(mesh, initial, length))
+    return mesh.flatten(from_function(mesh, initial))
+
+
+def pulses(mesh: Mesh, p: Pulses, length: float) -> np.ndarray:
+    """Exact cell averages of the pulse profile, shape (n_r, n_x), in [0, 1].
+
+    Each pulse is averaged analytically over every cell (log cosh antiderivative of the
+    tanh edges, or the overlap length for top-hats), so the initial total tracer is exact
+    for any grid; overlapping pulses are clipped to 1 afterwards.
+    """
+    xf = mesh.x_faces
+    dx = np.diff(xf)
+    total = np.zeros(mesh.n_x)
+    half = 0.5 * p.width
+    for c in p.centres_mm(length):
+        a, b = c - half, c + half
+        if p.edge == 0.0:
+            overlap = np.clip(np.minimum(xf[1:], b) - np.maximum(xf[:-1], a), 0.0, None)
+            total += overlap / dx
+        else:
+            d = p.edge
+            anti = 0.5 * d * (_logcosh((xf - a) / d) - _logcosh((xf - b) / d))
+            total += np.diff(anti) / dx
+    row = np.clip(total, 0.0, 1.0)
+    return np.broadcast_to(row, (mesh.n_r, mesh.n_x)).copy()
+
+
+def from_function(mesh: Mesh, phi0) -> np.ndarray:
+    """phi0(r, x) evaluated at the cell centres, shape (n_r, n_x); checked for shape/finiteness."""
+    r = mesh.r_centres[:, None]
+    x = mesh.x_centres[None, :]
+    try:
+        values = np.asarray(phi0(r, x), dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"initial phi0(r, x) could not be evaluated on the cell centres: "
+                         f"{exc}") from exc
+    if values.ndim == 0:
+        values = np.full((mesh.n_r, mesh.n_x), float(values))
+    try:
+        values = np.broadcast_to(values, (mesh.n_r, mesh.n_x)).copy()
+    except ValueError:
+        raise ValueError(f"initial phi0(r, x) must return shape (n_r, n_x) = "
+                         f"({mesh.n_r}, {mesh.n_x}) or broadcast to it, "
+                         f"got {values.shape}") from None
+    if not np.all(np.isfinite(values)):
+        raise ValueError("initial phi0(r, x) returned non-finite values")
+    return values
+
+
+def _logcosh(z):
+    return np.logaddexp(z, -z) - np.log(2.0)

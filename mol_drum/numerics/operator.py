@@ -1,0 +1,422 @@
+"""Conservative finite-volume operator: dphi/dt = A phi (MODEL.md, Eq. 1 in conservative form).
+
+For every cell c with volume V_c,
+
+.. math:: V_c \\frac{d\\phi_c}{dt} = -\\sum_{f \\in \\partial c} \\pm F_f,
+          \\qquad F_f = Q_f \\phi_f - G_f (\\phi_{p(f)} - \\phi_{m(f)})
+
+where each interior face f separates a minus cell m(f) from a plus cell p(f) (lower x or
+lower r), Q_f is its volume flux (mm^3/h) from the stream function at its two corners,
+2 pi Delta psi, phi_f the face value given by the advection scheme and G_f the diffusive
+conductance (mm^3/h). Walls carry no face: no advective and no diffusive flux. Every face
+flux is a linear combination of cell values, F_f = sum_s w_s phi_s, which adds -w_s/V_m to
+row m and +w_s/V_p to row p of A; so ``volumes @ A == 0`` column by column (the tracer is
+conserved by construction) and ``A @ 1 == 0`` because sum_c Q_f out of every cell is zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from .grid import Mesh
+from ..model.scene import Scene
+
+__all__ = ["AdvectionScheme", "Operator", "SCHEMES", "assemble", "face_fluxes",
+           "get_scheme", "limited_increment", "DEFAULT_SCHEME"]
+
+
+@dataclass(frozen=True)
+class AdvectionScheme:
+    """A rule for the advective face value phi_f.
+
+    Attributes
+    ----------
+    name : str
+    order : int
+        Formal order of the whole two-dimensional scheme on smooth solutions, what the
+        grid-refinement tests measure. Face fluxes are Q_f times one face value (midpoint
+        quadrature across the face), so no scheme here exceeds 2.
+    reconstruction_order : int
+        Order of the one-dimensional face reconstruction from cell averages on a uniform
+        line (kappa: 3).
+    bounded : bool
+        True when the scheme cannot create new extrema (phi stays in [0, 1]).
+    weights : callable
+        The linear part: ``weights(Q, faces, interface) -> {offset: w}``. Along a line of n
+        cells with face coordinates ``faces`` (n + 1, mm) and n - 1 interior faces (face i
+        between cells i and i + 1), the advective flux is ``Q phi_f = sum(w[offset] *
+        phi[i + offset])``, so ``w`` carries Q (shape (n - 1, m) for m parallel lines).
+        ``interface`` is the index of the face on r_b (radial lines) or None (axial lines).
+        A stencil reaching one cell past a wall takes the wall cell's mirror image
+        (phi_ghost = phi of the wall cell), which is also exact at a symmetry plane.
+    limiter : callable or None
+        For a nonlinear (flux-limited) scheme: ``limiter(ratio) -> psi`` and the flux is
+        upwind + 1/2 Q psi(ratio) (phi_D - phi_U) with ratio = (phi_U - phi_UU) /
+        (phi_D - phi_U); ``weights`` is then the upwind part, which also serves as the
+        approximate (conservative) Jacobian.
+    reach : int
+        Cells on each side of a face that the linear stencil uses (1: two-point schemes,
+        half-bandwidth n_r; 2: kappa, half-bandwidth 2 n_r).
+    """
+
+    name: str
+    order: int
+    reconstruction_order: int
+    bounded: bool
+    weights: Callable
+    limiter: Callable | None = None
+    reach: int = 1
+
+    @property
+    def is_linear(self) -> bool:
+        return self.limiter is None
+
+
+@dataclass(frozen=True)
+class Operator:
+    """The assembled spatial operator of a scene on a mesh.
+
+    Attributes
+    ----------
+    A : scipy.sparse.csr_matrix, shape (n, n)
+        dphi/dt = A @ phi (1/h); int32 index arrays (SUNDIALS' sparse solver needs them).
+    radial : scipy.sparse.csr_matrix, shape (n, n)
+        The radial-face part of A (tridiagonal in the r-fastest order): each radial line's
+        block, used as an exactly conservative preconditioner. For a scheme reaching two
+        cells (kappa) it is the radial part with upwind advection instead, so that it stays
+        tridiagonal and conservative.
+    volumes : ndarray, shape (n,)
+        Cell volumes (mm^3) in state order; ``volumes @ A == 0``.
+    lband, uband : int
+        Lower/upper half-bandwidths of A, read off its structure.
+    mesh : Mesh
+    scheme : str
+    correction : callable or None
+        For a flux-limited scheme, ``correction(y) -> (n,)``, the limited anti-diffusive
+        part of dphi/dt; A is then the upwind part (and the approximate Jacobian).
+    has_diffusion : bool
+        Whether any diffusive conductance was assembled (the stiff part of the problem).
+    """
+
+    A: sp.csr_matrix
+    radial: sp.csr_matrix
+    volumes: np.ndarray
+    lband: int
+    uband: int
+    mesh: Mesh
+    scheme: str
+    correction: Callable | None = None
+    has_diffusion: bool = True
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def is_linear(self) -> bool:
+        """True when dphi/dt = A phi exactly (A is then the exact Jacobian)."""
+        return self.correction is None
+
+    def stencil(self):
+        """A as a 4-d pydata ``sparse.COO`` over (k, j, k', j'): row cell (j, k), column cell
+        (j', k'); ``stencil().coords`` give the axial and radial reach of every coupling
+        directly (e.g. ``coords[2] - coords[0]`` is the axial offset).
+
+        Built from the CSR matrix by a reshape, which is where the r-fastest order
+        index = k * n_r + j is undone. (Assembly itself goes through scipy: pydata sparse's
+        COO constructor and indexing compile numba kernels, about 1 s and 4 s in every new
+        process, more than a whole default 5 h solve.)
+        """
+        import sparse
+
+        m = self.mesh
+        return sparse.COO.from_scipy_sparse(self.A).reshape((m.n_x, m.n_r, m.n_x, m.n_r))
+
+    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
+        """Fill ``out`` with dphi/dt at state ``y`` (in place)."""
+        out[:] = self.A @ y
+        if self.correction is not None:
+            out += self.correction(y)
+
+
+def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
+    """Assemble the operator of ``scene`` on ``mesh`` with the advection ``scheme``.
+
+    Terms that are zero in the scene (no flow, no diffusion in a layer) produce no entries.
+    """
+    adv = get_scheme(scheme)
+    Qx, Qr = face_fluxes(mesh, scene)
+    Gx, Gr = _conductances(mesh, scene)
+    # Axial faces: lines are the radial rows j; cells along a line are k = 0..nx-1.
+    axial = _face_triplets(adv, Qx.T, Gx.T, mesh.x_faces, None)
+    # Radial faces: lines are the axial columns k; cells along a line are j = 0..nr-1.
+    radial = _face_triplets(adv, Qr, Gr, mesh.r_faces, mesh.n_inner - 1)
+    vol = mesh.volumes
+
+    def to_matrix(trip, along_x):
+        f, cell, line, w = trip
+        if along_x:   # (position along line, line) = (k, j)
+            km, kp, kc = f, f + 1, cell
+            jm = jp = jc = line
+        else:         # (position along line, line) = (j, k)
+            jm, jp, jc = f, f + 1, cell
+            km = kp = kc = line
+        rows = mesh.index(np.concatenate([jm, jp]), np.concatenate([km, kp]))
+        cols = mesh.index(np.concatenate([jc, jc]), np.concatenate([kc, kc]))
+        vals = np.concatenate([-w / vol[jm, km], w / vol[jp, kp]])
+        # Repeated (row, col) pairs (every face adds to two diagonals) are summed by the
+        # CSR conversion in _csr32.
+        return _csr32(sp.coo_matrix((vals, (rows, cols)), shape=(mesh.n, mesh.n)))
+
+    A_ax = to_matrix(axial, True)
+    A_rad = to_matrix(radial, False)
+    A = _csr32(A_ax + A_rad)
+    if adv.reach > 1:
+        A_rad = to_matrix(_face_triplets(SCHEMES["upwind"], Qr, Gr, mesh.r_faces,
+                                         mesh.n_inner - 1), False)
+    lband, uband = _bandwidth(A)
+    correction = None
+    if not adv.is_linear and (np.any(Qx) or np.any(Qr)):
+        correction = _LimitedCorrection(mesh, Qx, Qr, adv.limiter)
+    return Operator(A=A, radial=A_rad, volumes=mesh.volume_vector, lband=lband, uband=uband,
+                    mesh=mesh, scheme=adv.name, correction=correction,
+                    has_diffusion=bool(np.any(Gx) or np.any(Gr)))
+
+
+def face_fluxes(mesh: Mesh, scene: Scene):
+    """Volume fluxes (mm^3/h) through the interior faces, from psi at the cell corners.
+
+    Returns
+    -------
+    Qx : ndarray, shape (n_r, n_x - 1)
+        Through axial faces, positive towards +x: 2 pi [psi(r_{j+1}, x_f) - psi(r_j, x_f)].
+    Qr : ndarray, shape (n_r - 1, n_x)
+        Through radial faces, positive towards +r: -2 pi [psi(r_f, x_{k+1}) - psi(r_f, x_k)].
+
+    Fluxes from corner values of one psi are divergence-free cell by cell to round-off, and
+    zero on every wall since psi vanishes there.
+    """
+    psi = scene.velocity.psi(mesh.r_faces[:, None], mesh.x_faces[None, :])
+    Qx = 2 * np.pi * np.diff(psi[:, 1:-1], axis=0)
+    Qr = -2 * np.pi * np.diff(psi[1:-1, :], axis=1)
+    return Qx, Qr
+
+
+def _conductances(mesh: Mesh, scene: Scene):
+    """Diffusive conductances G (mm^3/h) of the interior faces, shapes as in face_fluxes.
+
+    Axial: D_x A_f / Delta x. Radial: D_f A_f / (h_m + h_p) with D_f from
+    :meth:`Diffusion.face_diffusivity` (the interface rule; D A_f / Delta r inside a layer).
+    """
+    d = scene.diffusion
+    Dx = np.where(mesh.is_surface, d.surface_axial, d.inner_axial)
+    Dr = np.where(mesh.is_surface, d.surface_radial, d.inner_radial)
+    Gx = (Dx * mesh.area_x)[:, None] / np.diff(mesh.x_centres)[None, :]
+    rf = mesh.r_faces[1:-1]
+    h_m = (rf - mesh.r_centres[:-1])[:, None]
+    h_p = (mesh.r_centres[1:] - rf)[:, None]
+    D_m, D_p = Dr[:-1, None], Dr[1:, None]
+    area = mesh.area_r[1:-1]
+    Gr = area * d.face_diffusivity(D_m, D_p, h_m, h_p) / (h_m + h_p)
+    return Gx, np.broadcast_to(Gr, (mesh.n_r - 1, mesh.n_x))
+
+
+def _face_triplets(adv: AdvectionScheme, Q, G, faces, interface):
+    """(face, cell, line, weight) of F_f = sum_s w_s phi_s along lines of cells.
+
+    ``Q`` and ``G`` have shape (n - 1, m): n cells per line, m lines; ``faces`` (n + 1,);
+    ``interface`` the index of the face on r_b, or None.
+    A stencil cell one past a wall is mapped to its mirror image, the wall cell itself.
+    """
+    n_f, m = Q.shape
+    n = n_f + 1
+    stencil = dict(adv.weights(Q, faces, interface)) if n_f and np.any(Q) else {}
+    # Diffusion: F = -G (phi_p - phi_m) -> +G on the minus cell, -G on the plus cell.
+    stencil[0] = stencil.get(0, 0.0) + G
+    stencil[1] = stencil.get(1, 0.0) - G
+    f_idx, line = np.meshgrid(np.arange(n_f), np.arange(m), indexing="ij")
+    out = [[], [], [], []]
+    for offset, w in stencil.items():
+        w = np.broadcast_to(w, (n_f, m))
+        cell = f_idx + offset
+        if np.any((w != 0) & ((cell < -1) | (cell > n))):
+            raise AssertionError(f"scheme {adv.name} reaches more than one cell past a wall")
+        cell = np.clip(cell, 0, n - 1)          # mirror ghosts: -1 -> 0, n -> n - 1
+        keep = w != 0
+        for lst, arr in zip(out, (f_idx, cell, line, w)):
+            lst.append(arr[keep])
+    return tuple(np.concatenate(a) if a else np.empty(0) for a in out)
+
+
+def _upwind_weights(Q, faces, interface=None):
+    """First-order upwind: phi_f = phi_m if Q > 0 else phi_p."""
+    return {0: np.maximum(Q, 0.0), 1: np.minimum(Q, 0.0)}
+
+
+def _central_weights(Q, faces, interface=None):
+    """Second-order central: linear interpolation between the two centres."""
+    centres = 0.5 * (faces[1:] + faces[:-1])
+    inner = faces[1:-1]
+    theta = ((inner - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]
+    return {0: (1 - theta) * Q, 1: theta * Q}
+
+
+def _kappa_weights(Q, faces, interface=None):
+    """Third-order upwind-biased kappa = 1/3 scheme, upwind next to the layer interface.
+
+    phi_f = -1/6 phi_UU + 5/6 phi_U + 1/3 phi_D: the face value of the quadratic matching
+    three cell averages on a uniform line, which every stencil here is, because the three
+    faces whose stencils would cross r_b take the upwind value instead. The exact solution
+    jumps at r_b where tracer wells up from the diffusion-free inner layer, and a quadratic
+    across that jump oscillated: on 345 x (16 + 12) a spacing-aware quadratic there gave phi
+    in [-0.50, 2.08] and 6.1 % diagram error, upwind at the interface [-0.08, 1.05] and
+    0.49 % (paper scene against the benchmark reference). Half-bandwidth 2 n_r.
+    """
+    pos, neg = np.maximum(Q, 0.0), np.minimum(Q, 0.0)
+    w = {-1: -pos / 6, 0: 5 * pos / 6 + neg / 3, 1: pos / 3 + 5 * neg / 6, 2: -neg / 6}
+    if interface is not None:
+        near = np.abs(np.arange(Q.shape[0]) - interface) <= 1
+        up = _upwind_weights(Q, faces)
+        w = {k: np.where(near[:, None], up.get(k, 0.0), v) for k, v in w.items()}
+    return w
+
+
+def _mirror_extend(faces):
+    """Face coordinates with one mirrored ghost cell added beyond each wall."""
+    return np.concatenate([[2 * faces[0] - faces[1]], faces, [2 * faces[-1] - faces[-2]]])
+
+
+def _van_leer(ratio):
+    """van Leer's limiter psi(r) = (r + |r|) / (1 + |r|): smooth, TVD, psi(1) = 1."""
+    return (ratio + np.abs(ratio)) / (1.0 + np.abs(ratio))
+
+
+class _LimitedCorrection:
+    r"""The anti-diffusive part of a flux-limited scheme: gathers, a limiter, one scatter.
+
+    On every interior face (axial and radial together), with U, UU upstream and D downstream
+    of the face (by the sign of Q), a the distance from U's centre to the face and d+, d-
+    the centre distances U-D and UU-U,
+
+    .. math:: F - F_{upwind} = Q \frac{a}{d_+} \min\left(\psi(\hat r), \frac{d_+}{a}\right)
+              (\phi_D - \phi_U), \quad
+              \hat r = \frac{(\phi_U - \phi_{UU})/d_-}{(\phi_D - \phi_U)/d_+}
+
+    which is exact for linear data on any spacing (second order across the cell-size jump
+    at r_b), reduces to 1/2 psi(r) (phi_D - phi_U) on uniform lines, and keeps phi_f
+    between phi_U and phi_D. The flux is divided into the two cells like any face flux
+    (-F/V_m, +F/V_p, a precomputed sparse scatter), so it conserves the tracer exactly.
+    Cells past a wall are the wall cell's mirror image.
+    """
+
+    def __init__(self, mesh: Mesh, Qx, Qr, limiter):
+        self.limiter = limiter
+        nr, nx = mesh.n_r, mesh.n_x
+        parts = [_limited_faces(Qx.T, mesh.x_faces, lambda pos, line: mesh.index(line, pos)),
+                 _limited_faces(Qr, mesh.r_faces, lambda pos, line: mesh.index(pos, line))]
+        cat = lambda i: np.concatenate([p[i] for p in parts])  # noqa: E731
+        self.Q, self.uu, self.u, self.d, self.g_a, self.g_r, m, p = (cat(i) for i in range(8))
+        vol = mesh.volume_vector
+        faces = np.arange(self.Q.size)
+        self.scatter = sp.csr_matrix(
+            (np.r_[-1.0 / vol[m], 1.0 / vol[p]], (np.r_[m, p], np.r_[faces, faces])),
+            shape=(nr * nx, self.Q.size))
+
+    def __call__(self, y):
+        inc = limited_increment(y[self.uu], y[self.u], y[self.d], self.limiter,
+                                self.g_a, self.g_r)
+        return self.scatter @ (self.Q * inc)
+
+
+def _limited_faces(Q, faces, flat):
+    """Per interior face along lines: Q, flat indices of UU, U, D, a/d+, d+/d-, minus, plus.
+
+    ``Q`` (n - 1, m) along m lines of n cells with face coordinates ``faces`` (n + 1);
+    ``flat(position, line)`` gives the state index. Faces with Q = 0 are dropped.
+    """
+    n = faces.size - 1
+    ext = _mirror_extend(faces)
+    c = 0.5 * (ext[1:] + ext[:-1])                  # centres, ghosts at 0 and n + 1
+    i = np.arange(n - 1)                           # face i between cells i and i + 1
+    f = faces[1:-1]
+    pos = Q > 0
+    # positive flow: UU = i-1, U = i, D = i+1; negative: UU = i+2, U = i+1, D = i
+    a = np.where(pos, (f - c[i + 1])[:, None], (c[i + 2] - f)[:, None])
+    d_plus = (c[i + 2] - c[i + 1])[:, None]
+    d_minus = np.where(pos, (c[i + 1] - c[i])[:, None], (c[i + 3] - c[i + 2])[:, None])
+    uu = np.where(pos, (i - 1)[:, None], (i + 2)[:, None])
+    u = np.where(pos, i[:, None], (i + 1)[:, None])
+    d = np.where(pos, (i + 1)[:, None], i[:, None])
+    line = np.broadcast_to(np.arange(Q.shape[1]), Q.shape)
+    keep = Q != 0
+    to_flat = lambda k: flat(np.clip(np.broadcast_to(k, Q.shape), 0, n - 1), line)[keep]  # noqa: E731
+    return (Q[keep], to_flat(uu), to_flat(u), to_flat(d),
+            np.broadcast_to(a / d_plus, Q.shape)[keep],
+            np.broadcast_to(d_plus / d_minus, Q.shape)[keep],
+            to_flat(i[:, None]), to_flat(i[:, None] + 1))
+
+
+def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
+    """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
+
+    ``a_over_dplus`` = a/d+ and ``dplus_over_dminus`` = d+/d- carry the spacing (1/2 and 1
+    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)).
+    ``limiter`` maps the slope ratio to psi in [0, 2]; zero where |phi_D - phi_U| <= 1e-30.
+    """
+    jump = phi_d - phi_u
+    # |jump| below 1e-30 contributes at most 2e-30 to the face value: take none, so that
+    # the ratio stays finite (a difference-quotient Jacobian perturbs phi by ~1e-8 and made
+    # jumps of 1e-300, whose ratio overflowed to inf and the limiter to nan).
+    live = np.abs(jump) > 1e-30
+    ratio = np.divide(phi_u - phi_uu, jump, out=np.zeros_like(jump), where=live)
+    psi = np.minimum(limiter(ratio * dplus_over_dminus), 1.0 / a_over_dplus)
+    return np.where(live, a_over_dplus * psi * jump, 0.0)
+
+
+def _csr32(M) -> sp.csr_matrix:
+    """CSR with sorted, summed entries and int32 indices (SUNDIALS SuperLU_MT needs int32)."""
+    A = sp.csr_matrix(M)
+    A.sum_duplicates()
+    A.eliminate_zeros()
+    A.indices = A.indices.astype(np.int32)
+    A.indptr = A.indptr.astype(np.int32)
+    return A
+
+
+def _bandwidth(A) -> tuple[int, int]:
+    coo = A.tocoo()
+    if coo.nnz == 0:
+        return 0, 0
+    d = coo.row.astype(np.int64) - coo.col
+    return int(max(d.max(), 0)), int(max(-d.min(), 0))
+
+
+#: The default scheme: bounded, and the fastest curve of the work-precision benchmark at
+#: 2 % diagram and 20 % cross-section error (validation/benchmark/README.md).
+DEFAULT_SCHEME = "vanleer"
+
+#: Advection schemes by name.
+SCHEMES = {
+    s.name: s for s in (
+        AdvectionScheme("upwind", order=1, reconstruction_order=1, bounded=True,
+                        weights=_upwind_weights),
+        AdvectionScheme("central", order=2, reconstruction_order=2, bounded=False,
+                        weights=_central_weights),
+        AdvectionScheme("kappa", order=2, reconstruction_order=3, bounded=False,
+                        weights=_kappa_weights, reach=2),
+        AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
+                        weights=_upwind_weights, limiter=_van_leer),
+    )
+}
+
+
+def get_scheme(name: str) -> AdvectionScheme:
+    """The advection scheme registered as ``name``; ValueError listing the choices."""
+    try:
+        return SCHEMES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}") from None

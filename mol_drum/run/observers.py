@@ -1,0 +1,83 @@
+"""Observers record a run at its sample times; the integrator keeps no state of its own."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..numerics.grid import Mesh
+from .observables import cross_section, surface_row, total_tracer
+from ..model.params import Observe
+
+__all__ = ["Observers"]
+
+
+class Observers:
+    """Record the diagram, snapshots and total tracer that ``observe`` asks for, and only those.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    observe : Observe
+    duration : float
+        Length of the run (h).
+    mirror : bool
+        ``mesh`` is the left half of a mirror-symmetric drum (symmetry plane at its right
+        end): every kept row and field is completed with its mirror image and the tracer
+        doubled, so the outputs are those of the whole drum.
+
+    Attributes
+    ----------
+    times : ndarray
+        Every time (h) at which the integrator must hand over the state: the union of the
+        diagram, snapshot and tracer times, with 0 and ``duration``.
+    """
+
+    def __init__(self, mesh: Mesh, observe: Observe, duration: float, mirror: bool = False):
+        self.mesh = mesh
+        self.mirror = mirror
+        self.volumes = mesh.volume_vector
+        self.diagram_times = observe.diagram_times(duration)
+        self.snapshot_times = observe.snapshot_times(duration)
+        if not observe.mass:
+            self.mass_times = np.empty(0)
+        elif self.diagram_times.size:
+            self.mass_times = self.diagram_times
+        else:
+            self.mass_times = np.unique(np.r_[0.0, self.snapshot_times, duration])
+        self.times = np.unique(np.r_[0.0, self.diagram_times, self.snapshot_times,
+                                     self.mass_times, duration])
+        self.diagram = np.full((self.diagram_times.size, mesh.n_x * (2 if mirror else 1)),
+                               np.nan)
+        self.mass = np.full(self.mass_times.size, np.nan)
+        self.snapshots: dict[float, np.ndarray] = {}
+        self._diagram_index = _lookup(self.diagram_times)
+        self._mass_index = _lookup(self.mass_times)
+        self._snapshot_set = set(self.snapshot_times.tolist())
+        self.n_recorded = 0
+
+    def record(self, t: float, y: np.ndarray) -> None:
+        """Keep what is asked for at time ``t`` (h) from the state ``y``."""
+        self.n_recorded += 1
+        i = self._diagram_index.get(t)
+        if i is not None:
+            self.diagram[i] = self._whole(surface_row(self.mesh, y))
+        i = self._mass_index.get(t)
+        if i is not None:
+            self.mass[i] = total_tracer(self.volumes, y) * (2 if self.mirror else 1)
+        if t in self._snapshot_set:
+            self.snapshots[t] = self._whole(cross_section(self.mesh, y))
+
+    def _whole(self, a: np.ndarray) -> np.ndarray:
+        """Complete a half-drum array (last axis x) with its mirror image."""
+        return np.concatenate([a, a[..., ::-1]], axis=-1) if self.mirror else a
+
+    @property
+    def complete(self) -> bool:
+        """Every requested sample was recorded."""
+        return (self.n_recorded == self.times.size and not np.isnan(self.diagram).any()
+                and not np.isnan(self.mass).any()
+                and len(self.snapshots) == self.snapshot_times.size)
+
+
+def _lookup(times: np.ndarray) -> dict:
+    return {float(t): i for i, t in enumerate(times)}

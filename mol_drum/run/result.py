@@ -1,0 +1,124 @@
+"""The outcome of a run: named arrays, the scene that made them and the solver's work."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..numerics.grid import Grid
+from ..model.scene import Scene
+
+__all__ = ["Result"]
+
+
+@dataclass
+class Result:
+    """A finished run.
+
+    Attributes
+    ----------
+    x : ndarray, shape (n_x,)
+        Axial cell centres (mm).
+    r : ndarray, shape (n_r,)
+        Radial cell centres (mm).
+    diagram_times : ndarray, shape (n_t,)
+        Times of the diagram rows (h).
+    diagram : ndarray, shape (n_t, n_x)
+        phi in the outermost cell row (the surface the camera sees), dimensionless.
+    snapshots : dict of float -> ndarray, shape (n_r, n_x)
+        phi(r, x) at the requested times (h).
+    mass_times : ndarray, shape (n_m,)
+        Times of the total-tracer record (h).
+    mass : ndarray, shape (n_m,)
+        Total tracer int phi 2 pi r dr dx (mm^3).
+    scene : Scene
+    grid : Grid
+    scheme : str
+    method : str
+        The integrator (and its options) that made the run.
+    rtol, atol : float
+    stats : dict
+        Work and size: ``n`` unknowns, ``bandwidth`` (lband, uband), ``steps``, ``nfev``,
+        ``njev``, ``wall_s`` and what else the integrator reports.
+    success : bool
+    message : str
+    integrator : str
+        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``).
+    """
+
+    x: np.ndarray
+    r: np.ndarray
+    diagram_times: np.ndarray
+    diagram: np.ndarray
+    snapshots: dict
+    mass_times: np.ndarray
+    mass: np.ndarray
+    scene: Scene
+    grid: Grid
+    scheme: str
+    method: str
+    rtol: float
+    atol: float
+    stats: dict = field(default_factory=dict)
+    success: bool = True
+    message: str = "completed"
+    integrator: str = ""
+
+    @property
+    def mass_drift(self) -> float:
+        """max |M(t) - M(0)| / M(0) over the record (nan without a record or tracer)."""
+        if self.mass.size == 0 or self.mass[0] == 0:
+            return float("nan")
+        return float(np.max(np.abs(self.mass - self.mass[0])) / abs(self.mass[0]))
+
+    @property
+    def phi_range(self) -> tuple[float, float]:
+        """(min, max) of phi over everything kept: the over/undershoot of the scheme."""
+        kept = [a.ravel() for a in (self.diagram, *self.snapshots.values()) if a.size]
+        if not kept:
+            return float("nan"), float("nan")
+        allv = np.concatenate(kept)
+        return float(allv.min()), float(allv.max())
+
+    @property
+    def final(self) -> np.ndarray:
+        """The last snapshot phi(r, x), shape (n_r, n_x)."""
+        if not self.snapshots:
+            raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
+        return self.snapshots[max(self.snapshots)]
+
+    def to_csv(self, folder) -> list:
+        """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
+        from ..io.export import write_csv
+        return write_csv(self, folder)
+
+    def save(self, folder, **options) -> list:
+        """Save to ``folder`` for :func:`mol_drum.load`; see :func:`mol_drum.export.save`."""
+        from ..io.export import save
+        return save(self, folder, **options)
+
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+        s = self.stats
+        lines = [
+            f"mol_drum run: {self.scheme} advection, {self.method}",
+            f"  grid      nx={self.grid.nx}, n_inner={self.grid.n_inner}, "
+            f"n_surface={self.grid.n_surface}: {s.get('n', '?')} unknowns"
+            f"{' (half drum, mirror plane at L/2)' if str(s.get('domain', '')).startswith('half') else ''}"
+            f", bandwidth {s.get('bandwidth', '?')}",
+            f"  run       {self.scene.duration:g} h simulated in {s.get('wall_s', float('nan')):.2f} s"
+            f" wall; {s.get('steps', '?')} steps, {s.get('nfev', '?')} rhs evaluations, "
+            f"{s.get('njev', '?')} Jacobian evaluations",
+            f"  kept      {self.diagram.shape[0]} diagram rows, {len(self.snapshots)} snapshot(s), "
+            f"{self.mass.size} tracer values",
+            f"  tracer    relative drift {self.mass_drift:.2e}",
+        ]
+        lo, hi = self.phi_range
+        lines.append(f"  range     phi in [{lo:.4g}, {hi:.4g}] (over/undershoot of the scheme)")
+        return "\n".join(lines)
+
+    def __repr__(self):
+        return (f"Result(scheme={self.scheme!r}, method={self.method!r}, n={self.stats.get('n')}, "
+                f"diagram={self.diagram.shape}, snapshots={sorted(self.snapshots)}, "
+                f"mass_drift={self.mass_drift:.2e}, wall_s={self.stats.get('wall_s', 0):.2f})")

@@ -1,0 +1,125 @@
+"""The one entry point: scene -> mesh -> operator -> integrator -> observers -> Result."""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from ..numerics.grid import DEFAULT_GRID, Grid
+from ..numerics.initial import initial_field
+from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
+from .observers import Observers
+from ..numerics.operator import DEFAULT_SCHEME, assemble
+from .progress import NoProgress
+from .result import Result
+from ..model.scene import Scene
+
+__all__ = ["solve", "scene_and_grid"]
+
+log = logging.getLogger(__name__)
+
+
+
+def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
+          integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
+          atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
+          **integrator_options) -> Result:
+    """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
+
+    Parameters
+    ----------
+    scene : Scene, optional
+        Default :meth:`Scene.paper`.
+    grid : Grid, optional
+        Default :data:`mol_drum.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
+    scheme : str
+        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "vanleer", the
+        bounded flux-limited scheme).
+    integrator : str or Integrator
+        A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
+        GMRES preconditioned by the radial lines) or an instance.
+    rtol, atol : float
+        Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
+    symmetry : bool or None
+        Solve a mirror-symmetric scene (B = 0, pulses symmetric about L/2) on the left half
+        of the drum, with a no-flux symmetry plane at L/2, and mirror the outputs. ``None``
+        (default) does so whenever the scene is symmetric and ``grid.nx`` is even; ``False``
+        always solves the whole drum; ``True`` insists (ValueError if impossible).
+    progress : object with ``update(t, t_end)``, optional
+        E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
+    **integrator_options
+        Passed to the integrator's factory (e.g. ``krylov_dim=10``).
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    ValueError
+        Bad options (naming the option and the allowed values).
+    mol_drum.integrators.IntegrationError
+        The integrator failed; carries its message and the time reached.
+    """
+    scene, grid = scene_and_grid(scene, grid)
+    _check_tolerance("rtol", rtol)
+    _check_tolerance("atol", atol)
+    method = get_integrator(integrator, **integrator_options)
+    progress = NoProgress() if progress is None else progress
+
+    half = _use_half_domain(scene, grid, symmetry)
+    start = time.perf_counter()
+    L = scene.geometry.length
+    mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L) if half else None)
+    op = assemble(mesh, scene, scheme)
+    y0 = initial_field(mesh, scene.initial, L)
+    obs = Observers(mesh, scene.observe, scene.duration, mirror=half)
+    assembled = time.perf_counter()
+    log.info("assembled %s in %.3f s", mesh, assembled - start)
+    stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+    progress.close()
+    if not obs.complete:
+        raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
+                           "was recorded")
+    stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
+             "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
+             "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
+    x = np.concatenate([mesh.x_centres, L - mesh.x_centres[::-1]]) if half else mesh.x_centres
+    return Result(x=x.copy(), r=mesh.r_centres.copy(),
+                  diagram_times=obs.diagram_times, diagram=obs.diagram,
+                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
+                  scene=scene, grid=grid, scheme=scheme, method=repr(method),
+                  integrator=integrator if isinstance(integrator, str) else method.name,
+                  rtol=float(rtol), atol=float(atol), stats=stats)
+
+
+def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]:
+    """The defaults (paper scene, default grid) for None; ValueError for wrong types."""
+    scene = Scene.paper() if scene is None else scene
+    grid = DEFAULT_GRID if grid is None else grid
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, got {type(grid).__name__}")
+    return scene, grid
+
+
+def _use_half_domain(scene: Scene, grid: Grid, symmetry) -> bool:
+    if symmetry not in (None, True, False):
+        raise ValueError(f"symmetry must be None, True or False, got {symmetry!r}")
+    possible = scene.is_mirror_symmetric and grid.nx % 2 == 0
+    if symmetry and not possible:
+        raise ValueError("symmetry=True needs a mirror-symmetric scene (all B_k = 0, pulses "
+                         "symmetric about L/2) and an even grid.nx")
+    return possible if symmetry is None else bool(symmetry)
+
+
+def _check_tolerance(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (np.isfinite(v) and 0 < v < 1):
+        raise ValueError(f"{name} = {value!r} is out of range: need 0 < {name} < 1")

@@ -1,0 +1,121 @@
+"""Numerical stability stress cases (issue 5): extreme scenes, every scheme, honest figures.
+
+Each case is a scene and a grid that push one thing to its limit. For every advection
+scheme the method-of-lines solve must stay finite, conserve the tracer to
+:data:`DRIFT_BOUND`, and, for a bounded scheme, keep phi in [0, 1] to
+:data:`BOUND_SLACK` times the integrator's atol; the over/undershoot of the unbounded
+schemes is reported, never hidden. The explicit baseline runs the same cases and either
+finishes or refuses at once with its step count and what to change. A case that cannot run
+must fail with a clear error (``IntegrationError`` or ``ValueError``), never a hang or NaNs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import baseline
+from ..numerics.grid import Grid
+from ..numerics.integrators import IntegrationError
+from ..numerics.operator import SCHEMES
+from ..model.params import Diffusion, Observe, Pulses, SurfaceFlow
+from ..model.scene import Scene
+from ..run.solve import solve
+
+__all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK"]
+
+#: Relative tracer drift allowed in every stress run.
+DRIFT_BOUND = 1e-10
+#: phi may leave [0, 1] by this many times the run's atol for a bounded scheme. The
+#: semi-discrete scheme is bounded but BDF is not positivity-preserving: with no diffusion
+#: vanleer on 345 x (16 + 12) reached -2.3e-6, -5.3e-8, -3.7e-10 at rtol 1e-3, 1e-4, 1e-5
+#: (atol = rtol / 1000), an integration error that falls with the tolerance.
+BOUND_SLACK = 10.0
+#: Baseline runs that would need more forward-Euler steps than this are refused up front.
+BASELINE_MAX_STEPS = 2_000_000
+
+
+@dataclass(frozen=True)
+class StressCase:
+    """A stress scene, its grid and what it tests."""
+
+    name: str
+    scene: Scene
+    grid: Grid
+    what: str
+    run_baseline: bool = True
+    whole_drum: bool = False        # solve all N unknowns even for a symmetric scene
+
+
+def stress_cases(quick: bool = True) -> list[StressCase]:
+    """The cases of issue 5, item 5, on coarse grids (``quick``) or the default grid.
+
+    The same names in both modes; the largest grid has 10^6 unknowns in full mode and
+    5 * 10^4 in quick mode.
+    """
+    g = Grid(69, 6, 4) if quick else Grid(345, 16, 12)
+    paper = Scene.paper()
+    flow = paper.flow
+    cases = [
+        StressCase("top-hats", Scene(initial=Pulses(edge=0.0)), g, "sharp pulses, delta = 0"),
+        StressCase("no-diffusion", Scene(diffusion=Diffusion(0, 0, 0, 0)), g,
+                   "pure advection (no stiffness)"),
+        StressCase("diffusivity-1000", Scene(diffusion=Diffusion(1000, 1000, 0, 0)), g,
+                   "D = 1000 mm^2/h in the surface layer"),
+        StressCase("fast-flow", Scene(flow=SurfaceFlow(A=tuple(10 * a for a in flow.A),
+                                                       B=flow.B)), g,
+                   "velocities ten times the paper's"),
+        StressCase("50-hours", Scene(duration=50.0, observe=Observe(diagram_every=0.1)), g,
+                   "a 50 h run"),
+        StressCase("asymmetric", Scene(flow=SurfaceFlow(A=flow.A, B=(6.0, -3.0, 2.0, 1.0))),
+                   g, "B != 0, no mirror symmetry"),
+        StressCase("one-cell-per-layer", paper, Grid(g.nx, 1, 1), "n_inner = n_surface = 1"),
+    ]
+    big = Grid(4000, 150, 100) if not quick else Grid(1000, 30, 20)
+    cases.append(StressCase(
+        "largest-grid", Scene(duration=0.02, observe=Observe(diagram_every=0.01, snapshots=())),
+        big, f"{big.n:,} unknowns (10^6 in full mode), 0.02 h (72 s) simulated",
+        run_baseline=False, whole_drum=True))
+    return cases
+
+
+def run_case(case: StressCase, scheme: str) -> dict:
+    """One method-of-lines stress run; a dict of figures and the verdict ``passed``."""
+    start = time.perf_counter()
+    try:
+        res = solve(case.scene, case.grid, scheme=scheme,
+                    symmetry=False if case.whole_drum else None)
+    except (IntegrationError, ValueError) as exc:
+        return {"case": case.name, "method": scheme, "passed": False, "error": str(exc),
+                "wall_s": time.perf_counter() - start}
+    lo, hi = res.phi_range
+    finite = bool(np.isfinite(lo) and np.isfinite(hi))
+    drift = res.mass_drift if res.mass.size else 0.0
+    bounded = SCHEMES[scheme].bounded
+    slack = BOUND_SLACK * res.atol
+    within = lo >= -slack and hi <= 1 + slack
+    return {"case": case.name, "method": scheme, "n": res.stats["n"],
+            "steps": res.stats["steps"], "wall_s": res.stats["wall_s"], "drift": drift,
+            "phi_min": lo, "phi_max": hi, "bounded_scheme": bounded,
+            "passed": finite and drift <= DRIFT_BOUND and (within or not bounded),
+            "error": ""}
+
+
+def run_baseline_case(case: StressCase) -> dict:
+    """The explicit baseline on a stress case: it finishes, or refuses at once saying why."""
+    start = time.perf_counter()
+    try:
+        res = baseline.solve(case.scene, case.grid, max_steps=BASELINE_MAX_STEPS)
+    except ValueError as exc:
+        # A refusal is the right outcome when the step count is out of reach; it must say
+        # how many steps and be immediate.
+        refused = time.perf_counter() - start
+        return {"case": case.name, "method": "baseline", "passed": refused < 5.0
+                and "steps" in str(exc), "error": str(exc), "wall_s": refused}
+    lo, hi = res.phi_range
+    return {"case": case.name, "method": "baseline", "n": res.stats["n"],
+            "steps": res.stats["steps"], "wall_s": res.stats["wall_s"],
+            "drift": res.mass_drift, "phi_min": lo, "phi_max": hi, "bounded_scheme": True,
+            "passed": bool(np.isfinite(lo) and np.isfinite(hi)), "error": ""}

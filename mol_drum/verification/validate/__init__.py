@@ -1,0 +1,160 @@
+"""``python -m mol_drum.validate [--quick] [--out DIR]``: the evidence that the solver is right.
+
+Each entry of :data:`CHECKS` measures one figure and judges it against a threshold; the
+suite prints one row per check (name, measured value, threshold, PASS/FAIL, the numbers
+behind it) and exits with status 0 only if every row passes. ``--quick`` runs every check
+on coarse grids (about a minute on two cores; CI runs it); the default mode uses finer
+grids and prints its elapsed time. ``--out DIR`` writes ``report.csv`` and the figures
+(convergence curves, baseline versus method-of-lines diagram and cross-section, tracer
+drift versus time, the paper's checks). What each check proves: ``validation/README.md``.
+
+Checks that depend on the advection scheme are registered once per entry of
+:data:`mol_drum.SCHEMES` and use the scheme's declared ``order`` and ``bounded``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from functools import partial
+from pathlib import Path
+
+from . import cases as cases
+from .cases import FULL, QUICK, Context, Row, Settings
+from ...numerics.operator import SCHEMES
+from ..stress import stress_cases
+
+STRESS_NAMES = [c.name for c in stress_cases(quick=True)]
+
+__all__ = ["CHECKS", "run", "format_table", "write_csv", "main", "QUICK", "FULL", "Row",
+           "Settings"]
+
+
+def _registry() -> dict:
+    schemes = list(SCHEMES)
+    checks = {}
+    for s in schemes:
+        checks[f"conservation[{s}]"] = partial(cases.conservation, scheme=s)
+    checks["conservation[baseline]"] = cases.baseline_drift
+    checks["baseline-drift[16:12 shape]"] = cases.baseline_stall
+    for s in schemes:
+        checks[f"agreement[{s}]"] = partial(cases.agreement, scheme=s)
+    for method in ("mol", "baseline"):
+        checks[f"analytic-axial[{method}]"] = partial(cases.analytic_axial, method=method)
+    for method in ("mol", "baseline"):
+        checks[f"analytic-radial[{method}]"] = partial(cases.analytic_radial, method=method)
+    for s in schemes:
+        checks[f"mms[{s}]"] = partial(cases.manufactured, scheme=s)
+    for m in schemes + ["baseline"]:
+        checks[f"symmetry[{m}]"] = partial(cases.symmetry, method=m)
+    for m in schemes + ["baseline"]:
+        checks[f"boundedness[{m}]"] = partial(cases.boundedness, method=m)
+    checks["paper-vortices"] = cases.paper_vortices
+    checks["paper-inner-spacing"] = cases.paper_inner_spacing
+    checks["paper-surface-outward"] = cases.paper_surface_outward
+    checks["paper-upwelling"] = cases.paper_upwelling
+    checks["paper-blurred-trajectories"] = cases.paper_blurred
+    checks["diffusion-readback"] = cases.diffusion_readback
+    for case in STRESS_NAMES:
+        checks[f"stress[{case}]"] = partial(cases.stress, case=case)
+    return checks
+
+
+#: name -> check(ctx) -> Row, in the order of the table.
+CHECKS = _registry()
+
+
+def run(settings: Settings = QUICK, names=None, progress=None):
+    """Run the checks ``names`` (default all) in ``settings``' mode.
+
+    Returns
+    -------
+    rows : list of Row
+    ctx : Context
+        The runs and the figure data, for :func:`mol_drum._validation_plots.write_figures`.
+
+    A check that raises becomes a failing row carrying the exception, so one broken case
+    does not hide the others.
+    """
+    names = list(CHECKS) if names is None else list(names)
+    unknown = [n for n in names if n not in CHECKS]
+    if unknown:
+        raise ValueError(f"unknown check(s) {unknown}; available: {list(CHECKS)}")
+    ctx = Context(settings)
+    rows = []
+    for name in names:
+        start = time.perf_counter()
+        try:
+            row = CHECKS[name](ctx)
+        except Exception as exc:  # noqa: BLE001 - reported as a failing row
+            row = Row(name, float("nan"), "runs", False, f"{type(exc).__name__}: {exc}")
+        row.detail = f"{row.detail} [{time.perf_counter() - start:.1f} s]"
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+    return rows, ctx
+
+
+def format_table(rows) -> str:
+    """The rows as a fixed-width text table."""
+    head = ("check", "measured", "threshold", "result")
+    body = [(r.name, f"{r.value:.3g}", r.threshold, "PASS" if r.passed else "FAIL")
+            for r in rows]
+    widths = [max(len(str(c)) for c in col) for col in zip(head, *body)]
+    line = "  ".join("{:<%d}" % w for w in widths)
+    out = [line.format(*head), line.format(*("-" * w for w in widths))]
+    for cells, r in zip(body, rows):
+        out.append(line.format(*cells))
+        out.append("    " + r.detail)
+    return "\n".join(out)
+
+
+def write_csv(rows, path) -> Path:
+    """report.csv: name, value, threshold, passed, detail."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["name", "value", "threshold", "passed", "detail"])
+        for r in rows:
+            w.writerow([r.name, repr(float(r.value)), r.threshold, r.passed, r.detail])
+    return path
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mol_drum.validate",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="coarse grids (about a minute); default: finer grids")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write report.csv and PNG figures to this folder")
+    parser.add_argument("--only", nargs="+", metavar="CHECK", default=None,
+                        help="run only these checks (names as in the table)")
+    parser.add_argument("--list", action="store_true", help="list the checks and exit")
+    args = parser.parse_args(argv)
+    if args.list:
+        print("\n".join(CHECKS))
+        return 0
+    settings = QUICK if args.quick else FULL
+    start = time.perf_counter()
+    try:
+        rows, ctx = run(settings, args.only)
+    except ValueError as exc:
+        parser.error(str(exc))
+    elapsed = time.perf_counter() - start
+    print(format_table(rows))
+    n_fail = sum(not r.passed for r in rows)
+    print(f"\n{len(rows) - n_fail}/{len(rows)} checks passed ({settings.name} mode, "
+          f"{elapsed:.1f} s)")
+    if args.out is not None:
+        from .figures import write_figures
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_csv(rows, args.out / "report.csv")
+        for path in write_figures(ctx, args.out):
+            print(f"wrote {path}")
+    return 0 if n_fail == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

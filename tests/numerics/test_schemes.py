@@ -1,0 +1,117 @@
+"""Each advection scheme: declared orders measured, conservation, boundedness reported."""
+
+import numpy as np
+import pytest
+
+from mol_drum import SCHEMES, Grid, Pulses, Scene, SurfaceFlow, assemble, solve
+from mol_drum.numerics.integrators import superlu_available
+from mol_drum.numerics.operator import limited_increment
+
+
+def _line(n, jump):
+    """n cells on [0, 1], then (a jump in cell size like r_b) n cells 4x finer on [1, 1.25]."""
+    if not jump:
+        return np.linspace(0, 1.25, 2 * n + 1)
+    return np.concatenate([np.linspace(0, 1, n + 1), np.linspace(1, 1.25, n + 1)[1:]])
+
+
+def _face_errors(scheme, n, sign, jump):
+    f = _line(n, jump)
+    # a smooth profile, monotone on the line (limiters clip extrema to first order)
+    F = lambda x: -np.cos(x) + np.exp(x)                      # noqa: E731 (antiderivative)
+    exact_face = lambda x: np.sin(x) + np.exp(x)              # noqa: E731
+    avg = np.diff(F(f)) / np.diff(f)
+    inner = f[1:-1]
+    Q = np.full((inner.size, 1), float(sign))
+    s = SCHEMES[scheme]
+    if s.is_linear:
+        w = s.weights(Q, f, None)
+        phi_f = np.zeros(inner.size)
+        for off, wt in w.items():
+            cells = np.clip(np.arange(inner.size) + off, 0, avg.size - 1)
+            phi_f += wt[:, 0] * sign * avg[cells]
+    else:
+        c = 0.5 * (f[1:] + f[:-1])
+        pad, cp = np.r_[avg[0], avg, avg[-1]], np.r_[2 * f[0] - c[0], c, 2 * f[-1] - c[-1]]
+        k = np.arange(inner.size) + 1                     # minus cell in the padded line
+        uu, u, d = (k - 1, k, k + 1) if sign > 0 else (k + 2, k + 1, k)
+        phi_f = pad[u] + limited_increment(pad[uu], pad[u], pad[d], s.limiter,
+                                           np.abs(inner - cp[u]) / np.abs(cp[d] - cp[u]),
+                                           np.abs(cp[d] - cp[u]) / np.abs(cp[u] - cp[uu]))
+    # away from the walls (mirror ghosts are first order there)
+    keep = slice(3, -3)
+    return np.max(np.abs(phi_f - exact_face(inner))[keep])
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+@pytest.mark.parametrize("sign", [1, -1])
+def test_reconstruction_order(scheme, sign):
+    """Face values from exact cell averages on a uniform line."""
+    errs = np.array([_face_errors(scheme, n, sign, False) for n in (16, 32, 64, 128)])
+    rates = np.log2(errs[:-1] / errs[1:])
+    expected = SCHEMES[scheme].reconstruction_order
+    assert rates[-1] > expected - 0.2, rates
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "central", "vanleer"])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_two_point_and_limited_reconstruction_keep_order_across_a_size_jump(scheme, sign):
+    """The schemes that use the cells across r_b are spacing-aware there."""
+    errs = np.array([_face_errors(scheme, n, sign, True) for n in (16, 32, 64, 128)])
+    rates = np.log2(errs[:-1] / errs[1:])
+    assert rates[-1] > SCHEMES[scheme].reconstruction_order - 0.2, rates
+
+
+def test_kappa_is_upwind_on_the_faces_around_the_interface():
+    Q = np.linspace(-1, 1, 9)[:, None]
+    w = SCHEMES["kappa"].weights(Q, np.linspace(0, 10, 11), 4)
+    for f in (3, 4, 5):
+        assert w[-1][f, 0] == 0 and w[2][f, 0] == 0
+        assert w[0][f, 0] == max(Q[f, 0], 0) and w[1][f, 0] == min(Q[f, 0], 0)
+    assert w[-1][7, 0] == pytest.approx(-Q[7, 0] / 6)
+
+
+def test_kappa_weights_on_a_uniform_line():
+    w = SCHEMES["kappa"].weights(np.ones((3, 1)), np.linspace(0, 4, 5), None)
+    np.testing.assert_allclose([w[-1][1, 0], w[0][1, 0], w[1][1, 0]], [-1 / 6, 5 / 6, 1 / 3])
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_preconditioner_block_is_tridiagonal_and_conservative(scheme):
+    scene = Scene.paper()
+    op = assemble(Grid(15, 3, 3).build(scene.geometry), scene, scheme)
+    R = op.radial.tocoo()
+    assert np.max(np.abs(R.row - R.col)) <= 1
+    assert np.all((R.row // 6) == (R.col // 6))          # no coupling between radial lines
+    assert np.max(np.abs(op.volumes @ op.radial)) < 1e-12 * abs(op.radial).max() * op.volumes.max()
+
+
+INTEGRATORS_EXACT = ["cvode", "cvode-gmres"] + (["cvode-sparse"] if superlu_available() else [])
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+@pytest.mark.parametrize("integrator", INTEGRATORS_EXACT)
+def test_every_scheme_conserves_with_every_exact_integrator(scheme, integrator):
+    rng = np.random.default_rng(sum(map(ord, scheme + integrator)))
+    scene = Scene(flow=SurfaceFlow(A=rng.normal(0, 15, 4), B=rng.normal(0, 5, 4)))
+    res = solve(scene, Grid(40, 5, 4), scheme=scheme, integrator=integrator)
+    assert res.mass_drift <= 1e-10
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_boundedness_is_reported(scheme):
+    """Bounded schemes stay in [0, 1] for top-hats; the others' excursion is measured."""
+    res = solve(Scene(initial=Pulses(edge=0.0)), Grid(69, 6, 4), scheme=scheme)
+    lo, hi = res.phi_range
+    if SCHEMES[scheme].bounded:
+        assert lo >= -1e-8 and hi <= 1 + 1e-8, (lo, hi)
+    else:
+        assert lo < 0 or hi > 1, "an unbounded scheme that never overshoots: check the test"
+
+
+def test_limiter_is_finite_for_vanishing_jumps():
+    """Jumps of 1e-300 (difference-quotient perturbations) used to overflow the ratio."""
+    with np.errstate(all="raise"):
+        inc = limited_increment(np.array([0.0, 1.0, 0.5]), np.array([1e-300, 1.0, 0.5]),
+                                np.array([2e-300, 1.0 + 1e-310, 0.5]), SCHEMES["vanleer"].limiter)
+    assert np.all(np.isfinite(inc)) and np.all(inc == 0)
