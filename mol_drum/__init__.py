@@ -17,7 +17,8 @@ from .model.scene import Scene
 from .model.velocity import VelocityField
 from .numerics.grid import Grid, Mesh
 from .numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
-from .numerics.operator import SCHEMES, assemble
+from .numerics.operator import assemble
+from .numerics.schemes import SCHEMES
 from .run.progress import NoProgress, TextProgress
 from .run.result import Result
 from .run.solve import solve

@@ -22,7 +22,7 @@ from .. import __version__
 from .export import check_destination, load, write_png, write_run
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError
-from ..numerics.operator import SCHEMES
+from ..numerics.schemes import SCHEMES
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
 from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..run.observables import velocity_profiles
+from ..model.velocity import velocity_profiles
 from ..run.result import Result
 from .scenefile import Solver, read_scene_file, write_scene_file
 

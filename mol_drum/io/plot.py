@@ -80,7 +80,7 @@ def radial_velocity(source, name: str | None = None, n_points: int = 701):
     -------
     matplotlib.figure.Figure
     """
-    from ..run.observables import velocity_profiles as profiles
+    from ..model.velocity import velocity_profiles as profiles
 
     scene, _ = _split(source)
     x = np.linspace(0.0, scene.geometry.length, n_points)

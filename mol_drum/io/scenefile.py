@@ -30,8 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..numerics.grid import Grid
-from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS
-from ..numerics.operator import DEFAULT_SCHEME, SCHEMES
+from ..numerics.integrators import INTEGRATORS
+from ..numerics.method import Solver
+from ..numerics.schemes import SCHEMES
 from ..model.params import (INTERFACE_RULES, Diffusion, Geometry, Observe, Pulses, SurfaceFlow,
                      _DictRoundTrip)
 from ..model.scene import Scene
@@ -39,39 +40,6 @@ from ..model.scene import Scene
 __all__ = ["Solver", "SceneFile", "KEYS", "read_scene_file", "write_scene_file",
            "parse_scene_text", "scene_file_text"]
 
-
-
-@dataclass(frozen=True)
-class Solver(_DictRoundTrip):
-    """How to solve a scene: the ``[solver]`` table of a scene file.
-
-    Parameters
-    ----------
-    scheme : str
-        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "vanleer").
-    integrator : str
-        Time integrator, one of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode").
-    rtol, atol : float
-        Integrator tolerances, 0 < tol < 1 (defaults 1e-3 and 1e-6; phi is dimensionless).
-    """
-
-    scheme: str = DEFAULT_SCHEME
-    integrator: str = DEFAULT_INTEGRATOR
-    rtol: float = DEFAULT_RTOL
-    atol: float = DEFAULT_ATOL
-
-    def __post_init__(self):
-        if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
-                             f"got {self.integrator!r}")
-        for name in ("rtol", "atol"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not (0 < value < 1):
-                raise ValueError(f"{name} = {value!r} is out of range: need 0 < {name} < 1")
-            object.__setattr__(self, name, float(value))
 
 
 @dataclass(frozen=True)

@@ -23,12 +23,16 @@ which is continuous at r_b and zero on every wall (MODEL.md, Velocity field).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .params import Geometry, SurfaceFlow
 
-__all__ = ["VelocityField", "surface_velocity", "surface_velocity_slope"]
+if TYPE_CHECKING:
+    from .scene import Scene
+
+__all__ = ["VelocityField", "surface_velocity", "surface_velocity_slope", "velocity_profiles"]
 
 
 @dataclass(frozen=True)
@@ -110,3 +114,12 @@ def surface_velocity_slope(x, flow: SurfaceFlow, length: float):
     for k, b in enumerate(flow.B, start=1):
         dv -= b * ((2 * k - 1) * np.pi / length) * np.sin((2 * k - 1) * np.pi * xt)
     return dv
+
+
+def velocity_profiles(scene: Scene, x: np.ndarray) -> dict:
+    """Fig. 2c and 3a: v_x^s, v_x^i (mm/h) and v_r^i at r = r_b (mm/h) against x (mm)."""
+    v = scene.velocity
+    x = np.asarray(x, float)
+    rb = scene.geometry.r_boundary
+    return {"x": x, "vx_surface": v.vx_surface(x), "vx_inner": v.vx_inner(x),
+            "vr_inner_at_rb": v.vr(np.full_like(x, rb * (1 - 1e-12)), x)}

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..numerics.grid import Mesh
-from .observables import cross_section, surface_row, total_tracer
 from ..model.params import Observe
 
-__all__ = ["Observers"]
+__all__ = ["Observers", "surface_row", "cross_section", "total_tracer"]
 
 
 class Observers:
@@ -81,3 +80,23 @@ class Observers:
 
 def _lookup(times: np.ndarray) -> dict:
     return {float(t): i for i, t in enumerate(times)}
+
+
+def surface_row(mesh: Mesh, y: np.ndarray) -> np.ndarray:
+    """phi in the outermost cell row against x, shape (n_x,): what the camera sees."""
+    return np.asarray(y)[mesh.n_r - 1::mesh.n_r]
+
+
+def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
+    """The whole field phi(r, x), shape (n_r, n_x) (a copy)."""
+    return mesh.unflatten(y).copy()
+
+
+def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
+    """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
+
+    ``np.dot``, not ``@``: numpy's 1-d matmul went through a threaded BLAS path that cost
+    8 ms per call on this loaded 2-core machine, against 0.007 ms for ``np.dot`` (38,640
+    values), i.e. seconds over the 601 samples of a run.
+    """
+    return float(np.dot(volumes, y))

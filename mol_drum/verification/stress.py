@@ -19,7 +19,7 @@ import numpy as np
 from . import baseline
 from ..numerics.grid import Grid
 from ..numerics.integrators import IntegrationError
-from ..numerics.operator import SCHEMES
+from ..numerics.schemes import SCHEMES
 from ..model.params import Diffusion, Observe, Pulses, SurfaceFlow
 from ..model.scene import Scene
 from ..run.solve import solve

@@ -11,7 +11,7 @@ import mol_drum
 from mol_drum import Grid, Observe, Scene, plot, solve
 from mol_drum.io.export import (DEPENDENCIES, FIGURES, check_destination, load, save,
                              snapshot_filenames, write_png, write_run)
-from mol_drum.run.observables import velocity_profiles
+from mol_drum.model.velocity import velocity_profiles
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from mol_drum import SCHEMES, Grid, Pulses, Scene, SurfaceFlow, assemble, solve
 from mol_drum.numerics.integrators import superlu_available
-from mol_drum.numerics.operator import limited_increment
+from mol_drum.numerics.schemes import limited_increment
 
 
 def _line(n, jump):

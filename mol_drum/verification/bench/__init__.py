@@ -47,7 +47,7 @@ import numpy as np
 from ...analysis import metrics
 from ...numerics.grid import Grid
 from ...numerics.integrators import DEFAULT_INTEGRATOR, INTEGRATORS, superlu_available
-from ...numerics.operator import SCHEMES
+from ...numerics.schemes import SCHEMES
 from ...model.params import Observe
 from ...model.scene import Scene
 from ...run.solve import solve

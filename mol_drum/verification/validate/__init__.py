@@ -23,7 +23,7 @@ from pathlib import Path
 
 from . import cases as cases
 from .cases import FULL, QUICK, Context, Row, Settings
-from ...numerics.operator import SCHEMES
+from ...numerics.schemes import SCHEMES
 from ..stress import stress_cases
 
 STRESS_NAMES = [c.name for c in stress_cases(quick=True)]

@@ -1,0 +1,150 @@
+"""Advection schemes: the rule for the face value phi_f of the advective flux Q_f phi_f.
+
+Each scheme is one frozen :class:`AdvectionScheme` whose docstring is the contract; the
+registry :data:`SCHEMES` maps names to them. Assembly (:mod:`mol_drum.numerics.operator`)
+reads only the contract.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["AdvectionScheme", "SCHEMES", "DEFAULT_SCHEME", "get_scheme", "limited_increment",
+           "mirror_extend"]
+
+
+@dataclass(frozen=True)
+class AdvectionScheme:
+    """A rule for the advective face value phi_f.
+
+    Attributes
+    ----------
+    name : str
+    order : int
+        Formal order of the whole two-dimensional scheme on smooth solutions, what the
+        grid-refinement tests measure. Face fluxes are Q_f times one face value (midpoint
+        quadrature across the face), so no scheme here exceeds 2.
+    reconstruction_order : int
+        Order of the one-dimensional face reconstruction from cell averages on a uniform
+        line (kappa: 3).
+    bounded : bool
+        True when the scheme cannot create new extrema (phi stays in [0, 1]).
+    weights : callable
+        The linear part: ``weights(Q, faces, interface) -> {offset: w}``. Along a line of n
+        cells with face coordinates ``faces`` (n + 1, mm) and n - 1 interior faces (face i
+        between cells i and i + 1), the advective flux is ``Q phi_f = sum(w[offset] *
+        phi[i + offset])``, so ``w`` carries Q (shape (n - 1, m) for m parallel lines).
+        ``interface`` is the index of the face on r_b (radial lines) or None (axial lines).
+        A stencil reaching one cell past a wall takes the wall cell's mirror image
+        (phi_ghost = phi of the wall cell), which is also exact at a symmetry plane.
+    limiter : callable or None
+        For a nonlinear (flux-limited) scheme: ``limiter(ratio) -> psi`` and the flux is
+        upwind + 1/2 Q psi(ratio) (phi_D - phi_U) with ratio = (phi_U - phi_UU) /
+        (phi_D - phi_U); ``weights`` is then the upwind part, which also serves as the
+        approximate (conservative) Jacobian.
+    reach : int
+        Cells on each side of a face that the linear stencil uses (1: two-point schemes,
+        half-bandwidth n_r; 2: kappa, half-bandwidth 2 n_r).
+    """
+
+    name: str
+    order: int
+    reconstruction_order: int
+    bounded: bool
+    weights: Callable
+    limiter: Callable | None = None
+    reach: int = 1
+
+    @property
+    def is_linear(self) -> bool:
+        return self.limiter is None
+
+
+def _upwind_weights(Q, faces, interface=None):
+    """First-order upwind: phi_f = phi_m if Q > 0 else phi_p."""
+    return {0: np.maximum(Q, 0.0), 1: np.minimum(Q, 0.0)}
+
+
+def _central_weights(Q, faces, interface=None):
+    """Second-order central: linear interpolation between the two centres."""
+    centres = 0.5 * (faces[1:] + faces[:-1])
+    inner = faces[1:-1]
+    theta = ((inner - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]
+    return {0: (1 - theta) * Q, 1: theta * Q}
+
+
+def _kappa_weights(Q, faces, interface=None):
+    """Third-order upwind-biased kappa = 1/3 scheme, upwind next to the layer interface.
+
+    phi_f = -1/6 phi_UU + 5/6 phi_U + 1/3 phi_D: the face value of the quadratic matching
+    three cell averages on a uniform line, which every stencil here is, because the three
+    faces whose stencils would cross r_b take the upwind value instead. The exact solution
+    jumps at r_b where tracer wells up from the diffusion-free inner layer, and a quadratic
+    across that jump oscillated: on 345 x (16 + 12) a spacing-aware quadratic there gave phi
+    in [-0.50, 2.08] and 6.1 % diagram error, upwind at the interface [-0.08, 1.05] and
+    0.49 % (paper scene against the benchmark reference). Half-bandwidth 2 n_r.
+    """
+    pos, neg = np.maximum(Q, 0.0), np.minimum(Q, 0.0)
+    w = {-1: -pos / 6, 0: 5 * pos / 6 + neg / 3, 1: pos / 3 + 5 * neg / 6, 2: -neg / 6}
+    if interface is not None:
+        near = np.abs(np.arange(Q.shape[0]) - interface) <= 1
+        up = _upwind_weights(Q, faces)
+        w = {k: np.where(near[:, None], up.get(k, 0.0), v) for k, v in w.items()}
+    return w
+
+
+def mirror_extend(faces):
+    """Face coordinates with one mirrored ghost cell added beyond each wall."""
+    return np.concatenate([[2 * faces[0] - faces[1]], faces, [2 * faces[-1] - faces[-2]]])
+
+
+def _van_leer(ratio):
+    """van Leer's limiter psi(r) = (r + |r|) / (1 + |r|): smooth, TVD, psi(1) = 1."""
+    return (ratio + np.abs(ratio)) / (1.0 + np.abs(ratio))
+
+
+def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
+    """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
+
+    ``a_over_dplus`` = a/d+ and ``dplus_over_dminus`` = d+/d- carry the spacing (1/2 and 1
+    on a uniform line, where this is 1/2 psi(r) (phi_D - phi_U)).
+    ``limiter`` maps the slope ratio to psi in [0, 2]; zero where |phi_D - phi_U| <= 1e-30.
+    """
+    jump = phi_d - phi_u
+    # |jump| below 1e-30 contributes at most 2e-30 to the face value: take none, so that
+    # the ratio stays finite (a difference-quotient Jacobian perturbs phi by ~1e-8 and made
+    # jumps of 1e-300, whose ratio overflowed to inf and the limiter to nan).
+    live = np.abs(jump) > 1e-30
+    ratio = np.divide(phi_u - phi_uu, jump, out=np.zeros_like(jump), where=live)
+    psi = np.minimum(limiter(ratio * dplus_over_dminus), 1.0 / a_over_dplus)
+    return np.where(live, a_over_dplus * psi * jump, 0.0)
+
+
+#: The default scheme: bounded, and the fastest curve of the work-precision benchmark at
+#: 2 % diagram and 20 % cross-section error (validation/benchmark/README.md).
+DEFAULT_SCHEME = "vanleer"
+
+#: Advection schemes by name.
+SCHEMES = {
+    s.name: s for s in (
+        AdvectionScheme("upwind", order=1, reconstruction_order=1, bounded=True,
+                        weights=_upwind_weights),
+        AdvectionScheme("central", order=2, reconstruction_order=2, bounded=False,
+                        weights=_central_weights),
+        AdvectionScheme("kappa", order=2, reconstruction_order=3, bounded=False,
+                        weights=_kappa_weights, reach=2),
+        AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
+                        weights=_upwind_weights, limiter=_van_leer),
+    )
+}
+
+
+def get_scheme(name: str) -> AdvectionScheme:
+    """The advection scheme registered as ``name``; ValueError listing the choices."""
+    try:
+        return SCHEMES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}") from None
