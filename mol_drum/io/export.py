@@ -20,10 +20,8 @@ from __future__ import annotations
 
 import datetime
 import json
-import os
+import logging
 import platform
-import secrets
-import shutil
 from importlib import metadata
 from pathlib import Path
 
@@ -31,7 +29,11 @@ import numpy as np
 
 from ..model.velocity import velocity_profiles
 from ..run.result import Result
+from .runfolder import (check_destination, real_destination, remove_run_folder,
+                        remove_stale, sibling, signals_deferred, swap_in)
 from .scenefile import Solver, read_scene_file, write_scene_file
+
+log = logging.getLogger(__name__)
 
 __all__ = ["write_run", "check_destination", "write_csv", "write_png", "save", "load",
            "snapshot_filenames", "run_info", "FIGURES", "DEPENDENCIES"]
@@ -58,8 +60,10 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     """Write everything about a run into ``folder``, all or nothing.
 
     The files (:func:`save`, :func:`write_csv`, :func:`write_png`) are written into a hidden
-    sibling folder that is renamed to ``folder`` at the end, so a failure leaves no partial
-    output; a previous run in ``folder`` is replaced only then.
+    sibling folder that is renamed to ``folder`` at the end, so a failure or an interruption
+    leaves no partial output; a previous run in ``folder`` is replaced only then, and only
+    when it holds nothing but a run's own files (:mod:`mol_drum.io.runfolder`). A link to a
+    run folder is kept and its target receives the new run.
 
     Parameters
     ----------
@@ -77,48 +81,44 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     -------
     list of pathlib.Path
         The files written, under ``folder``.
-    """
-    folder = Path(folder)
-    check_destination(folder, overwrite)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    partial = _sibling(folder, "partial")
-    partial.mkdir()           # not mkdtemp: the folder keeps the user's umask permissions
-    try:
-        files = save(result, partial, name=name, integrator=integrator, command=command)
-        files += write_csv(result, partial)
-        if figures:
-            files += write_png(result, partial, name=name)
-        check_destination(folder, overwrite)
-        _swap_in(partial, folder)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
-    return [folder / f.name for f in files]
-
-
-def check_destination(folder, overwrite: bool = False) -> None:
-    """Refuse to write a run into ``folder`` unless it is new, empty, or (with
-    ``overwrite``) a previous run.
 
     Raises
     ------
     ValueError
-        ``folder`` holds a previous run and ``overwrite`` is False, or it is a file or a
-        non-empty folder that is not a run (never replaced).
+        The destination is refused (:func:`check_destination`).
+    OSError
+        Writing failed; the message names ``folder`` and the reason. Nothing is left.
     """
-    folder = Path(folder)
-    if not folder.exists():
-        return
-    if not folder.is_dir():
-        raise ValueError(f"output {folder} exists and is not a folder")
-    if not any(folder.iterdir()):
-        return
-    if not (folder / "run.json").is_file():
-        raise ValueError(f"output folder {folder} is not empty and holds no mol_drum run "
-                         "(no run.json): choose another folder")
-    if not overwrite:
-        raise ValueError(f"output folder {folder} already holds a run (run.json): "
-                         "use --force to replace it, or choose another folder")
+    shown = Path(folder)
+    check_destination(shown, overwrite)
+    target = real_destination(shown)
+    for note in remove_stale(shown):
+        log.warning("%s", note)
+    partial = sibling(target, "partial")
+    swapped = False
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial.mkdir()       # not mkdtemp: the folder keeps the user's umask permissions
+        files = save(result, partial, name=name, integrator=integrator, command=command)
+        files += write_csv(result, partial)
+        if figures:
+            files += write_png(result, partial, name=name)
+        check_destination(shown, overwrite)
+        with signals_deferred():
+            kept = swap_in(partial, target)
+            swapped = True
+        for path in kept:
+            log.warning("kept %s, which appeared in %s while the run was written", path, shown)
+    except BaseException as exc:
+        if not swapped:
+            remove_run_folder(partial)
+            if isinstance(exc, OSError):
+                raise OSError(f"could not write the run into {shown}: "
+                              f"{exc.strerror or exc}") from exc
+        else:
+            exc.add_note(f"mol_drum: the run was written to {shown}")
+        raise
+    return [shown / f.name for f in files]
 
 
 def write_csv(result: Result, folder) -> list[Path]:
@@ -313,26 +313,6 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": command,
     }
-
-
-def _swap_in(new: Path, folder: Path) -> None:
-    """Rename ``new`` to ``folder``, replacing what is there only once ``new`` is in place."""
-    if not folder.exists():
-        os.rename(new, folder)
-        return
-    old = _sibling(folder, "old")
-    os.rename(folder, old)
-    try:
-        os.rename(new, folder)
-    except OSError:
-        os.rename(old, folder)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-
-
-def _sibling(folder: Path, kind: str) -> Path:
-    """A new hidden path beside ``folder``: ``.<name>.<kind>-<pid>-<random>``."""
-    return folder.parent / f".{folder.name}.{kind}-{os.getpid()}-{secrets.token_hex(4)}"
 
 
 def _write_table(path: Path, header: list, rows: np.ndarray) -> Path:
