@@ -10,22 +10,35 @@ by SUNDIALS CVODE.
 (601, 69)
 """
 
-from .io import plot
-from .io.export import load
-from .model.params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
-from .model.scene import Scene
-from .model.velocity import VelocityField
-from .numerics.grid import Grid, Mesh
-from .numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
-from .numerics.operator import assemble
-from .numerics.schemes import SCHEMES
-from .run.progress import NoProgress, TextProgress
-from .run.result import Result
-from .run.solve import solve
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = ["Scene", "Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "Grid",
-           "Mesh", "VelocityField", "solve", "Result", "assemble", "SCHEMES", "INTEGRATORS",
-           "get_integrator", "IntegrationError", "load", "plot", "NoProgress", "TextProgress",
-           "__version__"]
+#: Public name -> the module that defines it. Imported on first use (PEP 562), so that
+#: ``import mol_drum`` is instant and ``python -m mol_drum`` can turn a Ctrl-C during the
+#: heavy imports (scipy, scikit-sundae) into a one-line message (see ``__main__``).
+_EXPORTS = {
+    "Scene": ".model.scene", "Geometry": ".model.params", "SurfaceFlow": ".model.params",
+    "Diffusion": ".model.params", "Pulses": ".model.params", "Observe": ".model.params",
+    "Grid": ".numerics.grid", "Mesh": ".numerics.grid", "VelocityField": ".model.velocity",
+    "solve": ".run.solve", "Result": ".run.result", "assemble": ".numerics.operator",
+    "SCHEMES": ".numerics.schemes", "INTEGRATORS": ".numerics.integrators",
+    "get_integrator": ".numerics.integrators", "IntegrationError": ".numerics.integrators",
+    "load": ".io.export", "plot": ".io.plot", "NoProgress": ".run.progress",
+    "TextProgress": ".run.progress",
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'mol_drum' has no attribute {name!r}")
+    module = importlib.import_module(_EXPORTS[name], __name__)
+    value = module if name == "plot" else getattr(module, name)    # plot is a module
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *_EXPORTS])

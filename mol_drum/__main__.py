@@ -2,7 +2,16 @@
 
 import sys
 
-from .io.cli import main
+
+def main(argv=None) -> int:
+    """The command line; a Ctrl-C while scipy and scikit-sundae load ends in one line."""
+    try:
+        from .io.cli import main as cli_main
+    except KeyboardInterrupt:
+        sys.stderr.write("mol_drum: interrupted; nothing written\n")
+        return 130
+    return cli_main(argv)
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -14,12 +14,19 @@ CSV tables, figures, scene.toml and run.json into DIR (default ./mol_drum_out). 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import os
+import signal
 import sys
+import tempfile
+import threading
+import time
 from pathlib import Path
 
 from .. import __version__
 from .export import check_destination, load, write_png, write_run
+from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError
 from ..numerics.schemes import SCHEMES
@@ -33,19 +40,61 @@ DEFAULT_OUT = "mol_drum_out"
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input)."""
-    args = _parser().parse_args(argv)
+    """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input,
+    130 interrupted by SIGINT/Ctrl-C, 143 terminated by SIGTERM)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    with _sigterm_as_interrupt():
+        try:
+            args = _parser().parse_args(_glue_negative_grid(argv))
+            return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
+        except ValueError as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 2
+        except (IntegrationError, OSError) as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 1
+        except MemoryError as exc:
+            print(f"mol_drum: error: out of memory ({exc or 'MemoryError'}); use a coarser "
+                  "grid, fewer diagram rows or snapshots; nothing written", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt as exc:
+            written = [n for n in getattr(exc, "__notes__", ()) if "written to" in n]
+            what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+            print(f"mol_drum: {what}; "
+                  f"{written[0].split(': ', 1)[1] if written else 'nothing written'}",
+                  file=sys.stderr)
+            return 143 if isinstance(exc, Terminated) else 130
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every cleanup runs (exit status 143)."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` while the block runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
     try:
-        return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
-    except ValueError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 2
-    except (IntegrationError, OSError) as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("mol_drum: interrupted; nothing written", file=sys.stderr)
-        return 130
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _glue_negative_grid(argv):
+    """``--grid -1,4,3`` as ``--grid=-1,4,3``, so the value is checked, not taken for an option."""
+    out = list(argv)
+    for i in range(len(out) - 1):
+        if out[i] == "--grid" and out[i + 1].startswith("-"):
+            out[i:i + 2] = [f"--grid={out[i + 1]}"]
+            break
+    return out
 
 
 def _parser():
@@ -88,7 +137,11 @@ def _run(args, argv) -> int:
     solver = _override(spec.solver or Solver(), scheme=args.scheme,
                        integrator=args.integrator, rtol=args.rtol, atol=args.atol)
     out = Path(args.out)
-    check_destination(out, overwrite=args.force)
+    check_destination(args.out, overwrite=args.force)
+    for note in remove_stale(out):
+        print(f"mol_drum: {note}", file=sys.stderr)
+    for warning in _method_warnings(solver):
+        print(f"mol_drum: warning: {warning}", file=sys.stderr)
     progress = NoProgress() if args.quiet else TextProgress()
     if not args.quiet:
         print(f"mol_drum: solving scene {name!r}, {spec.scene.duration:g} h, grid "
@@ -99,14 +152,46 @@ def _run(args, argv) -> int:
                        rtol=solver.rtol, atol=solver.atol, progress=progress)
     finally:
         progress.close()
-    command = ["python", "-m", "mol_drum", *(sys.argv[1:] if argv is None else argv)]
-    files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
-                      name=name, integrator=solver.integrator, command=command)
+    command = ["python", "-m", "mol_drum", *argv]
+    options = dict(name=name, integrator=solver.integrator, command=command)
+    try:
+        files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
+                          **options)
+    except (OSError, ValueError) as exc:
+        raise OSError(f"{exc}; {_rescue(result, name, options)}") from exc
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
           f"{'' if args.no_figures else ', figures *.png'}")
     return 0
+
+
+def _method_warnings(solver: Solver) -> list[str]:
+    """Why a chosen method may surprise: measured in the README's method section."""
+    notes = []
+    if solver.integrator == "cvode-band":
+        notes.append("cvode-band does not conserve the tracer exactly: its difference-"
+                     "quotient Newton matrix lets the total drift by 1e-6 to 1e-4 over a "
+                     "run; cvode and cvode-sparse conserve it to 1e-15")
+    if solver.scheme == "central":
+        notes.append("central advection is unbounded: where advection dominates "
+                     "diffusion on the grid, phi leaves [0, 1], by orders of magnitude for "
+                     "fast flows; vanleer (the default) is bounded")
+    return notes
+
+
+def _rescue(result, name, options) -> str:
+    """Save a finished result that could not be written where asked; say where it went."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for base in (Path.cwd(), Path(tempfile.gettempdir()), Path.home()):
+        folder = base / f"mol_drum_rescued_{stamp}_{os.getpid()}"
+        try:
+            write_run(result, folder, figures=False, **options)
+        except (OSError, ValueError):
+            continue
+        return (f"the finished result was saved instead in {folder} (mol_drum.load or "
+                f"`python -m mol_drum plot {folder}` read it)")
+    return "the result could not be saved anywhere else either"
 
 
 def _scene(args, argv) -> int:

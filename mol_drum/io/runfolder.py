@@ -11,7 +11,8 @@ renamed into place at the end. The rules that keep a user's files safe:
 * the destination is checked before any work (:func:`check_destination`), including that
   its parent can be created and written, by creating and removing a probe folder there;
 * the swap (previous run renamed away, new one renamed in) runs with SIGINT and SIGTERM
-  deferred, so an interruption leaves the previous run or the new one, never neither;
+  deferred (:func:`signals_deferred`), so an interruption leaves the previous run or the
+  new one, never neither;
 * hidden siblings left by a process that no longer exists (SIGKILL, power cut) are cleaned
   up by the next run into the same folder (:func:`remove_stale`).
 """
@@ -215,15 +216,30 @@ def swap_in(new: Path, target: Path) -> list[str]:
 
 @contextlib.contextmanager
 def signals_deferred():
-    """Hold SIGINT and SIGTERM until the block ends (main thread; elsewhere a no-op)."""
+    """Hold SIGINT and SIGTERM until the block ends, then act on them as usual.
+
+    A signal that arrives inside the block only is noted; on leaving, the previous handlers
+    are restored and each noted signal is raised again, so it takes its usual effect (a
+    KeyboardInterrupt, the CLI's SIGTERM handler, or the default action) at that point, after
+    the block, not in the middle of it. Main thread only; elsewhere a no-op.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    caught = []
+
+    def hold(signum, frame):
+        caught.append(signum)
+
+    previous = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        # signal.signal first runs the handlers of signals already pending (with `hold`).
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)
 
 
 def _alive(pid: int) -> bool:

@@ -77,3 +77,106 @@ def test_force_onto_a_link_replaces_the_target_and_keeps_the_link(tmp_path, resu
     assert (tmp_path / "link").is_symlink()
     assert "old" not in json.loads((tmp_path / "real" / "run.json").read_text())
     assert hidden(tmp_path) == []
+
+
+@pytest.fixture
+def no_solve(monkeypatch):
+    """The destination must be refused before any solving."""
+    def solve_(*args, **kwargs):
+        raise AssertionError("solve was called although the destination is unusable")
+    monkeypatch.setattr("mol_drum.io.cli.solve", solve_)
+
+
+@pytest.mark.parametrize("setup, out, words", [
+    (lambda d: (d / "afile").write_text("x"), "afile/sub", ["afile/sub", "is a file"]),
+    (lambda d: None, ".", ["current folder", "--out run1"]),
+    (lambda d: None, "", ["empty"]),
+])
+def test_unusable_destination_is_refused_before_solving(tmp_path, capsys, no_solve, setup,
+                                                        out, words):
+    setup(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["run", *QUICK, "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
+    assert ".partial" not in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_force_into_the_current_run_folder_is_refused_before_solving(tmp_path, capsys,
+                                                                     monkeypatch):
+    assert main(["run", *QUICK, "--out", "r1"]) == 0
+    monkeypatch.chdir(tmp_path / "r1")
+    monkeypatch.setattr("mol_drum.io.cli.solve", lambda *a, **k: pytest.fail("solved"))
+    assert main(["run", *QUICK, "--out", ".", "--force"]) == 2
+    assert "current folder" in capsys.readouterr().err
+    assert (tmp_path / "r1" / "run.json").is_file()
+
+
+def test_unwritable_parent_is_refused_before_solving_naming_the_users_folder(
+        tmp_path, capsys, no_solve, monkeypatch):
+    import errno
+    import pathlib
+
+    (tmp_path / "ro").mkdir()
+    real_mkdir = pathlib.Path.mkdir
+
+    def mkdir(self, *args, **kwargs):    # a read-only file system (root ignores chmod)
+        if self.parent == tmp_path / "ro":
+            raise OSError(errno.EROFS, "Read-only file system", str(self))
+        return real_mkdir(self, *args, **kwargs)
+
+    monkeypatch.setattr(pathlib.Path, "mkdir", mkdir)
+    assert main(["run", *QUICK, "--out", "ro/run"]) == 2
+    err = capsys.readouterr().err
+    assert "ro/run" in err and "Read-only file system" in err and ".probe" not in err
+
+
+def test_a_result_that_cannot_be_written_is_rescued(tmp_path, capsys, monkeypatch):
+    import mol_drum.io.cli as cli
+
+    real = cli.write_run
+    calls = []
+
+    def failing_once(result, folder, **kwargs):
+        calls.append(folder)
+        if len(calls) == 1:
+            raise OSError("could not write the run into r1: No space left on device")
+        return real(result, folder, **kwargs)
+
+    monkeypatch.setattr(cli, "write_run", failing_once)
+    assert main(["run", *QUICK, "--out", "r1"]) == 1
+    err = capsys.readouterr().err
+    rescued = calls[1]
+    assert str(rescued) in err and "No space left" in err
+    assert load(rescued).diagram.size > 0 and not (tmp_path / "r1").exists()
+
+
+def test_grid_with_a_leading_minus_is_checked_not_taken_for_an_option(capsys):
+    assert main(["run", "--grid", "-1,4,3", "--quiet", "--no-figures"]) == 2
+    assert "nx" in capsys.readouterr().err
+
+
+def test_stale_hidden_folders_of_dead_processes_are_removed(tmp_path, result, capsys):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    write_run(result, tmp_path / "r1", figures=False)
+    stale = tmp_path / f".r1.partial-{dead}-0123abcd"
+    stale.mkdir()
+    (stale / "result.npz").write_bytes(b"half")
+    alive = tmp_path / f".r1.partial-{os.getppid()}-0123abcd"   # a live process: kept
+    alive.mkdir()
+    assert main(["run", *QUICK, "--out", "r1", "--force"]) == 0
+    err = capsys.readouterr().err
+    assert stale.name in err and not stale.exists() and alive.exists()
+    alive.rmdir()
+
+
+def test_stale_old_folder_is_restored_when_the_run_folder_is_missing(tmp_path, result):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    write_run(result, tmp_path / "r1", figures=False)
+    os.rename(tmp_path / "r1", tmp_path / f".r1.old-{dead}-0123abcd")  # killed mid-swap
+    notes = remove_stale(tmp_path / "r1")
+    assert "restored" in notes[0] and (tmp_path / "r1" / "run.json").is_file()
+    assert hidden(tmp_path) == []

@@ -1,0 +1,130 @@
+"""SIGINT and SIGTERM at start-up, during the solve, while writing and during the swap leave
+either the previous run intact or nothing (or, once the swap is done, the new run), never a
+hidden leftover; the exit status is 130 (SIGINT) or 143 (SIGTERM) with a one-line message.
+
+The runs are real subprocesses on an 11 x (2 + 1) grid. A signal at a given moment is sent by
+the process to itself from a wrapper around the step in question, so the moment is exact."""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ARGS = ["run", "s.toml", "--grid", "11,2,1", "--quiet", "--no-figures", "--out", "r"]
+
+#: Runs mol_drum's command line with a self-signal at one moment: argv = SIGNAL MOMENT ARGS...
+DRIVER = """
+import os, signal, sys
+sig, moment, args = getattr(signal, sys.argv[1], None), sys.argv[2], sys.argv[3:]
+import mol_drum.io.cli as cli, mol_drum.io.export as export, mol_drum.io.runfolder as rf
+
+def kill():
+    os.kill(os.getpid(), sig)
+
+if moment == "solve":
+    real_solve = cli.solve
+    def solve(*a, **k):
+        class P:
+            n = 0
+            def update(self, t, t_end):
+                P.n += 1
+                if P.n == 3:
+                    kill()
+            def close(self):
+                pass
+        k["progress"] = P()
+        return real_solve(*a, **k)
+    cli.solve = solve
+elif moment == "writing":
+    real_csv = export.write_csv
+    def write_csv(*a, **k):
+        out = real_csv(*a, **k)
+        kill()
+        return out
+    export.write_csv = write_csv
+elif moment == "swap":
+    real_swap = export.swap_in
+    def swap_in(*a, **k):
+        kill()
+        return real_swap(*a, **k)
+    export.swap_in = swap_in
+sys.exit(cli.main(args))
+"""
+
+
+def run(tmp_path, *argv, driver=True):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-c", DRIVER, *argv] if driver else \
+        [sys.executable, "-m", "mol_drum", *argv]
+    return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=60)
+
+
+@pytest.fixture
+def scene(tmp_path):
+    (tmp_path / "s.toml").write_text("duration = 0.2\n[observe]\ndiagram_every = 0.05\n")
+    return tmp_path
+
+
+def listing(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
+@pytest.mark.parametrize("moment", ["solve", "writing"])
+@pytest.mark.parametrize("previous", [False, True])
+def test_interruption_leaves_the_previous_run_or_nothing(scene, sig, code, moment, previous):
+    if previous:
+        assert run(scene, "none", "none", *ARGS).returncode == 0
+        before = {n: (scene / "r" / n).read_bytes() for n in listing(scene / "r")}
+    proc = run(scene, sig, moment, *ARGS, *(["--force"] if previous else []))
+    assert proc.returncode == code, proc.stderr
+    assert "nothing written" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    if previous:
+        assert listing(scene) == ["r", "s.toml"]
+        assert {n: (scene / "r" / n).read_bytes() for n in listing(scene / "r")} == before
+    else:
+        assert listing(scene) == ["s.toml"]
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_during_the_swap_waits_for_it(scene, sig, code):
+    proc = run(scene, sig, "swap", *ARGS)
+    assert proc.returncode == code, proc.stderr
+    assert "written to r" in proc.stderr and "Traceback" not in proc.stderr
+    assert listing(scene) == ["r", "s.toml"] and (scene / "r" / "run.json").is_file()
+
+
+#: ``python -m mol_drum ARGS...`` with a signal sent while scikit-sundae is being imported.
+STARTUP = """
+import os, runpy, signal, sys
+SIG = getattr(signal, sys.argv[1])
+
+class Interrupt:
+    def find_spec(self, name, path=None, target=None):
+        if name == "sksundae":
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), SIG)
+        return None
+
+sys.meta_path.insert(0, Interrupt())
+sys.argv = ["mol_drum", *sys.argv[2:]]
+runpy.run_module("mol_drum", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", -signal.SIGTERM)])
+def test_a_signal_during_the_imports_at_start_up(scene, sig, code):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", STARTUP, sig, *ARGS], cwd=scene, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == code, proc.stderr
+    assert "Traceback" not in proc.stderr
+    if sig == "SIGINT":
+        assert proc.stderr == "mol_drum: interrupted; nothing written\n"
+    assert listing(scene) == ["s.toml"]
