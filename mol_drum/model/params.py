@@ -14,10 +14,18 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import require_number
+
 __all__ = ["Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "INTERFACE_RULES"]
 
 #: Face-diffusivity rules at the layer boundary r_b (see :class:`Diffusion`).
 INTERFACE_RULES = ("harmonic", "arithmetic")
+
+#: Largest length (mm), speed coefficient (mm/h) and diffusivity (mm^2/h) accepted: far
+#: beyond any drum, they keep every product of the solver finite (1e200 mm overflowed).
+MAX_LENGTH_MM = 1e6
+MAX_SPEED_MM_PER_H = 1e8
+MAX_DIFFUSIVITY = 1e8
 
 #: The camera's frame interval in the paper: one diagram row every 30 s (in h).
 CAMERA_INTERVAL_H = 30.0 / 3600.0
@@ -71,7 +79,7 @@ class Geometry(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("r_inner", "r_outer", "length", "surface_thickness"):
-            _set_float(self, name)
+            _set_float(self, name, 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
         _require(self.r_inner > 0, "r_inner", self.r_inner, "r_inner > 0 mm")
         _require(self.r_outer > self.r_inner, "r_outer", self.r_outer,
                  f"r_outer > r_inner = {self.r_inner} mm")
@@ -109,17 +117,9 @@ class SurfaceFlow(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("A", "B"):
-            vals = getattr(self, name)
-            try:
-                arr = np.atleast_1d(np.asarray(vals, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be a sequence of finite numbers (mm/h), "
-                                 f"got {vals!r}") from None
-            if arr.ndim != 1:
-                raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} must be finite (mm/h), got {vals!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            vals = _numbers(name, getattr(self, name), -MAX_SPEED_MM_PER_H,
+                            MAX_SPEED_MM_PER_H, unit="mm/h")
+            object.__setattr__(self, name, vals)
 
     @property
     def is_mirror_symmetric(self) -> bool:
@@ -157,9 +157,7 @@ class Diffusion(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("surface_axial", "surface_radial", "inner_axial", "inner_radial"):
-            _set_float(self, name)
-            value = getattr(self, name)
-            _require(value >= 0, name, value, "a finite diffusivity >= 0 mm^2/h")
+            _set_float(self, name, 0.0, MAX_DIFFUSIVITY, unit="mm^2/h")
         if self.interface not in INTERFACE_RULES:
             raise ValueError(f"interface must be one of {INTERFACE_RULES}, "
                              f"got {self.interface!r}")
@@ -221,24 +219,16 @@ class Pulses(_DictRoundTrip):
     edge: float = 0.5
 
     def __post_init__(self):
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) \
-                or self.count < 1:
-            raise ValueError(f"count must be an integer >= 1, got {self.count!r}")
-        object.__setattr__(self, "count", int(self.count))
+        object.__setattr__(self, "count", require_number("count", self.count, 1,
+                                                         integer=True))
         if self.centres is not None:
-            try:
-                c = np.atleast_1d(np.asarray(self.centres, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"centres must be a sequence of numbers (mm), "
-                                 f"got {self.centres!r}") from None
-            if c.ndim != 1 or c.size != self.count or not np.all(np.isfinite(c)):
+            c = _numbers("centres", self.centres, -MAX_LENGTH_MM, MAX_LENGTH_MM, unit="mm")
+            if len(c) != self.count:
                 raise ValueError(f"centres must be {self.count} finite positions (mm) "
                                  f"(one per pulse), got {self.centres!r}")
-            object.__setattr__(self, "centres", tuple(float(v) for v in c))
-        _set_float(self, "width")
-        _set_float(self, "edge")
-        _require(self.width > 0, "width", self.width, "width > 0 mm")
-        _require(self.edge >= 0, "edge", self.edge, "edge >= 0 mm")
+            object.__setattr__(self, "centres", c)
+        _set_float(self, "width", 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
+        _set_float(self, "edge", 0.0, MAX_LENGTH_MM, unit="mm")
 
     def centres_mm(self, length: float) -> np.ndarray:
         """Pulse centres (mm) in a drum of ``length`` mm."""
@@ -289,18 +279,10 @@ class Observe(_DictRoundTrip):
 
     def __post_init__(self):
         if self.diagram_every is not None:
-            _set_float(self, "diagram_every")
-            _require(self.diagram_every > 0, "diagram_every", self.diagram_every,
-                     "diagram_every > 0 h (or None for no diagram)")
+            _set_float(self, "diagram_every", 0.0, lo_open=True, unit="h")
         if self.snapshots is not None:
-            try:
-                s = np.atleast_1d(np.asarray(self.snapshots, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"snapshots must be a sequence of times (h), "
-                                 f"got {self.snapshots!r}") from None
-            if s.ndim != 1 or not np.all(np.isfinite(s)):
-                raise ValueError(f"snapshots must be finite times (h), got {self.snapshots!r}")
-            object.__setattr__(self, "snapshots", tuple(float(v) for v in s))
+            object.__setattr__(self, "snapshots", _numbers("snapshots", self.snapshots,
+                                                           unit="h"))
         if not isinstance(self.mass, (bool, np.bool_)):
             raise ValueError(f"mass must be True or False, got {self.mass!r}")
 
@@ -319,17 +301,17 @@ class Observe(_DictRoundTrip):
 
 
 
-def _set_float(obj, name):
-    value = getattr(obj, name)
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(f):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    object.__setattr__(obj, name, f)
+def _set_float(obj, name, lo=None, hi=None, **options):
+    object.__setattr__(obj, name, require_number(name, getattr(obj, name), lo, hi, **options))
+
+
+def _numbers(name, values, lo=None, hi=None, **options) -> tuple:
+    """A number or a flat sequence of numbers as a tuple of floats (each checked)."""
+    if isinstance(values, np.ndarray) and values.ndim > 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {values.shape}")
+    if isinstance(values, (str, bytes, dict)) or not np.iterable(values):
+        values = (values,)
+    return tuple(require_number(name, v, lo, hi, **options) for v in values)
 
 
 def _require(ok, name, value, allowed):

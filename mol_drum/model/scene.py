@@ -8,10 +8,14 @@ from typing import Callable, Union
 
 import numpy as np
 
+from .._checks import require_number
 from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
 from .velocity import VelocityField
 
 __all__ = ["Scene", "PAPER_DURATION_H"]
+
+#: Longest run accepted (h), 114 years: beyond it the times themselves lose meaning.
+MAX_DURATION_H = 1e6
 
 #: Duration of the experiment and of the paper's simulation (h).
 PAPER_DURATION_H = 5.0
@@ -53,14 +57,8 @@ class Scene:
         if not (isinstance(self.initial, Pulses) or callable(self.initial)):
             raise ValueError("initial must be a Pulses or a callable phi0(r, x), "
                              f"got {type(self.initial).__name__}")
-        try:
-            duration = float(self.duration)
-        except (TypeError, ValueError):
-            raise ValueError(f"duration must be a number of hours, got {self.duration!r}") \
-                from None
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration = {self.duration!r} is out of range: need a finite "
-                             "duration > 0 h")
+        duration = require_number("duration", self.duration, 0.0, MAX_DURATION_H,
+                                  lo_open=True, unit="h")
         object.__setattr__(self, "duration", duration)
         snaps = self.observe.snapshot_times(duration)
         if snaps.size and (snaps.min() < 0 or snaps.max() > duration * (1 + 1e-12)):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model.params import Geometry, _DictRoundTrip
 
 __all__ = ["Grid", "Mesh", "DEFAULT_GRID"]
@@ -44,11 +45,8 @@ class Grid(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("nx", "n_inner", "n_surface"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} = {v!r} is out of range: need an integer >= 1 "
-                                 "(at least one cell per layer)")
-            object.__setattr__(self, name, int(v))
+            object.__setattr__(self, name, require_number(name, getattr(self, name), 1,
+                                                          integer=True))
 
     @property
     def n_r(self) -> int:

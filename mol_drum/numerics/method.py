@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .._checks import require_number
 from ..model.params import _DictRoundTrip
 from .integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS
 from .schemes import DEFAULT_SCHEME, SCHEMES
@@ -37,8 +38,5 @@ class Solver(_DictRoundTrip):
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
                              f"got {self.integrator!r}")
         for name in ("rtol", "atol"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not (0 < value < 1):
-                raise ValueError(f"{name} = {value!r} is out of range: need 0 < {name} < 1")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, require_number(name, getattr(self, name), 0, 1,
+                                                          lo_open=True, hi_open=True))

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from .._checks import require_methods, require_number
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
 from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
@@ -64,10 +65,11 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         The integrator failed; carries its message and the time reached.
     """
     scene, grid = scene_and_grid(scene, grid)
-    _check_tolerance("rtol", rtol)
-    _check_tolerance("atol", atol)
+    rtol, atol = (require_number(k, v, 0, 1, lo_open=True, hi_open=True)
+                  for k, v in (("rtol", rtol), ("atol", atol)))
     method = get_integrator(integrator, **integrator_options)
     progress = NoProgress() if progress is None else progress
+    require_methods("progress", progress, ("update", "close"))
 
     half = _use_half_domain(scene, grid, symmetry)
     start = time.perf_counter()
@@ -115,11 +117,3 @@ def _use_half_domain(scene: Scene, grid: Grid, symmetry) -> bool:
                          "symmetric about L/2) and an even grid.nx")
     return possible if symmetry is None else bool(symmetry)
 
-
-def _check_tolerance(name, value):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not (np.isfinite(v) and 0 < v < 1):
-        raise ValueError(f"{name} = {value!r} is out of range: need 0 < {name} < 1")

@@ -15,7 +15,7 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
 AWKWARD = Scene(
     geometry=Geometry(r_inner=19.9, r_outer=40.1, length=0.1 + 0.2 + 344.7,
                       surface_thickness=1 / 3),
-    flow=SurfaceFlow(A=(0.1 + 0.2, -1e-300, 1e16), B=(2 / 3,)),
+    flow=SurfaceFlow(A=(0.1 + 0.2, -1e-300, 1e8 / 3), B=(2 / 3,)),   # 1e8: MAX_SPEED
     diffusion=Diffusion(surface_axial=82.0, surface_radial=1e-7, inner_axial=0.0,
                         inner_radial=0.5, interface="arithmetic"),
     initial=Pulses(count=2, centres=(100 / 3, 300.0), width=7.25, edge=0.0),
@@ -96,7 +96,7 @@ def test_callable_initial_cannot_be_written(tmp_path):
 
 
 @pytest.mark.parametrize("text, key, allowed", [
-    ("[diffusion]\nsurface_axial = -1.0", "diffusion.surface_axial", ">= 0"),
+    ("[diffusion]\nsurface_axial = -1.0", "diffusion.surface_axial", "0 <= surface_axial"),
     ("[diffusion]\nsurface_axial = '30'", "diffusion.surface_axial", "number"),
     ("[diffusion]\nsurface_axail = 30.0", "diffusion.surface_axail", "surface_axial"),
     ("[geometry]\nsurface_thickness = 25.0", "geometry.surface_thickness", "< r_outer"),
@@ -113,7 +113,7 @@ def test_callable_initial_cannot_be_written(tmp_path):
     ("[grid]\nnx = 1.5", "grid.nx", "integer"),
     ("[solver]\nscheme = 'fast'", "solver.scheme", "upwind"),
     ("[solver]\nrtol = 2.0", "solver.rtol", "0 < rtol < 1"),
-    ("duration = 0", "duration", "> 0"),
+    ("duration = 0", "duration", "0 < duration"),
     ("duration = true", "duration", "number"),
     ("name = 3", "name", "string"),
     ("colour = 'blue'", "colour", "allowed at the top level"),

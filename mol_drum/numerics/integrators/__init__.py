@@ -6,6 +6,7 @@ fulfils is the docstring of :class:`~mol_drum.integrators.base.Integrator`.
 
 from __future__ import annotations
 
+import inspect
 from functools import partial
 
 from .base import IntegrationError, Integrator
@@ -48,4 +49,10 @@ def get_integrator(name: str | Integrator = DEFAULT_INTEGRATOR, **options) -> In
     except (KeyError, TypeError):
         raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
                          f"got {name!r}") from None
+    allowed = [p for p, spec in inspect.signature(factory).parameters.items()
+               if spec.kind is spec.KEYWORD_ONLY or spec.kind is spec.POSITIONAL_OR_KEYWORD]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown option(s) {unknown} of integrator {name!r}; "
+                         f"allowed: {allowed or 'none'}")
     return factory(**options)

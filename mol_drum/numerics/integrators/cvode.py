@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg.lapack as lapack
 import sksundae
 
+from ..._checks import require_number
 from .base import IntegrationError, Integrator
 
 __all__ = ["CVODEIntegrator", "LINEAR_SOLVERS", "superlu_available"]
@@ -82,12 +83,9 @@ class CVODEIntegrator(Integrator):
         if linsolver == "sparse" and not superlu_available():
             raise ValueError("linsolver='sparse' needs scikit-sundae built with SuperLU_MT, "
                              "which this build lacks; use 'gmres' or 'band'")
-        if not (isinstance(krylov_dim, (int, np.integer)) and 1 <= krylov_dim <= 500):
-            raise ValueError(f"krylov_dim must be an integer in [1, 500], got {krylov_dim!r}")
-        if not (isinstance(max_steps, (int, np.integer)) and max_steps >= 1):
-            raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-        if not (np.isfinite(max_step) and max_step >= 0):
-            raise ValueError(f"max_step must be >= 0 h (0: unbounded), got {max_step!r}")
+        krylov_dim = require_number("krylov_dim", krylov_dim, 1, 500, integer=True)
+        max_steps = require_number("max_steps", max_steps, 1, integer=True)
+        max_step = require_number("max_step", max_step, 0, unit="h")
         if jtimes not in ("operator", "dq"):
             raise ValueError(f"jtimes must be 'operator' or 'dq', got {jtimes!r}")
         self.jtimes = jtimes

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import BDF
 
+from ..._checks import require_number
 from .base import IntegrationError, Integrator
 
 __all__ = ["ScipyBDFIntegrator"]
@@ -23,9 +24,7 @@ class ScipyBDFIntegrator(Integrator):
     description = "scipy.integrate BDF, sparse Jacobian A"
 
     def __init__(self, max_steps: int = 200_000):
-        if not (isinstance(max_steps, (int, np.integer)) and max_steps >= 1):
-            raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-        self.max_steps = int(max_steps)
+        self.max_steps = require_number("max_steps", max_steps, 1, integer=True)
 
     def integrate(self, op, y0, times, record, progress, rtol, atol):
         nfev = [0]

@@ -1,0 +1,80 @@
+"""The one check of a number given by a user (the lowest layer: imports nothing of mol_drum).
+
+Every parameter class, :func:`mol_drum.solve` and every integrator option goes through
+:func:`require_number`, so the same value is accepted or refused everywhere: real numbers
+(Python or numpy) are accepted, bools and strings never (``True`` is not 1 h, ``"5"`` is not
+5 mm), and each refusal is a ``ValueError`` that names the parameter and its range.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+__all__ = ["require_number", "require_methods"]
+
+
+def require_number(name: str, value, lo=None, hi=None, *, integer: bool = False,
+                   lo_open: bool = False, hi_open: bool = False, unit: str = ""):
+    """``value`` as a float (or an int with ``integer``), or ValueError naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user spells it (it starts every message).
+    value
+        A real number: int, float or a numpy scalar. bool, str, None, sequences, complex and
+        non-finite values are refused.
+    lo, hi : float, optional
+        Bounds; inclusive unless ``lo_open``/``hi_open``.
+    integer : bool
+        Require an integer (int or numpy integer; an integral float such as 3.0 is refused).
+    unit : str
+        Unit for the messages, e.g. "mm" or "h".
+
+    Returns
+    -------
+    float or int
+
+    Raises
+    ------
+    ValueError
+        "``name`` must be ..., got ..." (wrong type) or "``name`` = v is out of range:
+        need ..." (outside the bounds).
+    """
+    suffix = f" {unit}" if unit else ""
+    kind = "an integer" if integer else "a number"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or (
+            integer and not isinstance(value, numbers.Integral)):
+        raise ValueError(f"{name} must be {kind}{f' ({unit})' if unit else ''}, "
+                         f"got {value!r} ({type(value).__name__})")
+    number = int(value) if integer else float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} = {value!r} is out of range: need a finite number"
+                         f"{f' ({unit})' if unit else ''}")
+    below = lo is not None and (number <= lo if lo_open else number < lo)
+    above = hi is not None and (number >= hi if hi_open else number > hi)
+    if below or above:
+        raise ValueError(f"{name} = {value!r} is out of range: need "
+                         f"{_range(name, lo, hi, lo_open, hi_open, integer)}{suffix}")
+    return number
+
+
+def require_methods(name: str, value, methods: tuple) -> None:
+    """ValueError naming ``name`` unless ``value`` has every method in ``methods``."""
+    missing = [m for m in methods if not callable(getattr(value, m, None))]
+    if missing:
+        raise ValueError(f"{name} must be an object with {' and '.join(f'{m}()' for m in methods)}"
+                         f", got {type(value).__name__} (no {', '.join(missing)})")
+
+
+def _range(name, lo, hi, lo_open, hi_open, integer):
+    what = f"an integer {name}" if integer else name
+    if lo is not None and hi is not None:
+        return f"{lo:g} {'<' if lo_open else '<='} {name} {'<' if hi_open else '<='} {hi:g}" \
+            + (" (an integer)" if integer else "")
+    if lo is not None:
+        return f"{what} {'>' if lo_open else '>='} {lo:g}"
+    return f"{what} {'<' if hi_open else '<='} {hi:g}"

@@ -1,0 +1,80 @@
+"""One number check everywhere (mol_drum._checks.require_number): bools and strings refused,
+numpy scalars accepted, every refusal a ValueError naming the parameter and its range."""
+
+import numpy as np
+import pytest
+
+from mol_drum import (Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve)
+from mol_drum._checks import require_number
+from mol_drum.numerics.integrators import get_integrator
+from mol_drum.numerics.method import Solver
+
+
+@pytest.mark.parametrize("value", [True, np.bool_(False), "5", b"5", None, [1.0], 1 + 0j,
+                                   float("nan"), float("inf")])
+def test_require_number_refuses_non_numbers(value):
+    with pytest.raises(ValueError, match="^width"):
+        require_number("width", value, 0, lo_open=True, unit="mm")
+
+
+@pytest.mark.parametrize("value", [5, 5.0, np.float32(5), np.int64(5), np.float64(5)])
+def test_require_number_accepts_real_numbers(value):
+    assert require_number("width", value, 0, 10) == 5.0
+
+
+def test_require_number_range_and_integer():
+    with pytest.raises(ValueError, match=r"width = 0 is out of range: need width > 0 mm"):
+        require_number("width", 0, 0, lo_open=True, unit="mm")
+    with pytest.raises(ValueError, match=r"need 0 < rtol < 1"):
+        require_number("rtol", 1.0, 0, 1, lo_open=True, hi_open=True)
+    with pytest.raises(ValueError, match="nx must be an integer"):
+        require_number("nx", 3.0, 1, integer=True)
+    assert require_number("nx", np.int32(3), 1, integer=True) == 3
+
+
+S = dict(duration=0.1, observe=Observe(diagram_every=0.05))
+
+
+@pytest.mark.parametrize("make, name", [
+    (lambda: Scene(duration=True), "duration"),
+    (lambda: Scene(duration="5"), "duration"),
+    (lambda: Scene(duration=1e300), "duration"),
+    (lambda: Geometry(r_inner="20"), "r_inner"),
+    (lambda: Geometry(r_inner=True), "r_inner"),
+    (lambda: Geometry(r_outer=1e200), "r_outer"),
+    (lambda: Geometry(length=1e300), "length"),
+    (lambda: SurfaceFlow(A=True), "A"),
+    (lambda: SurfaceFlow(A="20"), "A"),
+    (lambda: SurfaceFlow(A=(1e150,)), "A"),
+    (lambda: SurfaceFlow(B=(0.0, None)), "B"),
+    (lambda: Diffusion(surface_axial=1e300), "surface_axial"),
+    (lambda: Diffusion(surface_axial="30"), "surface_axial"),
+    (lambda: Pulses(count=2.0), "count"),
+    (lambda: Pulses(width="5"), "width"),
+    (lambda: Pulses(count=1, centres=("10",)), "centres"),
+    (lambda: Observe(diagram_every=True), "diagram_every"),
+    (lambda: Observe(snapshots=("1",)), "snapshots"),
+    (lambda: Grid(nx="60"), "nx"),
+    (lambda: Grid(nx=60.0), "nx"),
+    (lambda: Solver(rtol=np.bool_(True)), "rtol"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), rtol="1e-3"), "rtol"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), atol=True), "atol"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), max_step="abc"), "max_step"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), max_steps=1.5), "max_steps"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), krylov_dim=True), "krylov_dim"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), progress=object()), "progress"),
+    (lambda: solve(Scene(**S), Grid(11, 2, 1), foo=1), "foo"),
+    (lambda: get_integrator("scipy-bdf", max_steps="10"), "max_steps"),
+    (lambda: get_integrator("expm", max_steps=10), "max_steps"),
+])
+def test_every_parameter_is_checked_the_same_way(make, name):
+    with pytest.raises(ValueError, match=name):
+        make()
+
+
+def test_numpy_scalars_are_accepted_everywhere():
+    g = Geometry(r_inner=np.float32(20), length=np.int64(345))
+    assert g.r_inner == 20.0 and isinstance(g.length, float)
+    assert Grid(np.int64(11), 2, 1).nx == 11
+    assert SurfaceFlow(A=np.array([1.0, 2.0])).A == (1.0, 2.0)
+    assert Scene(duration=np.float64(0.5)).duration == 0.5
