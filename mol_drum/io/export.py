@@ -31,7 +31,8 @@ from ..model.velocity import velocity_profiles
 from ..run.result import Result
 from .runfolder import (check_destination, real_destination, remove_run_folder,
                         remove_stale, sibling, signals_deferred, swap_in)
-from .scenefile import Solver, read_scene_file, write_scene_file
+from .reading import ARRAYS, load
+from .scenefile import Solver, write_scene_file
 
 log = logging.getLogger(__name__)
 
@@ -50,9 +51,6 @@ FIGURES = {
     "cross_section.png": ("cross_section", "Figs. 1c/4b: cross-section at the end"),
     "tracer_drift.png": ("tracer_drift", "total tracer drift against time"),
 }
-
-_ARRAYS = ("x", "r", "diagram_times", "diagram", "mass_times", "mass")
-
 
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
               name: str | None = None, integrator: str | None = None,
@@ -235,37 +233,12 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     shape = (0, result.r.size, result.x.size)
     stack = np.array([result.snapshots[t] for t in times]) if times.size else np.empty(shape)
     np.savez_compressed(folder / "result.npz", snapshot_times=times, snapshots=stack,
-                        **{k: getattr(result, k) for k in _ARRAYS})
+                        **{k: getattr(result, k) for k in ARRAYS})
     write_scene_file(folder / "scene.toml", result.scene, result.grid, solver, name)
     info = run_info(result, integrator=integrator, command=command)
     (folder / "run.json").write_text(json.dumps(info, indent=2, default=_jsonable) + "\n",
                                      encoding="utf-8")
     return [folder / "result.npz", folder / "scene.toml", folder / "run.json"]
-
-
-def load(folder) -> Result:
-    """The Result saved in ``folder`` by :func:`save` (or ``python -m mol_drum run``).
-
-    Raises
-    ------
-    ValueError
-        ``folder`` does not hold a saved run (names the missing file).
-    """
-    folder = Path(folder)
-    for needed in ("result.npz", "scene.toml", "run.json"):
-        if not (folder / needed).is_file():
-            raise ValueError(f"{folder} does not hold a saved mol_drum run: "
-                             f"{needed} is missing")
-    spec = read_scene_file(folder / "scene.toml")
-    info = json.loads((folder / "run.json").read_text(encoding="utf-8"))
-    with np.load(folder / "result.npz") as data:
-        arrays = {k: data[k] for k in _ARRAYS}
-        snapshots = {float(t): s for t, s in zip(data["snapshot_times"], data["snapshots"])}
-    stats = {k: tuple(v) if isinstance(v, list) else v for k, v in info["stats"].items()}
-    return Result(**arrays, snapshots=snapshots, scene=spec.scene, grid=spec.grid,
-                  scheme=info["scheme"], method=info["method"], rtol=info["rtol"],
-                  atol=info["atol"], stats=stats, success=info["success"],
-                  message=info["message"], integrator=info.get("integrator") or "")
 
 
 def snapshot_filenames(times) -> dict:
