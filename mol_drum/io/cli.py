@@ -1,8 +1,8 @@
 """Command line of mol_drum.
 
   python -m mol_drum run [SCENE.toml] [--out DIR] [--grid NX,NI,NS] [--scheme NAME]
-                         [--integrator NAME] [--rtol R] [--atol A] [--no-figures]
-                         [--quiet] [--force]
+                         [--integrator NAME] [--rtol R] [--atol A] [--memory-limit SIZE]
+                         [--no-figures] [--quiet] [--force]
   python -m mol_drum scene [FILE]      write the default (paper) scene file to FILE or stdout
   python -m mol_drum plot DIR          redraw the figures of a saved run in DIR
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -28,8 +29,9 @@ from .. import __version__
 from .export import check_destination, load, write_png, write_run
 from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
-from ..numerics.integrators import INTEGRATORS, IntegrationError
+from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
 from ..numerics.schemes import SCHEMES
+from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
 from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
@@ -117,6 +119,9 @@ def _parser():
                      help="time integrator (default: the file's, else cvode)")
     run.add_argument("--rtol", type=float, default=None, help="relative tolerance")
     run.add_argument("--atol", type=float, default=None, help="absolute tolerance")
+    run.add_argument("--memory-limit", default=None, metavar="SIZE",
+                     help="memory the run may use, e.g. 8G or 500M; 'none' turns the "
+                          "check off (default: the memory available now)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--force", action="store_true",
@@ -136,6 +141,7 @@ def _run(args, argv) -> int:
     grid = _parse_grid(args.grid) or spec.grid or DEFAULT_GRID
     solver = _override(spec.solver or Solver(), scheme=args.scheme,
                        integrator=args.integrator, rtol=args.rtol, atol=args.atol)
+    memory_limit = _parse_size(args.memory_limit)
     out = Path(args.out)
     check_destination(args.out, overwrite=args.force)
     for note in remove_stale(out):
@@ -149,7 +155,8 @@ def _run(args, argv) -> int:
               f"{solver.scheme} advection, {solver.integrator}", file=sys.stderr)
     try:
         result = solve(spec.scene, grid, scheme=solver.scheme, integrator=solver.integrator,
-                       rtol=solver.rtol, atol=solver.atol, progress=progress)
+                       rtol=solver.rtol, atol=solver.atol, progress=progress,
+                       memory_limit=memory_limit)
     finally:
         progress.close()
     command = ["python", "-m", "mol_drum", *argv]
@@ -161,6 +168,10 @@ def _run(args, argv) -> int:
         raise OSError(f"{exc}; {_rescue(result, name, options)}") from exc
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
+    estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
+        solver.integrator), half=str(result.stats.get("domain", "")).startswith("half"))
+    print(f"  memory    estimated {format_bytes(estimate.total)} before the run "
+          f"(limit: {format_bytes(memory_limit) if memory_limit else 'the memory available'})")
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
           f"{'' if args.no_figures else ', figures *.png'}")
     return 0
@@ -220,6 +231,23 @@ def _plot(args, argv) -> int:
 def _override(solver: Solver, **options) -> Solver:
     """``solver`` with the options given on the command line (None = not given)."""
     return dataclasses.replace(solver, **{k: v for k, v in options.items() if v is not None})
+
+
+def _parse_size(text):
+    """``--memory-limit``: bytes from '8G', '500M', '2.5e9'; inf for 'none'; None if absent."""
+    if text is None:
+        return None
+    if text.strip().lower() in ("none", "off", "inf"):
+        return math.inf
+    factor = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text.strip()[-1:].upper(), 1)
+    try:
+        value = float(text.strip()[:-1] if factor > 1 else text) * factor
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--memory-limit must be a size such as 8G or 500M (or 'none'), "
+                         f"got {text!r}")
+    return value
 
 
 def _parse_grid(text) -> Grid | None:

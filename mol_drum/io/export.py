@@ -289,9 +289,10 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
 
 
 def _write_table(path: Path, header: list, rows: np.ndarray) -> Path:
-    lines = [",".join(header)]
-    lines += [",".join(map(repr, row)) for row in np.asarray(rows, dtype=float).tolist()]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with open(path, "w", encoding="utf-8") as f:       # row by row: no text copy of it all
+        f.write(",".join(header) + "\n")
+        for row in np.asarray(rows, dtype=float):
+            f.write(",".join(map(repr, row.tolist())) + "\n")
     return path
 
 

@@ -11,6 +11,7 @@ from .._checks import require_methods, require_number
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
 from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
+from .budget import check_memory, estimate_memory
 from .observers import Observers
 from ..numerics.operator import DEFAULT_SCHEME, assemble
 from .progress import NoProgress
@@ -26,7 +27,7 @@ log = logging.getLogger(__name__)
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
           integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
           atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
-          **integrator_options) -> Result:
+          memory_limit: float | None = None, **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
     Parameters
@@ -50,6 +51,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         always solves the whole drum; ``True`` insists (ValueError if impossible).
     progress : object with ``update(t, t_end)``, optional
         E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
+    memory_limit : float, optional
+        Bytes the run may use; refused before anything is built when the estimate
+        (:mod:`mol_drum.run.budget`) exceeds it. Default: the memory available now
+        (/proc/meminfo); ``math.inf`` turns the check off.
     **integrator_options
         Passed to the integrator's factory (e.g. ``krylov_dim=10``).
 
@@ -60,7 +65,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     Raises
     ------
     ValueError
-        Bad options (naming the option and the allowed values).
+        Bad options (naming the option and the allowed values), or a run that would not
+        fit in memory (naming the estimate and the parameter responsible).
     mol_drum.integrators.IntegrationError
         The integrator failed; carries its message and the time reached.
     """
@@ -72,6 +78,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     require_methods("progress", progress, ("update", "close"))
 
     half = _use_half_domain(scene, grid, symmetry)
+    if memory_limit is not None and memory_limit != float("inf"):
+        require_number("memory_limit", memory_limit, 0, lo_open=True, unit="bytes")
+    check_memory(estimate_memory(scene, grid, half=half, integrator=method), memory_limit)
     start = time.perf_counter()
     L = scene.geometry.length
     mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L) if half else None)

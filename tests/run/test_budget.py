@@ -1,0 +1,82 @@
+"""Runs that cannot fit in memory are refused before anything is allocated, naming the
+parameter responsible (run/budget.py, D5)."""
+
+import math
+import time
+
+import pytest
+
+from mol_drum import Grid, Observe, Scene, solve
+from mol_drum.io.cli import main
+from mol_drum.numerics.integrators import get_integrator
+from mol_drum.run.budget import (BASE_BYTES, available_memory, check_memory,
+                                 estimate_memory)
+
+GIB = 2**30
+
+
+@pytest.mark.parametrize("scene, grid, words", [
+    (Scene(duration=5.0, observe=Observe(diagram_every=1e-9)), Grid(60, 4, 3),
+     ["diagram_every = 1e-09", "5,000,000,001 rows"]),
+    (Scene(duration=0.2, observe=Observe(snapshots=tuple(i * 1e-7 for i in range(10**6)))),
+     Grid(600, 28, 21), ["observe.snapshots", "1,000,000 times"]),
+    (Scene(duration=0.2), Grid(10**9, 1, 1), ["grid = 1000000000 x (1 + 1)"]),
+    (Scene(duration=0.2), Grid(100000, 1000, 1000), ["grid = 100000 x (1000 + 1000)"]),
+])
+def test_a_run_that_cannot_fit_is_refused_at_once(scene, grid, words):
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match="needs about") as info:
+        solve(scene, grid, memory_limit=8 * GIB)
+    assert time.perf_counter() - start < 2.0
+    assert "8.0 GiB" in str(info.value) and all(w in str(info.value) for w in words)
+
+
+def test_the_band_solver_is_charged_for_its_band():
+    scene, grid = Scene.paper(), Grid(6000, 400, 300)
+    band = estimate_memory(scene, grid, integrator=get_integrator("cvode-band"))
+    gmres = estimate_memory(scene, grid)
+    assert band.largest[0] == "band Jacobian" and "cvode-band" in band.largest[2]
+    assert band.total > 10 * gmres.total
+
+
+def test_half_drum_halves_the_unknowns():
+    whole = estimate_memory(Scene.paper(), Grid(600, 28, 21)).parts["unknowns"][0]
+    half = estimate_memory(Scene.paper(), Grid(600, 28, 21), half=True).parts["unknowns"][0]
+    assert half * 2 == whole
+
+
+def test_limit_defaults_to_the_available_memory_and_inf_turns_the_check_off():
+    huge = estimate_memory(Scene.paper(), Grid(10**9, 1, 1))
+    assert available_memory() is not None and available_memory() > 0
+    with pytest.raises(ValueError, match="MemAvailable"):
+        check_memory(huge)
+    check_memory(huge, math.inf)
+    with pytest.raises(ValueError, match="Python and its libraries"):
+        check_memory(estimate_memory(Scene.paper(), Grid(11, 2, 1)), BASE_BYTES / 2)
+    with pytest.raises(ValueError, match="memory_limit"):
+        solve(Scene(duration=0.1), Grid(11, 2, 1), memory_limit="8G")
+
+
+def test_cli_prints_the_estimate_and_takes_a_limit(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    args = ["run", "--grid", "11,2,1", "--quiet", "--no-figures"]
+    assert main([*args, "--out", "a", "--memory-limit", "4G"]) == 0
+    assert "memory    estimated" in capsys.readouterr().out
+    assert main(["run", "--grid", "2000,40,30", "--quiet", "--out", "b",
+                 "--memory-limit", "200M"]) == 2
+    err = capsys.readouterr().err
+    assert "memory_limit is 200.0 MiB" in err and "grid = 2000 x (40 + 30)" in err
+    assert main([*args, "--out", "c", "--memory-limit", "lots"]) == 2
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_cli_reports_a_memory_error_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+
+    def solve_(*args, **kwargs):
+        raise MemoryError("Unable to allocate 763. MiB")
+
+    monkeypatch.setattr("mol_drum.io.cli.solve", solve_)
+    assert main(["run", "--grid", "11,2,1", "--quiet", "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "out of memory" in err and "763" in err
