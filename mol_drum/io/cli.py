@@ -23,6 +23,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from .. import __version__
@@ -154,9 +155,12 @@ def _run(args, argv) -> int:
               f"{grid.nx}x({grid.n_inner}+{grid.n_surface}) = {grid.n} unknowns, "
               f"{solver.scheme} advection, {solver.integrator}", file=sys.stderr)
     try:
-        result = solve(spec.scene, grid, scheme=solver.scheme, integrator=solver.integrator,
-                       rtol=solver.rtol, atol=solver.atol, progress=progress,
-                       memory_limit=memory_limit)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = _one_line_warning
+            result = solve(spec.scene, grid, scheme=solver.scheme,
+                           integrator=solver.integrator, rtol=solver.rtol, atol=solver.atol,
+                           progress=progress, memory_limit=memory_limit)
     finally:
         progress.close()
     command = ["python", "-m", "mol_drum", *argv]
@@ -175,6 +179,10 @@ def _run(args, argv) -> int:
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
           f"{'' if args.no_figures else ', figures *.png'}")
     return 0
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"mol_drum: warning: {message}", file=sys.stderr)
 
 
 def _method_warnings(solver: Solver) -> list[str]:

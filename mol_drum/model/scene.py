@@ -34,7 +34,10 @@ class Scene:
     diffusion : Diffusion
     initial : Pulses or callable
         The seven smoothed pulses of Fig. 1a by default, or any ``phi0(r, x)`` taking
-        broadcastable arrays (mm) and returning phi in [0, 1].
+        broadcastable arrays (mm) and returning real, finite phi, normally in [0, 1]. Values
+        outside [0, 1] are allowed, since Eq. (1) is linear (phi may be any multiple of a
+        concentration), but :func:`mol_drum.solve` warns about them; complex or non-finite
+        values are refused.
     duration : float
         Simulated time (h), default 5.
     observe : Observe

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .grid import Mesh
@@ -22,7 +24,9 @@ def pulses(mesh: Mesh, p: Pulses, length: float) -> np.ndarray:
 
     Each pulse is averaged analytically over every cell (log cosh antiderivative of the
     tanh edges, or the overlap length for top-hats), so the initial total tracer is exact
-    for any grid; overlapping pulses are clipped to 1 afterwards.
+    for any grid; overlapping pulses are clipped to 1 afterwards. An edge below 1e-9 of the
+    smallest cell is a top-hat to that accuracy and is averaged as one (the tanh form would
+    overflow to inf - inf for edges below about 1e-306 mm).
     """
     xf = mesh.x_faces
     dx = np.diff(xf)
@@ -30,13 +34,16 @@ def pulses(mesh: Mesh, p: Pulses, length: float) -> np.ndarray:
     half = 0.5 * p.width
     for c in p.centres_mm(length):
         a, b = c - half, c + half
-        if p.edge == 0.0:
+        if p.edge < 1e-9 * dx.min():
             overlap = np.clip(np.minimum(xf[1:], b) - np.maximum(xf[:-1], a), 0.0, None)
             total += overlap / dx
         else:
             d = p.edge
             anti = 0.5 * d * (_logcosh((xf - a) / d) - _logcosh((xf - b) / d))
             total += np.diff(anti) / dx
+    if not np.all(np.isfinite(total)):
+        raise ValueError(f"initial pulses (width = {p.width!r} mm, edge = {p.edge!r} mm) give "
+                         "a non-finite field on this grid")
     row = np.clip(total, 0.0, 1.0)
     return np.broadcast_to(row, (mesh.n_r, mesh.n_x)).copy()
 
@@ -46,7 +53,10 @@ def from_function(mesh: Mesh, phi0) -> np.ndarray:
     r = mesh.r_centres[:, None]
     x = mesh.x_centres[None, :]
     try:
-        values = np.asarray(phi0(r, x), dtype=float)
+        values = np.asarray(phi0(r, x))
+        if np.iscomplexobj(values):
+            raise ValueError(f"phi must be real, got {values.dtype} values")
+        values = values.astype(float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"initial phi0(r, x) could not be evaluated on the cell centres: "
                          f"{exc}") from exc
@@ -60,6 +70,11 @@ def from_function(mesh: Mesh, phi0) -> np.ndarray:
                          f"got {values.shape}") from None
     if not np.all(np.isfinite(values)):
         raise ValueError("initial phi0(r, x) returned non-finite values")
+    lo, hi = float(values.min()), float(values.max())
+    if lo < 0.0 or hi > 1.0:
+        warnings.warn(f"initial phi0(r, x) takes values in [{lo:.4g}, {hi:.4g}], outside "
+                      "[0, 1]: allowed (Eq. 1 is linear, phi scales) but unusual for a "
+                      "concentration", stacklevel=4)
     return values
 
 

@@ -148,3 +148,50 @@ def format_bytes(n) -> str:
         if abs(n) < 1024 or unit == "PiB":
             return f"{n:.0f} B" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1024
+
+
+#: Eq. (5): |v_x^i / v_x^s| = (r_s^2 - r_b^2)/(r_b^2 - r_i^2). Above WARN the run is slow (19.999
+#: of a 20 mm gap: ratio 3e4, 87 s for 420 cells); above REFUSE it grinds for many minutes and
+#: fails (20 - 1e-12 mm: ratio 3e13, 754 s, then max_steps), so it is refused.
+LAYER_RATIO_WARN, LAYER_RATIO_REFUSE = 1e2, 1e6
+#: surface_thickness / (r_outer - r_inner): 1e-9 mm of 20 (5e-11) ground 421 s and failed,
+#: 1e-3 mm (5e-5) ran and conserved, so below REFUSE it is refused, below WARN warned.
+THIN_SURFACE_WARN, THIN_SURFACE_REFUSE = 1e-4, 1e-6
+
+
+def layer_warnings(scene) -> list[str]:
+    """Refuse layers so uneven that the run cannot finish; describe the merely slow ones.
+
+    Returns
+    -------
+    list of str
+        Warnings (the run is slow and stiff but possible); empty for ordinary drums.
+
+    Raises
+    ------
+    ValueError
+        Naming ``surface_thickness``, the layer ratio of Eq. (5) and the velocity it implies.
+    """
+    g = scene.geometry
+    ratio = abs(scene.velocity.inner_ratio)
+    gap = g.r_outer - g.r_inner
+    fastest = sum(abs(a) for a in scene.flow.A) + sum(abs(b) for b in scene.flow.B)
+    why = (f"surface_thickness = {g.surface_thickness!r} mm of the {gap:g} mm gap leaves "
+           f"{g.r_boundary - g.r_inner:.3g} mm to the inner layer, so by Eq. (5) its return "
+           f"velocity is (r_s^2 - r_b^2)/(r_b^2 - r_i^2) = {ratio:.3g} times the surface one, "
+           f"up to {ratio * fastest:.3g} mm/h")
+    thin = (f"surface_thickness = {g.surface_thickness!r} mm is {g.surface_thickness / gap:.2g} "
+            f"of the {gap:g} mm gap: its cells are {g.surface_thickness:.3g} mm thick or less, "
+            "the stiffest layer of the run")
+    if ratio > LAYER_RATIO_REFUSE:
+        raise ValueError(f"{why}: the run cannot finish; need a ratio <= "
+                         f"{LAYER_RATIO_REFUSE:g} (a thicker inner layer)")
+    if g.surface_thickness / gap < THIN_SURFACE_REFUSE:
+        raise ValueError(f"{thin}; the run cannot finish: need surface_thickness >= "
+                         f"{THIN_SURFACE_REFUSE * gap:g} mm")
+    notes = []
+    if ratio > LAYER_RATIO_WARN:
+        notes.append(f"{why}: expect a slow, stiff run")
+    if g.surface_thickness / gap < THIN_SURFACE_WARN:
+        notes.append(f"{thin}: expect a slow, stiff run")
+    return notes

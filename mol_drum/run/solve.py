@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 
 import numpy as np
 
 from .._checks import require_methods, require_number
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
-from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
-from .budget import check_memory, estimate_memory
+from ..numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
+                                   IntegrationError, get_integrator)
+from .budget import check_memory, estimate_memory, layer_warnings
 from .observers import Observers
 from ..numerics.operator import DEFAULT_SCHEME, assemble
 from .progress import NoProgress
@@ -81,6 +83,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     if memory_limit is not None and memory_limit != float("inf"):
         require_number("memory_limit", memory_limit, 0, lo_open=True, unit="bytes")
     check_memory(estimate_memory(scene, grid, half=half, integrator=method), memory_limit)
+    layers = layer_warnings(scene)
+    for note in layers:
+        warnings.warn(note, stacklevel=2)
     start = time.perf_counter()
     L = scene.geometry.length
     mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L) if half else None)
@@ -89,7 +94,12 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     obs = Observers(mesh, scene.observe, scene.duration, mirror=half)
     assembled = time.perf_counter()
     log.info("assembled %s in %.3f s", mesh, assembled - start)
-    stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+    try:
+        stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+    except IntegrationError as exc:
+        if layers:      # the likely cause, rather than the grid or the tolerances
+            exc.args = (f"{exc.args[0]}; likely cause: {layers[0]}",)
+        raise
     progress.close()
     if not obs.complete:
         raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
