@@ -136,7 +136,7 @@ def read_scene_file(path) -> SceneFile:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")      # a BOM (Windows Notepad) is fine
     except OSError as exc:
         raise ValueError(f"cannot read scene file {str(path)!r}: {exc.strerror}") from None
     except UnicodeDecodeError:

@@ -291,7 +291,8 @@ class Observe(_DictRoundTrip):
         if self.diagram_every is None:
             return np.empty(0)
         n = int(np.floor(duration / self.diagram_every * (1 + 1e-12))) + 1
-        return np.arange(n) * self.diagram_every
+        # 3 * 0.1 is 0.30000000000000004: the last row is at the end, never past it.
+        return np.minimum(np.arange(n) * self.diagram_every, duration)
 
     def snapshot_times(self, duration: float) -> np.ndarray:
         """Snapshot times (h), sorted; the end of the run when ``snapshots`` is None."""

@@ -132,3 +132,9 @@ def test_bad_files_name_file_key_and_what_is_allowed(tmp_path, text, key, allowe
 def test_missing_file_is_a_value_error(tmp_path):
     with pytest.raises(ValueError, match="cannot read scene file"):
         read_scene_file(tmp_path / "nope.toml")
+
+
+def test_a_scene_file_with_a_utf8_bom_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + "duration = 0.5\n".encode())
+    assert read_scene_file(path).scene.duration == 0.5

@@ -94,3 +94,11 @@ def test_from_dict_rejects_unknown_keys():
 
 def test_default_pulses_are_at_k_L_over_8():
     np.testing.assert_allclose(Pulses().centres_mm(345.0), 345.0 * np.arange(1, 8) / 8)
+
+
+@pytest.mark.parametrize("every, duration", [(0.1, 0.3), (0.1, 0.7), (1 / 120, 5.0),
+                                             (0.05, 0.2)])
+def test_diagram_times_never_pass_the_end(every, duration):
+    times = Observe(diagram_every=every).diagram_times(duration)
+    assert times[-1] == duration and times.max() <= duration
+    assert np.all(np.diff(times) > 0)
