@@ -11,6 +11,7 @@ from mol_drum.io.export import FIGURES
 from mol_drum.io.scenefile import Solver, read_scene_file
 
 COARSE = ["--grid", "23,3,2", "--quiet"]
+QUICK = [*COARSE, "--no-figures"]          # for the tests that do not look at figures
 CSVS = ["diagram.csv", "cross_section_5h.csv", "velocity.csv", "mass.csv"]
 SAVED = ["result.npz", "scene.toml", "run.json"]
 
@@ -28,13 +29,13 @@ def read_csv(path):
 
 
 def test_run_prints_summary(capsys):
-    assert main(["run", "--grid", "23,3,2", "--quiet"]) == 0
+    assert main(["run", *QUICK]) == 0
     out = capsys.readouterr().out
     assert "115 unknowns" in out and "drift" in out
 
 
 def test_bad_grid_exits_nonzero(capsys):
-    assert main(["run", "--grid", "0,3,2", "--quiet"]) != 0
+    assert main(["run", "--grid", "0,3,2", "--quiet", "--no-figures"]) != 0
     assert "nx" in capsys.readouterr().err
 
 
@@ -95,7 +96,7 @@ def test_flags_override_the_scene_file(tmp_path):
 
 
 def test_existing_run_needs_force(tmp_path, capsys):
-    args = ["run", *COARSE, "--no-figures", "--out", "o"]
+    args = ["run", *QUICK, "--out", "o"]
     assert main(args) == 0
     first = (tmp_path / "o" / "run.json").read_text()
     capsys.readouterr()
@@ -114,14 +115,14 @@ def test_existing_run_needs_force(tmp_path, capsys):
 ])
 def test_bad_scene_file_runs_nothing(tmp_path, capsys, text, key):
     (tmp_path / "bad.toml").write_text(text)
-    assert main(["run", "bad.toml", *COARSE, "--out", "o"]) == 2
+    assert main(["run", "bad.toml", *QUICK, "--out", "o"]) == 2
     err = capsys.readouterr().err
     assert key in err and "bad.toml" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
 def test_missing_scene_file(capsys):
-    assert main(["run", "nope.toml", *COARSE]) == 2
+    assert main(["run", "nope.toml", *QUICK]) == 2
     assert "nope.toml" in capsys.readouterr().err
 
 
@@ -134,7 +135,7 @@ def test_scene_command_writes_the_paper_scene(tmp_path, capsys):
 
 
 def test_plot_command_redraws_figures(tmp_path):
-    assert main(["run", *COARSE, "--no-figures", "--out", "o"]) == 0
+    assert main(["run", *QUICK, "--out", "o"]) == 0
     assert not (tmp_path / "o" / "diagram.png").exists()
     assert main(["plot", "o"]) == 0
     assert all((tmp_path / "o" / name).is_file() for name in FIGURES)
