@@ -174,7 +174,8 @@ class Diffusion(_DictRoundTrip):
         if self.interface == "arithmetic":
             return np.broadcast_to(0.5 * (D_m + D_p), np.broadcast(D_m, D_p, h_m, h_p).shape)
         both = (D_m > 0) & (D_p > 0)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # over: a tiny D (1e-308) makes h/D overflow to inf, and D_f rightly 0.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             D_f = (h_m + h_p) / (h_m / np.where(both, D_m, 1.0) + h_p / np.where(both, D_p, 1.0))
         return np.where(both, D_f, 0.0)
 
