@@ -37,6 +37,10 @@ class Solver(_DictRoundTrip):
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
                              f"got {self.integrator!r}")
+        if self.integrator == "expm" and not SCHEMES[self.scheme].is_linear:
+            linear = sorted(k for k, v in SCHEMES.items() if v.is_linear)
+            raise ValueError(f"integrator 'expm' (exp(A t) phi_0) needs a linear scheme, one "
+                             f"of {linear}; got scheme {self.scheme!r}")
         for name in ("rtol", "atol"):
             object.__setattr__(self, name, require_number(name, getattr(self, name), 0, 1,
                                                           lo_open=True, hi_open=True))

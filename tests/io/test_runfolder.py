@@ -180,3 +180,9 @@ def test_stale_old_folder_is_restored_when_the_run_folder_is_missing(tmp_path, r
     notes = remove_stale(tmp_path / "r1")
     assert "restored" in notes[0] and (tmp_path / "r1" / "run.json").is_file()
     assert hidden(tmp_path) == []
+
+
+def test_expm_with_a_nonlinear_scheme_is_refused_before_solving(capsys, no_solve):
+    assert main(["run", *QUICK, "--integrator", "expm"]) == 2
+    err = capsys.readouterr().err
+    assert "expm" in err and "vanleer" in err and "scheme" in err
