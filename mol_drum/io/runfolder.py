@@ -77,7 +77,8 @@ def check_destination(folder, overwrite: bool = False) -> None:
                          "another folder")
     target = real_destination(folder)
     cwd = Path.cwd().resolve()
-    if target == cwd or target in cwd.parents:
+    real = Path(os.path.realpath(target))
+    if real == cwd or real in cwd.parents:
         raise ValueError(f"output folder {shown} is the current folder (or holds it); a run "
                          "replaces its folder as a whole: give a new folder, e.g. --out run1")
     if target.exists():
