@@ -168,8 +168,9 @@ def _run(args, argv) -> int:
     try:
         files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
                           **options)
-    except (OSError, ValueError) as exc:
-        raise OSError(f"{exc}; {_rescue(result, name, options)}") from exc
+    except (OSError, ValueError, MemoryError) as exc:
+        raise OSError(f"{exc or type(exc).__name__}; {_rescue(result, name, options)}") \
+            from exc
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
     estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
@@ -206,7 +207,7 @@ def _rescue(result, name, options) -> str:
         folder = base / f"mol_drum_rescued_{stamp}_{os.getpid()}"
         try:
             write_run(result, folder, figures=False, **options)
-        except (OSError, ValueError):
+        except (OSError, ValueError, MemoryError):
             continue
         return (f"the finished result was saved instead in {folder} (mol_drum.load or "
                 f"`python -m mol_drum plot {folder}` read it)")

@@ -6,6 +6,7 @@ The runs are real subprocesses on an 11 x (2 + 1) grid. A signal at a given mome
 the process to itself from a wrapper around the step in question, so the moment is exact."""
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -70,6 +71,18 @@ def scene(tmp_path):
     return tmp_path
 
 
+@pytest.fixture(scope="module")
+def previous_run(tmp_path_factory):
+    """A finished run of the same scene, made once in this process."""
+    from mol_drum import Grid, Observe, Scene, solve
+    from mol_drum.io.export import write_run
+
+    folder = tmp_path_factory.mktemp("previous") / "r"
+    scene = Scene(duration=0.2, observe=Observe(diagram_every=0.05))
+    write_run(solve(scene, Grid(11, 2, 1)), folder, figures=False)
+    return folder
+
+
 def listing(folder):
     return sorted(p.name for p in folder.iterdir())
 
@@ -77,9 +90,10 @@ def listing(folder):
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
 @pytest.mark.parametrize("moment", ["solve", "writing"])
 @pytest.mark.parametrize("previous", [False, True])
-def test_interruption_leaves_the_previous_run_or_nothing(scene, sig, code, moment, previous):
+def test_interruption_leaves_the_previous_run_or_nothing(scene, previous_run, sig, code, moment,
+                                                        previous):
     if previous:
-        assert run(scene, "none", "none", *ARGS).returncode == 0
+        shutil.copytree(previous_run, scene / "r")
         before = {n: (scene / "r" / n).read_bytes() for n in listing(scene / "r")}
     proc = run(scene, sig, moment, *ARGS, *(["--force"] if previous else []))
     assert proc.returncode == code, proc.stderr
