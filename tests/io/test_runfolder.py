@@ -186,3 +186,13 @@ def test_expm_with_a_nonlinear_scheme_is_refused_before_solving(capsys, no_solve
     assert main(["run", *QUICK, "--integrator", "expm"]) == 2
     err = capsys.readouterr().err
     assert "expm" in err and "vanleer" in err and "scheme" in err
+
+
+@pytest.mark.parametrize("option, words", [
+    (["--integrator", "cvode-band"], ["warning: cvode-band does not conserve", "1e-15"]),
+    (["--scheme", "central"], ["warning: central advection is unbounded", "vanleer"]),
+])
+def test_the_cli_says_why_a_method_may_surprise(capsys, option, words):
+    assert main(["run", *QUICK, *option]) == 0
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
