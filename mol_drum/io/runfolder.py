@@ -116,16 +116,12 @@ def _probe(target: Path, shown: str) -> None:
                          "not a folder")
     probe = sibling(parent / target.name, "probe")
     try:
-        probe.mkdir()
-        (probe / "probe").write_bytes(b"")
+        probe.mkdir()     # what write_run does first; empty, so a stale one is just rmdir'd
     except OSError as exc:
         raise ValueError(f"cannot write output folder {shown}: {parent} is not writable "
                          f"({exc.strerror or exc})") from None
-    finally:
-        with contextlib.suppress(OSError):
-            (probe / "probe").unlink()
-        with contextlib.suppress(OSError):
-            probe.rmdir()
+    with contextlib.suppress(OSError):
+        probe.rmdir()
 
 
 def sibling(folder: Path, kind: str) -> Path:
