@@ -45,6 +45,10 @@ class _DictRoundTrip:
                              f"allowed: {sorted(names)}")
         return cls(**data)
 
+    def replace(self, **changes):
+        """A copy with ``changes`` to its fields, validated like the original."""
+        return dataclasses.replace(self, **changes)
+
 
 @dataclass(frozen=True)
 class Geometry(_DictRoundTrip):

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Union
 
 import numpy as np
 
+from . import paths
 from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
 from .velocity import VelocityField
 
@@ -105,5 +105,10 @@ class Scene:
                 and self.initial.is_mirror_symmetric(self.geometry.length))
 
     def replace(self, **changes) -> "Scene":
-        """A copy with ``changes`` (same as :func:`dataclasses.replace`)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with ``changes``: whole parts (``geometry=Geometry(...)``) or dotted paths
+        of :mod:`mol_drum.model.paths` (``**{"diffusion.surface_axial": 82, "flow.A[0]": 25}``).
+
+        Unknown paths raise ``ValueError`` listing the allowed ones; values are validated by
+        the parameter classes.
+        """
+        return paths.replace(self, changes)

@@ -50,6 +50,34 @@ class Grid(_DictRoundTrip):
                                  "(at least one cell per layer)")
             object.__setattr__(self, name, int(v))
 
+    @classmethod
+    def from_spacing(cls, geometry: Geometry, dx: float, dr_inner: float,
+                     dr_surface: float) -> "Grid":
+        """The grid with cells no larger than ``dx``, ``dr_inner``, ``dr_surface`` (mm).
+
+        Counts are rounded up, so the resolution is kept when the geometry changes: a
+        sweep over ``geometry.surface_thickness`` with a fixed ``n_surface`` would coarsen
+        a thicker layer (3.6 mm in 21 cells is 0.17 mm; 6 mm in 21 cells 0.29 mm).
+        ``Grid.from_spacing(Geometry(), *DEFAULT_SPACING)`` is :data:`DEFAULT_GRID`.
+        """
+        sizes = {"dx": dx, "dr_inner": dr_inner, "dr_surface": dr_surface}
+        for name, h in sizes.items():
+            if isinstance(h, bool) or not isinstance(h, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(h) or h <= 0:
+                raise ValueError(f"{name} = {h!r} is out of range: need a cell size > 0 mm")
+        inner = geometry.r_boundary - geometry.r_inner
+        # a relative 1e-9 slack so that a spacing that divides a length exactly is not
+        # rounded up by one cell through floating-point noise
+        count = lambda length, h: max(1, int(np.ceil(length / h * (1 - 1e-9))))  # noqa: E731
+        return cls(count(geometry.length, dx), count(inner, dr_inner),
+                   count(geometry.surface_thickness, dr_surface))
+
+    def spacing(self, geometry: Geometry) -> tuple[float, float, float]:
+        """Cell sizes (dx, dr_inner, dr_surface) in mm of this grid on ``geometry``."""
+        return (geometry.length / self.nx,
+                (geometry.r_boundary - geometry.r_inner) / self.n_inner,
+                geometry.surface_thickness / self.n_surface)
+
     @property
     def n_r(self) -> int:
         """Radial cells in all."""

@@ -51,3 +51,17 @@ def test_stencil_reach_in_4d(scheme, reach):
     assert np.all((dk == 0) | (dj == 0))
     assert max(np.abs(dk).max(), np.abs(dj).max()) == reach
     np.testing.assert_array_equal(S.reshape((grid.n, grid.n)).todense(), op.A.toarray())
+
+
+def test_grid_from_spacing_keeps_the_cell_size_when_the_layer_thickens():
+    from mol_drum.numerics.grid import DEFAULT_GRID
+    g = Geometry()
+    assert Grid.from_spacing(g, *DEFAULT_GRID.spacing(g)) == DEFAULT_GRID
+    thick = Geometry(surface_thickness=6.0)
+    dr = DEFAULT_GRID.spacing(g)[2]
+    grid = Grid.from_spacing(thick, *DEFAULT_GRID.spacing(g))
+    assert grid.spacing(thick)[2] <= dr < grid.spacing(thick)[2] * 1.1
+    assert grid.n_surface == 35                    # 6 mm / (3.6 mm / 21 cells)
+    assert Grid.from_spacing(Geometry(surface_thickness=5.0), 1, 1, 3.6 / 21).n_surface == 30
+    with pytest.raises(ValueError, match="dr_surface = 0 is out of range"):
+        Grid.from_spacing(g, 1.0, 1.0, 0)

@@ -1,0 +1,131 @@
+"""Scene parameters addressed by dotted path: the one implementation behind
+:meth:`Scene.replace`, the scene files' ``table.key`` names, a fit's ``free`` and a sweep's
+``vary``.
+
+A path is ``"duration"``, ``"<part>.<field>"`` (``"diffusion.surface_axial"``,
+``"geometry.surface_thickness"``, ``"flow.A"``) or one entry of a tuple field,
+``"<part>.<field>[k]"`` (``"flow.A[0]"``, zero-based). The parts are the fields of
+:class:`~mol_drum.model.scene.Scene`; ``initial.*`` exists only while ``initial`` is a
+:class:`~mol_drum.model.params.Pulses`. Values are validated by the parameter classes
+themselves, so an out-of-range value raises their ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .scene import Scene
+
+__all__ = ["PARTS", "paths", "numeric_paths", "get", "replace", "split"]
+
+#: The parameter parts of a Scene that paths reach into (``observe`` holds no physics, but
+#: its fields are addressable too so that scene files and sweeps can vary them).
+PARTS = ("geometry", "flow", "diffusion", "initial", "observe")
+
+_PATH = re.compile(r"^(?:(?P<part>[a-z_]+)\.)?(?P<field>[A-Za-z_]\w*)(?:\[(?P<index>-?\d+)\])?$")
+
+
+def split(path: str) -> tuple[str | None, str, int | None]:
+    """``(part, field, index)`` of a path; ``part`` None for top-level fields."""
+    m = _PATH.match(path) if isinstance(path, str) else None
+    if m is None:
+        raise ValueError(f"parameter path {path!r} is not of the form 'part.field' or "
+                         "'part.field[k]' (e.g. 'diffusion.surface_axial', 'flow.A[0]')")
+    index = m["index"]
+    return m["part"], m["field"], None if index is None else int(index)
+
+
+def paths(scene: "Scene") -> list[str]:
+    """Every addressable path of ``scene`` (whole fields; tuple entries add ``[k]``)."""
+    out = ["duration"]
+    for part in PARTS:
+        obj = getattr(scene, part)
+        if not dataclasses.is_dataclass(obj):
+            continue
+        for f in dataclasses.fields(obj):
+            out.append(f"{part}.{f.name}")
+            value = getattr(obj, f.name)
+            if isinstance(value, tuple):
+                out.extend(f"{part}.{f.name}[{k}]" for k in range(len(value)))
+    return out
+
+
+def numeric_paths(scene: "Scene") -> list[str]:
+    """The paths whose value is a real number or a tuple of them: what a fit can free."""
+    return [p for p in paths(scene) if _is_numeric(get(scene, p))]
+
+
+def get(scene: "Scene", path: str) -> Any:
+    """The value at ``path`` (a float, a tuple for a whole tuple field, ...)."""
+    part, field, index = _resolve(scene, path)
+    value = getattr(scene, field) if part is None else getattr(getattr(scene, part), field)
+    return value if index is None else value[index]
+
+
+def replace(scene: "Scene", changes: dict[str, Any]) -> "Scene":
+    """A copy of ``scene`` with every ``path: value`` of ``changes`` applied.
+
+    Changes to one part are applied together (so ``flow.A[0]`` and ``flow.A[1]`` may both be
+    given); a whole-part key (``"geometry"``: a Geometry) replaces that part first. Unknown
+    paths raise ``ValueError`` listing the allowed ones.
+    """
+    top: dict[str, Any] = {}
+    per_part: dict[str, dict[str, Any]] = {}
+    for path, value in changes.items():
+        if path in PARTS or path == "duration":
+            top[path] = value
+    for path, value in changes.items():
+        if path in top:
+            continue
+        part, field, index = _resolve(scene, path)
+        if part is None:
+            top[field] = value
+            continue
+        fields = per_part.setdefault(part, {})
+        if index is None:
+            fields[field] = value
+        else:
+            current = list(fields.get(field, getattr(getattr(scene, part), field)))
+            current[index] = value
+            fields[field] = tuple(current)
+    base = dataclasses.replace(scene, **top) if top else scene
+    parts = {part: dataclasses.replace(getattr(base, part), **fields)
+             for part, fields in per_part.items()}
+    return dataclasses.replace(base, **parts) if parts else base
+
+
+def _resolve(scene, path):
+    part, field, index = split(path)
+    if part is None:
+        if field != "duration" or index is not None:
+            _unknown(scene, path)
+        return None, field, None
+    obj = getattr(scene, part, None) if part in PARTS else None
+    if obj is None or not dataclasses.is_dataclass(obj) \
+            or field not in {f.name for f in dataclasses.fields(obj)}:
+        _unknown(scene, path)
+    if index is not None:
+        value = getattr(obj, field)
+        if not isinstance(value, tuple) or not -len(value) <= index < len(value):
+            n = len(value) if isinstance(value, tuple) else 0
+            raise ValueError(f"parameter path {path!r}: index {index} is out of range: "
+                             f"{part}.{field} has {n} entries")
+    return part, field, index
+
+
+def _unknown(scene, path):
+    allowed = [p for p in paths(scene) if "[" not in p]
+    raise ValueError(f"unknown parameter path {path!r}; allowed: {', '.join(allowed)} "
+                     "(tuple fields also take [k])")
+
+
+def _is_numeric(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, tuple) and len(value) > 0 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
