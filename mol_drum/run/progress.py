@@ -4,8 +4,55 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Protocol, runtime_checkable
 
-__all__ = ["NoProgress", "TextProgress"]
+__all__ = ["Progress", "NoProgress", "TextProgress", "as_progress"]
+
+
+@runtime_checkable
+class Progress(Protocol):
+    """What ``solve`` and the baseline do with a progress reporter.
+
+    ``update(t, t_end)`` after every sample time (h, ``t`` from 0 to ``t_end``), from the
+    integrator; ``close()`` once at the end of the run, whether it finished or failed, from
+    the caller (``solve``, the baseline). ``close`` must be safe to call more than once.
+    """
+
+    def update(self, t: float, t_end: float) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def as_progress(progress) -> Progress:
+    """``progress`` as a :class:`Progress`: ``None`` is :class:`NoProgress`, an object with
+    ``update`` and no ``close`` gets a ``close`` that does nothing.
+
+    Raises
+    ------
+    ValueError
+        ``progress`` has no callable ``update``.
+    """
+    if progress is None:
+        return NoProgress()
+    if not callable(getattr(progress, "update", None)):
+        raise ValueError("progress must be None or an object with update(t, t_end) "
+                         f"(and optionally close()), got {type(progress).__name__}")
+    if callable(getattr(progress, "close", None)):
+        return progress
+    return _UpdateOnly(progress)
+
+
+class _UpdateOnly:
+    """An ``update``-only reporter with the ``close`` of the protocol (which does nothing)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def update(self, t: float, t_end: float) -> None:
+        self.inner.update(t, t_end)
+
+    def close(self) -> None:
+        pass
 
 
 class NoProgress:

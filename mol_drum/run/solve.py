@@ -12,7 +12,7 @@ from ..numerics.initial import initial_field
 from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
 from .observers import Observers
 from ..numerics.operator import DEFAULT_SCHEME, assemble
-from .progress import NoProgress
+from .progress import Progress, as_progress
 from .result import Result
 from ..model.scene import Scene
 
@@ -24,7 +24,8 @@ log = logging.getLogger(__name__)
 
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
           integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
-          atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
+          atol: float = DEFAULT_ATOL, symmetry: bool | None = None,
+          progress: Progress | None = None,
           **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
@@ -47,8 +48,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         of the drum, with a no-flux symmetry plane at L/2, and mirror the outputs. ``None``
         (default) does so whenever the scene is symmetric and ``grid.nx`` is even; ``False``
         always solves the whole drum; ``True`` insists (ValueError if impossible).
-    progress : object with ``update(t, t_end)``, optional
-        E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
+    progress : Progress, optional
+        A :class:`~mol_drum.run.progress.Progress` (e.g. ``TextProgress()``), or any object
+        with ``update(t, t_end)``; silent by default. ``solve`` closes it when the run ends,
+        also when it fails.
     **integrator_options
         Passed to the integrator's factory (e.g. ``krylov_dim=10``).
 
@@ -67,7 +70,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     _check_tolerance("rtol", rtol)
     _check_tolerance("atol", atol)
     method = get_integrator(integrator, **integrator_options)
-    progress = NoProgress() if progress is None else progress
+    progress = as_progress(progress)
 
     half = _use_half_domain(scene, grid, symmetry)
     start = time.perf_counter()
@@ -78,8 +81,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     obs = Observers(mesh, scene.observe, scene.duration, mirror=half)
     assembled = time.perf_counter()
     log.info("assembled %s in %.3f s", mesh, assembled - start)
-    stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
-    progress.close()
+    try:
+        stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+    finally:
+        progress.close()
     if not obs.complete:
         raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
                            "was recorded")

@@ -62,7 +62,7 @@ from ..numerics.grid import Grid, Mesh
 from ..numerics.initial import from_function
 from ..run.observers import Observers
 from ..model.params import Pulses
-from ..run.progress import NoProgress
+from ..run.progress import Progress, as_progress
 from ..run.result import Result
 from ..model.scene import Scene
 from ..run.solve import scene_and_grid
@@ -172,7 +172,7 @@ def stability_limits(coef: Stencil) -> dict:
 
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | None = None,
           safety: float = DEFAULT_SAFETY, max_steps: int = DEFAULT_MAX_STEPS,
-          progress=None) -> Result:
+          progress: Progress | None = None) -> Result:
     """Solve Eq. (1) of ``scene`` by the paper's explicit finite-difference method.
 
     Parameters
@@ -189,8 +189,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     max_steps : int
         Largest number of steps allowed (default 5,000,000); a run needing more raises
         ``ValueError`` before it starts.
-    progress : object with ``update(t, t_end)`` and ``close()``, optional
-        Called at every sample time; silent by default.
+    progress : Progress, optional
+        As for :func:`mol_drum.solve`: updated at every sample time and closed at the end,
+        also when the run fails; silent by default.
 
     Returns
     -------
@@ -213,7 +214,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     if isinstance(max_steps, bool) or not (isinstance(max_steps, (int, np.integer))
                                            and max_steps >= 1):
         raise ValueError(f"max_steps = {max_steps!r} is out of range: need an integer >= 1")
-    progress = NoProgress() if progress is None else progress
+    progress = as_progress(progress)
 
     start = time.perf_counter()
     mesh = grid.build(scene.geometry)
@@ -232,18 +233,20 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     stepper = _Stepper(coef)
     state = u.reshape(-1)                        # a view: what the observers see
     t_end = float(obs.times[-1])
-    obs.record(float(obs.times[0]), state)
-    progress.update(float(obs.times[0]), t_end)
-    steps = 0
-    for t_prev, t_next in zip(obs.times[:-1], obs.times[1:]):
-        m = _steps_in(float(t_next) - float(t_prev), dt)
-        for _ in range(m - 1):
-            stepper.step(u, dt)
-        stepper.step(u, (float(t_next) - float(t_prev)) - (m - 1) * dt)
-        steps += m
-        obs.record(float(t_next), state)
-        progress.update(float(t_next), t_end)
-    progress.close()
+    try:
+        obs.record(float(obs.times[0]), state)
+        progress.update(float(obs.times[0]), t_end)
+        steps = 0
+        for t_prev, t_next in zip(obs.times[:-1], obs.times[1:]):
+            m = _steps_in(float(t_next) - float(t_prev), dt)
+            for _ in range(m - 1):
+                stepper.step(u, dt)
+            stepper.step(u, (float(t_next) - float(t_prev)) - (m - 1) * dt)
+            steps += m
+            obs.record(float(t_next), state)
+            progress.update(float(t_next), t_end)
+    finally:
+        progress.close()
     if not np.all(np.isfinite(u)):
         raise RuntimeError("the explicit scheme produced non-finite values despite a step "
                            "within the stability limit; please report this")
