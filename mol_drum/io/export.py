@@ -209,7 +209,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
         Scene name, stored in scene.toml.
     integrator : str, optional
         The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`);
-        by default ``result.integrator``.
+        by default :meth:`Result.repeatable_integrator`.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -220,14 +220,14 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     Raises
     ------
     ValueError
-        The scene has a callable initial condition, which scene.toml cannot hold; nothing
-        is written.
+        The scene has a callable initial condition, or the integrator cannot be named in
+        scene.toml (:meth:`Result.repeatable_integrator`); nothing is written.
     """
     from .scenefile import scene_file_text
 
-    integrator = integrator or result.integrator
+    integrator = integrator or result.repeatable_integrator()
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
-                    **({"integrator": integrator} if integrator else {}))
+                    integrator=integrator)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

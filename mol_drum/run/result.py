@@ -44,7 +44,12 @@ class Result:
     success : bool
     message : str
     integrator : str
-        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``).
+        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``, from
+        :func:`~mol_drum.numerics.integrators.integrator_spec`); "" when the integrator is
+        not a registered one.
+    integrator_options : dict
+        The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
+        (empty for a registered configuration as it is).
     """
 
     x: np.ndarray
@@ -64,6 +69,7 @@ class Result:
     success: bool = True
     message: str = "completed"
     integrator: str = ""
+    integrator_options: dict = field(default_factory=dict)
 
     @property
     def mass_drift(self) -> float:
@@ -87,6 +93,27 @@ class Result:
         if not self.snapshots:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
+
+    def repeatable_integrator(self) -> str:
+        """The registry name that repeats this run's integrator, all a scene file holds.
+
+        Raises
+        ------
+        ValueError
+            The integrator is not registered, or needs options besides its name
+            (``integrator_options``): a saved scene.toml would rerun another method.
+        """
+        if not self.integrator:
+            raise ValueError(f"the integrator of this run, {self.method}, is not one of "
+                             "mol_drum.INTEGRATORS, so a saved scene.toml could not repeat "
+                             "it; refusing to save")
+        if self.integrator_options:
+            raise ValueError(f"the integrator of this run is {self.integrator!r} with options "
+                             f"{self.integrator_options}, which the [solver] table of "
+                             "scene.toml cannot hold (it names the integrator only), so a "
+                             "rerun would use another method; refusing to save (solve with "
+                             "a registered integrator without options to save the run)")
+        return self.integrator
 
     def to_csv(self, folder) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""

@@ -9,7 +9,8 @@ import numpy as np
 
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
-from ..numerics.integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, get_integrator
+from ..numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
+                                   get_integrator, integrator_spec)
 from .observers import Observers
 from ..numerics.operator import DEFAULT_SCHEME, assemble
 from .progress import Progress, as_progress
@@ -40,7 +41,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         bounded flux-limited scheme).
     integrator : str or Integrator
         A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
-        GMRES preconditioned by the radial lines) or an instance.
+        GMRES preconditioned by the radial lines) or an instance. ``Result.integrator`` is
+        its registry name either way (:func:`~mol_drum.numerics.integrators.integrator_spec`).
     rtol, atol : float
         Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
     symmetry : bool or None
@@ -92,11 +94,12 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
     x = np.concatenate([mesh.x_centres, L - mesh.x_centres[::-1]]) if half else mesh.x_centres
+    name, options = integrator_spec(method) or ("", {})
     return Result(x=x.copy(), r=mesh.r_centres.copy(),
                   diagram_times=obs.diagram_times, diagram=obs.diagram,
                   snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
                   scene=scene, grid=grid, scheme=scheme, method=repr(method),
-                  integrator=integrator if isinstance(integrator, str) else method.name,
+                  integrator=name, integrator_options=options,
                   rtol=float(rtol), atol=float(atol), stats=stats)
 
 

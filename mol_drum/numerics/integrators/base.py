@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import inspect
 from typing import Callable
 
 import numpy as np
@@ -27,8 +28,11 @@ class IntegrationError(RuntimeError):
 class Integrator(abc.ABC):
     """Advance dphi/dt = f(phi) from sample time to sample time.
 
-    To add a backend: subclass, set ``name`` and ``description``, take options as keyword
-    arguments of ``__init__`` (validated there, ValueError naming the option), and implement
+    To add a backend: subclass, set ``name`` (the family, used in messages), take options as
+    keyword arguments of ``__init__`` (validated there, ValueError naming the option) and
+    keep each as the attribute of the same name (:meth:`config` reads them back, so that a
+    saved run can say how to rebuild the integrator), register a factory in
+    :data:`mol_drum.numerics.integrators.INTEGRATORS`, and implement
 
     ``integrate(op, y0, times, record, progress, rtol, atol) -> dict``
 
@@ -46,7 +50,12 @@ class Integrator(abc.ABC):
     """
 
     name: str = ""
-    description: str = ""
+
+    def config(self) -> dict:
+        """Every option of ``__init__`` with its value: what makes two instances the same."""
+        params = inspect.signature(type(self).__init__).parameters
+        return {k: getattr(self, k) for k, p in params.items()
+                if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
     @abc.abstractmethod
     def integrate(self, op, y0: np.ndarray, times: np.ndarray, record: Callable,

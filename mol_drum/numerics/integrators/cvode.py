@@ -67,7 +67,6 @@ class CVODEIntegrator(Integrator):
     """
 
     name = "cvode"
-    description = "SUNDIALS CVODE BDF via scikit-sundae"
 
     def __init__(self, linsolver: str = "gmres", preconditioner: str | None = "radial",
                  krylov_dim: int = 5, max_steps: int = 200_000, max_step: float = 0.0,

@@ -18,7 +18,6 @@ class ExpmIntegrator(Integrator):
     """
 
     name = "expm"
-    description = "exact exponential, scipy expm_multiply"
 
     def integrate(self, op, y0, times, record, progress, rtol, atol):
         if not getattr(op, "is_linear", True):

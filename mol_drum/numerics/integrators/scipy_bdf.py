@@ -20,7 +20,6 @@ class ScipyBDFIntegrator(Integrator):
     """
 
     name = "scipy-bdf"
-    description = "scipy.integrate BDF, sparse Jacobian A"
 
     def __init__(self, max_steps: int = 200_000):
         if not (isinstance(max_steps, (int, np.integer)) and max_steps >= 1):
