@@ -60,6 +60,7 @@ import numpy as np
 
 from ..numerics.grid import Grid, Mesh
 from ..numerics.initial import from_function
+from ..numerics.integrators.base import sample
 from ..run.observers import Observers
 from ..model.params import Pulses
 from ..run.progress import Progress, as_progress
@@ -207,6 +208,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     ------
     ValueError
         Bad scene, grid, ``dt``, ``safety`` or ``max_steps``, or more steps than ``max_steps``.
+    mol_drum.numerics.integrators.IntegrationError
+        Non-finite values (which a step within the stability limit cannot produce).
     """
     scene, grid = scene_and_grid(scene, grid)
     if isinstance(safety, bool) or not (isinstance(safety, (int, float)) and 0 < safety <= 1):
@@ -232,24 +235,17 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
 
     stepper = _Stepper(coef)
     state = u.reshape(-1)                        # a view: what the observers see
-    t_end = float(obs.times[-1])
+    previous = dict(zip(obs.times[1:].tolist(), obs.times[:-1].tolist()))
+
+    def advance(t):
+        stepper.march(u, t - previous[t], dt)
+        return state
+
     try:
-        obs.record(float(obs.times[0]), state)
-        progress.update(float(obs.times[0]), t_end)
-        steps = 0
-        for t_prev, t_next in zip(obs.times[:-1], obs.times[1:]):
-            m = _steps_in(float(t_next) - float(t_prev), dt)
-            for _ in range(m - 1):
-                stepper.step(u, dt)
-            stepper.step(u, (float(t_next) - float(t_prev)) - (m - 1) * dt)
-            steps += m
-            obs.record(float(t_next), state)
-            progress.update(float(t_next), t_end)
+        sample(obs.times, state, advance, obs.record, progress, "the explicit scheme")
     finally:
         progress.close()
-    if not np.all(np.isfinite(u)):
-        raise RuntimeError("the explicit scheme produced non-finite values despite a step "
-                           "within the stability limit; please report this")
+    steps = n_steps
 
     mass_drift = _relative_drift(obs.mass)
     stats = {"n": mesh.n, "dt_h": dt, "dt_limit_h": limits, "safety": float(safety),
@@ -279,6 +275,14 @@ class _Stepper:
         self.diag = coef.total_rate
         self.rate = np.empty_like(coef.west)
         self.tmp = np.empty_like(coef.west)
+
+    def march(self, phi: np.ndarray, interval: float, dt: float) -> None:
+        """Advance ``phi`` over ``interval`` (h) by :func:`_steps_in` steps of at most ``dt``,
+        the last one shortened to end exactly there (as :func:`_count_steps` counts them)."""
+        m = _steps_in(interval, dt)
+        for _ in range(m - 1):
+            self.step(phi, dt)
+        self.step(phi, interval - (m - 1) * dt)
 
     def step(self, phi: np.ndarray, dt: float) -> None:
         rate, tmp = self.rate, self.tmp

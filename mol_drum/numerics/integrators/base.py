@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import abc
 import inspect
-from typing import Callable
+from typing import Callable, final
 
 import numpy as np
 
-__all__ = ["Integrator", "IntegrationError"]
+__all__ = ["Integrator", "IntegrationError", "sample"]
 
 
 class IntegrationError(RuntimeError):
@@ -28,25 +28,27 @@ class IntegrationError(RuntimeError):
 class Integrator(abc.ABC):
     """Advance dphi/dt = f(phi) from sample time to sample time.
 
-    To add a backend: subclass, set ``name`` (the family, used in messages), take options as
-    keyword arguments of ``__init__`` (validated there, ValueError naming the option) and
-    keep each as the attribute of the same name (:meth:`config` reads them back, so that a
-    saved run can say how to rebuild the integrator), register a factory in
+    :meth:`integrate` is the sampling contract, written once (:func:`sample`): the state is
+    handed to ``record`` at every sample time exactly once, checked finite first, and
+    ``progress.update`` follows each sample. A backend only steps. To add one: subclass, set
+    ``name`` (the family, used in messages), take options as keyword arguments of
+    ``__init__`` (validated there, ValueError naming the option) and keep each as the
+    attribute of the same name (:meth:`config` reads them back, so that a saved run can say
+    how to rebuild the integrator), register a factory in
     :data:`mol_drum.numerics.integrators.INTEGRATORS`, and implement
 
-    ``integrate(op, y0, times, record, progress, rtol, atol) -> dict``
-
-    - ``op`` is an :class:`~mol_drum.operator.Operator`: use ``op.rhs(y, out)`` for the
-      right-hand side and ``op.A`` (constant sparse Jacobian, int32 indices),
-      ``op.radial``, ``op.lband``/``op.uband`` as the method needs them;
-    - call ``record(t, y)`` once at every entry of ``times`` (h, increasing, times[0] the
-      initial time, with ``y0`` there) and keep nothing else: the observers decide what is
-      stored; ``y`` may be overwritten after ``record`` returns;
-    - call ``progress.update(t, t_end)`` after each sample;
-    - raise :class:`IntegrationError` with the method's message and the time reached on
-      failure, never return a partial run;
-    - return the work counters ``{"steps", "nfev", "njev", ...}`` (ints; add what else the
-      method has, e.g. ``"nli"`` linear iterations, ``"npsolve"``).
+    - ``_start(op, times, y0, rtol, atol) -> state``: set up a run from ``y0`` at
+      ``times[0]`` (h; ``times`` are the sample times, ``times[-1]`` the end of the run);
+      ``op`` is an :class:`~mol_drum.numerics.operator.Operator`: use ``op.rhs(y, out)`` for
+      the right-hand side and ``op.A`` (constant sparse Jacobian, int32 indices),
+      ``op.lband``/``op.uband`` or the radial face data (``op.Qr``, ``op.Gr``, see
+      :mod:`.preconditioners`) as the method needs them; ``state`` is the backend's own;
+    - ``_advance(state, t) -> y``: the solution at the next sample time ``t`` (h,
+      increasing); ``y`` may be overwritten by the next call; raise
+      :class:`IntegrationError` with the method's message and the time reached on failure
+      (never return a partial run);
+    - ``_stats(state) -> dict``: the work counters ``{"steps", "nfev", "njev", ...}`` (ints;
+      add what else the method has, e.g. ``"nli"`` linear iterations, ``"npsolve"``).
     """
 
     name: str = ""
@@ -57,10 +59,68 @@ class Integrator(abc.ABC):
         return {k: getattr(self, k) for k, p in params.items()
                 if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
-    @abc.abstractmethod
+    @final
     def integrate(self, op, y0: np.ndarray, times: np.ndarray, record: Callable,
                   progress, rtol: float, atol: float) -> dict:
-        """Integrate; see the class docstring for the contract."""
+        """Integrate from ``times[0]`` (where the state is ``y0``) through every sample time.
+
+        Parameters
+        ----------
+        op : Operator
+        y0 : ndarray, shape (n,)
+        times : ndarray
+            Sample times (h), increasing; ``times[0]`` is the initial time.
+        record : callable
+            ``record(t, y)``, called once at every entry of ``times`` (the observers decide
+            what is kept; ``y`` may change after it returns).
+        progress : object with ``update(t, t_end)``
+        rtol, atol : float
+
+        Returns
+        -------
+        dict
+            The work counters of :meth:`_stats`.
+        """
+        y0 = np.asarray(y0, dtype=float)
+        state = self._start(op, times, y0, rtol, atol)
+        sample(times, y0, lambda t: self._advance(state, t), record, progress, self.name)
+        return self._stats(state)
+
+    @abc.abstractmethod
+    def _start(self, op, times: np.ndarray, y0: np.ndarray, rtol: float, atol: float):
+        """Set up a run; see the class docstring."""
+
+    @abc.abstractmethod
+    def _advance(self, state, t: float) -> np.ndarray:
+        """The solution at the next sample time ``t`` (h)."""
+
+    @abc.abstractmethod
+    def _stats(self, state) -> dict:
+        """The work counters of the run."""
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"
+
+
+def sample(times, y0, advance: Callable, record: Callable, progress, label: str) -> None:
+    """The sampling loop: record ``y0`` at ``times[0]``, then, for each later sample time
+    ``t``, ``y = advance(t)``, check it is finite, ``record(t, y)``, ``progress.update``.
+
+    Shared by :meth:`Integrator.integrate` and the explicit baseline
+    (:mod:`mol_drum.verification.baseline`).
+
+    Raises
+    ------
+    IntegrationError
+        ``advance`` returned a non-finite value (``label`` names the method).
+    """
+    t_end = float(times[-1])
+    t0 = float(times[0])
+    record(t0, y0)
+    progress.update(t0, t_end)
+    for t in map(float, times[1:]):
+        y = advance(t)
+        if not np.all(np.isfinite(y)):
+            raise IntegrationError(f"{label} returned non-finite values", t)
+        record(t, y)
+        progress.update(t, t_end)

@@ -23,6 +23,7 @@ Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 from __future__ import annotations
 
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.linalg.lapack as lapack
@@ -100,13 +101,8 @@ class CVODEIntegrator(Integrator):
         pc = f", preconditioner={self.preconditioner!r}" if self.linsolver == "gmres" else ""
         return f"CVODEIntegrator(linsolver={self.linsolver!r}{pc})"
 
-    def integrate(self, op, y0, times, record, progress, rtol, atol):
-        counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
-
-        def rhsfn(t, y, yp):
-            counts["nfev"] += 1
-            op.rhs(y, yp)
-
+    def _options(self, op, counts: dict, rtol: float, atol: float) -> dict:
+        """The keyword arguments of ``sksundae.cvode.CVODE`` for this configuration."""
         options = dict(method="BDF", rtol=rtol, atol=atol, linsolver=self.linsolver,
                        max_num_steps=self.max_steps, max_step=self.max_step)
         if self.linsolver == "band":
@@ -136,49 +132,53 @@ class CVODEIntegrator(Integrator):
             # they save (measured: 0.26 s against 0.15 s, paper scene with D = 0, upwind).
             if self.preconditioner == "radial" and op.has_diffusion:
                 options["precond"] = _radial_preconditioner(op, counts)
+        return options
 
+    def _start(self, op, times, y0, rtol, atol):
+        counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
+
+        def rhsfn(t, y, yp):
+            counts["nfev"] += 1
+            op.rhs(y, yp)
+
+        options = self._options(op, counts, rtol, atol)
         with warnings.catch_warnings():
             # sksundae warns that its own sparse difference quotients give way to jacfn.
             warnings.filterwarnings("ignore", "Custom sparse Jacobian", UserWarning)
             solver = sksundae.cvode.CVODE(rhsfn, **options)
         t0 = float(times[0])
-        res = solver.init_step(t0, np.asarray(y0, dtype=float))
+        res = solver.init_step(t0, y0)
         if not res.success:
             raise IntegrationError(f"CVODE could not start: {res.message}", t0)
-        record(t0, res.y)
-        t_end = float(times[-1])
-        progress.update(t0, t_end)
-        steps, t_now = 0, t0
-        for t_k in times[1:]:
-            t_k = float(t_k)
-            # One internal step at a time, so steps are counted (sksundae does not report
-            # them); then CVODE interpolates back to t_k inside the last step. After such an
-            # interpolated return, CVODE's next one-step call hands back the current t_n
-            # without stepping, so only calls that advance t count as steps.
-            while t_now < t_k:
-                res = solver.step(t_k, method="onestep")
-                if not res.success:
-                    raise IntegrationError(self._failure(res), float(res.t))
-                steps += float(res.t) > t_now
-                if steps >= self.max_steps:
-                    raise IntegrationError(
-                        f"CVODE used its whole budget of max_steps = {self.max_steps} steps; "
-                        "raise max_steps, loosen rtol/atol or use a coarser grid", float(res.t))
-                t_now = float(res.t)
-            res = solver.step(t_k)
+        return SimpleNamespace(solver=solver, res=res, counts=counts, steps=0, t_now=t0,
+                               preconditioned="precond" in options)
+
+    def _advance(self, s, t):
+        # One internal step at a time, so steps are counted (sksundae does not report
+        # them); then CVODE interpolates back to t inside the last step. After such an
+        # interpolated return, CVODE's next one-step call hands back the current t_n
+        # without stepping, so only calls that advance t count as steps.
+        while s.t_now < t:
+            res = s.solver.step(t, method="onestep")
             if not res.success:
                 raise IntegrationError(self._failure(res), float(res.t))
-            y = res.y
-            if not np.all(np.isfinite(y)):
-                raise IntegrationError("CVODE returned non-finite values", t_k)
-            record(t_k, y)
-            progress.update(t_k, t_end)
-        stats = {"steps": steps, "nfev": int(res.nfev), "njev": int(res.njev),
-                 "rhs_calls": counts["nfev"]}
+            s.steps += float(res.t) > s.t_now
+            if s.steps >= self.max_steps:
+                raise IntegrationError(
+                    f"CVODE used its whole budget of max_steps = {self.max_steps} steps; "
+                    "raise max_steps, loosen rtol/atol or use a coarser grid", float(res.t))
+            s.t_now = float(res.t)
+        s.res = s.solver.step(t)
+        if not s.res.success:
+            raise IntegrationError(self._failure(s.res), float(s.res.t))
+        return s.res.y
+
+    def _stats(self, s):
+        stats = {"steps": s.steps, "nfev": int(s.res.nfev), "njev": int(s.res.njev),
+                 "rhs_calls": s.counts["nfev"]}
         if self.linsolver == "gmres":
-            stats.update(njtimes=counts["njtimes"], npsetup=counts["npsetup"],
-                         npsolve=counts["npsolve"],
-                         preconditioned="precond" in options)
+            stats.update(njtimes=s.counts["njtimes"], npsetup=s.counts["npsetup"],
+                         npsolve=s.counts["npsolve"], preconditioned=s.preconditioned)
         return stats
 
     @staticmethod

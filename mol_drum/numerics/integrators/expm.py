@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
+from types import SimpleNamespace
+
 from scipy.sparse.linalg import expm_multiply
 
 from .base import Integrator
@@ -19,14 +20,16 @@ class ExpmIntegrator(Integrator):
 
     name = "expm"
 
-    def integrate(self, op, y0, times, record, progress, rtol, atol):
-        if not getattr(op, "is_linear", True):
+    def _start(self, op, times, y0, rtol, atol):
+        if not op.is_linear:
             raise ValueError("the expm integrator needs a linear scheme (dphi/dt = A phi)")
-        y = np.asarray(y0, float).copy()
-        record(float(times[0]), y)
-        t_end = float(times[-1])
-        for t_prev, t_k in zip(times[:-1], times[1:]):
-            y = expm_multiply(op.A * (float(t_k) - float(t_prev)), y)
-            record(float(t_k), y)
-            progress.update(float(t_k), t_end)
-        return {"steps": len(times) - 1, "nfev": 0, "njev": 0}
+        return SimpleNamespace(A=op.A, t=float(times[0]), y=y0.copy(), steps=0)
+
+    def _advance(self, s, t):
+        s.y = expm_multiply(s.A * (t - s.t), s.y)
+        s.t = t
+        s.steps += 1
+        return s.y
+
+    def _stats(self, s):
+        return {"steps": s.steps, "nfev": 0, "njev": 0}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from scipy.integrate import BDF
 
@@ -26,36 +28,36 @@ class ScipyBDFIntegrator(Integrator):
             raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.max_steps = int(max_steps)
 
-    def integrate(self, op, y0, times, record, progress, rtol, atol):
-        nfev = [0]
+    def _start(self, op, times, y0, rtol, atol):
+        s = SimpleNamespace(nfev=0, steps=0, dense=None)
 
         def fun(t, y):
-            nfev[0] += 1
+            s.nfev += 1
             out = np.empty_like(y)
             op.rhs(y, out)
             return out
 
-        t_end = float(times[-1])
-        solver = BDF(fun, float(times[0]), np.asarray(y0, float), t_end, jac=op.A.tocsc(),
-                     rtol=rtol, atol=atol)
-        record(float(times[0]), np.asarray(y0, float))
-        progress.update(float(times[0]), t_end)
-        k, steps = 1, 0
-        while k < len(times):
+        s.solver = BDF(fun, float(times[0]), y0, float(times[-1]), jac=op.A.tocsc(),
+                       rtol=rtol, atol=atol)
+        return s
+
+    def _advance(self, s, t):
+        solver = s.solver
+        while solver.t < t:
             if solver.status != "running":
                 raise IntegrationError(f"scipy BDF stopped: {solver.status}", solver.t)
             msg = solver.step()
-            steps += 1
+            s.steps += 1
+            s.dense = None
             if solver.status == "failed":
                 raise IntegrationError(f"scipy BDF failed: {msg}", solver.t)
-            if steps >= self.max_steps:
+            if s.steps >= self.max_steps:
                 raise IntegrationError(f"scipy BDF used its budget of {self.max_steps} "
                                        "steps", solver.t)
-            if k < len(times) and times[k] <= solver.t:
-                dense = solver.dense_output()
-                while k < len(times) and times[k] <= solver.t:
-                    record(float(times[k]), dense(float(times[k])))
-                    progress.update(float(times[k]), t_end)
-                    k += 1
-        return {"steps": steps, "nfev": nfev[0], "njev": int(solver.njev),
-                "nlu": int(solver.nlu)}
+        if s.dense is None:        # one interpolant per step, for every sample inside it
+            s.dense = solver.dense_output()
+        return s.dense(t)
+
+    def _stats(self, s):
+        return {"steps": s.steps, "nfev": s.nfev, "njev": int(s.solver.njev),
+                "nlu": int(s.solver.nlu)}
