@@ -40,11 +40,6 @@ class Operator:
     ----------
     A : scipy.sparse.csr_matrix, shape (n, n)
         dphi/dt = A @ phi (1/h); int32 index arrays (SUNDIALS' sparse solver needs them).
-    radial : scipy.sparse.csr_matrix, shape (n, n)
-        The radial-face part of A (tridiagonal in the r-fastest order): each radial line's
-        block, used as an exactly conservative preconditioner. For a scheme reaching two
-        cells (kappa) it is the radial part with upwind advection instead, so that it stays
-        tridiagonal and conservative.
     volumes : ndarray, shape (n,)
         Cell volumes (mm^3) in state order; ``volumes @ A == 0``.
     lband, uband : int
@@ -54,19 +49,21 @@ class Operator:
     correction : callable or None
         For a flux-limited scheme, ``correction(y) -> (n,)``, the limited anti-diffusive
         part of dphi/dt; A is then the upwind part (and the approximate Jacobian).
-    has_diffusion : bool
-        Whether any diffusive conductance was assembled (the stiff part of the problem).
+    Qr, Gr : ndarray, shape (n_r - 1, n_x)
+        Volume fluxes (:func:`face_fluxes`) and diffusive conductances (mm^3/h) of the
+        interior radial faces, kept for the integrators' radial-line preconditioner
+        (:mod:`mol_drum.numerics.integrators.preconditioners`).
     """
 
     A: sp.csr_matrix
-    radial: sp.csr_matrix
     volumes: np.ndarray
     lband: int
     uband: int
     mesh: Mesh
     scheme: str
+    Qr: np.ndarray
+    Gr: np.ndarray
     correction: Callable | None = None
-    has_diffusion: bool = True
 
     @property
     def n(self) -> int:
@@ -131,16 +128,12 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
     A_ax = to_matrix(axial, True)
     A_rad = to_matrix(radial, False)
     A = _csr32(A_ax + A_rad)
-    if adv.reach > 1:
-        A_rad = to_matrix(_face_triplets(SCHEMES["upwind"], Qr, Gr, mesh.r_faces,
-                                         mesh.n_inner - 1), False)
     lband, uband = _bandwidth(A)
     correction = None
     if not adv.is_linear and (np.any(Qx) or np.any(Qr)):
         correction = _LimitedCorrection(mesh, Qx, Qr, adv.limiter)
-    return Operator(A=A, radial=A_rad, volumes=mesh.volume_vector, lband=lband, uband=uband,
-                    mesh=mesh, scheme=adv.name, correction=correction,
-                    has_diffusion=bool(np.any(Gx) or np.any(Gr)))
+    return Operator(A=A, volumes=mesh.volume_vector, lband=lband, uband=uband, mesh=mesh,
+                    scheme=adv.name, Qr=Qr, Gr=np.ascontiguousarray(Gr), correction=correction)
 
 
 def face_fluxes(mesh: Mesh, scene: Scene):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mol_drum import Diffusion, Grid, Scene, SurfaceFlow, assemble
+from mol_drum.numerics.integrators.preconditioners import radial_matrix, worth_preconditioning
 from mol_drum.numerics.operator import face_fluxes
 
 RNG = np.random.default_rng(7)
@@ -51,7 +52,7 @@ def test_zero_terms_are_not_assembled():
     op = assemble(grid.build(scene.geometry), scene)
     # only axial diffusion in the two surface rows: 2 rows x (3 nx - 2) entries
     assert op.A.nnz == 2 * (3 * 9 - 2)
-    assert op.radial.nnz == 0
+    assert radial_matrix(op).nnz == 0 and not worth_preconditioning(op)
 
 
 def test_harmonic_interface_blocks_diffusion_when_inner_is_zero():

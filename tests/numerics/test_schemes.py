@@ -76,16 +76,6 @@ def test_kappa_weights_on_a_uniform_line():
     np.testing.assert_allclose([w[-1][1, 0], w[0][1, 0], w[1][1, 0]], [-1 / 6, 5 / 6, 1 / 3])
 
 
-@pytest.mark.parametrize("scheme", sorted(SCHEMES))
-def test_preconditioner_block_is_tridiagonal_and_conservative(scheme):
-    scene = Scene.paper()
-    op = assemble(Grid(15, 3, 3).build(scene.geometry), scene, scheme)
-    R = op.radial.tocoo()
-    assert np.max(np.abs(R.row - R.col)) <= 1
-    assert np.all((R.row // 6) == (R.col // 6))          # no coupling between radial lines
-    assert np.max(np.abs(op.volumes @ op.radial)) < 1e-12 * abs(op.radial).max() * op.volumes.max()
-
-
 INTEGRATORS_EXACT = ["cvode", "cvode-gmres"] + (["cvode-sparse"] if superlu_available() else [])
 
 

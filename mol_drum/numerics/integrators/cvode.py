@@ -26,10 +26,10 @@ import warnings
 from types import SimpleNamespace
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 import sksundae
 
 from .base import IntegrationError, Integrator
+from .preconditioners import radial_preconditioner, worth_preconditioning
 
 __all__ = ["CVODEIntegrator", "LINEAR_SOLVERS", "superlu_available"]
 
@@ -128,10 +128,8 @@ class CVODEIntegrator(Integrator):
             options.update(krylov_dim=self.krylov_dim)
             if self.jtimes == "operator":
                 options["jactimes"] = sksundae.cvode.CVODEJacTimes(None, jvfn)
-            # Without diffusion nothing is stiff: the radial blocks would cost more than
-            # they save (measured: 0.26 s against 0.15 s, paper scene with D = 0, upwind).
-            if self.preconditioner == "radial" and op.has_diffusion:
-                options["precond"] = _radial_preconditioner(op, counts)
+            if self.preconditioner == "radial" and worth_preconditioning(op):
+                options["precond"] = radial_preconditioner(op, counts)
         return options
 
     def _start(self, op, times, y0, rtol, atol):
@@ -184,31 +182,3 @@ class CVODEIntegrator(Integrator):
     @staticmethod
     def _failure(res) -> str:
         return f"CVODE failed with status {res.status}: {res.message}"
-
-
-def _radial_preconditioner(op, counts):
-    """P = I - gamma A_r, tridiagonal, factorised exactly (LAPACK gttrf) per new gamma."""
-    R = op.radial
-    diag = R.diagonal()
-    lower = R.diagonal(-1)
-    upper = R.diagonal(1)
-    state = {"gamma": None, "lu": None}
-
-    def setupfn(t, y, yp, jok, jnew, gamma):
-        jnew[0] = 1
-        if gamma != state["gamma"]:
-            counts["npsetup"] += 1
-            dl, d, du, du2, ipiv, info = lapack.dgttrf(-gamma * lower, 1.0 - gamma * diag,
-                                                       -gamma * upper)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"radial preconditioner singular (info={info})")
-            state["gamma"], state["lu"] = gamma, (dl, d, du, du2, ipiv)
-
-    def solvefn(t, y, yp, rvec, zvec, gamma, delta, lr):
-        counts["npsolve"] += 1
-        if gamma != state["gamma"]:
-            setupfn(t, y, yp, 0, [0], gamma)
-        z, info = lapack.dgttrs(*state["lu"], rvec)
-        zvec[:] = z
-
-    return sksundae.cvode.CVODEPrecond(setupfn, solvefn, side="left")
