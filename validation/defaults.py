@@ -24,8 +24,7 @@ def errors(scene, grid, scheme, ref):
     for _ in range(3):
         res = md.solve(scene, grid, scheme=scheme)
         times.append(res.stats["wall_s"])
-    mesh = grid.build(scene.geometry)
-    s = bench.score(res, mesh.r_faces, mesh.x_faces, ref)
+    s = bench.score(res, res.r_faces, res.x_faces, ref)
     return s["diagram_error"], s["field_error"], float(np.median(times))
 
 

@@ -161,11 +161,10 @@ def diagram(result: Result, name: str | None = None):
     scene, result = _split(result, need_result="diagram")
     if not result.diagram.size:
         raise ValueError("this run kept no diagram (Observe(diagram_every=None))")
-    mesh = result.grid.build(scene.geometry)
     t = result.diagram_times
     t_edges = np.r_[t[0], 0.5 * (t[1:] + t[:-1]), t[-1]] if t.size > 1 else np.r_[t, t + 1]
     fig, ax = _figure(5.6)
-    img = ax.pcolormesh(mesh.x_faces, t_edges, result.diagram, cmap="gray_r", vmin=0.0,
+    img = ax.pcolormesh(result.x_faces, t_edges, result.diagram, cmap="gray_r", vmin=0.0,
                         vmax=1.0, shading="flat", rasterized=True)
     ax.set_ylim(t_edges[-1], t_edges[0])
     ax.set_xlim(0.0, scene.geometry.length)
@@ -198,9 +197,8 @@ def cross_section(result: Result, name: str | None = None, t: float | None = Non
     if t not in result.snapshots:
         raise ValueError(f"t = {t!r} h is not a snapshot time; kept: {sorted(result.snapshots)}")
     g = scene.geometry
-    mesh = result.grid.build(g)
     fig, ax, cax = _stretched_figure(g)
-    img = ax.pcolormesh(mesh.x_faces, mesh.r_faces, result.snapshots[t], cmap="gray_r",
+    img = ax.pcolormesh(result.x_faces, result.r_faces, result.snapshots[t], cmap="gray_r",
                         vmin=0.0, vmax=1.0, shading="flat", rasterized=True)
     ax.axhline(g.r_boundary, color="C1", lw=0.8, ls="--")
     _stretch(ax, g)
@@ -227,7 +225,7 @@ def tracer_drift(result: Result, name: str | None = None):
     if not result.mass.size:
         raise ValueError("this run kept no tracer record (Observe(mass=False))")
     m0 = result.mass[0]
-    drift = (result.mass - m0) / m0 if m0 != 0 else result.mass - m0
+    drift = result.drift_curve if m0 != 0 else result.mass - m0
     fig, ax = _figure(3.6)
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.plot(result.mass_times, drift, color="C0", lw=0.8, marker="." if drift.size < 50

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numerics.grid import Mesh
 from ..model.params import Observe
+from ..numerics.grid import Grid, Mesh
+from .result import Result
 
 __all__ = ["Observers", "surface_row", "cross_section", "total_tracer"]
 
@@ -70,6 +71,36 @@ class Observers:
         """Complete a half-drum array (last axis x) with its mirror image."""
         return np.concatenate([a, a[..., ::-1]], axis=-1) if self.mirror else a
 
+    def result(self, scene, grid: Grid, **run) -> Result:
+        """The :class:`Result` of the recorded run, on the whole drum.
+
+        Parameters
+        ----------
+        scene : Scene
+        grid : Grid
+        **run
+            The other fields of :class:`Result`: ``scheme``, ``method``, ``rtol``, ``atol``,
+            ``stats``, and optionally ``message``, ``integrator``, ``integrator_options``.
+
+        Returns
+        -------
+        Result
+            With the cell centres, faces and volumes of the mesh (mirrored for a half drum)
+            and what was recorded.
+        """
+        m = self.mesh
+        x, x_faces, volumes = m.x_centres, m.x_faces, m.volumes
+        if self.mirror:                    # the symmetry plane is the mesh's last face
+            plane = 2 * m.x_faces[-1]
+            x = np.concatenate([x, plane - x[::-1]])
+            x_faces = np.concatenate([x_faces, plane - x_faces[-2::-1]])
+            volumes = self._whole(volumes)
+        return Result(x=x.copy(), r=m.r_centres.copy(), x_faces=x_faces.copy(),
+                      r_faces=m.r_faces.copy(), volumes=volumes.copy(),
+                      diagram_times=self.diagram_times, diagram=self.diagram,
+                      snapshots=self.snapshots, mass_times=self.mass_times, mass=self.mass,
+                      scene=scene, grid=grid, **run)
+
     @property
     def complete(self) -> bool:
         """Every requested sample was recorded."""
@@ -95,8 +126,7 @@ def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
 def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
     """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
 
-    ``np.dot``, not ``@``: numpy's 1-d matmul went through a threaded BLAS path that cost
-    8 ms per call on this loaded 2-core machine, against 0.007 ms for ``np.dot`` (38,640
-    values), i.e. seconds over the 601 samples of a run.
+    ``np.dot``, not ``@``: a 1-d ``@`` can take a threaded BLAS path that is about 1000x
+    slower at this size (found by profiling a 5 h run; see validation/benchmark/README.md).
     """
     return float(np.dot(volumes, y))

@@ -50,6 +50,15 @@ class Result:
     integrator_options : dict
         The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
         (empty for a registered configuration as it is).
+    x_faces : ndarray, shape (n_x + 1,)
+        Axial cell faces (mm), the edges of ``x``.
+    r_faces : ndarray, shape (n_r + 1,)
+        Radial cell faces (mm), the edges of ``r``; r_b is one of them.
+    volumes : ndarray, shape (n_r, n_x)
+        Cell volumes pi (r_{j+1}^2 - r_j^2) dx_k (mm^3), the weights of a field's integral.
+
+    A Result made without ``x_faces``, ``r_faces`` or ``volumes`` (e.g. loaded from a
+    result.npz that lacks them) gets those of ``grid`` on ``scene.geometry``.
     """
 
     x: np.ndarray
@@ -70,13 +79,31 @@ class Result:
     message: str = "completed"
     integrator: str = ""
     integrator_options: dict = field(default_factory=dict)
+    x_faces: np.ndarray | None = None
+    r_faces: np.ndarray | None = None
+    volumes: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.x_faces is None or self.r_faces is None or self.volumes is None:
+            mesh = self.grid.build(self.scene.geometry)
+            for name in ("x_faces", "r_faces", "volumes"):
+                if getattr(self, name) is None:
+                    setattr(self, name, getattr(mesh, name))
+
+    @property
+    def drift_curve(self) -> np.ndarray:
+        """(M(t) - M(0)) / M(0) at ``mass_times``, the relative tracer drift, shape (n_m,);
+        nan throughout when M(0) = 0 (no tracer)."""
+        if self.mass.size == 0 or self.mass[0] == 0:
+            return np.full(self.mass.shape, np.nan)
+        return (self.mass - self.mass[0]) / self.mass[0]
 
     @property
     def mass_drift(self) -> float:
-        """max |M(t) - M(0)| / M(0) over the record (nan without a record or tracer)."""
+        """max |M(t) - M(0)| / |M(0)| over the record (nan without a record or tracer)."""
         if self.mass.size == 0 or self.mass[0] == 0:
             return float("nan")
-        return float(np.max(np.abs(self.mass - self.mass[0])) / abs(self.mass[0]))
+        return float(np.max(np.abs(self.drift_curve)))
 
     @property
     def phi_range(self) -> tuple[float, float]:

@@ -93,14 +93,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    x = np.concatenate([mesh.x_centres, L - mesh.x_centres[::-1]]) if half else mesh.x_centres
     name, options = integrator_spec(method) or ("", {})
-    return Result(x=x.copy(), r=mesh.r_centres.copy(),
-                  diagram_times=obs.diagram_times, diagram=obs.diagram,
-                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
-                  scene=scene, grid=grid, scheme=scheme, method=repr(method),
-                  integrator=name, integrator_options=options,
-                  rtol=float(rtol), atol=float(atol), stats=stats)
+    return obs.result(scene, grid, scheme=scheme, method=repr(method), integrator=name,
+                      integrator_options=options, rtol=float(rtol), atol=float(atol),
+                      stats=stats)
 
 
 def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]:

@@ -247,17 +247,14 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
         progress.close()
     steps = n_steps
 
-    mass_drift = _relative_drift(obs.mass)
     stats = {"n": mesh.n, "dt_h": dt, "dt_limit_h": limits, "safety": float(safety),
-             "steps": steps, "nfev": steps, "njev": 0, "mass_drift": mass_drift,
-             "setup_s": setup - start, "wall_s": time.perf_counter() - start}
-    return Result(x=mesh.x_centres.copy(), r=mesh.r_centres.copy(),
-                  diagram_times=obs.diagram_times, diagram=obs.diagram,
-                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
-                  scene=scene, grid=grid, scheme="upwind-fd",
-                  method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
-                  rtol=float("nan"), atol=float("nan"), stats=stats,
-                  message=f"completed in {steps} steps")
+             "steps": steps, "nfev": steps, "njev": 0, "setup_s": setup - start}
+    res = obs.result(scene, grid, scheme="upwind-fd",
+                     method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
+                     rtol=float("nan"), atol=float("nan"), stats=stats,
+                     message=f"completed in {steps} steps")
+    stats.update(mass_drift=res.mass_drift, wall_s=time.perf_counter() - start)
+    return res
 
 
 class _Stepper:
@@ -384,8 +381,3 @@ def _inverse_max(rate):
     m = float(np.max(rate)) if rate.size else 0.0
     return 1.0 / m if m > 0 else float("inf")
 
-
-def _relative_drift(mass):
-    if mass.size == 0 or mass[0] == 0:
-        return float("nan")
-    return float(np.max(np.abs(mass - mass[0])) / abs(mass[0]))
