@@ -180,6 +180,22 @@ class Diffusion(_DictRoundTrip):
             D_f = (h_m + h_p) / (h_m / np.where(both, D_m, 1.0) + h_p / np.where(both, D_p, 1.0))
         return np.where(both, D_f, 0.0)
 
+    def per_row(self, is_surface) -> tuple[np.ndarray, np.ndarray]:
+        """(D_x, D_r) in mm^2/h of each radial row of cells or nodes, from its layer.
+
+        Parameters
+        ----------
+        is_surface : array of bool
+            Whether each row lies in the surface layer (r > r_b).
+
+        Returns
+        -------
+        D_x, D_r : ndarray of float, the shape of ``is_surface``
+        """
+        is_surface = np.asarray(is_surface, dtype=bool)
+        return (np.where(is_surface, self.surface_axial, self.inner_axial),
+                np.where(is_surface, self.surface_radial, self.inner_radial))
+
     @property
     def is_zero(self) -> bool:
         """True when there is no diffusion anywhere."""

@@ -162,8 +162,7 @@ def _conductances(mesh: Mesh, scene: Scene):
     :meth:`Diffusion.face_diffusivity` (the interface rule; D A_f / Delta r inside a layer).
     """
     d = scene.diffusion
-    Dx = np.where(mesh.is_surface, d.surface_axial, d.inner_axial)
-    Dr = np.where(mesh.is_surface, d.surface_radial, d.inner_radial)
+    Dx, Dr = d.per_row(mesh.is_surface)
     Gx = (Dx * mesh.area_x)[:, None] / np.diff(mesh.x_centres)[None, :]
     rf = mesh.r_faces[1:-1]
     h_m = (rf - mesh.r_centres[:-1])[:, None]

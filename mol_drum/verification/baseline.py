@@ -141,7 +141,7 @@ def stencil(mesh: Mesh, scene: Scene) -> Stencil:
            "up": np.maximum(-vr, 0.0) / hr[None, 1:]}
 
     # Central diffusion. Axial: D_x / (h_{k+-1/2} hbar_k); radial: (D_r r)_{j+-1/2} / (r_j h hbar_j).
-    Dx, Dr = _node_diffusivities(mesh, scene)
+    Dx, Dr = scene.diffusion.per_row(r > g.r_boundary)       # (n_r,) each, at the nodes
     Dr_half = _half_node_radial_diffusivity(mesh, scene, Dr)   # (n_r + 1,), walls at the ends
     r_half = np.concatenate([[g.r_inner], 0.5 * (r[1:] + r[:-1]), [g.r_outer]])
     dif = {"west": Dx[None, :] / (hx[:-1] * hx_mean)[:, None],
@@ -313,15 +313,6 @@ def _through_walls_removed(coef, direction, shape):
 def _spacings(nodes, lo, hi):
     """Distances between successive nodes, with mirror nodes beyond ``lo`` and ``hi`` (mm)."""
     return np.concatenate([[2 * (nodes[0] - lo)], np.diff(nodes), [2 * (hi - nodes[-1])]])
-
-
-def _node_diffusivities(mesh: Mesh, scene: Scene):
-    """D_x and D_r (mm^2/h) of the layer each radial node lies in, shape (n_r,)."""
-    d = scene.diffusion
-    surface = mesh.r_centres > scene.geometry.r_boundary
-    Dx = np.where(surface, d.surface_axial, d.inner_axial)
-    Dr = np.where(surface, d.surface_radial, d.inner_radial)
-    return Dx, Dr
 
 
 def _half_node_radial_diffusivity(mesh: Mesh, scene: Scene, Dr):
