@@ -144,9 +144,10 @@ class Diffusion(_DictRoundTrip):
     inner_axial, inner_radial : float
         D_x^i and D_r^i, default 0 (no diffusion in the bulk).
     interface : {"harmonic", "arithmetic"}
-        Face diffusivity on r = r_b. ``"harmonic"`` (default) is the distance-weighted
-        harmonic mean, i.e. the two half-cell resistances in series: zero when either side
-        is zero. ``"arithmetic"`` averages the two sides.
+        Face diffusivity on r = r_b (:meth:`face_diffusivity`), both distance-weighted means
+        over the segment between the two neighbouring points. ``"harmonic"`` (default): the
+        two half-cell resistances in series, zero when either side is zero.
+        ``"arithmetic"``: the mean of D along the segment.
     """
 
     surface_axial: float = 30.0
@@ -168,13 +169,21 @@ class Diffusion(_DictRoundTrip):
         """Diffusivity (mm^2/h) of a face between two points with D_m, D_p at distances h_m,
         h_p (mm) from it, so that the flux density is D_f (phi_p - phi_m) / (h_m + h_p).
 
-        ``"harmonic"``: the two half-resistances in series, (h_m + h_p) / (h_m/D_m + h_p/D_p),
-        zero when either side is zero; ``"arithmetic"``: (D_m + D_p) / 2. Both give D where
-        D_m = D_p = D. Arrays broadcast.
+        D is D_m over the distance h_m on one side of the face and D_p over h_p on the
+        other; both rules are means of it over the segment h_m + h_p:
+
+        .. math::
+
+            D_f^{\\mathrm{harmonic}} = \\frac{h_m + h_p}{h_m / D_m + h_p / D_p}, \\qquad
+            D_f^{\\mathrm{arithmetic}} = \\frac{h_m D_m + h_p D_p}{h_m + h_p}.
+
+        The harmonic rule is the two half-resistances in series, zero when either side is
+        zero. Both give D where D_m = D_p = D, and (D_m + D_p) / 2 or its harmonic
+        counterpart where h_m = h_p. Arrays broadcast.
         """
         D_m, D_p = np.asarray(D_m, float), np.asarray(D_p, float)
         if self.interface == "arithmetic":
-            return np.broadcast_to(0.5 * (D_m + D_p), np.broadcast(D_m, D_p, h_m, h_p).shape)
+            return (h_m * D_m + h_p * D_p) / (h_m + h_p)
         both = (D_m > 0) & (D_p > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             D_f = (h_m + h_p) / (h_m / np.where(both, D_m, 1.0) + h_p / np.where(both, D_p, 1.0))

@@ -69,7 +69,13 @@ def _upwind_weights(Q, faces, interface=None):
 
 
 def _central_weights(Q, faces, interface=None):
-    """Second-order central: linear interpolation between the two centres."""
+    """Second-order central: phi_f linear between the two centres, on every face.
+
+    phi_f = (1 - theta) phi_m + theta phi_p with theta = (f - c_m) / (c_p - c_m) for the face
+    f between the centres c_m < c_p. Inside a uniform layer theta = 1/2; on r_b, between an
+    inner cell of width dr_i and a surface cell of width dr_s, theta = dr_i / (dr_i + dr_s)
+    (0.77 on the default grid): linear interpolation in the unequal cells, not the mean.
+    """
     centres = 0.5 * (faces[1:] + faces[:-1])
     inner = faces[1:-1]
     theta = ((inner - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]

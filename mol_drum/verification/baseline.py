@@ -23,8 +23,8 @@ velocity is positive, the forward one where it is negative), second-order centra
 diffusion with the 1/r term, h_{j+1/2} = r_{j+1} - r_j the node spacing, \\bar h_j the mean
 of the two spacings at node j, r_{j+1/2} the midpoint of two nodes, and forward Euler in
 time. Each layer has its own D; between the last inner and the first surface node the
-diffusivity follows ``Diffusion.interface`` (distance-weighted harmonic mean, or the
-arithmetic mean). The walls are no-flux: mirror (ghost) nodes copy the wall node, so every
+diffusivity follows ``Diffusion.interface`` (the distance-weighted harmonic or arithmetic
+mean, :meth:`Diffusion.face_diffusivity`). The walls are no-flux: mirror (ghost) nodes copy the wall node, so every
 difference reaching through a wall vanishes.
 
 Written as dphi/dt = sum_nb c_nb (phi_nb - phi), every c_nb is >= 0, so a step is a
@@ -318,10 +318,11 @@ def _spacings(nodes, lo, hi):
 def _half_node_radial_diffusivity(mesh: Mesh, scene: Scene, Dr):
     """D_r (mm^2/h) midway between radial nodes, shape (n_r + 1,) with the walls at the ends.
 
-    Inside a layer it is that layer's D_r. Between two nodes on either side of r_b it follows
-    ``scene.diffusion.interface``: ``"harmonic"`` is the mean weighted by the nodes' distances
-    from r_b, (d_m + d_p) / (d_m / D_m + d_p / D_p), zero when either side is zero;
-    ``"arithmetic"`` is (D_m + D_p) / 2. The wall values do not matter (mirror nodes).
+    Inside a layer it is that layer's D_r. Between two nodes on either side of r_b it is
+    :meth:`Diffusion.face_diffusivity` with the nodes' distances d_m, d_p from r_b:
+    ``"harmonic"`` (d_m + d_p) / (d_m / D_m + d_p / D_p), zero when either side is zero;
+    ``"arithmetic"`` (d_m D_m + d_p D_p) / (d_m + d_p). The wall values do not matter
+    (mirror nodes).
     """
     rb = scene.geometry.r_boundary
     r = mesh.r_centres
