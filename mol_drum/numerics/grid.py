@@ -34,8 +34,9 @@ class Grid(_DictRoundTrip):
         Radial cells across the surface layer r_b..r_s (default 21: 0.171 mm).
 
     The default is the coarsest grid on which the default scheme meets 2 % diagram and 20 %
-    cross-section error on the paper scene (measured 0.27 % and 18.3 %, 1.2 s on the half
-    drum); 345 x (16 + 12), the paper-like 1 mm grid, gives 0.62 % and 32.5 %.
+    cross-section error on the paper scene; 345 x (16 + 12), the paper-like 1 mm grid,
+    misses the second (``python validation/defaults.py`` prints both errors for both grids;
+    validation/benchmark/README.md).
     """
 
     nx: int = 600

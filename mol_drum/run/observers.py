@@ -126,7 +126,8 @@ def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
 def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
     """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
 
-    ``np.dot``, not ``@``: a 1-d ``@`` can take a threaded BLAS path that is about 1000x
-    slower at this size (found by profiling a 5 h run; see validation/benchmark/README.md).
+    ``np.dot``, not ``@``: a 1-d ``@`` can take a multi-threaded BLAS path that costs
+    milliseconds per call where ``np.dot`` costs microseconds, seconds over the samples of
+    a run (validation/benchmark/README.md, "BLAS threads").
     """
     return float(np.dot(volumes, y))

@@ -47,7 +47,8 @@ the upwind difference across the jump injects the inflow with weight 2 h_s / (h_
 drift, and the difference from the conservative solution, therefore stall at a level set by
 h_i / h_s instead of vanishing; with equal spacings (e.g. 41 : 9 or, to 1 %, 9 : 2 inner :
 surface cells on the paper's drum) the scheme is consistent. The validation suite uses
-such grids for the comparison and reports the stall on the default 16 : 12 grid shape.
+such grids for the comparison and reports the stall on the 16 : 12 shape of the
+paper-like 1 mm grid 345 x (16 + 12) (h_i / h_s = 3.4).
 """
 
 from __future__ import annotations

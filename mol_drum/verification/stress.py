@@ -1,4 +1,4 @@
-"""Numerical stability stress cases (issue 5): extreme scenes, every scheme, honest figures.
+"""Numerical stability stress cases: extreme scenes, every scheme, honest figures.
 
 Each case is a scene and a grid that push one thing to its limit. For every advection
 scheme the method-of-lines solve must stay finite, conserve the tracer to
@@ -29,9 +29,9 @@ __all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK
 #: Relative tracer drift allowed in every stress run.
 DRIFT_BOUND = 1e-10
 #: phi may leave [0, 1] by this many times the run's atol for a bounded scheme. The
-#: semi-discrete scheme is bounded but BDF is not positivity-preserving: with no diffusion
-#: vanleer on 345 x (16 + 12) reached -2.3e-6, -5.3e-8, -3.7e-10 at rtol 1e-3, 1e-4, 1e-5
-#: (atol = rtol / 1000), an integration error that falls with the tolerance.
+#: semi-discrete scheme is bounded but BDF is not positivity-preserving: the undershoot is
+#: an integration error that falls with the tolerance (measured: the stress row of
+#: validation/README.md).
 BOUND_SLACK = 10.0
 #: Baseline runs that would need more forward-Euler steps than this are refused up front.
 BASELINE_MAX_STEPS = 2_000_000
@@ -50,7 +50,8 @@ class StressCase:
 
 
 def stress_cases(quick: bool = True) -> list[StressCase]:
-    """The cases of issue 5, item 5, on coarse grids (``quick``) or the default grid.
+    """The stress cases on coarse grids (``quick``) or the paper-like 1 mm grid
+    345 x (16 + 12) (full mode).
 
     The same names in both modes; the largest grid has 10^6 unknowns in full mode and
     5 * 10^4 in quick mode.

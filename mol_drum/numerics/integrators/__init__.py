@@ -33,8 +33,7 @@ INTEGRATORS = {
 
 #: The defaults of :func:`mol_drum.solve`, chosen by the work-precision benchmark
 #: (validation/benchmark/README.md): on the paper scene the errors are set by the grid, not
-#: the tolerance (vanleer on 345 x (16 + 12): 0.62 % diagram / 32.5 % field at rtol 1e-3
-#: and at 1e-4 alike), and rtol 1e-3 is 1.3-1.5x faster than 1e-4.
+#: the tolerance, so rtol 1e-3 is as accurate as 1e-4 and faster.
 DEFAULT_INTEGRATOR = "cvode"
 DEFAULT_RTOL = 1e-3
 DEFAULT_ATOL = 1e-6

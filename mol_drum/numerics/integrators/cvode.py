@@ -5,19 +5,17 @@ Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 - ``"band"``: SUNDIALS' banded direct solver with its internal difference-quotient band
   Jacobian (O(N * bandwidth) memory). scikit-sundae 1.2 would allocate a dense N x N array
   for a user band Jacobian, so none is given; the difference-quotient Newton matrix is not
-  exactly conservative, and the tracer drifts at the Newton tolerance. Measured over 5 h
-  on the default grid (345 x (16 + 12), rtol 1e-4): 2.6e-11 for the smoothed pulses,
-  3.0e-6 (upwind), 2.3e-6 (kappa), 2.6e-5 (vanleer) for top-hats; the paths below stay at
-  1e-15. It is kept as the reference direct path, not the default.
+  exactly conservative, and the tracer drifts at the Newton tolerance, orders of magnitude
+  above the round-off drift of the paths below (measured drifts: the integrator table of
+  README.md). It is kept as the reference direct path, not the default.
 - ``"sparse"``: SuperLU_MT with the exact Jacobian A (int32 CSC): exactly conservative.
 - ``"gmres"``: matrix-free Krylov with the exact product J v = A v; every Krylov vector is a
   combination of r and A^k r, whose volume-weighted sums are those of r, so the update
   conserves the tracer to round-off.
-- ``"gmres"`` with ``preconditioner="radial"``: left-preconditioned by P = I - gamma A_r,
-  the radial-face part of A (tridiagonal in the r-fastest order: one block per radial line,
-  which is where the stiffness of the thin surface layer lives), factorised exactly with
-  LAPACK gttrf when gamma changes. P conserves (volumes @ A_r = 0), so the preconditioned
-  update does too; an inexact preconditioner would leak tracer.
+- ``"gmres"`` with ``preconditioner="radial"`` (the default): left-preconditioned by
+  P = I - gamma A_r, the radial-face part of A (:mod:`.preconditioners`), factorised
+  exactly when gamma changes. P conserves (volumes @ A_r = 0), so the preconditioned update
+  does too; an inexact preconditioner would leak tracer.
 """
 
 from __future__ import annotations
@@ -52,7 +50,8 @@ class CVODEIntegrator(Integrator):
     linsolver : {"gmres", "band", "sparse"}
         Newton linear solver (see the module docstring). Default "gmres".
     preconditioner : {None, "radial"}
-        Only with "gmres". Default "radial"; not used for an operator without diffusion.
+        Only with "gmres". Default "radial"; not used for an operator without radial
+        diffusion (:func:`.preconditioners.worth_preconditioning`).
     krylov_dim : int
         Maximum Krylov dimension of GMRES, default 5 (SUNDIALS' default).
     max_steps : int
