@@ -19,6 +19,16 @@ def tiny_grid():
     return Grid(nx=23, n_inner=4, n_surface=2)
 
 
+@pytest.fixture(scope="session")
+def paper_default_run():
+    """``solve(Scene.paper())``: the 5 h paper scene on the default grid, solved once per
+    session (it is the slowest solve of the suite) for every test that reads it."""
+    from mol_drum import solve
+
+    with np.errstate(all="raise", under="ignore"):
+        return solve(Scene.paper())
+
+
 @pytest.fixture
 def paper_scene():
     return Scene.paper()

@@ -5,6 +5,8 @@ import re
 from pathlib import Path
 
 import mol_drum
+from mol_drum import Scene
+from mol_drum.numerics.grid import DEFAULT_GRID
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -17,8 +19,21 @@ def test_readme_has_python_examples():
     assert len(_python_blocks()) >= 2
 
 
-def test_readme_python_examples_run():
-    """Each block runs as written and ends with a conserving Result named ``result``."""
+def test_readme_python_examples_run(paper_default_run, monkeypatch):
+    """Each block runs as written and ends with a conserving Result named ``result``.
+
+    ``solve(Scene.paper())`` on the default grid, the first example, is the session's shared
+    run (:func:`conftest.paper_default_run`): the same call, made once.
+    """
+    real_solve = mol_drum.solve
+
+    def solve(scene=None, grid=None, **options):
+        if (scene is None or scene == Scene.paper()) and grid in (None, DEFAULT_GRID) \
+                and not options:
+            return paper_default_run
+        return real_solve(scene, grid, **options)
+
+    monkeypatch.setattr(mol_drum, "solve", solve)
     for block in _python_blocks():
         namespace = {}
         exec(compile(block, str(README), "exec"), namespace)   # noqa: S102

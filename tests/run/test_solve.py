@@ -1,4 +1,4 @@
-"""Physics and conservation of the method-of-lines solution (issue 2, Tests)."""
+"""Physics and conservation of the method-of-lines solution."""
 
 import numpy as np
 import pytest
@@ -108,7 +108,7 @@ def test_upwind_is_bounded(tiny_grid):
     assert res.final.min() > -1e-6 and res.final.max() < 1 + 1e-6
 
 
-def test_paper_scene_in_one_call_default_grid():
-    res = solve(Scene.paper())
+def test_paper_scene_in_one_call_default_grid(paper_default_run):
+    res = paper_default_run
     assert res.diagram.shape == (601, 600) and res.scheme == "vanleer"
     assert res.mass_drift < 1e-10
