@@ -208,8 +208,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`);
-        by default :meth:`Result.repeatable_integrator`.
+        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
+        e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
+        whose name is the default.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -225,7 +226,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     """
     from .scenefile import scene_file_text
 
-    integrator = integrator or result.repeatable_integrator()
+    integrator = result.repeatable_integrator(integrator)
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
                     integrator=integrator)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write

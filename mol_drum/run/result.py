@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..numerics.grid import Grid
+from ..numerics.integrators import get_integrator, integrator_spec
 from ..model.scene import Scene
 
 __all__ = ["Result"]
@@ -121,14 +122,21 @@ class Result:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
 
-    def repeatable_integrator(self) -> str:
+    def repeatable_integrator(self, name: str | None = None) -> str:
         """The registry name that repeats this run's integrator, all a scene file holds.
+
+        Parameters
+        ----------
+        name : str, optional
+            A registry name the caller means to write instead (e.g. the alias the user
+            typed); it must have the same configuration as this run's integrator.
 
         Raises
         ------
         ValueError
-            The integrator is not registered, or needs options besides its name
-            (``integrator_options``): a saved scene.toml would rerun another method.
+            The integrator is not registered, needs options besides its name
+            (``integrator_options``), or is not the one ``name`` builds: a saved scene.toml
+            would rerun another method.
         """
         if not self.integrator:
             raise ValueError(f"the integrator of this run, {self.method}, is not one of "
@@ -140,7 +148,12 @@ class Result:
                              "scene.toml cannot hold (it names the integrator only), so a "
                              "rerun would use another method; refusing to save (solve with "
                              "a registered integrator without options to save the run)")
-        return self.integrator
+        if name is None or name == self.integrator:
+            return self.integrator
+        if _identity(name) != _identity(self.integrator):
+            raise ValueError(f"integrator {name!r} is not the integrator of this run, "
+                             f"{self.integrator!r} ({self.method}); refusing to save it")
+        return name
 
     def to_csv(self, folder) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
@@ -176,3 +189,8 @@ class Result:
         return (f"Result(scheme={self.scheme!r}, method={self.method!r}, n={self.stats.get('n')}, "
                 f"diagram={self.diagram.shape}, snapshots={sorted(self.snapshots)}, "
                 f"mass_drift={self.mass_drift:.2e}, wall_s={self.stats.get('wall_s', 0):.2f})")
+
+
+def _identity(name: str):
+    """The (name, options) identity of a registered integrator name (ValueError if unknown)."""
+    return integrator_spec(get_integrator(name))

@@ -62,3 +62,13 @@ def test_config_reads_every_option():
     assert c.config() == {"linsolver": "band", "preconditioner": None, "krylov_dim": 7,
                           "max_steps": 10, "max_step": 0.5, "jtimes": "operator"}
     assert isinstance(c, Integrator)
+
+
+def test_a_name_given_to_save_must_build_the_same_integrator(tiny_grid, tmp_path):
+    res = solve(SCENE, tiny_grid, integrator="cvode")
+    res.save(tmp_path / "alias", integrator="cvode-gmres-radial")      # same configuration
+    assert read_scene_file(tmp_path / "alias" / "scene.toml").solver.integrator \
+        == "cvode-gmres-radial"
+    with pytest.raises(ValueError, match="not the integrator of this run"):
+        res.save(tmp_path / "other", integrator="cvode-band")
+    assert not (tmp_path / "other").exists()
