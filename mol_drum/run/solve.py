@@ -72,6 +72,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     _check_tolerance("rtol", rtol)
     _check_tolerance("atol", atol)
     method = get_integrator(integrator, **integrator_options)
+    name, options = integrator_spec(method) or ("", {})
     progress = as_progress(progress)
 
     half = _use_half_domain(scene, grid, symmetry)
@@ -93,7 +94,6 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    name, options = integrator_spec(method) or ("", {})
     return obs.result(scene, grid, scheme=scheme, method=repr(method), integrator=name,
                       integrator_options=options, rtol=float(rtol), atol=float(atol),
                       stats=stats)

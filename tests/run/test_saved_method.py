@@ -72,3 +72,14 @@ def test_a_name_given_to_save_must_build_the_same_integrator(tiny_grid, tmp_path
     with pytest.raises(ValueError, match="not the integrator of this run"):
         res.save(tmp_path / "other", integrator="cvode-band")
     assert not (tmp_path / "other").exists()
+
+
+def test_backend_that_hides_its_options_runs_and_refuses_to_save(tiny_grid, tmp_path):
+    class Hidden(ScipyBDFIntegrator):
+        def __init__(self, budget=1000):
+            super().__init__(max_steps=budget)          # no attribute "budget"
+
+    res = solve(SCENE, tiny_grid, integrator=Hidden())
+    assert res.integrator == "" and res.mass.size
+    with pytest.raises(ValueError, match="not one of"):
+        res.save(tmp_path / "run")

@@ -67,9 +67,12 @@ def integrator_spec(integrator: Integrator) -> tuple[str, dict] | None:
     an instance built by hand, ``CVODEIntegrator(linsolver="band")``, is
     ``("cvode-band", {})``, and ``get_integrator("cvode-gmres-radial")`` is
     ``("cvode", {})``. None when no registered factory builds the class (a backend that is
-    not in :data:`INTEGRATORS`).
+    not in :data:`INTEGRATORS`) or the instance does not keep its options as attributes.
     """
-    config = integrator.config()
+    try:
+        config = integrator.config()
+    except AttributeError:
+        return None
     best = None
     for name, factory in INTEGRATORS.items():
         try:
