@@ -1,0 +1,147 @@
+"""The package's one CSV writer and reader.
+
+Two shapes of table:
+
+- **rows**: a list of dicts (one per row) under a header of field names, numbers and text
+  mixed (benchmark rows, the validation report): :func:`write_rows`, :func:`read_rows`;
+- **arrays**: a 2-d array of numbers under a header (a run's diagram, cross-sections, velocity
+  and tracer record): :func:`write_array`, :func:`read_array`.
+
+Floats are written with ``repr``, the shortest text that reads back to the same float, so a
+table re-read with these functions (or ``float()``) gives back exactly the values written.
+Integers are written as integers, booleans as ``True``/``False``, ``None`` (or a missing key)
+as an empty field. Lines end in ``\\n``; text with commas or quotes is quoted as the ``csv``
+module does.
+"""
+
+from __future__ import annotations
+
+import csv
+import numbers
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_rows", "read_rows", "write_array", "read_array", "cell"]
+
+
+def cell(value) -> str:
+    """The text of one CSV field (see the module docstring for the rules)."""
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
+    return str(value)
+
+
+def write_rows(path, rows, fields) -> Path:
+    """Write one line per dict of ``rows`` under the header ``fields``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file; its folder is created if missing.
+    rows : iterable of mapping
+        Keys missing from a row are left empty; keys not in ``fields`` are not written.
+    fields : sequence of str
+        The header, in column order.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(fields)
+        for r in rows:
+            w.writerow([cell(r.get(k)) for k in fields])
+    return path
+
+
+def _parse(text: str):
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_rows(path, text=()) -> list[dict]:
+    """The rows of a table written by :func:`write_rows`, numbers parsed.
+
+    Parameters
+    ----------
+    path : str or path-like
+    text : collection of str
+        Fields kept as text even where a value looks like a number (names, notes).
+
+    Returns
+    -------
+    list of dict
+        One dict per line: an empty field is None, ``True``/``False`` a bool, an integer an
+        int, any other number a float, anything else (and every field in ``text``) a str.
+    """
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    return [{k: (v if k in text else _parse(v)) for k, v in r.items()} for r in rows]
+
+
+def write_array(path, header, values) -> Path:
+    """Write a 2-d array of numbers under a header.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file; its folder is created if missing.
+    header : sequence of str
+        One name per column.
+    values : array_like, shape (n_rows, len(header))
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ValueError
+        ``values`` is not 2-d with one column per header name.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[1] != len(header):
+        raise ValueError(f"values must have shape (n_rows, {len(header)}) for a header of "
+                         f"{len(header)} names, got {values.shape}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        w.writerows([repr(v) for v in row] for row in values.tolist())
+    return path
+
+
+def read_array(path) -> tuple[list[str], np.ndarray]:
+    """The header and the values of a table written by :func:`write_array`.
+
+    Returns
+    -------
+    header : list of str
+    values : ndarray, shape (n_rows, len(header))
+    """
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        lines = list(csv.reader(fh))
+    header, body = lines[0], lines[1:]
+    values = np.array([[float(v) for v in row] for row in body], dtype=float)
+    return header, values.reshape(len(body), len(header))
