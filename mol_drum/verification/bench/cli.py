@@ -34,7 +34,7 @@ from .reference import (load_reference, make_reference, reference_change, refere
 from .report import report, run_line
 from .scaling import scaling
 
-__all__ = ["main", "parser", "COMMANDS", "DEFAULT_OUT"]
+__all__ = ["main", "parser", "with_command", "COMMANDS", "DEFAULT_OUT"]
 
 #: Where the benchmark writes (relative to the working directory).
 DEFAULT_OUT = Path("validation") / "benchmark"
@@ -86,7 +86,7 @@ def parser() -> argparse.ArgumentParser:
     ref = sub.add_parser("reference", help="solve and save the reference (slow)")
     _add_out(ref)
     ref.add_argument("--scheme", default=None,
-                     help="advection scheme (default the most accurate bounded one)")
+                     help="advection scheme (default vanleer)")
     ref.add_argument("--integrator", default="cvode", help="integrator (default cvode)")
     ref.add_argument("--level", type=int, default=3, help="ladder level (default 3)")
     ref.add_argument("--rtol", type=float, default=None, help="rtol (default 1e-6)")
@@ -117,10 +117,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of ``python -m mol_drum.bench``; ``run`` when no command is given."""
     given = list(sys.argv[1:] if argv is None else argv)
-    argv = given
-    if not given or (given[0] not in COMMANDS and given[0] not in ("-h", "--help")):
-        argv = ["run", *given]
-    args = parser().parse_args(argv)
+    args = parser().parse_args(with_command(given))
     out = getattr(args, "out", None)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -139,6 +136,14 @@ def main(argv=None) -> int:
     if args.command == "rescore":
         return report(args.out, _stem(args), ref_path, _raw(args), args.quick)
     return _run(args, ref_path, given)
+
+
+def with_command(argv) -> list:
+    """``argv`` with ``run`` in front when it names no command (nor asks for help)."""
+    argv = list(argv)
+    if argv and (argv[0] in COMMANDS or argv[0] in ("-h", "--help")):
+        return argv
+    return ["run", *argv]
 
 
 def _stem(args) -> str:

@@ -211,15 +211,16 @@ def in_child(func, args=(), timeout_s: float = 60.0, fresh: bool = False):
     t0 = time.perf_counter()
     proc.start()
     child.close()
-    reply = None
+    reply, ended = None, False
     try:
-        if parent.poll(timeout_s):
+        ended = parent.poll(timeout_s)       # an answer, or the pipe closed by its death
+        if ended:
             try:
                 reply = parent.recv()
-            except EOFError:        # the child died before answering
+            except EOFError:
                 reply = None
     finally:
-        proc.join(5)
+        proc.join(5 if ended else 0)
         if proc.is_alive():
             proc.kill()
             proc.join()
