@@ -54,13 +54,16 @@ def write_rows(path, rows, fields) -> Path:
     -------
     pathlib.Path
     """
+    return _write(path, fields, ([cell(r.get(k)) for k in fields] for r in rows))
+
+
+def _write(path, header, lines) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
-        w.writerow(fields)
-        for r in rows:
-            w.writerow([cell(r.get(k)) for k in fields])
+        w.writerow(header)
+        w.writerows(lines)
     return path
 
 
@@ -123,13 +126,7 @@ def write_array(path, header, values) -> Path:
     if values.ndim != 2 or values.shape[1] != len(header):
         raise ValueError(f"values must have shape (n_rows, {len(header)}) for a header of "
                          f"{len(header)} names, got {values.shape}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(header)
-        w.writerows([repr(v) for v in row] for row in values.tolist())
-    return path
+    return _write(path, header, ([repr(v) for v in row] for row in values.tolist()))
 
 
 def read_array(path) -> tuple[list[str], np.ndarray]:
