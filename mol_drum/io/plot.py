@@ -1,19 +1,35 @@
-"""The paper's figures as matplotlib Figures (mm, h), for notebooks and for ``run``.
+"""The paper's figures as matplotlib Figures (mm, h), for notebooks, papers and ``run``.
 
-Each function takes a :class:`~mol_drum.result.Result` (or, for the flow figures, a
-:class:`~mol_drum.scene.Scene`) and returns a new :class:`matplotlib.figure.Figure`, built
+Each function takes a :class:`~mol_drum.run.result.Result` (or, for the flow figures, a
+:class:`~mol_drum.model.scene.Scene`) and returns a :class:`matplotlib.figure.Figure`, built
 without pyplot: no global state is touched, any backend (Agg included) can save it, and a
 notebook shows it when it is the cell's value. matplotlib is imported only when a figure is
 drawn, so ``import mol_drum`` stays light.
 
+Every function takes the same style keywords:
+
+``ax``
+    Draw into this matplotlib Axes (e.g. one panel of your own multi-panel figure) and
+    return its Figure; the function then adds no figure title, only an axes title.
+``cmap``, ``norm``
+    Colour map and norm (tracer figures: default ``"gray_r"`` and a power norm
+    γ = :data:`DEFAULT_GAMMA`, see :func:`diagram`; ``norm="linear"`` for a linear scale).
+``title``
+    ``None``: the default title, naming the figure of the paper and the physical parameters
+    that differ from the paper scene (D, layer thickness, flow, ...: :func:`scene_label`);
+    ``False``: no title; a string: that title. Solver details are in ``run.json``.
+
 =====================  ==================================================================
 function               figure
 =====================  ==================================================================
-velocity_profiles      Fig. 2c: v_x^s(x) and v_x^i(x)
-radial_velocity        Fig. 3a: v_r^i(x, r = r_b)
-streamlines            Fig. 3b: streamlines (contours of psi) over a heat map of |v|
+velocity_profiles      Fig. 2c: v_x^s(x) and v_x^i(x), optional measured points
+radial_velocity        Fig. 3a: v_r^i(x, r = r_b), upwelling zone v_r > 0 shaded
+streamlines            Fig. 3b: streamlines (contours of psi) over |v|, vortex senses
 diagram                Figs. 1b/4a: phi at the outer wall, x across, time downward
+diagram_pair           Figs. 1b/4a beside the "tracer from below" companion diagram
 cross_section          Figs. 1c/4b: phi(r, x) at a snapshot (the end), r stretched 2.8x
+cross_sections         every kept snapshot, one panel each, one colour bar
+snapshot_figures       one cross-section Figure per snapshot, keyed by PNG file name
 tracer_drift           (M(t) - M(0)) / M(0) of the total tracer M
 =====================  ==================================================================
 
@@ -24,57 +40,78 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..run.result import Result
 from ..model.scene import Scene
+from ..run.result import Result
+from ._figure import (DEFAULT_GAMMA, R_STRETCH, boundary_line, canvas, mesh_of, scene_label,
+                      set_stretch, set_title, stretched, time_edges, tracer_norm)
 
-__all__ = ["velocity_profiles", "radial_velocity", "streamlines", "diagram",
-           "cross_section", "tracer_drift", "scene_label", "R_STRETCH"]
+__all__ = ["velocity_profiles", "radial_velocity", "streamlines", "diagram", "diagram_pair",
+           "cross_section", "cross_sections", "snapshot_figures", "tracer_drift",
+           "scene_label", "tracer_norm", "R_STRETCH", "DEFAULT_GAMMA"]
 
-#: Vertical (r) stretch of the cross-section figures, as in the paper (Figs. 1c, 3b, 4b).
-R_STRETCH = 2.8
-
-_WIDTH_IN = 7.0     # figure width (inches) of every figure
+_TRACER_CMAP = "gray_r"
 
 
-def velocity_profiles(source, name: str | None = None, n_points: int = 701):
+def velocity_profiles(source, name: str | None = None, n_points: int = 701, *, data=None,
+                      data_label: str = "measured", ax=None, title=None):
     """Fig. 2c: axial velocity in the surface and inner layers against x.
 
     Parameters
     ----------
     source : Result or Scene
     name : str, optional
-        Scene name for the title (default :func:`scene_label`).
+        Scene name for the title (see :func:`scene_label`).
     n_points : int
         Evaluation points along x.
+    data : (x, v) of array_like, optional
+        Measured points to overlay: positions (mm) and velocities (mm/h), e.g. the pulse
+        velocities the paper plots in Fig. 2c.
+    data_label : str
+        Legend entry of ``data``.
+    ax, title
+        See the module docstring.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    from ..model.params import SurfaceFlow
+
     scene, _ = _split(source)
     v = scene.velocity
     x = np.linspace(0.0, scene.geometry.length, n_points)
-    fig, ax = _figure(3.6)
+    fig, ax, own = canvas(ax, 3.6)
     ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.plot(x, v.vx_surface(x), color="C3", lw=1.8, label=r"surface layer $v_x^s$")
-    ax.plot(x, v.vx_inner(x), color="C0", lw=1.8, ls="--", label=r"inner layer $v_x^i$")
+    note = " (illustrative coefficients)" if scene.flow == SurfaceFlow() else ""
+    ax.plot(x, v.vx_surface(x), color="C3", lw=1.8, label=rf"surface layer $v_x^s${note}")
+    ax.plot(x, v.vx_inner(x), color="C0", lw=1.8, ls="--",
+            label=rf"inner layer $v_x^i = {v.inner_ratio:.3f}\, v_x^s$")
+    if data is not None:
+        xd, vd = _points(data)
+        ax.plot(xd, vd, "o", color="k", mfc="none", ms=5, label=data_label)
     ax.set_xlim(0.0, scene.geometry.length)
     ax.set_xlabel(r"axial position $x$ (mm)")
     ax.set_ylabel(r"axial velocity $v_x$ (mm/h)")
-    ax.legend(frameon=False)
-    _title(fig, "Axial velocity profiles (Fig. 2c)", scene, name,
-           f"$v_x^i = {v.inner_ratio:.3f}\\, v_x^s$ (zero net axial flux)")
+    ax.legend(frameon=False, fontsize=8)
+    set_title(fig, ax, own, title,
+              f"Axial velocity profiles (Fig. 2c) · {scene_label(scene, name)}")
     return fig
 
 
-def radial_velocity(source, name: str | None = None, n_points: int = 701):
+def radial_velocity(source, name: str | None = None, n_points: int = 701, *, ax=None,
+                    title=None):
     """Fig. 3a: radial velocity of the inner layer at the layer boundary, v_r^i(x, r_b).
+
+    The upwelling zone v_r > 0, where tracer of the inner layer rises into the surface layer
+    (near the centre for the paper's flow), is shaded.
 
     Parameters
     ----------
     source : Result or Scene
     name : str, optional
     n_points : int
+    ax, title
+        See the module docstring.
 
     Returns
     -------
@@ -85,23 +122,30 @@ def radial_velocity(source, name: str | None = None, n_points: int = 701):
     scene, _ = _split(source)
     x = np.linspace(0.0, scene.geometry.length, n_points)
     vr = profiles(scene, x)["vr_inner_at_rb"]
-    fig, ax = _figure(3.6)
+    fig, ax, own = canvas(ax, 3.6)
     ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.plot(x, vr, color="C2", lw=1.8)
+    up = vr > 0
+    if up.any():
+        ax.fill_between(x, 0.0, vr, where=up, color="C1", alpha=0.3, lw=0, interpolate=True,
+                        label=r"upwelling $v_r > 0$: tracer rises into the surface layer")
+    ax.plot(x, vr, color="C2", lw=1.8, label=r"$v_r^i(x, r_b)$, $r_b$ = "
+            f"{scene.geometry.r_boundary:g} mm")
     ax.set_xlim(0.0, scene.geometry.length)
     ax.set_xlabel(r"axial position $x$ (mm)")
     ax.set_ylabel(r"radial velocity $v_r^i(x, r_b)$ (mm/h)")
-    _title(fig, "Radial velocity at the layer boundary (Fig. 3a)", scene, name,
-           f"$r_b$ = {scene.geometry.r_boundary:g} mm; $v_r > 0$: outward, into the "
-           "surface layer")
+    ax.legend(frameon=False, fontsize=8, loc="upper left")
+    set_title(fig, ax, own, title,
+              f"Radial velocity at the layer boundary (Fig. 3a) · {scene_label(scene, name)}")
     return fig
 
 
 def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 521,
-                n_r: int = 241):
+                n_r: int = 241, *, ax=None, cmap: str = "viridis", norm=None, title=None):
     """Fig. 3b: streamlines (contours of psi) over a heat map of the speed |v| (mm/h).
 
-    The r axis is stretched :data:`R_STRETCH` times. Arrows show the sense of the flow.
+    The r axis is stretched :data:`R_STRETCH` times. Arrows show the sense of the flow and
+    each vortex is labelled with its sense as seen in the figure (x to the right, r up):
+    where the surface flows towards x = 0 (v_x^s < 0) the vortex turns counter-clockwise.
 
     Parameters
     ----------
@@ -112,6 +156,8 @@ def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 52
         neighbouring lines).
     n_x, n_r : int
         Evaluation points along x and r.
+    ax, cmap, norm, title
+        See the module docstring; ``norm`` applies to the speed (default linear).
 
     Returns
     -------
@@ -123,11 +169,11 @@ def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 52
     r = np.unique(np.r_[np.linspace(g.r_inner, g.r_outer, n_r),
                         g.r_boundary * (1 - 1e-9), g.r_boundary * (1 + 1e-9)])
     R, X = np.meshgrid(r, x, indexing="ij")
-    vx, vr = v.vx(R, X), v.vr(R, X)
-    speed = np.hypot(vx, vr)
+    speed = np.hypot(v.vx(R, X), v.vr(R, X))
     psi = v.psi(R, X)
-    fig, ax, cax = _stretched_figure(g)
-    mesh = ax.pcolormesh(x, r, speed, cmap="viridis", shading="nearest", rasterized=True)
+    fig, (ax,), cax, own = stretched(g, ax)
+    mesh = ax.pcolormesh(x, r, speed, cmap=cmap, norm=norm, shading="nearest",
+                         rasterized=True)
     bound = np.max(np.abs(psi))
     if bound > 0:
         levels = np.linspace(-bound, bound, 2 * n_lines + 1)[1:-1]
@@ -135,24 +181,36 @@ def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 52
         ax.contour(x, r, psi, levels=levels, colors="white", linewidths=0.7,
                    linestyles="solid")
         _arrows(ax, v, g)
-    ax.axhline(g.r_boundary, color="white", lw=0.6, ls=":")
-    _stretch(ax, g)
-    fig.colorbar(mesh, cax=cax, label=r"speed $|v|$ (mm/h)")
-    _title(fig, "Streamlines over the speed (Fig. 3b)", scene, name,
-           rf"contours of $\psi$; $r$ stretched {R_STRETCH:g}$\times$; "
-           rf"dotted: $r_b$ = {g.r_boundary:g} mm")
+        _vortex_labels(ax, v, g)
+    boundary_line(ax, g.r_boundary)
+    set_stretch(ax, g)
+    _colorbar(fig, mesh, cax, ax, r"speed $|v|$ (mm/h)")
+    set_title(fig, ax, own, title,
+              f"Streamlines over the speed (Fig. 3b) · {scene_label(scene, name)}")
     return fig
 
 
-def diagram(result: Result, name: str | None = None):
+def diagram(result: Result, name: str | None = None, *, ax=None, cmap: str = _TRACER_CMAP,
+            norm=None, title=None, colorbar: bool = True):
     """Figs. 1b/4a: the spatio-temporal diagram, phi at the outer wall over the whole run.
 
     x runs across, time downward; grey scale as the camera (coloured = dark).
+
+    The default norm is a power norm, grey level ∝ phi^γ with γ = :data:`DEFAULT_GAMMA`
+    (0.5), not a linear scale: the paper's key observation, the faint blurred trajectories
+    that run from the upwelling zone towards the centre, carries phi of a few per cent, which
+    a linear grey scale draws as white (phi = 0.04 is 4 % grey, γ = 0.5 makes it 20 %),
+    while the bright outward pulses (phi near 1) keep their contrast. Pass ``norm="linear"``
+    for the linear scale.
 
     Parameters
     ----------
     result : Result
     name : str, optional
+    ax, cmap, norm, title
+        See the module docstring.
+    colorbar : bool
+        Add a colour bar.
 
     Returns
     -------
@@ -161,24 +219,74 @@ def diagram(result: Result, name: str | None = None):
     scene, result = _split(result, need_result="diagram")
     if not result.diagram.size:
         raise ValueError("this run kept no diagram (Observe(diagram_every=None))")
-    mesh = result.grid.build(scene.geometry)
-    t = result.diagram_times
-    t_edges = np.r_[t[0], 0.5 * (t[1:] + t[:-1]), t[-1]] if t.size > 1 else np.r_[t, t + 1]
-    fig, ax = _figure(5.6)
-    img = ax.pcolormesh(mesh.x_faces, t_edges, result.diagram, cmap="gray_r", vmin=0.0,
-                        vmax=1.0, shading="flat", rasterized=True)
+    t_edges = time_edges(result.diagram_times)
+    fig, ax, own = canvas(ax, 5.6)
+    img = ax.pcolormesh(mesh_of(result).x_faces, t_edges, result.diagram, cmap=cmap,
+                        norm=tracer_norm(norm), shading="flat", rasterized=True)
     ax.set_ylim(t_edges[-1], t_edges[0])
     ax.set_xlim(0.0, scene.geometry.length)
     ax.set_xlabel(r"axial position $x$ (mm)")
     ax.set_ylabel(r"time $t$ (h)")
-    fig.colorbar(img, ax=ax, label=r"tracer $\phi$ at the outer wall", pad=0.02)
-    _title(fig, "Spatio-temporal diagram of the surface (Figs. 1b, 4a)", scene, name,
-           _run_line(result))
+    if colorbar:
+        _colorbar(fig, img, None, ax, r"tracer $\phi$ at the outer wall")
+    set_title(fig, ax, own, title, "Spatio-temporal diagram of the surface (Figs. 1b, 4a) · "
+              + scene_label(scene, name))
     return fig
 
 
-def cross_section(result: Result, name: str | None = None, t: float | None = None):
+def diagram_pair(result: Result, below: Result | None = None, name: str | None = None, *,
+                 cmap: str = _TRACER_CMAP, norm=None, title=None):
+    """The diagram (Figs. 1b/4a) beside the diagram of the tracer that starts below r_b.
+
+    The companion run (:func:`mol_drum.run.companion.solve_from_below`) keeps only the
+    inner-layer part of the off-centre pulses: its surface diagram shows nothing but the
+    tracer that wells up near the centre and drifts towards it, the blurred trajectories
+    the paper points out, which the full diagram shows only faintly.
+
+    Parameters
+    ----------
+    result : Result
+    below : Result, optional
+        The companion run; by default it is solved here on the grid, scheme and tolerances
+        of ``result``. That costs more than ``result`` itself: a function initial condition
+        forgoes the half-drum symmetry (default scene and grid: 12 s against 3 s on a shared
+        2-core machine), so pass it when you already have it.
+    name : str, optional
+    cmap, norm, title
+        See the module docstring. The default norm of the companion panel is the power
+        norm scaled to its own maximum (it holds only a few per cent of the tracer).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.colors import PowerNorm
+    from matplotlib.figure import Figure
+
+    scene, result = _split(result, need_result="diagram_pair")
+    if below is None:
+        from ..run.companion import solve_from_below
+        below = solve_from_below(result)
+    fig = Figure(figsize=(11.0, 5.0), layout="constrained")
+    a, b = fig.subplots(1, 2, sharey=True)
+    diagram(result, ax=a, cmap=cmap, norm=norm, title="all tracer")
+    top = float(below.diagram.max()) if below.diagram.size else 1.0
+    own = PowerNorm(DEFAULT_GAMMA, vmin=0.0, vmax=top if top > 0 else 1.0)
+    diagram(below, ax=b, cmap=cmap, norm=own if norm is None else norm,
+            title=f"tracer that starts below $r_b$ (scale to its maximum {top:.2g})")
+    b.set_ylabel("")
+    set_title(fig, a, True, title, "Surface diagram and the tracer from below (Figs. 1b, "
+              f"4a) · {scene_label(scene, name)}")
+    return fig
+
+
+def cross_section(result: Result, name: str | None = None, t: float | None = None, *,
+                  ax=None, cmap: str = _TRACER_CMAP, norm=None, title=None,
+                  colorbar: bool = True):
     """Figs. 1c/4b: phi(r, x) at snapshot time ``t`` (default the last), r stretched 2.8x.
+
+    The default norm is the power norm of :func:`diagram`, for the same reason: the tracer
+    that has left the surface layer and the thin sheets near the centre are faint.
 
     Parameters
     ----------
@@ -186,38 +294,103 @@ def cross_section(result: Result, name: str | None = None, t: float | None = Non
     name : str, optional
     t : float, optional
         A snapshot time (h) of ``result``; default the last.
+    ax, cmap, norm, title
+        See the module docstring.
+    colorbar : bool
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    scene, result = _split(result, need_result="cross_section")
-    if not result.snapshots:
-        raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
-    t = max(result.snapshots) if t is None else float(t)
-    if t not in result.snapshots:
-        raise ValueError(f"t = {t!r} h is not a snapshot time; kept: {sorted(result.snapshots)}")
-    g = scene.geometry
-    mesh = result.grid.build(g)
-    fig, ax, cax = _stretched_figure(g)
-    img = ax.pcolormesh(mesh.x_faces, mesh.r_faces, result.snapshots[t], cmap="gray_r",
-                        vmin=0.0, vmax=1.0, shading="flat", rasterized=True)
-    ax.axhline(g.r_boundary, color="C1", lw=0.8, ls="--")
-    _stretch(ax, g)
-    fig.colorbar(img, cax=cax, label=r"tracer $\phi$")
-    _title(fig, f"Cross-section at t = {t:g} h (Figs. 1c, 4b)", scene, name,
-           rf"$r$ stretched {R_STRETCH:g}$\times$; dashed: $r_b$ = {g.r_boundary:g} mm; "
-           + _run_line(result))
+    t = _snapshot_times(result, None if t is None else [t], "cross_section")[-1 if t is None
+                                                                              else 0]
+    scene = result.scene
+    fig, (ax,), cax, own = stretched(scene.geometry, ax)
+    img = _section_panel(ax, result, t, cmap, norm)
+    set_stretch(ax, scene.geometry)
+    if colorbar:
+        _colorbar(fig, img, cax, ax, r"tracer $\phi$")
+    elif cax is not None:
+        cax.remove()
+    set_title(fig, ax, own, title, f"Cross-section at t = {t:g} h (Figs. 1c, 4b) · "
+              + scene_label(scene, name))
     return fig
 
 
-def tracer_drift(result: Result, name: str | None = None):
+def cross_sections(result: Result, times=None, name: str | None = None, *,
+                   cmap: str = _TRACER_CMAP, norm=None, title=None):
+    """Every requested snapshot of ``result`` (default: all kept), one panel each, stacked
+    with one shared colour bar; with one time the figure equals :func:`cross_section`'s.
+
+    Parameters
+    ----------
+    result : Result
+    times : sequence of float, optional
+        Snapshot times (h) of ``result``; a time that was not kept raises ``ValueError``
+        listing the kept ones.
+    name : str, optional
+    cmap, norm, title
+        See the module docstring.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    times = _snapshot_times(result, times, "cross_sections")
+    if len(times) == 1:
+        return cross_section(result, name, times[0], cmap=cmap, norm=norm, title=title)
+    g = result.scene.geometry
+    fig, axes, cax, _ = stretched(g, panels=len(times))
+    norm = tracer_norm(norm)
+    for k, (ax, t) in enumerate(zip(axes, times)):
+        img = _section_panel(ax, result, t, cmap, norm)
+        set_stretch(ax, g, xlabel=k == len(times) - 1)
+        if k < len(times) - 1:
+            ax.tick_params(labelbottom=False)
+        ax.set_title(f"t = {t:g} h", fontsize=9, loc="left")
+    _colorbar(fig, img, cax, axes[0], r"tracer $\phi$")
+    set_title(fig, axes[0], True, title, "Cross-sections (Figs. 1c, 4b) · "
+              + scene_label(result.scene, name))
+    return fig
+
+
+def snapshot_figures(result: Result, times=None, name: str | None = None, **style) -> dict:
+    """One :func:`cross_section` Figure per snapshot, keyed by PNG file name.
+
+    The names are those of the snapshot CSVs with ``.png``: ``cross_section_5h.png``
+    (:func:`mol_drum.io.export.snapshot_filenames`), so a caller saves them with
+    ``fig.savefig(folder / name)``.
+
+    Parameters
+    ----------
+    result : Result
+    times : sequence of float, optional
+        Snapshot times (h); default all kept.
+    name : str, optional
+    **style
+        ``cmap``, ``norm``, ``title`` of :func:`cross_section`.
+
+    Returns
+    -------
+    dict of str -> matplotlib.figure.Figure
+    """
+    from .export import snapshot_filenames
+
+    times = _snapshot_times(result, times, "snapshot_figures")
+    names = snapshot_filenames(result.snapshots)
+    return {names[t][:-len(".csv")] + ".png": cross_section(result, name, t, **style)
+            for t in times}
+
+
+def tracer_drift(result: Result, name: str | None = None, *, ax=None, title=None):
     """Relative drift of the total tracer M(t) = int phi 2 pi r dr dx against time.
 
     Parameters
     ----------
     result : Result
     name : str, optional
+    ax, title
+        See the module docstring.
 
     Returns
     -------
@@ -228,10 +401,11 @@ def tracer_drift(result: Result, name: str | None = None):
         raise ValueError("this run kept no tracer record (Observe(mass=False))")
     m0 = result.mass[0]
     drift = (result.mass - m0) / m0 if m0 != 0 else result.mass - m0
-    fig, ax = _figure(3.6)
+    fig, ax, own = canvas(ax, 3.6)
     ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.plot(result.mass_times, drift, color="C0", lw=0.8, marker="." if drift.size < 50
-            else None)
+    ax.plot(result.mass_times, drift, color="C0", lw=0.8,
+            marker="." if drift.size < 50 else None,
+            label=f"max |drift| = {result.mass_drift:.2e}")
     eps = np.finfo(float).eps
     ax.axhspan(-eps, eps, color="C2", alpha=0.15, lw=0, label="±1 machine epsilon")
     ax.set_xlim(result.mass_times[0], result.mass_times[-1] if result.mass_times.size > 1
@@ -239,17 +413,9 @@ def tracer_drift(result: Result, name: str | None = None):
     ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useMathText=True)
     ax.set_xlabel(r"time $t$ (h)")
     ax.set_ylabel(r"$(M(t) - M(0))\,/\,M(0)$" if m0 != 0 else r"$M(t) - M(0)$ (mm$^3$)")
-    ax.legend(frameon=False, loc="upper left")
-    _title(fig, "Total tracer drift", scene, name,
-           f"M(0) = {m0:.6g} mm$^3$, max |drift| = {result.mass_drift:.2e}")
+    ax.legend(frameon=False, fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    set_title(fig, ax, own, title, f"Total tracer drift · {scene_label(scene, name)}")
     return fig
-
-
-def scene_label(scene: Scene, name: str | None = None) -> str:
-    """The name used in titles: ``name`` if given, else "paper" for Scene.paper()."""
-    if name:
-        return name
-    return "paper" if scene == Scene.paper() else "custom"
 
 
 def _split(source, need_result: str | None = None):
@@ -262,36 +428,57 @@ def _split(source, need_result: str | None = None):
     raise ValueError(f"expected a Result or a Scene, got {type(source).__name__}")
 
 
-def _figure(height_in: float):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(_WIDTH_IN, height_in), layout="constrained")
-    return fig, fig.add_subplot()
-
-
-def _stretched_figure(g):
-    """Figure, axes and colour-bar axes for an (x, r) panel with r stretched R_STRETCH
-    times, laid out by hand so that the figure fits the panel (margins in inches)."""
-    from matplotlib.figure import Figure
-
-    left, right, bottom, top, bar, gap = 0.75, 1.0, 0.55, 0.54, 0.13, 0.12
-    width = _WIDTH_IN - left - right
-    height = width * R_STRETCH * (g.r_outer - g.r_inner) / g.length
-    height = min(max(height, 0.6), 6.0)     # set_aspect narrows the panel beyond these
-    fig_h = height + bottom + top
-    fig = Figure(figsize=(_WIDTH_IN, fig_h))
-    ax = fig.add_axes((left / _WIDTH_IN, bottom / fig_h, width / _WIDTH_IN, height / fig_h))
-    cax = fig.add_axes(((left + width + gap) / _WIDTH_IN, bottom / fig_h, bar / _WIDTH_IN,
-                        height / fig_h))
-    return fig, ax, cax
+def _snapshot_times(result, times, caller: str) -> list:
+    _, result = _split(result, need_result=caller)
+    if not result.snapshots:
+        raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
+    if times is None:
+        return sorted(result.snapshots)
+    picked = []
+    for t in np.atleast_1d(np.asarray(times, dtype=float)):
+        if float(t) not in result.snapshots:
+            raise ValueError(f"t = {float(t)!r} h is not a snapshot time; kept: "
+                             f"{sorted(result.snapshots)}")
+        picked.append(float(t))
+    if not picked:
+        raise ValueError("times is empty: give at least one snapshot time (h)")
+    return picked
 
 
-def _stretch(ax, g):
-    ax.set_xlim(0.0, g.length)
-    ax.set_ylim(g.r_inner, g.r_outer)
-    ax.set_aspect(R_STRETCH, anchor="W")
-    ax.set_xlabel(r"axial position $x$ (mm)")
-    ax.set_ylabel(r"radius $r$ (mm)")
+def _section_panel(ax, result, t, cmap, norm):
+    g = result.scene.geometry
+    mesh = mesh_of(result)
+    img = ax.pcolormesh(mesh.x_faces, mesh.r_faces, result.snapshots[t], cmap=cmap,
+                        norm=tracer_norm(norm), shading="flat", rasterized=True)
+    boundary_line(ax, g.r_boundary)
+    return img
+
+
+def _colorbar(fig, mappable, cax, ax, label):
+    from matplotlib.colors import PowerNorm
+
+    if cax is not None:
+        bar = fig.colorbar(mappable, cax=cax, label=label)
+    else:
+        bar = fig.colorbar(mappable, ax=ax, label=label, pad=0.02)
+    norm = mappable.norm
+    if isinstance(norm, PowerNorm) and norm.vmin is not None and norm.vmax is not None:
+        ticks = [t for t in (0, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
+                 if norm.vmin <= t <= norm.vmax]
+        bar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+    return bar
+
+
+def _points(data):
+    try:
+        xd, vd = (np.asarray(a, dtype=float).ravel() for a in data)
+    except (TypeError, ValueError):
+        raise ValueError("data must be a pair (x, v) of equal-length arrays (mm, mm/h)") \
+            from None
+    if xd.shape != vd.shape:
+        raise ValueError(f"data must be a pair (x, v) of equal-length arrays, got lengths "
+                         f"{xd.size} and {vd.size}")
+    return xd, vd
 
 
 def _arrows(ax, v, g):
@@ -308,17 +495,19 @@ def _arrows(ax, v, g):
               pivot="middle", scale=40, width=0.004, headwidth=4, headlength=4)
 
 
-def _title(fig, what: str, scene: Scene, name: str | None, detail: str = ""):
-    text = f"{what} · scene “{scene_label(scene, name)}”"
-    if fig.get_layout_engine() is None:          # laid out by hand: pin to the top edge
-        fig.suptitle(text, fontsize=11, y=1 - 0.08 / fig.get_figheight(), va="top")
-    else:
-        fig.suptitle(text, fontsize=11)
-    if detail:
-        fig.axes[0].set_title(detail, fontsize=8.5, color="0.3")
+def _vortex_labels(ax, v, g, n: int = 2001, min_share: float = 0.08):
+    """Label each vortex (an x-interval where v_x^s keeps its sign) with its sense."""
+    import matplotlib.patheffects as pe
 
-
-def _run_line(result: Result) -> str:
-    g = result.grid
-    return (f"grid {g.nx}×({g.n_inner}+{g.n_surface}), {result.scheme} advection, "
-            f"rtol {result.rtol:g}")
+    x = np.linspace(0.0, g.length, n)
+    vs = v.vx_surface(x)
+    sign = np.sign(np.where(np.abs(vs) > 1e-9 * np.abs(vs).max(), vs, 0.0))
+    cuts = np.flatnonzero(np.diff(sign) != 0) + 1
+    for seg in np.split(np.arange(n), cuts):
+        if sign[seg[0]] == 0 or seg.size < min_share * n:
+            continue
+        xc = 0.5 * (x[seg[0]] + x[seg[-1]])
+        text = "counter-clockwise ↺" if sign[seg[0]] < 0 else "↻ clockwise"
+        ax.text(xc, g.r_inner + 0.2 * (g.r_boundary - g.r_inner), text, color="white",
+                ha="center", va="center", fontsize=9, zorder=4,
+                path_effects=[pe.withStroke(linewidth=2, foreground="black")])
