@@ -115,13 +115,18 @@ def set_title(fig, ax, own: bool, title, default: str):
         fig.suptitle(text, fontsize=11)
 
 
-def scene_label(scene, name: str | None = None) -> str:
+def scene_label(scene, name: str | None = None, parts: tuple | None = None) -> str:
     """The scene part of a default title: the physical parameters that differ from the paper
-    scene (:func:`mol_drum.model.differences.describe`), after ``name`` when one is given."""
-    what = describe(scene)
+    scene (:func:`mol_drum.model.differences.describe`, limited to ``parts`` when given),
+    after ``name`` when one is given."""
+    what = describe(scene, parts=parts)
     if name and name != "paper":
         return f"{name} ({what})"
     return what
+
+
+#: The parts a figure of the flow alone depends on.
+FLOW_PARTS = ("geometry", "flow")
 
 
 def mesh_of(result):

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..model.scene import Scene
 from ..run.result import Result
-from ._figure import (DEFAULT_GAMMA, R_STRETCH, boundary_line, canvas, mesh_of, scene_label,
+from ._figure import (DEFAULT_GAMMA, FLOW_PARTS, R_STRETCH, boundary_line, canvas, mesh_of, scene_label,
                       set_stretch, set_title, stretched, time_edges, tracer_norm)
 
 __all__ = ["velocity_profiles", "radial_velocity", "streamlines", "diagram", "diagram_pair",
@@ -94,7 +94,7 @@ def velocity_profiles(source, name: str | None = None, n_points: int = 701, *, d
     ax.set_ylabel(r"axial velocity $v_x$ (mm/h)")
     ax.legend(frameon=False, fontsize=8)
     set_title(fig, ax, own, title,
-              f"Axial velocity profiles (Fig. 2c) · {scene_label(scene, name)}")
+              f"Axial velocity profiles (Fig. 2c) · {scene_label(scene, name, FLOW_PARTS)}")
     return fig
 
 
@@ -135,7 +135,7 @@ def radial_velocity(source, name: str | None = None, n_points: int = 701, *, ax=
     ax.set_ylabel(r"radial velocity $v_r^i(x, r_b)$ (mm/h)")
     ax.legend(frameon=False, fontsize=8, loc="upper left")
     set_title(fig, ax, own, title,
-              f"Radial velocity at the layer boundary (Fig. 3a) · {scene_label(scene, name)}")
+              f"Radial velocity at the layer boundary (Fig. 3a) · {scene_label(scene, name, FLOW_PARTS)}")
     return fig
 
 
@@ -186,7 +186,7 @@ def streamlines(source, name: str | None = None, n_lines: int = 8, n_x: int = 52
     set_stretch(ax, g)
     _colorbar(fig, mesh, cax, ax, r"speed $|v|$ (mm/h)")
     set_title(fig, ax, own, title,
-              f"Streamlines over the speed (Fig. 3b) · {scene_label(scene, name)}")
+              f"Streamlines over the speed (Fig. 3b) · {scene_label(scene, name, FLOW_PARTS)}")
     return fig
 
 
@@ -197,11 +197,14 @@ def diagram(result: Result, name: str | None = None, *, ax=None, cmap: str = _TR
     x runs across, time downward; grey scale as the camera (coloured = dark).
 
     The default norm is a power norm, grey level ∝ phi^γ with γ = :data:`DEFAULT_GAMMA`
-    (0.5), not a linear scale: the paper's key observation, the faint blurred trajectories
-    that run from the upwelling zone towards the centre, carries phi of a few per cent, which
-    a linear grey scale draws as white (phi = 0.04 is 4 % grey, γ = 0.5 makes it 20 %),
-    while the bright outward pulses (phi near 1) keep their contrast. Pass ``norm="linear"``
-    for the linear scale.
+    (0.5), not a linear scale. The paper's key observation, the blurred trajectories that
+    run towards the centre, stands out from its surroundings by a few hundredths of phi on
+    a background of phi ≈ 0.1-0.2 (default run, t = 4 h: phi = 0.16 on the trajectory at
+    x = 146 mm against 0.115 at 156 mm), which a linear scale draws as 10-20 % grey: almost
+    white, the trajectories barely visible. γ = 0.5 draws that background at 32-45 % grey
+    and stretches small differences there by d(phi^γ)/dphi = 0.5 phi^-0.5 ≈ 1.4 (2.5 at
+    phi = 0.04), while the pulses near phi = 1 stay dark. Pass ``norm="linear"`` for the
+    linear scale, and see :func:`diagram_pair` for the tracer from below alone.
 
     Parameters
     ----------

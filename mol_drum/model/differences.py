@@ -57,13 +57,16 @@ def differences(a: "Scene", b: "Scene", physical_only: bool = False) -> dict[str
     return out
 
 
-def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 4) -> str:
+def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 4,
+             parts: tuple | None = None) -> str:
     """Short label of the physical parameters of ``scene`` that differ from ``reference``.
 
     ``reference`` defaults to ``Scene.paper()``; an equal scene gives ``"paper scene"``.
     The surface diffusivity is written ``D = 82 mm²/h`` when axial and radial are equal,
     the thickness as ``surface layer 5 mm`` and flow coefficients as ``A = (25, 6, 3, 1.5)
     mm/h``; other paths as ``path = value``. Beyond ``max_items`` entries a count is added.
+    ``parts`` (e.g. ``("geometry", "flow")`` for a figure of the flow alone) limits the label
+    to those parts; nothing differing there gives ``"paper geometry, flow"``.
 
     Returns
     -------
@@ -73,6 +76,11 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
 
     reference = Scene.paper() if reference is None else reference
     diff = differences(scene, reference, physical_only=True)
+    if parts is not None:
+        diff = {p: v for p, v in diff.items() if p.split(".")[0] in parts}
+        if not diff:
+            return ("paper " if reference == Scene.paper() else "reference ") + \
+                ", ".join(parts)
     if "duration" in diff:
         diff["duration"] = diff.pop("duration")      # least interesting last
     if not diff:

@@ -11,11 +11,13 @@ run is exactly the sum of a from-above and a from-below run, so this run isolate
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..model.params import Pulses
 from ..model.scene import Scene
+from ..numerics.initial import pulses
 from .result import Result
 from .solve import solve
 
@@ -24,7 +26,12 @@ __all__ = ["InnerOnly", "from_below_scene", "solve_from_below"]
 
 @dataclass(frozen=True)
 class InnerOnly:
-    """phi0(r, x): the pulses' profile inside the inner layer r < r_b, zero above it.
+    """phi0(r, x): the pulses inside the inner layer r < r_b, zero above it.
+
+    Called with a row of uniform cell centres ``x`` (as the solver does), it returns the
+    exact cell averages of the pulses (:func:`mol_drum.numerics.initial.pulses`), so the
+    companion run starts from exactly the inner-layer part of the full run's field; on any
+    other ``x`` the pointwise profile.
 
     Parameters
     ----------
@@ -40,7 +47,17 @@ class InnerOnly:
     length: float
 
     def __call__(self, r, x):
-        return self.pulses.profile(x, self.length) * (r < self.r_b)
+        x = np.asarray(x, dtype=float)
+        centres = x.ravel()
+        if x.size == x.shape[-1] and centres.size > 1 and np.all(np.diff(centres) > 0):
+            # a row of cell centres (how the solver calls it): exact cell averages, the
+            # same as the full run's Pulses, so full = from above + from below exactly
+            faces = np.r_[0.0, 0.5 * (centres[1:] + centres[:-1]), self.length]
+            cells = SimpleNamespace(x_faces=faces, n_x=centres.size, n_r=1)
+            row = pulses(cells, self.pulses, self.length)[0].reshape(x.shape)
+        else:
+            row = self.pulses.profile(x, self.length)
+        return row * (np.asarray(r) < self.r_b)
 
 
 def from_below_scene(scene: Scene, exclude_centre: bool = True) -> Scene:
