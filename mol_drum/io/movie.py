@@ -1,0 +1,270 @@
+"""An animation of a run: the surface diagram filling in over time above the cross-section.
+
+``python -m mol_drum movie DIR [--out FILE]`` (or ``python -m mol_drum.io.movie DIR``) writes
+DIR/movie.gif from a saved run; :func:`write_movie` does the same from Python. Only what the
+run kept is shown (no re-solve): one frame per kept diagram row (thinned to at most
+``max_frames``), the diagram drawn down to the frame's time, and below it the latest kept
+cross-section at or before that time. Keep more snapshots to animate the cross-section,
+e.g. ``Observe(snapshots=tuple(np.arange(1, 21) * 0.25))``.
+
+GIF through Pillow (installed with matplotlib); MP4 when the path ends in ``.mp4`` and
+``ffmpeg`` is on PATH. Figures are drawn on matplotlib's Agg canvas, without pyplot.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..run.result import Result
+from ._figure import (WIDTH_IN, boundary_line, mesh_of, scene_label, set_stretch, set_title,
+                      time_edges, tracer_norm)
+
+__all__ = ["write_movie", "frame_times", "register", "main"]
+
+
+def frame_times(result: Result, max_frames: int = 150) -> np.ndarray:
+    """The times (h) of the frames of ``result``: the kept diagram rows (the snapshot times
+    for a run without a diagram), thinned evenly to at most ``max_frames``, first and last
+    always included."""
+    if isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) \
+            or max_frames < 1:
+        raise ValueError(f"max_frames = {max_frames!r} is out of range: need an integer >= 1")
+    times = result.diagram_times if result.diagram.size else \
+        np.array(sorted(result.snapshots), dtype=float)
+    if times.size == 0:
+        raise ValueError("this run kept neither a diagram nor a snapshot: nothing to animate")
+    if times.size <= max_frames:
+        return times
+    return times[np.unique(np.round(np.linspace(0, times.size - 1, max_frames)).astype(int))]
+
+
+def write_movie(result: Result, path, *, fps: float = 10.0, max_frames: int = 150,
+                dpi: int = 80, cmap: str = "gray_r", norm=None, name: str | None = None
+                ) -> Path:
+    """Write the animation of ``result`` to ``path`` (``.gif``, or ``.mp4`` with ffmpeg).
+
+    Parameters
+    ----------
+    result : Result
+    path : str or path-like
+        ``*.gif`` (Pillow) or ``*.mp4`` (needs ``ffmpeg`` on PATH).
+    fps : float
+        Frames per second (> 0).
+    max_frames : int
+        At most this many frames (:func:`frame_times`).
+    dpi : int
+        Pixels per inch of the 7-inch-wide frames.
+    cmap, norm
+        Colour map and norm of both panels (default grey, power norm γ = 0.5 as in
+        :func:`mol_drum.io.plot.diagram`).
+    name : str, optional
+        Scene name for the title.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"movie file must end in .gif or .mp4, got {path.name!r}")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps = {fps!r} is out of range: need a number > 0")
+    if suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ValueError("an .mp4 movie needs ffmpeg on PATH; write a .gif instead")
+    times = frame_times(result, max_frames)
+    frames = _frames(result, times, dpi, cmap, norm, name)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".gif":
+        _write_gif(frames, path, fps)
+    else:
+        _write_mp4(frames, path, fps)
+    return path
+
+
+def _frames(result, times, dpi, cmap, norm, name):
+    """Yield one RGB array per frame time.
+
+    The figure is drawn twice per kept snapshot (diagram full and empty); each frame is then
+    composed from those two pixel buffers, the diagram's rows up to time t from the full one,
+    with a red line at t, so a frame costs no matplotlib drawing.
+    """
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.figure import Figure
+    from matplotlib.image import NonUniformImage
+
+    scene = result.scene
+    g = scene.geometry
+    mesh = mesh_of(result)
+    norm = tracer_norm(norm)
+    cmap = colormaps[cmap] if isinstance(cmap, str) else cmap
+    has_diagram = bool(result.diagram.size)
+    snap_times = np.array(sorted(result.snapshots), dtype=float)
+    fig = Figure(figsize=(WIDTH_IN, 6.0 if has_diagram else 3.0), dpi=dpi,
+                 layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 1, height_ratios=(2.4, 1)) if has_diagram else [fig.add_subplot()]
+    xc = mesh.x_centres
+    if has_diagram:
+        ax = axes[0]
+        t_all = result.diagram_times
+        edges = time_edges(t_all)
+        colours = cmap(norm(result.diagram), bytes=True)
+        empty = np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8)
+        diag = NonUniformImage(ax, interpolation="nearest",
+                               extent=(0.0, g.length, edges[-1], edges[0]))
+        diag.set_data(xc, t_all, colours)
+        ax.add_image(diag)
+        ax.set_xlim(0.0, g.length)
+        ax.set_ylim(edges[-1], edges[0])
+        ax.set_ylabel(r"time $t$ (h)")
+        ax.set_xlabel(r"axial position $x$ (mm)")
+        fig.colorbar(ScalarMappable(norm, cmap), ax=ax, label=r"$\phi$ at the outer wall",
+                     pad=0.01)
+    sec_ax = axes[-1]
+    section = NonUniformImage(sec_ax, interpolation="nearest",
+                              extent=(0.0, g.length, g.r_inner, g.r_outer))
+    blank = np.broadcast_to(np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8),
+                            (mesh.n_r, mesh.n_x, 4))
+    section.set_data(xc, mesh.r_centres, blank)
+    sec_ax.add_image(section)
+    boundary_line(sec_ax, g.r_boundary)
+    set_stretch(sec_ax, g)
+    sec_ax.set_aspect("auto")
+    fig.colorbar(ScalarMappable(norm, cmap), ax=sec_ax, label=r"$\phi$", pad=0.01)
+    label = sec_ax.set_title("", fontsize=9, loc="left")
+    set_title(fig, sec_ax, True, None, f"mol_drum · {scene_label(scene, name)}")
+    states = {}                 # latest snapshot shown -> (render with, without diagram)
+
+    def render(shown):
+        if shown not in states:
+            section.set_data(xc, mesh.r_centres, blank if shown is None else
+                             cmap(norm(result.snapshots[shown]), bytes=True))
+            label.set_text("cross-section at " + (f"t = {shown:g} h" if shown is not None
+                                                  else "–: no snapshot kept yet"))
+            pair = []
+            for full in ((True, False) if has_diagram else (True,)):
+                if has_diagram:
+                    diag.set_data(xc, t_all, colours if full else
+                                  np.broadcast_to(empty, colours.shape))
+                fig.canvas.draw()
+                fig.set_layout_engine("none")       # keep the first layout for all frames
+                pair.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+            states[shown] = pair
+        return states[shown]
+
+    for t in times:
+        kept = snap_times[snap_times <= t + 1e-12]
+        pair = render(kept[-1] if kept.size else None)
+        if not has_diagram:
+            yield pair[0]
+            continue
+        # the two renders differ only inside the diagram's axes: the rows down to the one
+        # of time t (time runs downward) come from the full render, the rest from the
+        # empty one
+        frame = pair[1].copy()
+        height = frame.shape[0]
+        box = ax.get_window_extent()
+        top = int(round(height - box.y1))
+        below = edges[np.searchsorted(t_all, t - 1e-12) + 1]     # lower edge of row t
+        row = int(round(height - ax.transData.transform((0.0, below))[1]))
+        row = min(max(row, top), int(round(height - box.y0)))
+        frame[top:row] = pair[0][top:row]
+        x0, x1 = int(round(box.x0)), int(round(box.x1))
+        frame[max(row - 1, top):row + 1, x0:x1] = (214, 39, 40)      # C3: the time t
+        yield frame
+
+
+def _write_gif(frames, path, fps):
+    from PIL import Image
+
+    frames = list(frames)
+    palette = Image.fromarray(frames[-1]).quantize(colors=255,
+                                                   method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE)
+              for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:],
+                   duration=max(int(round(1000 / fps)), 10), loop=0, disposal=1)
+
+
+def _write_mp4(frames, path, fps):
+    frames = iter(frames)
+    first = next(frames)
+    h, w = first.shape[:2]
+    cmd = ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+           "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-vf",
+           "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-vcodec", "libx264",
+           str(path)]
+    with subprocess.Popen(cmd, stdin=subprocess.PIPE) as proc:
+        proc.stdin.write(first.tobytes())
+        for f in frames:
+            proc.stdin.write(f.tobytes())
+        proc.stdin.close()
+        if proc.wait() != 0:
+            raise OSError(f"ffmpeg failed (exit {proc.returncode}) writing {path}")
+
+
+# ---------------------------------------------------------------------------- command line
+
+def register(subparsers):
+    """Add ``movie DIR [--out FILE] [--fps F] [--max-frames N]`` to an argparse subparsers
+    object; the parsed arguments carry ``handler`` (call ``args.handler(args)``)."""
+    p = subparsers.add_parser("movie", help="animate a saved run (GIF; MP4 with ffmpeg)",
+                              description=__doc__.split("\n\n")[0])
+    _arguments(p)
+    p.set_defaults(handler=handle)
+    return p
+
+
+def handle(args, argv=None) -> int:
+    """Run the ``movie`` command for parsed ``args``; returns the exit status."""
+    from .export import load
+    from .scenefile import read_scene_file
+
+    folder = Path(args.folder)
+    result = load(folder)
+    name = read_scene_file(folder / "scene.toml").name
+    out = Path(args.out) if args.out else folder / "movie.gif"
+    write_movie(result, out, fps=args.fps, max_frames=args.max_frames, name=name)
+    print(f"mol_drum: wrote {out.resolve()} ({len(frame_times(result, args.max_frames))} "
+          "frames)", file=sys.stderr)
+    return 0
+
+
+def main(argv=None) -> int:
+    """``python -m mol_drum.io.movie DIR [--out FILE]``; returns the exit status."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m mol_drum.io.movie",
+                                     description=__doc__.split("\n\n")[0])
+    _arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return handle(args, argv)
+    except ValueError as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _arguments(p):
+    p.add_argument("folder", metavar="DIR", help="a run folder written by `run`")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="movie file, .gif or .mp4 (default DIR/movie.gif)")
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--max-frames", type=int, default=150, metavar="N",
+                   help="at most N frames (default 150)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
