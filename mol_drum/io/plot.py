@@ -30,6 +30,7 @@ diagram_pair           Figs. 1b/4a beside the "tracer from below" companion diag
 cross_section          Figs. 1c/4b: phi(r, x) at a snapshot (the end), r stretched 2.8x
 cross_sections         every kept snapshot, one panel each, one colour bar
 snapshot_figures       one cross-section Figure per snapshot, keyed by PNG file name
+run_figures            every default figure of a run, keyed by PNG file name
 tracer_drift           (M(t) - M(0)) / M(0) of the total tracer M
 =====================  ==================================================================
 
@@ -46,7 +47,8 @@ from ._figure import (DEFAULT_GAMMA, FLOW_PARTS, R_STRETCH, boundary_line, canva
                       set_stretch, set_title, stretched, time_edges, tracer_norm)
 
 __all__ = ["velocity_profiles", "radial_velocity", "streamlines", "diagram", "diagram_pair",
-           "cross_section", "cross_sections", "snapshot_figures", "tracer_drift",
+           "cross_section", "cross_sections", "snapshot_figures", "run_figures",
+           "tracer_drift",
            "scene_label", "tracer_norm", "R_STRETCH", "DEFAULT_GAMMA"]
 
 _TRACER_CMAP = "gray_r"
@@ -383,6 +385,42 @@ def snapshot_figures(result: Result, times=None, name: str | None = None, **styl
     names = snapshot_filenames(result.snapshots)
     return {names[t][:-len(".csv")] + ".png": cross_section(result, name, t, **style)
             for t in times}
+
+
+def run_figures(result: Result, name: str | None = None, times=None,
+                per_snapshot: bool = False) -> dict:
+    """Every default figure of a run, keyed by PNG file name, for ``run`` and ``plot DIR``.
+
+    ``velocity_profiles.png``, ``radial_velocity.png``, ``streamlines.png``,
+    ``diagram.png``, ``cross_section.png`` (:func:`cross_sections` of ``times``: one panel
+    per requested snapshot) and ``tracer_drift.png``; figures whose record the run did not
+    keep are left out. ``per_snapshot`` adds one file per snapshot
+    (:func:`snapshot_figures`). Save with ``fig.savefig(folder / filename, dpi=...)``.
+
+    Parameters
+    ----------
+    result : Result
+    name : str, optional
+    times : sequence of float, optional
+        Snapshot times (h) to draw; default all kept.
+    per_snapshot : bool
+
+    Returns
+    -------
+    dict of str -> matplotlib.figure.Figure
+    """
+    _, result = _split(result, need_result="run_figures")
+    out = {f"{f.__name__}.png": f(result, name) for f in
+           (velocity_profiles, radial_velocity, streamlines)}
+    if result.diagram.size:
+        out["diagram.png"] = diagram(result, name)
+    if result.snapshots:
+        out["cross_section.png"] = cross_sections(result, times, name)
+    if result.mass.size:
+        out["tracer_drift.png"] = tracer_drift(result, name)
+    if result.snapshots and per_snapshot:
+        out.update(snapshot_figures(result, times, name))
+    return out
 
 
 def tracer_drift(result: Result, name: str | None = None, *, ax=None, title=None):

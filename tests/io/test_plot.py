@@ -185,3 +185,19 @@ def test_tracer_from_below_starts_only_below_r_b_and_is_drawn_beside_the_diagram
     assert "below" in b.get_title()
     with pytest.raises(ValueError, match="Pulses"):
         from_below_scene(scene)
+
+
+def test_run_figures_are_the_export_files_with_every_requested_snapshot(result):
+    from mol_drum.io.export import FIGURES
+
+    figs = plot.run_figures(result, name="tiny")
+    assert list(figs) == list(FIGURES)
+    panels = [ax for ax in figs["cross_section.png"].axes if ax.get_title(loc="left")]
+    assert len(panels) == 2
+    assert "tiny" in figs["diagram.png"]._suptitle.get_text()
+    figs = plot.run_figures(result, times=[0.25], per_snapshot=True)
+    assert list(figs) == list(FIGURES) + ["cross_section_0.25h.png"]
+    bare = solve(Scene(duration=0.1, observe=Observe(diagram_every=None, snapshots=(),
+                                                     mass=False)), Grid(20, 2, 2))
+    assert list(plot.run_figures(bare)) == ["velocity_profiles.png", "radial_velocity.png",
+                                            "streamlines.png"]
