@@ -151,3 +151,33 @@ def _has_root_kw() -> bool:
     import matplotlib
     major, minor = (int(v) for v in matplotlib.__version__.split(".")[:2])
     return (major, minor) >= (3, 10)
+
+
+def split(source, need_result: str | None = None):
+    """``(scene, result)`` of a Result, ``(scene, None)`` of a Scene (ValueError when a
+    figure ``need_result`` needs a solved run)."""
+    from ..model.scene import Scene
+    from ..run.result import Result
+
+    if isinstance(source, Result):
+        return source.scene, source
+    if isinstance(source, Scene):
+        if need_result:
+            raise ValueError(f"{need_result} needs a Result (a solved run), got a Scene")
+        return source, None
+    raise ValueError(f"expected a Result or a Scene, got {type(source).__name__}")
+
+
+def add_colorbar(fig, mappable, cax, ax, label):
+    from matplotlib.colors import PowerNorm
+
+    if cax is not None:
+        bar = fig.colorbar(mappable, cax=cax, label=label)
+    else:
+        bar = fig.colorbar(mappable, ax=ax, label=label, pad=0.02)
+    norm = mappable.norm
+    if isinstance(norm, PowerNorm) and norm.vmin is not None and norm.vmax is not None:
+        ticks = [t for t in (0, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
+                 if norm.vmin <= t <= norm.vmax]
+        bar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+    return bar
