@@ -86,7 +86,7 @@ def radial_velocity(source, name: str | None = None, n_points: int = 701, *, ax=
     up = vr > 0
     if up.any():
         ax.fill_between(x, 0.0, vr, where=up, color="C1", alpha=0.3, lw=0, interpolate=True,
-                        label=r"upwelling $v_r > 0$: tracer rises into the surface layer")
+                        label=r"upwelling $v_r > 0$ (tracer rises)")
     ax.plot(x, vr, color="C2", lw=1.8, label=r"$v_r^i(x, r_b)$, $r_b$ = "
             f"{scene.geometry.r_boundary:g} mm")
     ax.set_xlim(0.0, scene.geometry.length)

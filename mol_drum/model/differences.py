@@ -66,7 +66,7 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
     the thickness as ``surface layer 5 mm`` and flow coefficients as ``A = (25, 6, 3, 1.5)
     mm/h``; other paths as ``path = value``. Beyond ``max_items`` entries a count is added.
     ``parts`` (e.g. ``("geometry", "flow")`` for a figure of the flow alone) limits the label
-    to those parts; nothing differing there gives ``"paper geometry, flow"``.
+    to those parts; nothing differing there gives ``"paper geometry and flow"``.
 
     Returns
     -------
@@ -80,7 +80,7 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
         diff = {p: v for p, v in diff.items() if p.split(".")[0] in parts}
         if not diff:
             return ("paper " if reference == Scene.paper() else "reference ") + \
-                ", ".join(parts)
+                " and ".join(parts)
     if "duration" in diff:
         diff["duration"] = diff.pop("duration")      # least interesting last
     if not diff:

@@ -32,7 +32,7 @@ def test_draws_into_the_given_axes_and_returns_its_figure(result, function):
     assert ax.lines or ax.collections
     assert not other.lines and not other.collections
     assert fig._suptitle is None                    # the user's figure: axes title only
-    expected = "paper geometry, flow" if function in FLOW_FIGURES else "duration 0.5 h"
+    expected = "paper geometry and flow" if function in FLOW_FIGURES else "duration 0.5 h"
     assert expected in ax.get_title()
 
 

@@ -31,7 +31,7 @@ def test_describe_names_physics_not_the_solver():
         "D_x^s = 82 mm²/h"
     assert describe(d, parts=("geometry", "flow")) == "surface layer 5 mm"
     assert describe(paper.replace(**{"diffusion.surface_axial": 82.0}),
-                    parts=("geometry", "flow")) == "paper geometry, flow"
+                    parts=("geometry", "flow")) == "paper geometry and flow"
     many = paper.replace(**{"geometry.r_inner": 19.0, "geometry.length": 300.0,
                             "flow.B[0]": 1.0, "initial.width": 4.0, "initial.edge": 0.2,
                             "duration": 2.0})
