@@ -5,8 +5,7 @@ import pytest
 
 from mol_drum import (SCHEMES, Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow,
                       solve)
-
-NO_FLOW = SurfaceFlow(A=(0,), B=(0,))
+from mol_drum.verification.validate.cases.analytic import axial_scene
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -29,13 +28,10 @@ def test_uniform_stays_uniform(tiny_grid):
 
 
 def test_pure_axial_diffusion_matches_cosine_decay():
-    D, L, t = 40.0, 345.0, 5.0
-    scene = Scene(flow=NO_FLOW, diffusion=Diffusion(D, 0, D, 0),
-                  initial=lambda r, x: 0.5 + 0.5 * np.cos(np.pi * x / L) + 0 * r,
-                  observe=Observe(diagram_every=None, snapshots=(t,)))
-    grid = Grid(345, 2, 2)
-    res = solve(scene, grid, rtol=1e-8, atol=1e-11)
-    exact = 0.5 + 0.5 * np.cos(np.pi * res.x / L) * np.exp(-D * (np.pi / L) ** 2 * t)
+    D, t = 40.0, 5.0
+    scene = axial_scene(D, t)
+    res = solve(scene, Grid(345, 2, 2), rtol=1e-8, atol=1e-11)
+    exact = scene.initial.exact(res.x, D, t)
     # second order in dx: the discrete mode decays at (2/dx^2)(1 - cos(pi dx/L)) D
     assert np.max(np.abs(res.final - exact[None, :])) < 2e-5
 

@@ -3,11 +3,11 @@ analytic decay, the Result it returns."""
 
 import numpy as np
 import pytest
-from scipy import optimize, special
 
 from mol_drum import Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow
 from mol_drum.verification import baseline
 from mol_drum.verification.baseline import _Stepper, stability_limits, stencil
+from mol_drum.verification.validate.cases.analytic import axial_scene, radial_scene
 
 NO_FLOW = SurfaceFlow(A=(0,), B=(0,))
 L = 345.0
@@ -82,12 +82,9 @@ def test_uniform_stays_uniform_with_flow_and_diffusion():
 
 
 def _axial_error(nx, D=40.0, t=5.0):
-    scene = Scene(flow=NO_FLOW, diffusion=Diffusion(D, 0, D, 0),
-                  initial=lambda r, x: 0.5 + 0.5 * np.cos(np.pi * x / L) + 0 * r,
-                  observe=Observe(diagram_every=None, snapshots=(t,)))
+    scene = axial_scene(D, t)
     res = baseline.solve(scene, Grid(nx, 1, 1))
-    exact = 0.5 + 0.5 * np.cos(np.pi * res.x / L) * np.exp(-D * (np.pi / L) ** 2 * t)
-    return np.max(np.abs(res.final - exact[None, :]))
+    return np.max(np.abs(res.final - scene.initial.exact(res.x, D, t)[None, :]))
 
 
 def test_pure_axial_diffusion_matches_cosine_mode_at_second_order():
@@ -99,20 +96,12 @@ def test_pure_axial_diffusion_matches_cosine_mode_at_second_order():
 
 def test_radial_diffusion_with_the_1_over_r_term_matches_bessel_mode():
     """Decay rate of the first no-flux radial mode of the annulus, D k^2: fails without 1/r."""
-    ri, rs, D, t = 20.0, 40.0, 30.0, 1.0
-    k = optimize.brentq(lambda k: special.j1(k * ri) * special.y1(k * rs)
-                        - special.j1(k * rs) * special.y1(k * ri), 0.1, 0.2)
-
-    def mode(r):
-        return special.j0(k * r) * special.y1(k * ri) - special.y0(k * r) * special.j1(k * ri)
-
-    amp = 0.4 / abs(mode(ri))
-    scene = Scene(flow=NO_FLOW, diffusion=Diffusion(0, D, 0, D),
-                  initial=lambda r, x: 0.5 + amp * mode(r) + 0 * x,
-                  observe=Observe(diagram_every=None, snapshots=(t,)))
+    D, t = 30.0, 1.0
+    scene = radial_scene(D, t)
+    mode = scene.initial
+    assert 0.1 < mode.k < 0.2          # the root for r_i = 20, r_s = 40 mm
     res = baseline.solve(scene, Grid(1, 32, 8))
-    exact = 0.5 + amp * mode(res.r) * np.exp(-D * k**2 * t)
-    assert np.max(np.abs(res.final[:, 0] - exact)) < 2e-4
+    assert np.max(np.abs(res.final[:, 0] - mode.exact(res.r, D, t))) < 2e-4
 
 
 def test_bounded_and_mirror_symmetric_for_sharp_pulses():

@@ -2,14 +2,16 @@
 
 Each entry of :data:`CHECKS` measures one figure and judges it against a threshold; the
 suite prints one row per check (name, measured value, threshold, PASS/FAIL, the numbers
-behind it) and exits with status 0 only if every row passes. ``--quick`` runs every check
-on coarse grids (about a minute on two cores; CI runs it); the default mode uses finer
+behind it) and exits with status 0 only if every row passes. A row whose figure is reported
+rather than judged (e.g. the overshoot of an unbounded scheme) prints INFO and cannot fail.
+``--quick`` runs every check on coarse grids (CI runs it); the default mode uses finer
 grids and prints its elapsed time. ``--out DIR`` writes ``report.csv`` and the figures
 (convergence curves, baseline versus method-of-lines diagram and cross-section, tracer
 drift versus time, the paper's checks). What each check proves: ``validation/README.md``.
 
 Checks that depend on the advection scheme are registered once per entry of
-:data:`mol_drum.SCHEMES` and use the scheme's declared ``order`` and ``bounded``.
+:data:`mol_drum.SCHEMES` and use the scheme's declared ``order`` and ``bounded``. The cases
+are in :mod:`.cases` (one module per family), the figures in :mod:`.figures`.
 """
 
 from __future__ import annotations
@@ -21,15 +23,12 @@ import time
 from functools import partial
 from pathlib import Path
 
-from . import cases as cases
+from . import cases
 from .cases import FULL, QUICK, Context, Row, Settings
 from ...numerics.schemes import SCHEMES
-from ..stress import stress_cases
 
-STRESS_NAMES = [c.name for c in stress_cases(quick=True)]
-
-__all__ = ["CHECKS", "run", "format_table", "write_csv", "main", "QUICK", "FULL", "Row",
-           "Settings"]
+__all__ = ["CHECKS", "run", "format_table", "summary", "write_csv", "main", "QUICK", "FULL",
+           "Row", "Settings", "Context"]
 
 
 def _registry() -> dict:
@@ -37,8 +36,8 @@ def _registry() -> dict:
     checks = {}
     for s in schemes:
         checks[f"conservation[{s}]"] = partial(cases.conservation, scheme=s)
-    checks["conservation[baseline]"] = cases.baseline_drift
-    checks["baseline-drift[16:12 shape]"] = cases.baseline_stall
+    checks["baseline-drift-order[equal-spacing]"] = cases.baseline_drift_order
+    checks["baseline-drift-order[unequal-spacing]"] = cases.baseline_drift_stall
     for s in schemes:
         checks[f"agreement[{s}]"] = partial(cases.agreement, scheme=s)
     for method in ("mol", "baseline"):
@@ -57,7 +56,7 @@ def _registry() -> dict:
     checks["paper-upwelling"] = cases.paper_upwelling
     checks["paper-blurred-trajectories"] = cases.paper_blurred
     checks["diffusion-readback"] = cases.diffusion_readback
-    for case in STRESS_NAMES:
+    for case in cases.STRESS_NAMES:
         checks[f"stress[{case}]"] = partial(cases.stress, case=case)
     return checks
 
@@ -66,14 +65,26 @@ def _registry() -> dict:
 CHECKS = _registry()
 
 
-def run(settings: Settings = QUICK, names=None, progress=None):
+def run(settings: Settings = QUICK, names=None, progress=None, *, context: Context | None = None):
     """Run the checks ``names`` (default all) in ``settings``' mode.
+
+    Parameters
+    ----------
+    settings : Settings
+        QUICK or FULL.
+    names : list of str, optional
+        Keys of :data:`CHECKS`.
+    progress : callable, optional
+        Called with each Row as it is done.
+    context : Context, optional
+        Share the runs of an earlier call (its memo), or perturb the operator
+        (``Context(QUICK, operator_hook=...)``); its settings must be ``settings``.
 
     Returns
     -------
     rows : list of Row
     ctx : Context
-        The runs and the figure data, for :func:`mol_drum._validation_plots.write_figures`.
+        The runs and the figure data, for :func:`.figures.write_figures`.
 
     A check that raises becomes a failing row carrying the exception, so one broken case
     does not hide the others.
@@ -82,7 +93,9 @@ def run(settings: Settings = QUICK, names=None, progress=None):
     unknown = [n for n in names if n not in CHECKS]
     if unknown:
         raise ValueError(f"unknown check(s) {unknown}; available: {list(CHECKS)}")
-    ctx = Context(settings)
+    if context is not None and context.settings != settings:
+        raise ValueError(f"context is for the {context.settings.name} mode, not {settings.name}")
+    ctx = Context(settings) if context is None else context
     rows = []
     for name in names:
         start = time.perf_counter()
@@ -100,8 +113,7 @@ def run(settings: Settings = QUICK, names=None, progress=None):
 def format_table(rows) -> str:
     """The rows as a fixed-width text table."""
     head = ("check", "measured", "threshold", "result")
-    body = [(r.name, f"{r.value:.3g}", r.threshold, "PASS" if r.passed else "FAIL")
-            for r in rows]
+    body = [(r.name, f"{r.value:.3g}", r.threshold, r.result) for r in rows]
     widths = [max(len(str(c)) for c in col) for col in zip(head, *body)]
     line = "  ".join("{:<%d}" % w for w in widths)
     out = [line.format(*head), line.format(*("-" * w for w in widths))]
@@ -112,14 +124,24 @@ def format_table(rows) -> str:
 
 
 def write_csv(rows, path) -> Path:
-    """report.csv: name, value, threshold, passed, detail."""
+    """report.csv: name, value, threshold, result (PASS, FAIL or INFO), passed, detail."""
     path = Path(path)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["name", "value", "threshold", "passed", "detail"])
+        w.writerow(["name", "value", "threshold", "result", "passed", "detail"])
         for r in rows:
-            w.writerow([r.name, repr(float(r.value)), r.threshold, r.passed, r.detail])
+            w.writerow([r.name, repr(float(r.value)), r.threshold, r.result, r.passed,
+                        r.detail])
     return path
+
+
+def summary(rows) -> str:
+    """"N rows: p/j checks passed, i informational": informational rows are not judged."""
+    judged = [r for r in rows if not r.info]
+    passed = sum(r.passed for r in judged)
+    text = f"{len(rows)} row{'s' * (len(rows) != 1)}: {passed}/{len(judged)} checks passed"
+    n_info = len(rows) - len(judged)
+    return text + (f", {n_info} informational" if n_info else "")
 
 
 def main(argv=None) -> int:
@@ -145,8 +167,7 @@ def main(argv=None) -> int:
     elapsed = time.perf_counter() - start
     print(format_table(rows))
     n_fail = sum(not r.passed for r in rows)
-    print(f"\n{len(rows) - n_fail}/{len(rows)} checks passed ({settings.name} mode, "
-          f"{elapsed:.1f} s)")
+    print(f"\n{summary(rows)} ({settings.name} mode, {elapsed:.1f} s)")
     if args.out is not None:
         from .figures import write_figures
         args.out.mkdir(parents=True, exist_ok=True)
