@@ -5,8 +5,8 @@
 
 import csv
 import dataclasses
-import subprocess
 import sys
+import types
 
 import pytest
 import scipy.sparse as sp
@@ -109,15 +109,29 @@ def test_context_must_match_the_mode():
         run(validate.FULL, ["paper-vortices"], context=Context(QUICK))
 
 
-def test_main_writes_report_and_figures_without_pyplot(tmp_path):
-    """In a fresh interpreter: report.csv and the PNGs, and pyplot is never imported."""
-    code = ("import sys; from mol_drum.verification.validate import main; "
-            f"code = main(['--quick', '--only', 'paper-vortices', 'diffusion-readback', "
-            f"'--out', {str(tmp_path)!r}]); "
-            "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'; sys.exit(code)")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert "paper-vortices" in done.stdout and "2/2 checks passed" in done.stdout
+class _NoPyplot(types.ModuleType):
+    def __getattr__(self, name):
+        raise AssertionError(f"the validation figures used pyplot.{name}")
+
+
+def _no_use(*args, **kwargs):
+    raise AssertionError("the validation figures called matplotlib.use")
+
+
+def test_main_writes_report_and_figures_without_pyplot(tmp_path, capsys, monkeypatch):
+    """report.csv and the PNGs; pyplot and matplotlib.use are never touched (both are
+    replaced by tripwires, so a figure that reaches for either fails)."""
+    import matplotlib
+
+    tripwire = _NoPyplot("matplotlib.pyplot")
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", tripwire)
+    monkeypatch.setattr(matplotlib, "pyplot", tripwire, raising=False)
+    monkeypatch.setattr(matplotlib, "use", _no_use)
+    code = validate.main(["--quick", "--only", "paper-vortices", "diffusion-readback",
+                          "--out", str(tmp_path)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "paper-vortices" in out and "2/2 checks passed" in out
     with open(tmp_path / "report.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["name"] for r in rows] == ["paper-vortices", "diffusion-readback"]
