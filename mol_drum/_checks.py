@@ -13,7 +13,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["require_number", "require_methods"]
+__all__ = ["require_number"]
 
 
 def require_number(name: str, value, lo=None, hi=None, *, integer: bool = False,
@@ -60,14 +60,6 @@ def require_number(name: str, value, lo=None, hi=None, *, integer: bool = False,
         raise ValueError(f"{name} = {value!r} is out of range: need "
                          f"{_range(name, lo, hi, lo_open, hi_open, integer)}{suffix}")
     return number
-
-
-def require_methods(name: str, value, methods: tuple) -> None:
-    """ValueError naming ``name`` unless ``value`` has every method in ``methods``."""
-    missing = [m for m in methods if not callable(getattr(value, m, None))]
-    if missing:
-        raise ValueError(f"{name} must be an object with {' and '.join(f'{m}()' for m in methods)}"
-                         f", got {type(value).__name__} (no {', '.join(missing)})")
 
 
 def _range(name, lo, hi, lo_open, hi_open, integer):

@@ -206,8 +206,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`);
-        by default ``result.integrator``.
+        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
+        e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
+        whose name is the default.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -218,14 +219,14 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     Raises
     ------
     ValueError
-        The scene has a callable initial condition, which scene.toml cannot hold; nothing
-        is written.
+        The scene has a callable initial condition, or the integrator cannot be named in
+        scene.toml (:meth:`Result.repeatable_integrator`); nothing is written.
     """
     from .scenefile import scene_file_text
 
-    integrator = integrator or result.integrator
+    integrator = result.repeatable_integrator(integrator)
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
-                    **({"integrator": integrator} if integrator else {}))
+                    integrator=integrator)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..numerics.grid import Grid
+from ..numerics.integrators import get_integrator, integrator_spec
 from ..model.scene import Scene
 
 __all__ = ["Result"]
@@ -44,7 +45,21 @@ class Result:
     success : bool
     message : str
     integrator : str
-        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``).
+        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``, from
+        :func:`~mol_drum.numerics.integrators.integrator_spec`); "" when the integrator is
+        not a registered one.
+    integrator_options : dict
+        The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
+        (empty for a registered configuration as it is).
+    x_faces : ndarray, shape (n_x + 1,)
+        Axial cell faces (mm), the edges of ``x``.
+    r_faces : ndarray, shape (n_r + 1,)
+        Radial cell faces (mm), the edges of ``r``; r_b is one of them.
+    volumes : ndarray, shape (n_r, n_x)
+        Cell volumes pi (r_{j+1}^2 - r_j^2) dx_k (mm^3), the weights of a field's integral.
+
+    A Result made without ``x_faces``, ``r_faces`` or ``volumes`` (e.g. loaded from a
+    result.npz that lacks them) gets those of ``grid`` on ``scene.geometry``.
     """
 
     x: np.ndarray
@@ -64,13 +79,32 @@ class Result:
     success: bool = True
     message: str = "completed"
     integrator: str = ""
+    integrator_options: dict = field(default_factory=dict)
+    x_faces: np.ndarray | None = None
+    r_faces: np.ndarray | None = None
+    volumes: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.x_faces is None or self.r_faces is None or self.volumes is None:
+            mesh = self.grid.build(self.scene.geometry)
+            for name in ("x_faces", "r_faces", "volumes"):
+                if getattr(self, name) is None:
+                    setattr(self, name, getattr(mesh, name))
+
+    @property
+    def drift_curve(self) -> np.ndarray:
+        """(M(t) - M(0)) / M(0) at ``mass_times``, the relative tracer drift, shape (n_m,);
+        nan throughout when M(0) = 0 (no tracer)."""
+        if self.mass.size == 0 or self.mass[0] == 0:
+            return np.full(self.mass.shape, np.nan)
+        return (self.mass - self.mass[0]) / self.mass[0]
 
     @property
     def mass_drift(self) -> float:
-        """max |M(t) - M(0)| / M(0) over the record (nan without a record or tracer)."""
+        """max |M(t) - M(0)| / |M(0)| over the record (nan without a record or tracer)."""
         if self.mass.size == 0 or self.mass[0] == 0:
             return float("nan")
-        return float(np.max(np.abs(self.mass - self.mass[0])) / abs(self.mass[0]))
+        return float(np.max(np.abs(self.drift_curve)))
 
     @property
     def phi_range(self) -> tuple[float, float]:
@@ -87,6 +121,39 @@ class Result:
         if not self.snapshots:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
+
+    def repeatable_integrator(self, name: str | None = None) -> str:
+        """The registry name that repeats this run's integrator, all a scene file holds.
+
+        Parameters
+        ----------
+        name : str, optional
+            A registry name the caller means to write instead (e.g. the alias the user
+            typed); it must have the same configuration as this run's integrator.
+
+        Raises
+        ------
+        ValueError
+            The integrator is not registered, needs options besides its name
+            (``integrator_options``), or is not the one ``name`` builds: a saved scene.toml
+            would rerun another method.
+        """
+        if not self.integrator:
+            raise ValueError(f"the integrator of this run, {self.method}, is not one of "
+                             "mol_drum.INTEGRATORS, so a saved scene.toml could not repeat "
+                             "it; refusing to save")
+        if self.integrator_options:
+            raise ValueError(f"the integrator of this run is {self.integrator!r} with options "
+                             f"{self.integrator_options}, which the [solver] table of "
+                             "scene.toml cannot hold (it names the integrator only), so a "
+                             "rerun would use another method; refusing to save (solve with "
+                             "a registered integrator without options to save the run)")
+        if name is None or name == self.integrator:
+            return self.integrator
+        if _identity(name) != _identity(self.integrator):
+            raise ValueError(f"integrator {name!r} is not the integrator of this run, "
+                             f"{self.integrator!r} ({self.method}); refusing to save it")
+        return name
 
     def to_csv(self, folder) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
@@ -122,3 +189,8 @@ class Result:
         return (f"Result(scheme={self.scheme!r}, method={self.method!r}, n={self.stats.get('n')}, "
                 f"diagram={self.diagram.shape}, snapshots={sorted(self.snapshots)}, "
                 f"mass_drift={self.mass_drift:.2e}, wall_s={self.stats.get('wall_s', 0):.2f})")
+
+
+def _identity(name: str):
+    """The (name, options) identity of a registered integrator name (ValueError if unknown)."""
+    return integrator_spec(get_integrator(name))

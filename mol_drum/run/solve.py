@@ -8,15 +8,15 @@ import warnings
 
 import numpy as np
 
-from .._checks import require_methods, require_number
+from .._checks import require_number
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
 from ..numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
-                                   IntegrationError, get_integrator)
+                                   IntegrationError, get_integrator, integrator_spec)
 from .budget import check_memory, estimate_memory, layer_warnings
 from .observers import Observers
 from ..numerics.operator import DEFAULT_SCHEME, assemble
-from .progress import NoProgress
+from .progress import Progress, as_progress
 from .result import Result
 from ..model.scene import Scene
 
@@ -28,8 +28,9 @@ log = logging.getLogger(__name__)
 
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
           integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
-          atol: float = DEFAULT_ATOL, symmetry: bool | None = None, progress=None,
-          memory_limit: float | None = None, **integrator_options) -> Result:
+          atol: float = DEFAULT_ATOL, symmetry: bool | None = None,
+          progress: Progress | None = None, memory_limit: float | None = None,
+          **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
     Parameters
@@ -43,7 +44,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         bounded flux-limited scheme).
     integrator : str or Integrator
         A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
-        GMRES preconditioned by the radial lines) or an instance.
+        GMRES preconditioned by the radial lines) or an instance. ``Result.integrator`` is
+        its registry name either way (:func:`~mol_drum.numerics.integrators.integrator_spec`).
     rtol, atol : float
         Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
     symmetry : bool or None
@@ -51,8 +53,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         of the drum, with a no-flux symmetry plane at L/2, and mirror the outputs. ``None``
         (default) does so whenever the scene is symmetric and ``grid.nx`` is even; ``False``
         always solves the whole drum; ``True`` insists (ValueError if impossible).
-    progress : object with ``update(t, t_end)``, optional
-        E.g. :class:`mol_drum.progress.TextProgress`; silent by default.
+    progress : Progress, optional
+        A :class:`~mol_drum.run.progress.Progress` (e.g. ``TextProgress()``), or any object
+        with ``update(t, t_end)``; silent by default. ``solve`` closes it when the run ends,
+        also when it fails.
     memory_limit : float, optional
         Bytes the run may use; refused before anything is built when the estimate
         (:mod:`mol_drum.run.budget`) exceeds it. Default: the memory available now
@@ -76,8 +80,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     rtol, atol = (require_number(k, v, 0, 1, lo_open=True, hi_open=True)
                   for k, v in (("rtol", rtol), ("atol", atol)))
     method = get_integrator(integrator, **integrator_options)
-    progress = NoProgress() if progress is None else progress
-    require_methods("progress", progress, ("update", "close"))
+    name, options = integrator_spec(method) or ("", {})
+    progress = as_progress(progress)
 
     half = _use_half_domain(scene, grid, symmetry)
     if memory_limit is not None and memory_limit != float("inf"):
@@ -100,20 +104,17 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         if layers:      # the likely cause, rather than the grid or the tolerances
             exc.args = (f"{exc.args[0]}; likely cause: {layers[0]}",)
         raise
-    progress.close()
+    finally:
+        progress.close()
     if not obs.complete:
         raise RuntimeError(f"integrator {method!r} broke the contract: not every sample time "
                            "was recorded")
     stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    x = np.concatenate([mesh.x_centres, L - mesh.x_centres[::-1]]) if half else mesh.x_centres
-    return Result(x=x.copy(), r=mesh.r_centres.copy(),
-                  diagram_times=obs.diagram_times, diagram=obs.diagram,
-                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
-                  scene=scene, grid=grid, scheme=scheme, method=repr(method),
-                  integrator=integrator if isinstance(integrator, str) else method.name,
-                  rtol=float(rtol), atol=float(atol), stats=stats)
+    return obs.result(scene, grid, scheme=scheme, method=repr(method), integrator=name,
+                      integrator_options=options, rtol=float(rtol), atol=float(atol),
+                      stats=stats)
 
 
 def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]:

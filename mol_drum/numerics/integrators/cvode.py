@@ -5,31 +5,30 @@ Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 - ``"band"``: SUNDIALS' banded direct solver with its internal difference-quotient band
   Jacobian (O(N * bandwidth) memory). scikit-sundae 1.2 would allocate a dense N x N array
   for a user band Jacobian, so none is given; the difference-quotient Newton matrix is not
-  exactly conservative, and the tracer drifts at the Newton tolerance. Measured over 5 h
-  on the default grid (345 x (16 + 12), rtol 1e-4): 2.6e-11 for the smoothed pulses,
-  3.0e-6 (upwind), 2.3e-6 (kappa), 2.6e-5 (vanleer) for top-hats; the paths below stay at
-  1e-15. It is kept as the reference direct path, not the default.
+  exactly conservative, and the tracer drifts at the Newton tolerance, orders of magnitude
+  above the round-off drift of the paths below (measured drifts: the integrator table of
+  README.md). It is kept as the reference direct path, not the default.
 - ``"sparse"``: SuperLU_MT with the exact Jacobian A (int32 CSC): exactly conservative.
 - ``"gmres"``: matrix-free Krylov with the exact product J v = A v; every Krylov vector is a
   combination of r and A^k r, whose volume-weighted sums are those of r, so the update
   conserves the tracer to round-off.
-- ``"gmres"`` with ``preconditioner="radial"``: left-preconditioned by P = I - gamma A_r,
-  the radial-face part of A (tridiagonal in the r-fastest order: one block per radial line,
-  which is where the stiffness of the thin surface layer lives), factorised exactly with
-  LAPACK gttrf when gamma changes. P conserves (volumes @ A_r = 0), so the preconditioned
-  update does too; an inexact preconditioner would leak tracer.
+- ``"gmres"`` with ``preconditioner="radial"`` (the default): left-preconditioned by
+  P = I - gamma A_r, the radial-face part of A (:mod:`.preconditioners`), factorised
+  exactly when gamma changes. P conserves (volumes @ A_r = 0), so the preconditioned update
+  does too; an inexact preconditioner would leak tracer.
 """
 
 from __future__ import annotations
 
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 import sksundae
 
 from ..._checks import require_number
 from .base import IntegrationError, Integrator
+from .preconditioners import radial_preconditioner, worth_preconditioning
 
 __all__ = ["CVODEIntegrator", "LINEAR_SOLVERS", "superlu_available"]
 
@@ -52,7 +51,8 @@ class CVODEIntegrator(Integrator):
     linsolver : {"gmres", "band", "sparse"}
         Newton linear solver (see the module docstring). Default "gmres".
     preconditioner : {None, "radial"}
-        Only with "gmres". Default "radial"; not used for an operator without diffusion.
+        Only with "gmres". Default "radial"; not used for an operator without radial
+        diffusion (:func:`.preconditioners.worth_preconditioning`).
     krylov_dim : int
         Maximum Krylov dimension of GMRES, default 5 (SUNDIALS' default).
     max_steps : int
@@ -68,7 +68,6 @@ class CVODEIntegrator(Integrator):
     """
 
     name = "cvode"
-    description = "SUNDIALS CVODE BDF via scikit-sundae"
 
     def __init__(self, linsolver: str = "gmres", preconditioner: str | None = "radial",
                  krylov_dim: int = 5, max_steps: int = 200_000, max_step: float = 0.0,
@@ -99,13 +98,8 @@ class CVODEIntegrator(Integrator):
         pc = f", preconditioner={self.preconditioner!r}" if self.linsolver == "gmres" else ""
         return f"CVODEIntegrator(linsolver={self.linsolver!r}{pc})"
 
-    def integrate(self, op, y0, times, record, progress, rtol, atol):
-        counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
-
-        def rhsfn(t, y, yp):
-            counts["nfev"] += 1
-            op.rhs(y, yp)
-
+    def _options(self, op, counts: dict, rtol: float, atol: float) -> dict:
+        """The keyword arguments of ``sksundae.cvode.CVODE`` for this configuration."""
         options = dict(method="BDF", rtol=rtol, atol=atol, linsolver=self.linsolver,
                        max_num_steps=self.max_steps, max_step=self.max_step)
         if self.linsolver == "band":
@@ -131,83 +125,57 @@ class CVODEIntegrator(Integrator):
             options.update(krylov_dim=self.krylov_dim)
             if self.jtimes == "operator":
                 options["jactimes"] = sksundae.cvode.CVODEJacTimes(None, jvfn)
-            # Without diffusion nothing is stiff: the radial blocks would cost more than
-            # they save (measured: 0.26 s against 0.15 s, paper scene with D = 0, upwind).
-            if self.preconditioner == "radial" and op.has_diffusion:
-                options["precond"] = _radial_preconditioner(op, counts)
+            if self.preconditioner == "radial" and worth_preconditioning(op):
+                options["precond"] = radial_preconditioner(op, counts)
+        return options
 
+    def _start(self, op, times, y0, rtol, atol):
+        counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
+
+        def rhsfn(t, y, yp):
+            counts["nfev"] += 1
+            op.rhs(y, yp)
+
+        options = self._options(op, counts, rtol, atol)
         with warnings.catch_warnings():
             # sksundae warns that its own sparse difference quotients give way to jacfn.
             warnings.filterwarnings("ignore", "Custom sparse Jacobian", UserWarning)
             solver = sksundae.cvode.CVODE(rhsfn, **options)
         t0 = float(times[0])
-        res = solver.init_step(t0, np.asarray(y0, dtype=float))
+        res = solver.init_step(t0, y0)
         if not res.success:
             raise IntegrationError(f"CVODE could not start: {res.message}", t0)
-        record(t0, res.y)
-        t_end = float(times[-1])
-        progress.update(t0, t_end)
-        steps, t_now = 0, t0
-        for t_k in times[1:]:
-            t_k = float(t_k)
-            # One internal step at a time, so steps are counted (sksundae does not report
-            # them); then CVODE interpolates back to t_k inside the last step. After such an
-            # interpolated return, CVODE's next one-step call hands back the current t_n
-            # without stepping, so only calls that advance t count as steps.
-            while t_now < t_k:
-                res = solver.step(t_k, method="onestep")
-                if not res.success:
-                    raise IntegrationError(self._failure(res), float(res.t))
-                steps += float(res.t) > t_now
-                if steps >= self.max_steps:
-                    raise IntegrationError(
-                        f"CVODE used its whole budget of max_steps = {self.max_steps} steps; "
-                        "raise max_steps, loosen rtol/atol or use a coarser grid", float(res.t))
-                t_now = float(res.t)
-            res = solver.step(t_k)
+        return SimpleNamespace(solver=solver, res=res, counts=counts, steps=0, t_now=t0,
+                               preconditioned="precond" in options)
+
+    def _advance(self, s, t):
+        # One internal step at a time, so steps are counted (sksundae does not report
+        # them); then CVODE interpolates back to t inside the last step. After such an
+        # interpolated return, CVODE's next one-step call hands back the current t_n
+        # without stepping, so only calls that advance t count as steps.
+        while s.t_now < t:
+            res = s.solver.step(t, method="onestep")
             if not res.success:
                 raise IntegrationError(self._failure(res), float(res.t))
-            y = res.y
-            if not np.all(np.isfinite(y)):
-                raise IntegrationError("CVODE returned non-finite values", t_k)
-            record(t_k, y)
-            progress.update(t_k, t_end)
-        stats = {"steps": steps, "nfev": int(res.nfev), "njev": int(res.njev),
-                 "rhs_calls": counts["nfev"]}
+            s.steps += float(res.t) > s.t_now
+            if s.steps >= self.max_steps:
+                raise IntegrationError(
+                    f"CVODE used its whole budget of max_steps = {self.max_steps} steps; "
+                    "raise max_steps, loosen rtol/atol or use a coarser grid", float(res.t))
+            s.t_now = float(res.t)
+        s.res = s.solver.step(t)
+        if not s.res.success:
+            raise IntegrationError(self._failure(s.res), float(s.res.t))
+        return s.res.y
+
+    def _stats(self, s):
+        stats = {"steps": s.steps, "nfev": int(s.res.nfev), "njev": int(s.res.njev),
+                 "rhs_calls": s.counts["nfev"]}
         if self.linsolver == "gmres":
-            stats.update(njtimes=counts["njtimes"], npsetup=counts["npsetup"],
-                         npsolve=counts["npsolve"],
-                         preconditioned="precond" in options)
+            stats.update(njtimes=s.counts["njtimes"], npsetup=s.counts["npsetup"],
+                         npsolve=s.counts["npsolve"], preconditioned=s.preconditioned)
         return stats
 
     @staticmethod
     def _failure(res) -> str:
         return f"CVODE failed with status {res.status}: {res.message}"
-
-
-def _radial_preconditioner(op, counts):
-    """P = I - gamma A_r, tridiagonal, factorised exactly (LAPACK gttrf) per new gamma."""
-    R = op.radial
-    diag = R.diagonal()
-    lower = R.diagonal(-1)
-    upper = R.diagonal(1)
-    state = {"gamma": None, "lu": None}
-
-    def setupfn(t, y, yp, jok, jnew, gamma):
-        jnew[0] = 1
-        if gamma != state["gamma"]:
-            counts["npsetup"] += 1
-            dl, d, du, du2, ipiv, info = lapack.dgttrf(-gamma * lower, 1.0 - gamma * diag,
-                                                       -gamma * upper)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"radial preconditioner singular (info={info})")
-            state["gamma"], state["lu"] = gamma, (dl, d, du, du2, ipiv)
-
-    def solvefn(t, y, yp, rvec, zvec, gamma, delta, lr):
-        counts["npsolve"] += 1
-        if gamma != state["gamma"]:
-            setupfn(t, y, yp, 0, [0], gamma)
-        z, info = lapack.dgttrs(*state["lu"], rvec)
-        zvec[:] = z
-
-    return sksundae.cvode.CVODEPrecond(setupfn, solvefn, side="left")
