@@ -264,10 +264,16 @@ class _Hooked(Integrator):
 
     def __init__(self, inner: Integrator, hook: Callable):
         self.inner, self.hook = inner, hook
-        self.name, self.description = inner.name, f"{inner.description} (operator hooked)"
+        self.name = f"{inner.name} (operator hooked)"
 
-    def integrate(self, op, *args, **kwargs):
-        return self.inner.integrate(self.hook(op), *args, **kwargs)
+    def _start(self, op, *args):
+        return self.inner._start(self.hook(op), *args)
+
+    def _advance(self, state, t):
+        return self.inner._advance(state, t)
+
+    def _stats(self, state):
+        return self.inner._stats(state)
 
 
 # ---------------------------------------------------------------------------- helpers
