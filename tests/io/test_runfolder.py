@@ -196,3 +196,11 @@ def test_the_cli_says_why_a_method_may_surprise(capsys, option, words):
     assert main(["run", *QUICK, *option]) == 0
     err = capsys.readouterr().err
     assert all(w in err for w in words), err
+
+
+def test_every_file_a_run_writes_is_a_run_file(tmp_path, result):
+    """--force may replace exactly what write_run writes: the two lists must agree."""
+    files = write_run(result, tmp_path / "r1", figures=True)
+    assert {f.name for f in files} == {p.name for p in (tmp_path / "r1").iterdir()}
+    assert all(is_run_file(f.name) for f in files)
+    write_run(result, tmp_path / "r1", overwrite=True, figures=True)
