@@ -107,11 +107,17 @@ def test_interruption_leaves_the_previous_run_or_nothing(scene, previous_run, si
 
 
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
-def test_a_signal_during_the_swap_waits_for_it(scene, sig, code):
-    proc = run(scene, sig, "swap", *ARGS)
+@pytest.mark.parametrize("previous", [False, True])
+def test_a_signal_during_the_swap_waits_for_it(scene, previous_run, sig, code, previous):
+    if previous:
+        shutil.copytree(previous_run, scene / "r")
+        before = (scene / "r" / "run.json").read_text()
+    proc = run(scene, sig, "swap", *ARGS, *(["--force"] if previous else []))
     assert proc.returncode == code, proc.stderr
     assert "written to r" in proc.stderr and "Traceback" not in proc.stderr
     assert listing(scene) == ["r", "s.toml"] and (scene / "r" / "run.json").is_file()
+    if previous:
+        assert (scene / "r" / "run.json").read_text() != before     # the new run
 
 
 #: ``python -m mol_drum ARGS...`` with a signal sent while scikit-sundae is being imported.
