@@ -1,4 +1,8 @@
-"""``python -m mol_drum``: the command line (see :mod:`mol_drum.io.cli`)."""
+"""``python -m mol_drum``: the command line (see :mod:`mol_drum.io.cli`).
+
+The commands of higher layers (``compare``, ``movie``, and ``sweep``, ``track``, ``fit``
+when installed) register themselves here, so that io never imports upward.
+"""
 
 import sys
 
@@ -6,11 +10,13 @@ import sys
 def main(argv=None) -> int:
     """The command line; a Ctrl-C while scipy and scikit-sundae load ends in one line."""
     try:
+        from .analysis import compare
+        from .io import movie
         from .io.cli import main as cli_main
     except KeyboardInterrupt:
         sys.stderr.write("mol_drum: interrupted; nothing written\n")
         return 130
-    return cli_main(argv)
+    return cli_main(argv, extra=(movie.register, compare.register))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@
                          [--integrator NAME] [--rtol R] [--atol A] [--memory-limit SIZE]
                          [--no-figures] [--quiet] [--force]
   python -m mol_drum scene [FILE]      write the default (paper) scene file to FILE or stdout
-  python -m mol_drum plot DIR          redraw the figures of a saved run in DIR
+  python -m mol_drum plot DIR [--t T ...]   redraw the figures of a saved run in DIR
+  python -m mol_drum compare RUN_A RUN_B    the difference of two runs (mol_drum.analysis.compare)
+  python -m mol_drum movie DIR              an animation of the kept rows (mol_drum.io.movie)
 
 ``run`` solves a scene file (default: the paper scene), shows progress on stderr and writes
 CSV tables, figures, scene.toml and run.json into DIR (default ./mol_drum_out). The file's
@@ -42,13 +44,20 @@ from ..run.solve import solve
 DEFAULT_OUT = "mol_drum_out"
 
 
-def main(argv=None) -> int:
+def main(argv=None, extra=()) -> int:
     """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input,
-    130 interrupted by SIGINT/Ctrl-C, 143 terminated by SIGTERM)."""
+    130 interrupted by SIGINT/Ctrl-C, 143 terminated by SIGTERM).
+
+    ``extra``: ``register(subparsers)`` functions of commands from higher layers (sweep,
+    fit, compare, ...; wired by ``mol_drum.__main__``); each sets ``handler`` on its
+    arguments, ``handler(args) -> exit status``, and shares this function's error handling.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
     with _sigterm_as_interrupt():
         try:
-            args = _parser().parse_args(_glue_negative_grid(argv))
+            args = _parser(extra).parse_args(_glue_negative_grid(argv))
+            if getattr(args, "handler", None) is not None:
+                return args.handler(args)
             return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
         except ValueError as exc:
             print(f"mol_drum: error: {exc}", file=sys.stderr)
@@ -100,7 +109,7 @@ def _glue_negative_grid(argv):
     return out
 
 
-def _parser():
+def _parser(extra=()):
     parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=__version__)
@@ -133,6 +142,11 @@ def _parser():
     scene.add_argument("--force", action="store_true", help="replace an existing FILE")
     plot = sub.add_parser("plot", help="redraw the figures of a saved run")
     plot.add_argument("folder", metavar="DIR", help="a run folder written by `run`")
+    plot.add_argument("--t", type=float, nargs="+", default=None, metavar="T",
+                      help="snapshot times (h) to draw, one cross_section_<t>h.png each "
+                           "(default: every kept snapshot)")
+    for register in extra:
+        register(sub)
     return parser
 
 
@@ -215,7 +229,8 @@ def _rescue(result, name, options) -> str:
 
 
 def _scene(args, argv) -> int:
-    text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name="paper")
+    # no name: a run of the written file is titled by the file's name, not "paper"
+    text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name=None)
     if args.file is None:
         sys.stdout.write(text)
         return 0
@@ -232,7 +247,7 @@ def _plot(args, argv) -> int:
     folder = Path(args.folder)
     result = load(folder)
     name = read_scene_file(folder / "scene.toml").name
-    files = write_png(result, folder, name=name)
+    files = write_png(result, folder, name=name, times=args.t)
     print(f"mol_drum: redrew {len(files)} figures in {folder.resolve()}")
     return 0
 

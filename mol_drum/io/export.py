@@ -155,8 +155,9 @@ def write_csv(result: Result, folder) -> list[Path]:
     return written
 
 
-def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -> list[Path]:
-    """Draw the figures of :data:`FIGURES` and save them as PNGs in ``folder``.
+def write_png(result: Result, folder, name: str | None = None, dpi: int = 150,
+              times=None, per_snapshot: bool | None = None) -> list[Path]:
+    """Draw the figures of a run (:func:`mol_drum.io.plot.run_figures`) as PNGs in ``folder``.
 
     Parameters
     ----------
@@ -167,6 +168,11 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -
         Scene name for the titles (see :func:`mol_drum.plot.scene_label`).
     dpi : int
         Resolution; the pixel size of each figure is its size in inches times ``dpi``.
+    times : sequence of float, optional
+        Snapshot times (h) to draw; default every kept snapshot.
+    per_snapshot : bool, optional
+        Also one ``cross_section_<t>h.png`` per drawn snapshot; default when more than one
+        snapshot is drawn.
 
     Returns
     -------
@@ -177,15 +183,11 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    if per_snapshot is None:
+        per_snapshot = len(result.snapshots if times is None else times) > 1
     written = []
-    for filename, (function, _) in FIGURES.items():
-        if function == "diagram" and not result.diagram.size:
-            continue
-        if function == "cross_section" and not result.snapshots:
-            continue
-        if function == "tracer_drift" and not result.mass.size:
-            continue
-        fig = getattr(plot, function)(result, name=name)
+    for filename, fig in plot.run_figures(result, name=name, times=times,
+                                          per_snapshot=per_snapshot).items():
         fig.savefig(folder / filename, dpi=dpi)
         written.append(folder / filename)
     return written

@@ -30,12 +30,12 @@ from pathlib import Path
 __all__ = ["RUN_FILES", "is_run_file", "check_destination", "real_destination",
            "remove_stale", "remove_run_folder", "swap_in", "sibling", "signals_deferred"]
 
-#: Files a run writes, besides ``cross_section_<t>h.csv`` (and the figures, added by export).
+#: Files a run writes, besides ``cross_section_<t>h.csv`` and ``cross_section_<t>h.png``.
 RUN_FILES = frozenset({"diagram.csv", "velocity.csv", "mass.csv", "result.npz", "scene.toml",
                        "run.json", "velocity_profiles.png", "radial_velocity.png",
                        "streamlines.png", "diagram.png", "cross_section.png",
                        "tracer_drift.png"})
-_SNAPSHOT = re.compile(r"cross_section_[^/]+h\.csv")
+_SNAPSHOT = re.compile(r"cross_section_[^/]+h\.(csv|png)")
 _HIDDEN = re.compile(r"\.(?P<kind>partial|old|probe)-(?P<pid>\d+)-[0-9a-f]{8}")
 
 

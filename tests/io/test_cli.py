@@ -129,9 +129,27 @@ def test_missing_scene_file(capsys):
 def test_scene_command_writes_the_paper_scene(tmp_path, capsys):
     assert main(["scene", "my.toml"]) == 0
     assert read_scene_file(tmp_path / "my.toml").scene == Scene.paper()
+    # no name in the file: a run of an edited copy is titled by its file name, not "paper"
+    assert read_scene_file(tmp_path / "my.toml").name is None
     assert main(["scene", "my.toml"]) == 2
     assert main(["scene"]) == 0
     assert "[diffusion]" in capsys.readouterr().out
+
+
+def test_plot_picks_snapshot_times_and_higher_commands_are_wired(tmp_path, capsys):
+    from mol_drum.__main__ import main as front_door
+    scene = tmp_path / "s.toml"
+    scene.write_text("duration = 1.0\n[observe]\ndiagram_every = 0.1\nsnapshots = [0.5, 1.0]\n")
+    assert main(["run", str(scene), "--grid", "23,3,2", "--out", "o", "--quiet"]) == 0
+    names = {p.name for p in (tmp_path / "o").iterdir()}
+    assert {"cross_section_0.5h.png", "cross_section_1h.png"} <= names   # every snapshot
+    (tmp_path / "o" / "cross_section_0.5h.png").unlink()
+    assert main(["plot", "o", "--t", "1"]) == 0
+    assert not (tmp_path / "o" / "cross_section_0.5h.png").exists()
+    assert main(["plot", "o", "--t", "0.7"]) == 2                        # not a snapshot
+    assert front_door(["compare", "o", "o"]) == 0
+    assert "rel. L2" in capsys.readouterr().out
+    assert front_door(["movie", "o", "--out", "m.gif"]) == 0 and (tmp_path / "m.gif").stat().st_size
 
 
 def test_plot_command_redraws_figures(tmp_path):

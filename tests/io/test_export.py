@@ -125,11 +125,23 @@ def test_write_png_sizes(tmp_path, result):
     from matplotlib.image import imread
 
     files = write_png(result, tmp_path, dpi=50)
-    assert [f.name for f in files] == list(FIGURES)
+    # the fixture keeps two snapshots: the figures of FIGURES, then one PNG per snapshot
+    assert [f.name for f in files] == [*FIGURES, "cross_section_0.5h.png",
+                                       "cross_section_1h.png"]
+    drawn = plot.run_figures(result, per_snapshot=True)
     for f in files:
-        fig = getattr(plot, FIGURES[f.name][0])(result)
+        fig = drawn[f.name]
         h, w = imread(f).shape[:2]
         assert (w, h) == tuple(np.round(fig.get_size_inches() * 50).astype(int)), f.name
+
+
+def test_write_png_draws_the_chosen_snapshots(tmp_path, result):
+    files = write_png(result, tmp_path, dpi=30, times=[0.5])
+    assert "cross_section_0.5h.png" not in [f.name for f in files]     # one time: one panel
+    files = write_png(result, tmp_path, dpi=30, times=[0.5], per_snapshot=True)
+    assert [f.name for f in files][-1] == "cross_section_0.5h.png"
+    with pytest.raises(ValueError, match="snapshot"):
+        write_png(result, tmp_path, dpi=30, times=[0.7])
 
 
 def test_write_run_is_all_or_nothing(tmp_path, result, monkeypatch):
