@@ -34,7 +34,8 @@ __all__ = ["RUN_FILES", "is_run_file", "check_destination", "real_destination",
 RUN_FILES = frozenset({"diagram.csv", "velocity.csv", "mass.csv", "result.npz", "scene.toml",
                        "run.json", "velocity_profiles.png", "radial_velocity.png",
                        "streamlines.png", "diagram.png", "cross_section.png",
-                       "tracer_drift.png"})
+                       "tracer_drift.png",
+                       "movie.gif", "movie.mp4"})        # `python -m mol_drum movie DIR`
 _SNAPSHOT = re.compile(r"cross_section_[^/]+h\.(csv|png)")
 _HIDDEN = re.compile(r"\.(?P<kind>partial|old|probe)-(?P<pid>\d+)-[0-9a-f]{8}")
 

@@ -1,5 +1,6 @@
 import csv
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -176,3 +177,15 @@ def test_import_is_light_and_plots_avoid_pyplot():
             "from mol_drum import Scene; from mol_drum.io import plot; plot.streamlines(Scene.paper()); "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_readme_figures_of_a_default_run(tmp_path, paper_default_run):
+    """The README's "a default run writes N files, X MB" is what a default run writes (±10 %)."""
+    import re
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    m = re.search(r"a default run writes (\d+) files,\s+([\d.]+) MB", readme)
+    assert m, "the README no longer states the size of a default run"
+    files = write_run(paper_default_run, tmp_path / "run")
+    size_mb = sum(f.stat().st_size for f in files) / 1e6
+    assert len(files) == int(m[1])
+    assert abs(size_mb - float(m[2])) <= 0.1 * float(m[2]), size_mb
