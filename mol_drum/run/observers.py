@@ -95,8 +95,9 @@ def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
 def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
     """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
 
-    ``np.dot``, not ``@``: numpy's 1-d matmul went through a threaded BLAS path that cost
-    8 ms per call on this loaded 2-core machine, against 0.007 ms for ``np.dot`` (38,640
-    values), i.e. seconds over the 601 samples of a run.
+    ``np.einsum``, no BLAS: OpenBLAS threads ``np.dot`` and ``@`` of vectors this long
+    (one thread per core), and on a loaded machine every call waits for its woken thread:
+    that made the default run several times slower (measured in
+    validation/benchmark/README.md, section of 2026-12-16).
     """
-    return float(np.dot(volumes, y))
+    return float(np.einsum("i,i->", volumes, y))

@@ -2,13 +2,11 @@
 
 Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 
-- ``"band"``: SUNDIALS' banded direct solver with its internal difference-quotient band
-  Jacobian (O(N * bandwidth) memory). scikit-sundae 1.2 would allocate a dense N x N array
-  for a user band Jacobian, so none is given; the difference-quotient Newton matrix is not
-  exactly conservative, and the tracer drifts at the Newton tolerance. Measured over 5 h
-  on the default grid (345 x (16 + 12), rtol 1e-4): 2.6e-11 for the smoothed pulses,
-  3.0e-6 (upwind), 2.3e-6 (kappa), 2.6e-5 (vanleer) for top-hats; the paths below stay at
-  1e-15. It is kept as the reference direct path, not the default.
+- ``"band"``: SUNDIALS' banded direct solver with the exact band Jacobian A
+  (:mod:`.band`: written into scikit-sundae's N x N array, which stays O(N * bandwidth)
+  resident; exactly conservative). Where that cannot be guaranteed it falls back, with a
+  warning stating the drift, to SUNDIALS' difference-quotient band Jacobian, which is not
+  conservative (the tracer drifts at the Newton tolerance).
 - ``"sparse"``: SuperLU_MT with the exact Jacobian A (int32 CSC): exactly conservative.
 - ``"gmres"``: matrix-free Krylov with the exact product J v = A v; every Krylov vector is a
   combination of r and A^k r, whose volume-weighted sums are those of r, so the update
@@ -28,6 +26,7 @@ import numpy as np
 import scipy.linalg.lapack as lapack
 import sksundae
 
+from .band import BandJacobian
 from .base import IntegrationError, Integrator
 
 __all__ = ["CVODEIntegrator", "LINEAR_SOLVERS", "superlu_available"]
@@ -110,8 +109,10 @@ class CVODEIntegrator(Integrator):
 
         options = dict(method="BDF", rtol=rtol, atol=atol, linsolver=self.linsolver,
                        max_num_steps=self.max_steps, max_step=self.max_step)
-        if self.linsolver == "band":
-            options.update(lband=op.lband, uband=op.uband)
+        band = BandJacobian(op, counts) if self.linsolver == "band" else None
+        if band is not None:
+            options.update(band.options())
+            record = band.watch(record)
         elif self.linsolver == "sparse":
             Acsc = op.A.tocsc()
             Acsc.sort_indices()
@@ -180,6 +181,8 @@ class CVODEIntegrator(Integrator):
             stats.update(njtimes=counts["njtimes"], npsetup=counts["npsetup"],
                          npsolve=counts["npsolve"],
                          preconditioned="precond" in options)
+        if band is not None:
+            stats.update(band.finish())
         return stats
 
     @staticmethod
