@@ -106,6 +106,18 @@ def _van_leer(ratio):
     return (ratio + np.abs(ratio)) / (1.0 + np.abs(ratio))
 
 
+def _koren(ratio):
+    """Koren's limiter psi(r) = max(0, min(2r, (2 + r)/3, 2)): TVD, and the kappa = 1/3
+    face value (third-order reconstruction) wherever 0.4 <= r <= 4."""
+    return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, (2.0 + ratio) / 3.0), 2.0))
+
+
+def _monotonized_central(ratio):
+    """van Leer's monotonized central limiter psi(r) = max(0, min(2r, (1 + r)/2, 2)): TVD,
+    the central (Fromm, kappa = 0) slope wherever 1/3 <= r <= 3."""
+    return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, 0.5 * (1.0 + ratio)), 2.0))
+
+
 def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
@@ -138,6 +150,10 @@ SCHEMES = {
                         weights=_kappa_weights, reach=2),
         AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
                         weights=_upwind_weights, limiter=_van_leer),
+        AdvectionScheme("mc", order=2, reconstruction_order=2, bounded=True,
+                        weights=_upwind_weights, limiter=_monotonized_central),
+        AdvectionScheme("koren", order=2, reconstruction_order=3, bounded=True,
+                        weights=_upwind_weights, limiter=_koren),
     )
 }
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mol_drum import SCHEMES, Grid, Pulses, Scene, SurfaceFlow, assemble, solve
-from mol_drum.numerics.integrators import superlu_available
+from mol_drum.numerics.integrators import DEFAULT_ATOL, superlu_available
 from mol_drum.numerics.schemes import limited_increment
 
 
@@ -53,13 +53,18 @@ def test_reconstruction_order(scheme, sign):
     assert rates[-1] > expected - 0.2, rates
 
 
-@pytest.mark.parametrize("scheme", ["upwind", "central", "vanleer"])
+LIMITED = sorted(n for n, s in SCHEMES.items() if not s.is_linear)
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "central"] + LIMITED)
 @pytest.mark.parametrize("sign", [1, -1])
 def test_two_point_and_limited_reconstruction_keep_order_across_a_size_jump(scheme, sign):
-    """The schemes that use the cells across r_b are spacing-aware there."""
+    """The schemes that use the cells across r_b are spacing-aware there: second order at
+    least (a limiter's third-order branch, Koren's kappa = 1/3, is exact only on uniform
+    lines)."""
     errs = np.array([_face_errors(scheme, n, sign, True) for n in (16, 32, 64, 128)])
     rates = np.log2(errs[:-1] / errs[1:])
-    assert rates[-1] > SCHEMES[scheme].reconstruction_order - 0.2, rates
+    assert rates[-1] > min(SCHEMES[scheme].reconstruction_order, 2) - 0.2, rates
 
 
 def test_kappa_is_upwind_on_the_faces_around_the_interface():
@@ -100,13 +105,43 @@ def test_every_scheme_conserves_with_every_exact_integrator(scheme, integrator):
 
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
 def test_boundedness_is_reported(scheme):
-    """Bounded schemes stay in [0, 1] for top-hats; the others' excursion is measured."""
+    """Bounded schemes stay in [0, 1] for top-hats up to the integrator's absolute error
+    (atol: the undershoot of mc and koren, ~1e-8 at atol 1e-6, falls with atol, 3e-11 at
+    1e-10); the others' excursion is far larger."""
     res = solve(Scene(initial=Pulses(edge=0.0)), Grid(69, 6, 4), scheme=scheme)
     lo, hi = res.phi_range
     if SCHEMES[scheme].bounded:
-        assert lo >= -1e-8 and hi <= 1 + 1e-8, (lo, hi)
+        assert lo >= -DEFAULT_ATOL and hi <= 1 + DEFAULT_ATOL, (lo, hi)
     else:
-        assert lo < 0 or hi > 1, "an unbounded scheme that never overshoots: check the test"
+        assert lo < -100 * DEFAULT_ATOL or hi > 1 + 100 * DEFAULT_ATOL, \
+            "an unbounded scheme that never overshoots: check the test"
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_bounded_schemes_diminish_local_extrema(scheme):
+    """The semi-discrete property itself, without a time integrator: at a cell whose value
+    is a minimum (maximum) of its face neighbours, dphi/dt >= 0 (<= 0), for any field."""
+    rng = np.random.default_rng(sum(map(ord, scheme)))
+    scene = Scene(flow=SurfaceFlow(A=rng.normal(0, 15, 4), B=rng.normal(0, 5, 4)))
+    op = assemble(Grid(30, 5, 4).build(scene.geometry), scene, scheme)
+    nr, nx = op.mesh.n_r, op.mesh.n_x
+    worst = 0.0
+    for _ in range(20):
+        y = rng.random(op.n) ** 3                      # many small values: sharp extrema
+        dy = np.empty(op.n)
+        op.rhs(y, dy)
+        f = y.reshape(nx, nr)
+        pad_hi = np.pad(f, 1, mode="constant", constant_values=np.inf)
+        pad_lo = np.pad(f, 1, mode="constant", constant_values=-np.inf)
+        nb = lambda p: np.stack([p[:-2, 1:-1], p[2:, 1:-1], p[1:-1, :-2], p[1:-1, 2:]])  # noqa: E731
+        is_min = (f <= nb(pad_hi).min(axis=0)).ravel()
+        is_max = (f >= nb(pad_lo).max(axis=0)).ravel()
+        scale = np.abs(dy).max()
+        worst = min(worst, dy[is_min].min(initial=0) / scale, -dy[is_max].max(initial=0) / scale)
+    if SCHEMES[scheme].bounded:
+        assert worst >= -1e-12, worst
+    else:
+        assert worst < -1e-3, "an unbounded scheme that keeps every extremum: check the test"
 
 
 def test_limiter_is_finite_for_vanishing_jumps():
