@@ -118,6 +118,19 @@ def _monotonized_central(ratio):
     return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, 0.5 * (1.0 + ratio)), 2.0))
 
 
+def _weno3(ratio):
+    """Third-order WENO (Jiang-Shu weights, scale-free: no epsilon) as a slope ratio rule.
+
+    Candidates phi_U + (phi_U - phi_UU)/2 and (phi_U + phi_D)/2 with linear weights 1/3 and
+    2/3 and smoothness (phi_U - phi_UU)^2 and (phi_D - phi_U)^2 give phi_f = phi_U +
+    1/2 psi(r) (phi_D - phi_U) with psi = (r + 2 r^4)/(1 + 2 r^4) = 1 - (1 - r)/(1 + 2 r^4):
+    kappa = 1/3 near r = 1 (psi(1) = 1, psi'(1) = 1/3), nearly upwind-downwind at a jump.
+    Not bounded: psi < 0 for -0.79 < r < 0, so extrema can grow slightly.
+    """
+    r = np.clip(ratio, -1e6, 1e6)                   # r^4 stays finite
+    return 1.0 - (1.0 - r) / (1.0 + 2.0 * r**4)
+
+
 def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
@@ -154,6 +167,8 @@ SCHEMES = {
                         weights=_upwind_weights, limiter=_monotonized_central),
         AdvectionScheme("koren", order=2, reconstruction_order=3, bounded=True,
                         weights=_upwind_weights, limiter=_koren),
+        AdvectionScheme("weno3", order=2, reconstruction_order=3, bounded=False,
+                        weights=_upwind_weights, limiter=_weno3),
     )
 }
 

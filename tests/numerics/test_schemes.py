@@ -110,11 +110,14 @@ def test_boundedness_is_reported(scheme):
     1e-10); the others' excursion is far larger."""
     res = solve(Scene(initial=Pulses(edge=0.0)), Grid(69, 6, 4), scheme=scheme)
     lo, hi = res.phi_range
-    if SCHEMES[scheme].bounded:
+    s = SCHEMES[scheme]
+    if s.bounded:
         assert lo >= -DEFAULT_ATOL and hi <= 1 + DEFAULT_ATOL, (lo, hi)
-    else:
+    elif s.is_linear and s.order > 1:
+        # Godunov: a linear scheme above first order cannot be monotone. (A nonlinear
+        # unbounded one, weno3, need not overshoot here: the next test shows it is not LED.)
         assert lo < -100 * DEFAULT_ATOL or hi > 1 + 100 * DEFAULT_ATOL, \
-            "an unbounded scheme that never overshoots: check the test"
+            "an unbounded linear scheme that never overshoots: check the test"
 
 
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
@@ -141,12 +144,13 @@ def test_bounded_schemes_diminish_local_extrema(scheme):
     if SCHEMES[scheme].bounded:
         assert worst >= -1e-12, worst
     else:
-        assert worst < -1e-3, "an unbounded scheme that keeps every extremum: check the test"
+        assert worst < -1e-8, "an unbounded scheme that keeps every extremum: check the test"
 
 
-def test_limiter_is_finite_for_vanishing_jumps():
+@pytest.mark.parametrize("scheme", LIMITED)
+def test_limiter_is_finite_for_vanishing_jumps(scheme):
     """Jumps of 1e-300 (difference-quotient perturbations) used to overflow the ratio."""
     with np.errstate(all="raise"):
         inc = limited_increment(np.array([0.0, 1.0, 0.5]), np.array([1e-300, 1.0, 0.5]),
-                                np.array([2e-300, 1.0 + 1e-310, 0.5]), SCHEMES["vanleer"].limiter)
+                                np.array([2e-300, 1.0 + 1e-310, 0.5]), SCHEMES[scheme].limiter)
     assert np.all(np.isfinite(inc)) and np.all(inc == 0)
