@@ -118,6 +118,18 @@ def _monotonized_central(ratio):
     return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, 0.5 * (1.0 + ratio)), 2.0))
 
 
+def _rational3(ratio):
+    """A smooth bounded third-order limiter, psi(r) = 2r (2r^2 + 1) / (2r^3 + 3r^2 + 1), r > 0.
+
+    Rational like van Leer's (no kinks but the one at r = 0, so CVODE's error test is not
+    tripped by the switches of piecewise limiters), with psi(1) = 1 and psi'(1) = 1/3, the
+    kappa = 1/3 face value to second order in r - 1 (third-order reconstruction), and inside
+    the TVD region: psi <= 2r (since 3r^2 - r + 1 > 0) and psi <= 2 (6r^2 - 2r + 2 > 0).
+    """
+    r = np.clip(ratio, 0.0, 1e6)                    # psi = 0 for r <= 0; r^3 stays finite
+    return 2.0 * r * (2.0 * r * r + 1.0) / ((2.0 * r + 3.0) * r * r + 1.0)
+
+
 def _weno3(ratio):
     """Third-order WENO (Jiang-Shu weights, scale-free: no epsilon) as a slope ratio rule.
 
@@ -167,6 +179,8 @@ SCHEMES = {
                         weights=_upwind_weights, limiter=_monotonized_central),
         AdvectionScheme("koren", order=2, reconstruction_order=3, bounded=True,
                         weights=_upwind_weights, limiter=_koren),
+        AdvectionScheme("rational3", order=2, reconstruction_order=3, bounded=True,
+                        weights=_upwind_weights, limiter=_rational3),
         AdvectionScheme("weno3", order=2, reconstruction_order=3, bounded=False,
                         weights=_upwind_weights, limiter=_weno3),
     )
