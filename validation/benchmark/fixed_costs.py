@@ -1,7 +1,7 @@
 """Fixed costs of one fit-grade ``solve``: where a small 5 h paper solve spends its time.
 
     python validation/benchmark/fixed_costs.py [--grid 172,6,4] [--scheme kappa] [--repeats 10]
-                                               [--out DIR]
+                                               [--integrator cvode] [--out DIR]
 
 The paper scene, 5 h, 601 diagram rows, default integrator and tolerances, half drum (what
 ``solve`` does by default). In one process, after one warm-up solve, ``--repeats`` times
@@ -42,7 +42,7 @@ def _since(start):
     return w - start[0], c - start[1]
 
 
-def one_solve(md, grid, scheme):
+def one_solve(md, grid, scheme, integrator="cvode"):
     """One solve with its parts timed: {part: (wall, cpu)}."""
     from mol_drum.numerics.initial import initial_field
     from mol_drum.numerics.integrators import cvode
@@ -88,7 +88,7 @@ def one_solve(md, grid, scheme):
     cvode.CVODEIntegrator.integrate = timed_integrate
     try:
         start = _clock()
-        res = md.solve(scene, grid, scheme=scheme)
+        res = md.solve(scene, grid, scheme=scheme, integrator=integrator)
         parts["solve"] = _since(start)
     finally:
         cvode.CVODEIntegrator.integrate = original
@@ -119,14 +119,15 @@ def main(argv=None):
     p.add_argument("--grid", default="172,6,4", help="nx,n_inner,n_surface")
     p.add_argument("--scheme", default="kappa")
     p.add_argument("--repeats", type=int, default=10)
+    p.add_argument("--integrator", default="cvode", help="a CVODE integrator name")
     p.add_argument("--out", type=Path, default=Path(__file__).parent)
     a = p.parse_args(argv)
     import mol_drum as md
 
     grid = md.Grid(*(int(v) for v in a.grid.split(",")))
     load0 = os.getloadavg()
-    res = one_solve(md, grid, a.scheme)[1]                 # warm-up
-    runs = [one_solve(md, grid, a.scheme)[0] for _ in range(a.repeats)]
+    res = one_solve(md, grid, a.scheme, a.integrator)[1]          # warm-up
+    runs = [one_solve(md, grid, a.scheme, a.integrator)[0] for _ in range(a.repeats)]
     imports = import_times(a.repeats)
     load1 = os.getloadavg()
     order = ["solve", "mesh", "assemble", "initial", "observers", "integrator set-up",
@@ -135,7 +136,7 @@ def main(argv=None):
             for i, r in enumerate(runs) for k in order]
     rows += [{"part": "import mol_drum (fresh process)", "repeat": i, "wall_s": w, "cpu_s": c}
              for i, (w, c) in enumerate(imports)]
-    print(f"{a.scheme} on {grid.nx} x ({grid.n_inner} + {grid.n_surface}), half drum, "
+    print(f"{a.scheme} / {a.integrator} on {grid.nx} x ({grid.n_inner} + {grid.n_surface}), half drum, "
           f"n = {res.stats['n']}, {res.stats['steps']} steps, {res.stats['nfev']} rhs, "
           f"601 diagram rows; {a.repeats} repeats, medians")
     print(f"load average (1, 5, 15 min): start {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
