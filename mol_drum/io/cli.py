@@ -201,12 +201,12 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def _method_warnings(solver: Solver) -> list[str]:
-    """Why a chosen method may surprise: measured in the README's method section."""
+    """Why a chosen method may surprise: measured in the README's method section.
+
+    (``cvode-band`` warns by itself, with the measured drift, in the one case where it cannot
+    conserve: when it falls back to difference quotients.)
+    """
     notes = []
-    if solver.integrator == "cvode-band":
-        notes.append("cvode-band does not conserve the tracer exactly: its difference-"
-                     "quotient Newton matrix lets the total drift by 1e-6 to 1e-4 over a "
-                     "run; cvode and cvode-sparse conserve it to 1e-15")
     if solver.scheme == "central":
         notes.append("central advection is unbounded: where advection dominates "
                      "diffusion on the grid, phi leaves [0, 1], by orders of magnitude for "

@@ -126,8 +126,9 @@ def cross_section(mesh: Mesh, y: np.ndarray) -> np.ndarray:
 def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
     """Total tracer int phi 2 pi r dr dx = sum V_c phi_c (mm^3).
 
-    ``np.dot``, not ``@``: a 1-d ``@`` can take a multi-threaded BLAS path that costs
-    milliseconds per call where ``np.dot`` costs microseconds, seconds over the samples of
-    a run (validation/benchmark/README.md, "BLAS threads").
+    ``np.einsum``, no BLAS: OpenBLAS threads ``np.dot`` and ``@`` of vectors this long
+    (one thread per core), and on a loaded machine every call waits for its woken thread:
+    that made the default run several times slower (measured in
+    validation/benchmark/README.md, section of 2026-12-16).
     """
-    return float(np.dot(volumes, y))
+    return float(np.einsum("i,i->", volumes, y))

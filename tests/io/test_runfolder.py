@@ -189,13 +189,17 @@ def test_expm_with_a_nonlinear_scheme_is_refused_before_solving(capsys, no_solve
 
 
 @pytest.mark.parametrize("option, words", [
-    (["--integrator", "cvode-band"], ["warning: cvode-band does not conserve", "1e-15"]),
     (["--scheme", "central"], ["warning: central advection is unbounded", "vanleer"]),
 ])
 def test_the_cli_says_why_a_method_may_surprise(capsys, option, words):
     assert main(["run", *QUICK, *option]) == 0
     err = capsys.readouterr().err
     assert all(w in err for w in words), err
+
+
+def test_the_conserving_band_path_runs_without_a_warning(capsys):
+    assert main(["run", *QUICK, "--integrator", "cvode-band"]) == 0
+    assert "warning" not in capsys.readouterr().err
 
 
 def test_every_file_a_run_writes_is_a_run_file(tmp_path, result):

@@ -2,12 +2,11 @@
 
 Each Newton iteration of BDF solves (I - gamma J) delta = r with J = A constant.
 
-- ``"band"``: SUNDIALS' banded direct solver with its internal difference-quotient band
-  Jacobian (O(N * bandwidth) memory). scikit-sundae 1.2 would allocate a dense N x N array
-  for a user band Jacobian, so none is given; the difference-quotient Newton matrix is not
-  exactly conservative, and the tracer drifts at the Newton tolerance, orders of magnitude
-  above the round-off drift of the paths below (measured drifts: the integrator table of
-  README.md). It is kept as the reference direct path, not the default.
+- ``"band"``: SUNDIALS' banded direct solver with the exact band Jacobian A
+  (:mod:`.band`: written into scikit-sundae's N x N array, which stays O(N * bandwidth)
+  resident; exactly conservative). Where that cannot be guaranteed it falls back, with a
+  warning stating the drift, to SUNDIALS' difference-quotient band Jacobian, which is not
+  conservative (the tracer drifts at the Newton tolerance).
 - ``"sparse"``: SuperLU_MT with the exact Jacobian A (int32 CSC): exactly conservative.
 - ``"gmres"``: matrix-free Krylov with the exact product J v = A v; every Krylov vector is a
   combination of r and A^k r, whose volume-weighted sums are those of r, so the update
@@ -27,6 +26,7 @@ import numpy as np
 import sksundae
 
 from ..._checks import require_number
+from .band import BandJacobian
 from .base import IntegrationError, Integrator
 from .preconditioners import radial_preconditioner, worth_preconditioning
 
@@ -98,12 +98,14 @@ class CVODEIntegrator(Integrator):
         pc = f", preconditioner={self.preconditioner!r}" if self.linsolver == "gmres" else ""
         return f"CVODEIntegrator(linsolver={self.linsolver!r}{pc})"
 
-    def _options(self, op, counts: dict, rtol: float, atol: float) -> dict:
-        """The keyword arguments of ``sksundae.cvode.CVODE`` for this configuration."""
+    def _options(self, op, counts: dict, rtol: float, atol: float):
+        """The keyword arguments of ``sksundae.cvode.CVODE`` for this configuration, and the
+        :class:`~.band.BandJacobian` of the band path (None otherwise)."""
         options = dict(method="BDF", rtol=rtol, atol=atol, linsolver=self.linsolver,
                        max_num_steps=self.max_steps, max_step=self.max_step)
-        if self.linsolver == "band":
-            options.update(lband=op.lband, uband=op.uband)
+        band = BandJacobian(op, counts) if self.linsolver == "band" else None
+        if band is not None:
+            options.update(band.options())
         elif self.linsolver == "sparse":
             Acsc = op.A.tocsc()
             Acsc.sort_indices()
@@ -127,7 +129,7 @@ class CVODEIntegrator(Integrator):
                 options["jactimes"] = sksundae.cvode.CVODEJacTimes(None, jvfn)
             if self.preconditioner == "radial" and worth_preconditioning(op):
                 options["precond"] = radial_preconditioner(op, counts)
-        return options
+        return options, band
 
     def _start(self, op, times, y0, rtol, atol):
         counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
@@ -136,7 +138,7 @@ class CVODEIntegrator(Integrator):
             counts["nfev"] += 1
             op.rhs(y, yp)
 
-        options = self._options(op, counts, rtol, atol)
+        options, band = self._options(op, counts, rtol, atol)
         with warnings.catch_warnings():
             # sksundae warns that its own sparse difference quotients give way to jacfn.
             warnings.filterwarnings("ignore", "Custom sparse Jacobian", UserWarning)
@@ -145,8 +147,12 @@ class CVODEIntegrator(Integrator):
         res = solver.init_step(t0, y0)
         if not res.success:
             raise IntegrationError(f"CVODE could not start: {res.message}", t0)
+        # the band path follows the tracer when it had to fall back to difference quotients
+        watch = None if band is None else band.watch(lambda t, y: None)
+        if watch is not None:
+            watch(t0, y0)
         return SimpleNamespace(solver=solver, res=res, counts=counts, steps=0, t_now=t0,
-                               preconditioned="precond" in options)
+                               preconditioned="precond" in options, band=band, watch=watch)
 
     def _advance(self, s, t):
         # One internal step at a time, so steps are counted (sksundae does not report
@@ -166,6 +172,8 @@ class CVODEIntegrator(Integrator):
         s.res = s.solver.step(t)
         if not s.res.success:
             raise IntegrationError(self._failure(s.res), float(s.res.t))
+        if s.watch is not None:
+            s.watch(t, s.res.y)
         return s.res.y
 
     def _stats(self, s):
@@ -174,6 +182,8 @@ class CVODEIntegrator(Integrator):
         if self.linsolver == "gmres":
             stats.update(njtimes=s.counts["njtimes"], npsetup=s.counts["npsetup"],
                          npsolve=s.counts["npsolve"], preconditioned=s.preconditioned)
+        if s.band is not None:
+            stats.update(s.band.finish())
         return stats
 
     @staticmethod
