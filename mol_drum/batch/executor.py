@@ -1,0 +1,285 @@
+"""Many independent solves on an existing engine: the one machinery of sweeps and fits.
+
+mol_drum does not schedule work itself. It hands picklable tasks to any
+:class:`concurrent.futures.Executor`:
+
+* ``None`` -- serial, in this process (the reference: bit-identical to every engine);
+* ``concurrent.futures.ProcessPoolExecutor(n)`` -- the cores of one machine. Use processes,
+  not threads: scikit-sundae holds the GIL during a solve, so threads give no speed-up;
+* ``dask.distributed.Client(...).get_executor()`` -- many machines (docs/sweeps.md); an MPI
+  pool (``mpi4py.futures.MPIPoolExecutor``) works the same way.
+
+:func:`map_ordered` is the whole contract: results come back in the order of the items; a
+task that raises is recorded as a :class:`Failure` (exception type and message) and the other
+tasks go on; a lost worker is retried. dask retries a task whose worker died by itself
+(``distributed.scheduler.allowed-failures``, 3 by default, then ``KilledWorker``, recorded as
+a Failure). A ``ProcessPoolExecutor`` whose worker dies is broken for good
+(``BrokenProcessPool`` on every pending task): :func:`map_ordered` then starts a fresh pool of
+the same size, resubmits the items that had no answer, ``retry_lost`` times (default once),
+and shuts that pool down at the end; the caller's broken pool is left to the caller.
+
+A fit's Jacobian is a batch like any other: ``map_values(fn, columns, executor)`` returns the
+values in order and raises :class:`BatchError` on the first failed column, and
+``lambda f, xs: map_values(f, xs, executor)`` is a ``workers=`` map for
+``scipy.optimize.least_squares``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import os
+import sys
+import time
+import traceback
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
+
+__all__ = ["Failure", "Outcome", "BatchError", "map_ordered", "map_values", "open_executor",
+           "PointProgress", "DASK_EXTRA"]
+
+#: What to install for ``--dask`` / :func:`open_executor` with a dask address.
+DASK_EXTRA = 'pip install "mol_drum[dask]"'
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why one task gave no value: the exception's type name, its message and where."""
+
+    type: str
+    message: str
+    traceback: str = ""
+
+    def __str__(self):
+        return f"{self.type}: {self.message}"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One task's answer: ``value`` when ``error`` is None, else the :class:`Failure`."""
+
+    index: int
+    value: Any = None
+    error: Failure | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+class BatchError(RuntimeError):
+    """A task of :func:`map_values` failed; ``index`` and ``failure`` say which and why."""
+
+    def __init__(self, index: int, failure: Failure):
+        super().__init__(f"task {index} failed: {failure}")
+        self.index = index
+        self.failure = failure
+
+
+def _failure(exc: BaseException) -> Failure:
+    return Failure(type(exc).__name__, str(exc),
+                   "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+
+
+def _guarded(fn, item):
+    """Run on the worker: an exception becomes a returned Failure, not a failed future."""
+    try:
+        return True, fn(item)
+    except Exception as exc:  # noqa: BLE001 -- every failure is a record, by design
+        return False, _failure(exc)
+
+
+def map_ordered(fn: Callable, items: Iterable, executor: cf.Executor | None = None, *,
+                progress=None, on_result: Callable | None = None,
+                retry_lost: int = 1) -> list[Outcome]:
+    """``fn(item)`` for every item, on ``executor``, in the items' order.
+
+    Parameters
+    ----------
+    fn : callable
+        Picklable (a module-level function or an instance of a module-level class) when an
+        executor is given; it runs on the workers.
+    items : iterable
+        Picklable arguments, one task each.
+    executor : concurrent.futures.Executor, optional
+        ``None`` runs serially here. The executor is not shut down.
+    progress : object with ``update(done, failed, total)`` and ``close()``, optional
+        E.g. :class:`PointProgress`; called in this process as answers arrive.
+    on_result : callable ``(index, Outcome)``, optional
+        Called here for each answer as it arrives (in completion order): a sweep stores
+        finished points with it.
+    retry_lost : int
+        How many times items lost with a broken process pool are resubmitted to a fresh
+        pool (default 1); dask retries lost workers itself.
+
+    Returns
+    -------
+    list of Outcome
+        ``outcomes[i]`` answers ``items[i]``; failures carry the exception's type and message
+        and never abort the others.
+    """
+    items = list(items)
+    outcomes: list[Outcome | None] = [None] * len(items)
+    count = {"done": 0, "failed": 0}
+
+    def record(i, ok, value):
+        outcome = Outcome(i, value) if ok else Outcome(i, error=value)
+        count["done"] += 1
+        count["failed"] += not ok
+        outcomes[i] = outcome
+        if on_result is not None:
+            on_result(i, outcome)
+        if progress is not None:
+            progress.update(count["done"], count["failed"], len(items))
+
+    if executor is None:
+        for i, item in enumerate(items):
+            record(i, *_guarded(fn, item))
+    else:
+        _run_on(executor, fn, items, record, outcomes, retry_lost)
+    if progress is not None:
+        progress.close()
+    return outcomes
+
+
+def _run_on(executor, fn, items, record, outcomes, retry_lost):
+    pending = list(range(len(items)))
+    owned = None
+    try:
+        for attempt in range(retry_lost + 1):
+            lost = _submit_all(executor, fn, items, pending, record)
+            if not lost:
+                return
+            if attempt == retry_lost or not isinstance(executor, cf.ProcessPoolExecutor):
+                for i, exc in lost:
+                    record(i, False, _failure(exc))
+                return
+            pending = [i for i, _ in lost]
+            if owned is not None:
+                owned.shutdown(wait=False, cancel_futures=True)
+            # the pool is broken for good: a fresh one of the same size takes the lost items
+            owned = executor = cf.ProcessPoolExecutor(
+                max_workers=getattr(executor, "_max_workers", None),
+                mp_context=getattr(executor, "_mp_context", None))
+    finally:
+        if owned is not None:
+            owned.shutdown(wait=True)
+
+
+def _submit_all(executor, fn, items, indices, record) -> list:
+    """Submit ``indices``; record answers; return [(index, exc)] of tasks lost with a pool."""
+    futures = {}
+    lost = []
+    for i in indices:
+        try:
+            futures[executor.submit(_guarded, fn, items[i])] = i
+        except BrokenProcessPool as exc:
+            lost.append((i, exc))
+    for future in cf.as_completed(futures):
+        i = futures[future]
+        try:
+            ok, value = future.result()
+        except BrokenProcessPool as exc:
+            lost.append((i, exc))
+            continue
+        except Exception as exc:  # noqa: BLE001 -- e.g. dask's KilledWorker, a pickling error
+            ok, value = False, _failure(exc)
+        record(i, ok, value)
+    return sorted(lost)
+
+
+def map_values(fn: Callable, items: Iterable, executor: cf.Executor | None = None,
+               **options) -> list:
+    """The values of :func:`map_ordered`, in order; :class:`BatchError` if a task failed.
+
+    For callers that need every value, such as a fit's Jacobian columns.
+    """
+    outcomes = map_ordered(fn, items, executor, **options)
+    for o in outcomes:
+        if not o.ok:
+            raise BatchError(o.index, o.error)
+    return [o.value for o in outcomes]
+
+
+@contextlib.contextmanager
+def open_executor(workers: int | None = None, dask: str | None = None):
+    """An executor for the command line, shut down on exit.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Processes of a local ``ProcessPoolExecutor`` (``None`` or 1 with no ``dask``: serial,
+        yields None); with ``dask="local"`` the number of LocalCluster workers (default the
+        machine's cores).
+    dask : str, optional
+        ``"local"`` starts a dask ``LocalCluster`` on this machine (one thread per worker
+        process); any other string is the address of a running scheduler
+        (``tcp://host:8786``), whose workers you started (docs/sweeps.md). Needs the
+        ``dask`` extra; without it, a ``ValueError`` says what to install.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"workers = {workers!r} is out of range: need an integer >= 1")
+    if dask is None:
+        if workers is None or workers == 1:
+            yield None
+            return
+        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+            yield pool
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ValueError(f"--dask needs dask.distributed, which is not installed: "
+                         f"{DASK_EXTRA}") from None
+    with contextlib.ExitStack() as stack:
+        if dask == "local":
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                processes=True, dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        else:
+            client = stack.enter_context(Client(dask))
+        yield client.get_executor()
+
+
+class PointProgress:
+    """Progress over tasks on a stream: done, failed, remaining and the estimated time left.
+
+    Writes one line at most every ``every_s`` seconds and at the end (a redrawn line on a
+    terminal). ``update(done, failed, total)`` as answers arrive; ``close()`` ends the line.
+    """
+
+    def __init__(self, stream=None, every_s: float = 2.0, label: str = "points"):
+        self.stream = stream if stream is not None else sys.stderr
+        self.every_s = every_s
+        self.label = label
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._start = time.perf_counter()
+        self._last = -float("inf")
+        self._open_line = False
+
+    def update(self, done: int, failed: int, total: int) -> None:
+        now = time.perf_counter()
+        if now - self._last < (0.1 if self.tty else self.every_s) and done < total:
+            return
+        self._last = now
+        elapsed = now - self._start
+        eta = f"{elapsed * (total - done) / done:.1f} s" if done else "?"
+        text = (f"{self.label}: {done}/{total} done, {failed} failed, {total - done} "
+                f"remaining; elapsed {elapsed:.1f} s, ETA {eta}")
+        if self.tty:
+            self.stream.write("\r" + text)
+            self._open_line = done < total
+            if not self._open_line:
+                self.stream.write("\n")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self._open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open_line = False

@@ -1,0 +1,181 @@
+"""The outcome of a sweep: its points, what was observed, the errors, a CSV and a figure."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .executor import Failure
+
+__all__ = ["Sweep"]
+
+
+@dataclass
+class Sweep:
+    """A finished sweep.
+
+    Attributes
+    ----------
+    vary : tuple of str
+        The varied dotted paths, in the order of ``vary``.
+    points_list : list of dict
+        ``{path: value}`` of every point, in sweep order (the last path fastest).
+    values : list
+        What ``observe`` returned for each point (None for a failed point).
+    errors : dict of int -> Failure
+        The failed points: exception type and message.
+    results : list of Result or None
+        The kept Results (``observe="result"``), None otherwise.
+    zipped : bool
+        The values were paired (``zip=True``) rather than crossed.
+    stats : dict
+        ``points``, ``solved`` (this call), ``reused`` (from ``out``), ``failed``,
+        ``wall_s``.
+    """
+
+    vary: tuple
+    points_list: list
+    values: list
+    errors: dict
+    results: list | None = None
+    zipped: bool = False
+    stats: dict = field(default_factory=dict)
+
+    def __len__(self):
+        return len(self.points_list)
+
+    @property
+    def points(self) -> dict:
+        """The table of parameter values: ``{path: ndarray}``, one entry per point."""
+        return {p: _array([pt[p] for pt in self.points_list]) for p in self.vary}
+
+    @property
+    def observed(self) -> dict:
+        """Columns of the dict observations, ``{name: ndarray}`` (nan for failed points).
+
+        Scalar entries give float columns; other entries (arrays) object columns. Empty
+        when ``observe`` returned arrays: see :attr:`values`.
+        """
+        names: list[str] = []
+        for v in self.values:
+            if isinstance(v, dict):
+                names += [k for k in v if k not in names]
+        return {k: _array([v.get(k, math.nan) if isinstance(v, dict) else math.nan
+                           for v in self.values]) for k in names}
+
+    @property
+    def ok(self) -> np.ndarray:
+        """True for the points that have a value."""
+        return np.array([i not in self.errors for i in range(len(self))])
+
+    def table(self) -> tuple[list[str], list[list[Any]]]:
+        """(header, rows): ``index``, the varied paths, the scalar observations, ``error``."""
+        observed = {k: c for k, c in self.observed.items() if c.dtype != object}
+        header = ["index", *self.vary, *observed, "error"]
+        rows = []
+        for i, point in enumerate(self.points_list):
+            error = self.errors.get(i)
+            rows.append([i, *(point[p] for p in self.vary),
+                         *(c[i].item() for c in observed.values()),
+                         "" if error is None else str(error)])
+        return header, rows
+
+    def to_csv(self, path) -> Path:
+        """Write :meth:`table` as CSV (floats with ``repr``: they re-read exactly)."""
+        path = Path(path)
+        header, rows = self.table()
+        with path.open("w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows([[repr(v) if isinstance(v, float) else v for v in row]
+                         for row in rows])
+        return path
+
+    def plot(self, columns=None, name: str | None = None):
+        """A matplotlib Figure of scalar observations against the varied parameters.
+
+        One varied parameter: a line plot per column. Two, crossed: a heat map per column
+        (first path down, second across). Otherwise (zipped, or three or more): against the
+        point index. Failed points are gaps.
+
+        Parameters
+        ----------
+        columns : list of str, optional
+            Observation names, default every scalar column but ``wall_s`` and ``steps``.
+        name : str, optional
+            A title.
+        """
+        from matplotlib.figure import Figure
+
+        observed = {k: c for k, c in self.observed.items() if c.dtype != object}
+        if columns is None:
+            columns = [k for k in observed if k not in ("wall_s", "steps")] or list(observed)
+        missing = [c for c in columns if c not in observed]
+        if missing or not columns:
+            raise ValueError(f"columns {missing or columns!r}: no such scalar observation; "
+                             f"have {sorted(observed)}")
+        n = len(columns)
+        ncol = min(n, 3)
+        nrow = -(-n // ncol)
+        fig = Figure(figsize=(4.2 * ncol, 3.3 * nrow), layout="constrained")
+        axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+        for ax in axes[n:]:
+            ax.set_visible(False)
+        points = self.points
+        heat = len(self.vary) == 2 and not self.zipped
+        for ax, col in zip(axes, columns):
+            y = observed[col].astype(float)
+            if heat:
+                a, b = (points[p] for p in self.vary)
+                ua, ub = _unique(a), _unique(b)
+                z = y.reshape(len(ua), len(ub))
+                im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
+                ax.set_xticks(range(len(ub)), [_label(v) for v in ub], fontsize=7)
+                ax.set_yticks(range(len(ua)), [_label(v) for v in ua], fontsize=7)
+                ax.set_xlabel(self.vary[1])
+                ax.set_ylabel(self.vary[0])
+                fig.colorbar(im, ax=ax)
+                ax.set_title(col, fontsize=9)
+                continue
+            x = points[self.vary[0]] if len(self.vary) == 1 else None
+            if x is not None and x.dtype != object:
+                ax.plot(x, y, "o-")
+                ax.set_xlabel(self.vary[0])
+            else:
+                ax.plot(np.arange(len(y)), y, "o-")
+                ax.set_xlabel("point")
+            ax.set_ylabel(col)
+            ax.grid(alpha=0.3)
+        if name:
+            fig.suptitle(name)
+        return fig
+
+    def failure(self, i: int) -> Failure | None:
+        """The error of point ``i`` (None if it succeeded)."""
+        return self.errors.get(i)
+
+
+def _array(values) -> np.ndarray:
+    if all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+           for v in values):
+        return np.array(values, dtype=float)
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
+    return out
+
+
+def _unique(a: np.ndarray) -> list:
+    seen: list = []
+    for v in a.tolist():
+        if v not in seen:
+            seen.append(v)
+    return seen
+
+
+def _label(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)

@@ -1,0 +1,203 @@
+"""The paper's observables, read from a :class:`~mol_drum.run.result.Result`.
+
+Each function reads one thing the paper looks at, so that sweeps, fits and reports compute
+it the same way (lengths mm, times h, phi dimensionless):
+
+* :func:`inner_depth_average` -- phi averaged over the depth of the inner layer, the
+  cross-section of Fig. 1c / 4b seen through the bulk;
+* :func:`pulse_positions` and :func:`mean_spacing` -- the pulses of a profile and their
+  mean interval ("the intervals between the pulses remain nearly equal but narrower than
+  the initial configuration", Fig. 1c); :func:`inner_spacing_ratio` compares the end of the
+  run with the initial pulses (Fig. 1a);
+* :func:`surface_contrast` and :func:`washout_half_time` -- how fast the pulse tracks of the
+  spatio-temporal diagram (Figs. 1b / 4a) fade;
+* :func:`upwelling_share` -- the part of the tracer seen at the wall above the zone where the
+  inner layer wells up into the surface layer (v_r^i(x, r_b) > 0, Fig. 3a, Eq. 6): the
+  "blurred trajectories exuding from the subsurface" of Fig. 1b.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.params import Pulses
+from .result import Result
+
+__all__ = ["inner_depth_average", "pulse_positions", "mean_spacing", "inner_spacing_ratio",
+           "surface_contrast", "washout_half_time", "upwelling_share"]
+
+
+def _snapshot(result: Result, time: float | None) -> tuple[float, np.ndarray]:
+    if not result.snapshots:
+        raise ValueError("this run kept no snapshot (Observe(snapshots=())); the inner "
+                         "layer is only seen in snapshots")
+    times = np.array(sorted(result.snapshots))
+    t = times[-1] if time is None else float(time)
+    k = int(np.argmin(np.abs(times - t)))
+    if not np.isclose(times[k], t, rtol=0, atol=1e-9):
+        raise ValueError(f"time = {time!r} h is not a kept snapshot; kept: {times.tolist()}")
+    return float(times[k]), result.snapshots[times[k]]
+
+
+def inner_depth_average(result: Result, time: float | None = None) -> np.ndarray:
+    """phi_i(x, t): phi averaged over the inner layer r_i < r < r_b (Fig. 1c).
+
+    The average is weighted by the annular cell areas pi (r_{j+1}^2 - r_j^2), i.e. it is the
+    tracer fraction of the whole inner-layer cross-section at each x.
+
+    Parameters
+    ----------
+    result : Result
+    time : float, optional
+        A snapshot time (h); default the last snapshot (5 h in the paper scene).
+
+    Returns
+    -------
+    ndarray, shape (n_x,)
+        At the axial cell centres ``result.x`` (mm).
+    """
+    _, field = _snapshot(result, time)
+    g = result.scene.geometry
+    r_faces = np.linspace(g.r_inner, g.r_boundary, result.grid.n_inner + 1)
+    w = np.diff(r_faces**2)
+    return w @ field[: result.grid.n_inner] / w.sum()
+
+
+def pulse_positions(x, profile, level: float = 0.5) -> np.ndarray:
+    """Centres (mm) of the pulses of a sampled profile.
+
+    A pulse is a run of consecutive samples above ``min + level * (max - min)``; its centre is
+    the centroid of ``profile - threshold`` over the run, so a pulse symmetric about c on the
+    samples gives c exactly. A flat profile has no pulses.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Sample positions (mm), increasing.
+    profile : array_like, shape (n,)
+    level : float
+        Threshold as a fraction of the profile's range, 0 < level < 1 (default 0.5: half
+        height).
+
+    Returns
+    -------
+    ndarray
+        Pulse centres (mm), increasing.
+    """
+    x = np.asarray(x, dtype=float)
+    p = np.asarray(profile, dtype=float)
+    if x.ndim != 1 or p.shape != x.shape:
+        raise ValueError(f"x and profile must be 1-d of one length, got shapes {x.shape} "
+                         f"and {p.shape}")
+    if not 0 < level < 1:
+        raise ValueError(f"level = {level!r} is out of range: need 0 < level < 1")
+    lo, hi = float(p.min()), float(p.max())
+    if not hi > lo:
+        return np.empty(0)
+    excess = p - (lo + level * (hi - lo))
+    above = np.concatenate([[False], excess > 0, [False]])
+    starts = np.flatnonzero(~above[:-1] & above[1:])
+    ends = np.flatnonzero(above[:-1] & ~above[1:])
+    return np.array([np.dot(x[a:b], excess[a:b]) / excess[a:b].sum()
+                     for a, b in zip(starts, ends)])
+
+
+def mean_spacing(positions) -> float:
+    """Mean interval (mm) between consecutive pulse centres; nan for fewer than two."""
+    positions = np.sort(np.asarray(positions, dtype=float))
+    if positions.size < 2:
+        return float("nan")
+    return float((positions[-1] - positions[0]) / (positions.size - 1))
+
+
+def inner_spacing_ratio(result: Result, time: float | None = None,
+                        level: float = 0.5) -> float:
+    """Mean pulse interval of the inner layer at ``time`` over that of the initial pulses.
+
+    The paper's Fig. 1c: after 5 h the pulses of the bulk "remain nearly equal but narrower
+    than the initial configuration" -- a ratio below 1. Pulses are found in
+    :func:`inner_depth_average` by :func:`pulse_positions`; the initial interval is that of
+    the scene's :class:`~mol_drum.model.params.Pulses` (L/(count + 1) by default), or of the
+    snapshot at t = 0 when the initial field is a callable.
+
+    Returns
+    -------
+    float
+        Dimensionless; nan when fewer than two pulses are found (e.g. all washed out) or
+        their number differs from the initial one (pulses merged).
+    """
+    now = pulse_positions(result.x, inner_depth_average(result, time), level)
+    if isinstance(result.scene.initial, Pulses):
+        start = result.scene.initial.centres_mm(result.scene.geometry.length)
+    else:
+        start = pulse_positions(result.x, inner_depth_average(result, 0.0), level)
+    if now.size != start.size or now.size < 2:
+        return float("nan")
+    return mean_spacing(now) / mean_spacing(start)
+
+
+def surface_contrast(result: Result) -> np.ndarray:
+    """Standard deviation over x of phi at the wall, at every diagram row (Figs. 1b / 4a).
+
+    The contrast of the spatio-temporal diagram: high while the pulse tracks are sharp, zero
+    once the surface is uniform. Cells are equal in x, so the plain standard deviation is the
+    length-weighted one.
+
+    Returns
+    -------
+    ndarray, shape (n_t,)
+        At ``result.diagram_times`` (h); dimensionless.
+    """
+    if result.diagram.size == 0:
+        raise ValueError("this run kept no diagram (Observe(diagram_every=None))")
+    return result.diagram.std(axis=1)
+
+
+def washout_half_time(result: Result) -> float:
+    """First time (h) at which :func:`surface_contrast` falls to half its value at t = 0.
+
+    Linear interpolation between the two diagram rows that straddle half the initial
+    contrast; nan when it never does within the run (or the initial contrast is zero).
+    """
+    c = surface_contrast(result)
+    half = 0.5 * c[0]
+    below = np.flatnonzero(c <= half)
+    if c[0] == 0 or below.size == 0:
+        return float("nan")
+    k = int(below[0])
+    t = result.diagram_times
+    return float(t[k] - (t[k] - t[k - 1]) * (half - c[k]) / (c[k - 1] - c[k]))
+
+
+def upwelling_share(result: Result, time: float | None = None) -> float:
+    """Share of the tracer at the wall that lies above the inner layer's upwelling zone.
+
+    The zone is where the inner layer flows up into the surface layer, v_r^i(x, r_b) > 0
+    (Eq. 6, Fig. 3a: the centre of the drum for the default flow); tracer there is what the
+    diagram shows as blurred trajectories welling up from the subsurface (Fig. 1b). The
+    share is int_zone phi dx / int phi dx over the diagram row at ``time``.
+
+    Parameters
+    ----------
+    time : float, optional
+        A diagram time (h), default the last row.
+
+    Returns
+    -------
+    float
+        In [0, 1]; nan when the row holds no tracer.
+    """
+    if result.diagram.size == 0:
+        raise ValueError("this run kept no diagram (Observe(diagram_every=None))")
+    t = result.diagram_times
+    k = t.size - 1 if time is None else int(np.argmin(np.abs(t - float(time))))
+    if time is not None and not np.isclose(t[k], float(time), rtol=0, atol=1e-9):
+        raise ValueError(f"time = {time!r} h is not a diagram time; rows run from {t[0]} to "
+                         f"{t[-1]} h every {t[1] - t[0] if t.size > 1 else 0} h")
+    row = result.diagram[k]
+    total = row.sum()
+    if total == 0:
+        return float("nan")
+    rb = result.scene.geometry.r_boundary
+    up = result.scene.velocity.vr(np.full_like(result.x, rb), result.x) > 0
+    return float(row[up].sum() / total)

@@ -1,0 +1,83 @@
+"""The paper's observables against cases whose answer is known without the solver."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mol_drum import Diffusion, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
+from mol_drum.run import observables as ob
+
+
+def _gauss(x, centres, sigma=3.0):
+    return sum(np.exp(-0.5 * ((x - c) / sigma) ** 2) for c in centres)
+
+
+def test_pulse_positions_of_constructed_profile():
+    x = np.arange(0.5, 345.0, 1.0)            # cell centres of 1 mm cells
+    centres = [40.0, 90.0, 140.0, 190.0]      # on cell faces: symmetric on the samples
+    found = ob.pulse_positions(x, _gauss(x, centres))
+    np.testing.assert_allclose(found, centres, rtol=0, atol=1e-9)
+    assert ob.mean_spacing(found) == pytest.approx(50.0, abs=1e-9)
+
+
+def test_pulse_positions_flat_and_single():
+    x = np.linspace(0, 10, 11)
+    assert ob.pulse_positions(x, np.ones(11)).size == 0
+    assert np.isnan(ob.mean_spacing([3.0]))
+    with pytest.raises(ValueError, match="level"):
+        ob.pulse_positions(x, x, level=1.5)
+
+
+def _still_scene(**observe):
+    """No flow, no diffusion: nothing moves, so every observable keeps its start value."""
+    return Scene(flow=SurfaceFlow(A=(0.0,), B=(0.0,)),
+                 diffusion=Diffusion(0.0, 0.0, 0.0, 0.0), duration=0.5,
+                 observe=Observe(diagram_every=0.1, **observe))
+
+
+def test_zero_flow_pulses_do_not_move():
+    r = solve(_still_scene(), Grid(80, 3, 2))
+    assert ob.inner_spacing_ratio(r) == pytest.approx(1.0, abs=1e-9)
+    c = ob.surface_contrast(r)
+    np.testing.assert_allclose(c, c[0], rtol=1e-9)
+    assert np.isnan(ob.washout_half_time(r))
+
+
+def test_inner_depth_average_is_area_weighted():
+    r = solve(_still_scene(), Grid(80, 3, 2))
+    field = np.zeros_like(r.final)
+    field[0] = 1.0                             # only the innermost cell row holds tracer
+    r.snapshots[max(r.snapshots)] = field
+    g = r.scene.geometry
+    faces = np.linspace(g.r_inner, g.r_boundary, 4)
+    expected = (faces[1] ** 2 - faces[0] ** 2) / (faces[-1] ** 2 - faces[0] ** 2)
+    np.testing.assert_allclose(ob.inner_depth_average(r), expected, rtol=1e-12)
+
+
+def test_washout_half_time_interpolates():
+    r = solve(_still_scene(), Grid(80, 3, 2))
+    # contrast falling linearly from 1 at t = 0 to 0 at t = 0.5 h: half at 0.25 h
+    t = r.diagram_times
+    rows = np.outer(1 - t / 0.5, np.tile([1.0, -1.0], r.x.size // 2))
+    r2 = dataclasses.replace(r, diagram=rows)
+    assert ob.washout_half_time(r2) == pytest.approx(0.25, abs=1e-12)
+
+
+def test_upwelling_share_of_uniform_row_is_the_zone_length():
+    # v_x^s = A1 sin(2 pi x~): v_r^i(r_b) > 0 where cos(2 pi x~) > 0, the middle half
+    scene = Scene(flow=SurfaceFlow(A=(20.0,), B=(0.0,)), duration=0.5,
+                  observe=Observe(diagram_every=0.1))
+    r = solve(scene, Grid(80, 3, 2))
+    r2 = dataclasses.replace(r, diagram=np.ones_like(r.diagram))
+    assert ob.upwelling_share(r2) == pytest.approx(0.5, abs=1e-12)
+    assert ob.upwelling_share(r2, time=0.2) == pytest.approx(0.5, abs=1e-12)
+    with pytest.raises(ValueError, match="diagram time"):
+        ob.upwelling_share(r2, time=0.25)
+
+
+def test_convection_narrows_the_inner_pulses():
+    # the paper's Fig. 1c: after 5 h the bulk's pulses are closer than at the start
+    r = solve(Scene(), Grid(172, 6, 4))
+    ratio = ob.inner_spacing_ratio(r)
+    assert 0.5 < ratio < 0.97
