@@ -1,0 +1,59 @@
+"""dask.distributed as the engine: a LocalCluster (started once: ~10 s) gives the serial answer.
+
+dask is in the ``test`` extra, so this module fails rather than skips without it.
+"""
+
+import distributed
+import pytest
+
+from mol_drum import Grid, Scene
+from mol_drum.batch import map_ordered, open_executor, sweep
+
+
+def _square(x):
+    if x == 3:
+        raise ValueError("three is not allowed")
+    return x * x
+
+
+@pytest.fixture(scope="module")
+def dask_executor():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        yield client.get_executor()
+
+
+def _without_wall_time(s):
+    return repr([{k: v for k, v in row.items() if k != "wall_s"} for row in s.values])
+
+
+def test_dask_sweep_equals_serial_bitwise(dask_executor):
+    scene, grid = Scene(duration=0.5), Grid(40, 3, 2)
+    vary = {"diffusion.surface_axial": [20.0, 40.0],
+            "geometry.surface_thickness": [2.5, 3.6, 5.0]}
+    serial = sweep(scene, vary, grid)
+    parallel = sweep(scene, vary, grid, executor=dask_executor)
+    assert not parallel.errors and len(parallel) == 6
+    assert _without_wall_time(parallel) == _without_wall_time(serial)
+
+
+def test_dask_failure_is_a_record(dask_executor):
+    got = map_ordered(_square, range(5), dask_executor)
+    assert [o.value for o in got] == [0, 1, 4, None, 16]
+    assert got[3].error.type == "ValueError"
+
+
+def test_open_executor_without_dask_names_the_extra(monkeypatch):
+    import builtins
+    real = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.split(".")[0] in ("distributed", "dask"):
+            raise ImportError(name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    with pytest.raises(ValueError, match=r'pip install "mol_drum\[dask\]"'):
+        with open_executor(dask="local"):
+            pass
