@@ -1,0 +1,93 @@
+"""``python -m mol_drum sweep`` end to end on a tiny grid (the standalone main)."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, Observe, Scene
+from mol_drum.batch import sweep
+from mol_drum.batch.cli import main, parse_vary
+from mol_drum.io.scenefile import write_scene_file
+
+SCENE = Scene(duration=0.5, observe=Observe(diagram_every=0.05))
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    path = tmp_path / "tiny.toml"
+    write_scene_file(path, SCENE, Grid(40, 3, 2), name="tiny")
+    return path
+
+
+def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys):
+    out = tmp_path / "sw"
+    status = main([str(scene_file), "--vary", "diffusion.surface_axial=20:40:3",
+                   "--vary", "geometry.surface_thickness=3.6,25", "--workers", "2",
+                   "--out", str(out), "--runs"])
+    assert status == 1                                   # thickness 25 mm is out of range
+    captured = capsys.readouterr()
+    assert "6/6 done, 3 failed, 0 remaining" in captured.err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["0000", "0002", "0004"]
+    with open(out / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["diffusion.surface_axial"]) for r in rows] == [20, 20, 30, 30, 40, 40]
+    assert ["surface_thickness" in r["error"] for r in rows] == [False, True] * 3
+    # the same numbers as the Python API, serially
+    ref = sweep(SCENE, {"diffusion.surface_axial": [20.0, 30.0, 40.0],
+                        "geometry.surface_thickness": [3.6]}, Grid(40, 3, 2))
+    got = [float(r["surface_mixing"]) for r in rows[::2]]
+    assert got == ref.observed["surface_mixing"].tolist()
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["engine"] == "2 processes" and info["stats"]["failed"] == 3
+    assert info["grid"] == {"nx": 40, "n_inner": 3, "n_surface": 2}
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no leftovers
+
+
+def test_cli_refuses_foreign_folder_and_keeps_it(tmp_path, scene_file, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--out",
+                 str(out), "--quiet", "--force"]) == 2
+    assert "holds no sweep" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "keep me"
+
+
+def test_cli_force_replaces_previous_sweep(tmp_path, scene_file):
+    out = tmp_path / "sw"
+    args = [str(scene_file), "--vary", "diffusion.surface_axial=20", "--out", str(out),
+            "--quiet"]
+    assert main(args) == 0
+    assert main(args) == 2
+    assert main([*args, "--force", "--spacing", "8.625,5,1"]) == 0
+    assert json.loads((out / "sweep.json").read_text())["grid"] == {
+        "spacing_mm": [8.625, 5.0, 1.0]}
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("diffusion.surface_axial", "PATH=a:b:n"),
+    ("diffusion.surface_axial=1:2", "a:b:n needs"),
+    ("diffusion.surface_axial=1:2:x", "a:b:n needs"),
+    ("diffusion.surface_axial=1:2:0", "a:b:n needs"),
+])
+def test_bad_vary_spec_is_named(spec, message):
+    with pytest.raises(ValueError, match=message) as info:
+        parse_vary([spec])
+    assert spec in str(info.value)
+
+
+def test_parse_vary_values():
+    vary = parse_vary(["a.b=20:60:3", "c.d=1,2.5,harmonic"])
+    assert vary == {"a.b": [20.0, 40.0, 60.0], "c.d": [1, 2.5, "harmonic"]}
+
+
+def test_cli_unknown_path_exits_2(tmp_path, scene_file, capsys):
+    assert main([str(scene_file), "--vary", "diffusion.nonsense=1,2", "--out",
+                 str(tmp_path / "x"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "diffusion.nonsense" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
