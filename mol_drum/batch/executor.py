@@ -6,8 +6,10 @@ mol_drum does not schedule work itself. It hands picklable tasks to any
 * ``None`` -- serial, in this process (the reference: bit-identical to every engine);
 * ``concurrent.futures.ProcessPoolExecutor(n)`` -- the cores of one machine. Use processes,
   not threads: scikit-sundae holds the GIL during a solve, so threads give no speed-up;
-* ``dask.distributed.Client(...).get_executor()`` -- many machines (docs/sweeps.md); an MPI
-  pool (``mpi4py.futures.MPIPoolExecutor``) works the same way.
+* ``dask.distributed.Client(...).get_executor(pure=False)`` -- many machines
+  (docs/sweeps.md); an MPI pool (``mpi4py.futures.MPIPoolExecutor``) works the same way.
+  (With dask's default ``pure=True`` a task equal to one whose result the cluster still
+  holds is not run again: the answer is the same, but its recorded wall time is stale.)
 
 :func:`map_ordered` is the whole contract: results come back in the order of the items; a
 task that raises is recorded as a :class:`Failure` (exception type and message) and the other
@@ -241,7 +243,9 @@ def open_executor(workers: int | None = None, dask: str | None = None):
             client = stack.enter_context(Client(cluster))
         else:
             client = stack.enter_context(Client(dask))
-        yield client.get_executor()
+        # pure=False: every task runs, even one equal to a task whose result dask still
+        # holds (a repeated sweep would otherwise return stale wall times)
+        yield client.get_executor(pure=False)
 
 
 class PointProgress:

@@ -151,6 +151,8 @@ class Sweep:
                 ax.set_xlabel("point")
             ax.set_ylabel(col)
             ax.grid(alpha=0.3)
+            if not np.isfinite(y).any():
+                ax.text(0.5, 0.5, "no finite value", transform=ax.transAxes, ha="center")
         if name:
             fig.suptitle(name)
         return fig

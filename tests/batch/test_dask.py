@@ -21,7 +21,7 @@ def dask_executor():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        yield client.get_executor()
+        yield client.get_executor(pure=False)
 
 
 def _without_wall_time(s):
