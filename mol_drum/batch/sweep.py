@@ -39,6 +39,7 @@ SUMMARIES = {
     "upwelling_share": "share of the wall's tracer above the upwelling zone v_r^i(r_b) > 0 "
                        "at the end (Figs. 1b, 3a)",
     "wall_s": "wall time of the solve (s)",
+    "cpu_s": "CPU time of the solve on its worker (s): its cost without the machine's load",
     "tracer_drift": "max |M(t) - M(0)| / M(0), the conservation check",
     "steps": "integrator steps",
 }
@@ -60,6 +61,7 @@ def summaries(result: Result) -> dict:
         out["washout_half_time_h"] = ob.washout_half_time(result)
         out["upwelling_share"] = ob.upwelling_share(result)
     out["wall_s"] = float(result.stats.get("wall_s", nan))
+    out["cpu_s"] = float(result.stats.get("cpu_s", nan))
     out["tracer_drift"] = result.mass_drift
     out["steps"] = result.stats.get("steps", nan)
     return out
@@ -78,7 +80,10 @@ class _Point:
 
     def __call__(self, item):
         scene, grid = item
-        return self.observe(solve(scene, grid, **self.solve_options))
+        start = time.process_time()
+        result = solve(scene, grid, **self.solve_options)
+        result.stats["cpu_s"] = time.process_time() - start
+        return self.observe(result)
 
 
 def points_of(scene, vary: dict, zip: bool = False) -> tuple[list[str], list[dict]]:

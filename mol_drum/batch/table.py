@@ -106,7 +106,8 @@ class Sweep:
         Parameters
         ----------
         columns : list of str, optional
-            Observation names, default every scalar column but ``wall_s`` and ``steps``.
+            Observation names, default every scalar column but the costs (``wall_s``,
+            ``cpu_s``, ``steps``).
         name : str, optional
             A title.
         """
@@ -114,7 +115,8 @@ class Sweep:
 
         observed = {k: c for k, c in self.observed.items() if c.dtype != object}
         if columns is None:
-            columns = [k for k in observed if k not in ("wall_s", "steps")] or list(observed)
+            costs = ("wall_s", "cpu_s", "steps")
+            columns = [k for k in observed if k not in costs] or list(observed)
         missing = [c for c in columns if c not in observed]
         if missing or not columns:
             raise ValueError(f"columns {missing or columns!r}: no such scalar observation; "

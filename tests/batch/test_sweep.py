@@ -26,9 +26,9 @@ def serial(scene):
 
 
 def _comparable(s):
-    """The sweep's table without the wall times, as exact text (nan == nan)."""
+    """The sweep's table without the wall and CPU times, as exact text (nan == nan)."""
     header, rows = s.table()
-    keep = [k for k, h in enumerate(header) if h != "wall_s"]
+    keep = [k for k, h in enumerate(header) if h not in ("wall_s", "cpu_s")]
     return [header[k] for k in keep], [[repr(row[k]) for k in keep] for row in rows]
 
 

@@ -79,12 +79,14 @@ def measure(grid: Grid, repeats: int, workers=(1, 2), n_trivial: int = 200) -> l
                 s = sweep(scene, VARY, grid, executor=executor)
                 assert not s.errors, s.errors
                 solve_s = float(np.sum(s.observed["wall_s"]))
+                cpu_s = float(np.sum(s.observed["cpu_s"]))
                 rows.append({"engine": name, "repeat": rep, "points": len(s),
                              "wall_s": s.stats["wall_s"], "sum_solve_s": solve_s,
+                             "sum_cpu_s": cpu_s, "cores_used": cpu_s / s.stats["wall_s"],
                              "engine_start_s": start_s, "trivial_task_ms": per_task_ms,
                              "load1": load})
                 print(f"{name:8s} rep {rep}: sweep {s.stats['wall_s']:6.2f} s, sum of solves "
-                      f"{solve_s:6.2f} s, start {start_s:5.2f} s, trivial task "
+                      f"{solve_s:6.2f} s wall, {cpu_s:6.2f} s CPU, start {start_s:5.2f} s, trivial task "
                       f"{per_task_ms:6.2f} ms, load {load:.2f}", flush=True)
         finally:
             close()
@@ -96,14 +98,19 @@ def summarise(rows: list[dict]) -> dict:
     for name in dict.fromkeys(r["engine"] for r in rows):
         rs = [r for r in rows if r["engine"] == name]
         out[name] = {k: float(np.median([r[k] for r in rs]))
-                     for k in ("wall_s", "sum_solve_s", "engine_start_s", "trivial_task_ms",
-                               "load1")}
+                     for k in ("wall_s", "sum_solve_s", "sum_cpu_s", "cores_used",
+                               "engine_start_s", "trivial_task_ms", "load1")}
     return out
 
 
 def estimate(summary: dict, n_points: int = 1000, cores: int = 100) -> str:
-    """On paper: rounds of solves plus the per-task cost, from the measured medians."""
-    t_solve = summary["serial"]["sum_solve_s"] / len(VARY["diffusion.surface_axial"]) ** 2
+    """On paper: rounds of solves plus the per-task cost, from the measured medians.
+
+    A solve costs its CPU time on an unloaded core (the median over engines of the sum of
+    CPU times, per point); the per-task cost is dask's, measured on trivial tasks.
+    """
+    n = len(VARY["diffusion.surface_axial"]) * len(VARY["geometry.surface_thickness"])
+    t_solve = float(np.median([s["sum_cpu_s"] for s in summary.values()])) / n
     c_task = summary["dask-1"]["trivial_task_ms"] / 1e3 if "dask-1" in summary else 0.007
     rounds = -(-n_points // cores)
     ideal = rounds * t_solve
@@ -117,18 +124,24 @@ def estimate(summary: dict, n_points: int = 1000, cores: int = 100) -> str:
 def plot(summary: dict, path: Path, title: str) -> None:
     from matplotlib.figure import Figure
     names = list(summary)
-    fig = Figure(figsize=(7, 3.6), layout="constrained")
-    ax = fig.subplots()
+    colours = ["0.5" if n == "serial" else "C0" if n.startswith("pool") else "C1"
+               for n in names]
+    fig = Figure(figsize=(9, 3.6), layout="constrained")
+    ax, bx = fig.subplots(1, 2)
     walls = [summary[n]["wall_s"] for n in names]
-    ax.bar(names, walls, color=["0.5"] + ["C0"] * ((len(names) - 1) // 2)
-           + ["C1"] * ((len(names) - 1) // 2))
-    ax.axhline(summary["serial"]["sum_solve_s"], color="k", ls="--", lw=1,
-               label="sum of the 16 solves (serial)")
+    ax.bar(names, walls, color=colours)
+    ax.axhline(summary["serial"]["sum_cpu_s"], color="k", ls="--", lw=1,
+               label="CPU time of the 16 solves (serial)")
     for k, w in enumerate(walls):
         ax.text(k, w, f"{w:.1f} s", ha="center", va="bottom", fontsize=8)
     ax.set_ylabel("wall time of the 16-point sweep (s, median)")
-    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
+    cores = [summary[n]["cores_used"] for n in names]
+    bx.bar(names, cores, color=colours)
+    for k, c in enumerate(cores):
+        bx.text(k, c, f"{c:.2f}", ha="center", va="bottom", fontsize=8)
+    bx.set_ylabel("cores used = CPU time of the solves / wall")
+    fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=120)
 
 
@@ -154,7 +167,8 @@ def main(argv=None) -> int:
     for name, s in summary.items():
         speedup = summary["serial"]["wall_s"] / s["wall_s"]
         print(f"  {name:8s} sweep {s['wall_s']:6.2f} s (x{speedup:4.2f} of serial), sum of "
-              f"solves {s['sum_solve_s']:6.2f} s, engine start {s['engine_start_s']:5.2f} s, "
+              f"solves {s['sum_solve_s']:6.2f} s wall, {s['sum_cpu_s']:6.2f} s CPU, cores used "
+              f"{s['cores_used']:4.2f}, engine start {s['engine_start_s']:5.2f} s, "
               f"trivial task {s['trivial_task_ms']:6.2f} ms, load {s['load1']:.2f}")
     print(estimate(summary))
     plot(summary, out / "sweep_scaling.png",
