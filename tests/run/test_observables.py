@@ -72,6 +72,12 @@ def test_upwelling_share_of_uniform_row_is_the_zone_length():
     r2 = dataclasses.replace(r, diagram=np.ones_like(r.diagram))
     assert ob.upwelling_share(r2) == pytest.approx(0.5, abs=1e-12)
     assert ob.upwelling_share(r2, time=0.2) == pytest.approx(0.5, abs=1e-12)
+    # tracer only over the middle half (the upwelling zone) or only outside it
+    middle = np.abs(r.x / r.scene.geometry.length - 0.5) < 0.25
+    r3 = dataclasses.replace(r, diagram=np.tile(middle.astype(float), (r.diagram.shape[0], 1)))
+    assert ob.upwelling_share(r3) == 1.0
+    r4 = dataclasses.replace(r, diagram=1.0 - r3.diagram)
+    assert ob.upwelling_share(r4) == 0.0
     with pytest.raises(ValueError, match="diagram time"):
         ob.upwelling_share(r2, time=0.25)
 
