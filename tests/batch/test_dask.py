@@ -25,7 +25,8 @@ def dask_executor():
 
 
 def _without_wall_time(s):
-    return repr([{k: v for k, v in row.items() if k not in ("wall_s", "cpu_s")} for row in s.values])
+    return repr([{k: v for k, v in row.items() if k not in ("wall_s", "cpu_s")}
+                 for row in s.values])
 
 
 def test_dask_sweep_equals_serial_bitwise(dask_executor):

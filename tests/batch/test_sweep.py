@@ -34,8 +34,9 @@ def _comparable(s):
 
 def test_serial_sweep_is_the_outer_product(scene, serial):
     assert len(serial) == 6 and not serial.errors
-    np.testing.assert_array_equal(serial.points["diffusion.surface_axial"], [20, 20, 20, 40, 40, 40])
-    np.testing.assert_array_equal(serial.points["geometry.surface_thickness"], [2.5, 3.6, 5.0] * 2)
+    points = serial.points
+    np.testing.assert_array_equal(points["diffusion.surface_axial"], [20, 20, 20, 40, 40, 40])
+    np.testing.assert_array_equal(points["geometry.surface_thickness"], [2.5, 3.6, 5.0] * 2)
     obs = serial.observed
     assert set(obs) == set(sweep_module.SUMMARIES)
     assert np.all(np.isfinite(obs["inner_spacing_ratio"]))
@@ -135,7 +136,8 @@ def test_bad_vary_is_a_value_error_naming_it(scene, vary, names):
 
 
 def test_zip_of_unequal_lengths(scene):
-    with pytest.raises(ValueError, match="diffusion.surface_axial: 2.*geometry.surface_thickness: 3"):
+    with pytest.raises(ValueError,
+                       match="diffusion.surface_axial: 2.*geometry.surface_thickness: 3"):
         points_of(scene, VARY, zip=True)
 
 

@@ -85,8 +85,8 @@ def measure(grid: Grid, repeats: int, workers=(1, 2), n_trivial: int = 200) -> l
                              "sum_cpu_s": cpu_s, "cores_used": cpu_s / s.stats["wall_s"],
                              "engine_start_s": start_s, "trivial_task_ms": per_task_ms,
                              "load1": load})
-                print(f"{name:8s} rep {rep}: sweep {s.stats['wall_s']:6.2f} s, sum of solves "
-                      f"{solve_s:6.2f} s wall, {cpu_s:6.2f} s CPU, start {start_s:5.2f} s, trivial task "
+                print(f"{name:8s} rep {rep}: sweep {s.stats['wall_s']:6.2f} s, sum of "
+                      f"solves {solve_s:6.2f} s wall, {cpu_s:6.2f} s CPU, start {start_s:5.2f} s, trivial task "
                       f"{per_task_ms:6.2f} ms, load {load:.2f}", flush=True)
         finally:
             close()
