@@ -1,6 +1,7 @@
 """Sweeps: every engine gives the serial answer bit for bit; failures are records; resume."""
 
 import concurrent.futures as cf
+import doctest
 import importlib
 
 import numpy as np
@@ -154,3 +155,8 @@ def test_csv_and_plot(serial, tmp_path, capsys):
                 progress=PointProgress())
     assert len(one.plot(["surface_mixing"]).axes[0].lines) == 1
     assert "2/2 done, 0 failed, 0 remaining" in capsys.readouterr().err
+
+
+def test_module_example_runs():
+    failures, tried = doctest.testmod(sweep_module, verbose=False)[:2]
+    assert tried > 0 and failures == 0

@@ -86,8 +86,9 @@ def measure(grid: Grid, repeats: int, workers=(1, 2), n_trivial: int = 200) -> l
                              "engine_start_s": start_s, "trivial_task_ms": per_task_ms,
                              "load1": load})
                 print(f"{name:8s} rep {rep}: sweep {s.stats['wall_s']:6.2f} s, sum of "
-                      f"solves {solve_s:6.2f} s wall, {cpu_s:6.2f} s CPU, start {start_s:5.2f} s, trivial task "
-                      f"{per_task_ms:6.2f} ms, load {load:.2f}", flush=True)
+                      f"solves {solve_s:6.2f} s wall, {cpu_s:6.2f} s CPU, start "
+                      f"{start_s:5.2f} s, trivial task {per_task_ms:6.2f} ms, load {load:.2f}",
+                      flush=True)
         finally:
             close()
     return rows
