@@ -49,6 +49,11 @@ class Sweep:
     def __len__(self):
         return len(self.points_list)
 
+    def __repr__(self):
+        return (f"Sweep(vary={list(self.vary)}, points={len(self)}, failed={len(self.errors)}, "
+                f"observed={list(self.observed)}, zipped={self.zipped}, "
+                f"results={'kept' if self.results is not None else 'not kept'})")
+
     @property
     def points(self) -> dict:
         """The table of parameter values: ``{path: ndarray}``, one entry per point."""

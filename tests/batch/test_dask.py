@@ -58,3 +58,12 @@ def test_open_executor_without_dask_names_the_extra(monkeypatch):
     with pytest.raises(ValueError, match=r'pip install "mol_drum\[dask\]"'):
         with open_executor(dask="local"):
             pass
+
+
+def test_cli_with_dask_local(tmp_path, capsys):
+    from mol_drum.batch.cli import main
+    out = tmp_path / "sw"
+    assert main(["--vary", "diffusion.surface_axial=20,40", "--grid", "40,3,2",
+                 "--dask", "local", "--dask-workers", "1", "--quiet", "--out", str(out)]) == 0
+    assert "2/2 points done, 0 failed" in capsys.readouterr().out
+    assert (out / "sweep.csv").read_text().count("\n") == 3
