@@ -47,7 +47,7 @@ from ..numerics.schemes import SCHEMES
 from .executor import PointProgress, open_executor
 from .sweep import sweep
 
-__all__ = ["register", "main", "parse_vary"]
+__all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
 
 _MARKER = "sweep.json"
 
@@ -72,14 +72,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     grid.add_argument("--spacing", default=None, metavar="DX,DRI,DRS",
                       help="cell sizes (mm), re-counted on each point's geometry")
     p.add_argument("--zip", action="store_true", help="pair the values instead of crossing")
-    engine = p.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="local worker processes (default 1: serial)")
-    engine.add_argument("--dask", default=None, metavar="ADDRESS",
-                        help="a dask scheduler address (tcp://host:8786) or 'local' "
-                             '(needs: pip install "mol_drum[dask]")')
-    p.add_argument("--dask-workers", type=int, default=None, metavar="N",
-                   help="workers of --dask local (default: the machine's cores)")
+    add_engine_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--runs", action="store_true", help="also write a run folder per point")
     p.add_argument("--store", default=None, metavar="DIR",
@@ -92,6 +85,33 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace a previous sweep in DIR")
     p.set_defaults(handler=_handle)
     return p
+
+
+def add_engine_options(parser) -> None:
+    """``--workers N | --dask ADDRESS | --dask local [--dask-workers N]``, for any command
+    that runs a batch of solves (sweep, fit); read them back with :func:`engine_from_args`."""
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="local worker processes (default 1: serial)")
+    engine.add_argument("--dask", default=None, metavar="ADDRESS",
+                        help="a dask scheduler address (tcp://host:8786) or 'local' "
+                             '(needs: pip install "mol_drum[dask]")')
+    parser.add_argument("--dask-workers", type=int, default=None, metavar="N",
+                        help="workers of --dask local (default: the machine's cores)")
+
+
+def engine_from_args(args):
+    """``(context manager yielding the executor, description)`` of :func:`add_engine_options`.
+
+    The context manager is :func:`~mol_drum.batch.executor.open_executor`; ValueError for
+    ``--dask-workers`` without ``--dask local`` or a bad count.
+    """
+    if args.dask_workers is not None and args.dask != "local":
+        raise ValueError("--dask-workers applies only to --dask local")
+    workers = args.dask_workers if args.dask else args.workers
+    engine = (f"dask {args.dask}" if args.dask else
+              f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")
+    return open_executor(workers=workers, dask=args.dask), engine
 
 
 def main(argv=None) -> int:
@@ -199,13 +219,9 @@ def _sweep(args) -> int:
                               rtol=args.rtol, atol=args.atol).items() if v is not None})
     out = Path(args.out)
     _check_out(out, args.force)
-    if args.dask_workers is not None and args.dask != "local":
-        raise ValueError("--dask-workers applies only to --dask local")
-    workers = args.dask_workers if args.dask else args.workers
-    engine = (f"dask {args.dask}" if args.dask else
-              f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")
+    opened, engine = engine_from_args(args)
     start = time.perf_counter()
-    with open_executor(workers=workers, dask=args.dask) as executor:
+    with opened as executor:
         ready = time.perf_counter()
         if not args.quiet:
             print(f"mol_drum sweep: scene {name!r}, {', '.join(vary)} on {engine}",

@@ -91,3 +91,14 @@ def test_cli_unknown_path_exits_2(tmp_path, scene_file, capsys):
     err = capsys.readouterr().err
     assert "diffusion.nonsense" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_cli_store_resumes(tmp_path, scene_file):
+    args = [str(scene_file), "--vary", "diffusion.surface_axial=20:40:3", "--quiet",
+            "--store", str(tmp_path / "store")]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    stats = json.loads((tmp_path / "b" / "sweep.json").read_text())["stats"]
+    assert stats["solved"] == 0 and stats["reused"] == 3
+    assert (tmp_path / "a" / "sweep.csv").read_text().splitlines()[1].split(",")[:4] == \
+        (tmp_path / "b" / "sweep.csv").read_text().splitlines()[1].split(",")[:4]
