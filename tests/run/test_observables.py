@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mol_drum import Diffusion, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
+from mol_drum import Diffusion, Grid, Observe, Scene, SurfaceFlow, solve
 from mol_drum.run import observables as ob
 
 
