@@ -1,10 +1,12 @@
 """Command line of mol_drum.
 
   python -m mol_drum run [SCENE.toml] [--out DIR] [--grid NX,NI,NS] [--scheme NAME]
-                         [--integrator NAME] [--rtol R] [--atol A] [--no-figures]
-                         [--quiet] [--force]
+                         [--integrator NAME] [--rtol R] [--atol A] [--memory-limit SIZE]
+                         [--no-figures] [--quiet] [--force]
   python -m mol_drum scene [FILE]      write the default (paper) scene file to FILE or stdout
-  python -m mol_drum plot DIR          redraw the figures of a saved run in DIR
+  python -m mol_drum plot DIR [--t T ...]   redraw the figures of a saved run in DIR
+  python -m mol_drum compare RUN_A RUN_B    the difference of two runs (mol_drum.analysis.compare)
+  python -m mol_drum movie DIR              an animation of the kept rows (mol_drum.io.movie)
 
 ``run`` solves a scene file (default: the paper scene), shows progress on stderr and writes
 CSV tables, figures, scene.toml and run.json into DIR (default ./mol_drum_out). The file's
@@ -14,15 +16,25 @@ CSV tables, figures, scene.toml and run.json into DIR (default ./mol_drum_out). 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import math
+import os
+import signal
 import sys
+import tempfile
+import threading
+import time
+import warnings
 from pathlib import Path
 
 from .. import __version__
 from .export import check_destination, load, write_png, write_run
+from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
-from ..numerics.integrators import INTEGRATORS, IntegrationError
+from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
 from ..numerics.schemes import SCHEMES
+from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
 from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
@@ -32,23 +44,72 @@ from ..run.solve import solve
 DEFAULT_OUT = "mol_drum_out"
 
 
-def main(argv=None) -> int:
-    """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input)."""
-    args = _parser().parse_args(argv)
+def main(argv=None, extra=()) -> int:
+    """Run the command line; returns the exit status (0 success, 1 failed run, 2 bad input,
+    130 interrupted by SIGINT/Ctrl-C, 143 terminated by SIGTERM).
+
+    ``extra``: ``register(subparsers)`` functions of commands from higher layers (sweep,
+    fit, compare, ...; wired by ``mol_drum.__main__``); each sets ``handler`` on its
+    arguments, ``handler(args) -> exit status``, and shares this function's error handling.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    with _sigterm_as_interrupt():
+        try:
+            args = _parser(extra).parse_args(_glue_negative_grid(argv))
+            if getattr(args, "handler", None) is not None:
+                return args.handler(args)
+            return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
+        except ValueError as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 2
+        except (IntegrationError, OSError) as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 1
+        except MemoryError as exc:
+            print(f"mol_drum: error: out of memory ({exc or 'MemoryError'}); use a coarser "
+                  "grid, fewer diagram rows or snapshots; nothing written", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt as exc:
+            written = [n for n in getattr(exc, "__notes__", ()) if "written to" in n]
+            what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+            print(f"mol_drum: {what}; "
+                  f"{written[0].split(': ', 1)[1] if written else 'nothing written'}",
+                  file=sys.stderr)
+            return 143 if isinstance(exc, Terminated) else 130
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every cleanup runs (exit status 143)."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` while the block runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
     try:
-        return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
-    except ValueError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 2
-    except (IntegrationError, OSError) as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("mol_drum: interrupted; nothing written", file=sys.stderr)
-        return 130
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
-def _parser():
+def _glue_negative_grid(argv):
+    """``--grid -1,4,3`` as ``--grid=-1,4,3``, so the value is checked, not taken for an option."""
+    out = list(argv)
+    for i in range(len(out) - 1):
+        if out[i] == "--grid" and out[i + 1].startswith("-"):
+            out[i:i + 2] = [f"--grid={out[i + 1]}"]
+            break
+    return out
+
+
+def _parser(extra=()):
     parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=__version__)
@@ -68,6 +129,9 @@ def _parser():
                      help="time integrator (default: the file's, else cvode)")
     run.add_argument("--rtol", type=float, default=None, help="relative tolerance")
     run.add_argument("--atol", type=float, default=None, help="absolute tolerance")
+    run.add_argument("--memory-limit", default=None, metavar="SIZE",
+                     help="memory the run may use, e.g. 8G or 500M; 'none' turns the "
+                          "check off (default: the memory available now)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--force", action="store_true",
@@ -78,6 +142,11 @@ def _parser():
     scene.add_argument("--force", action="store_true", help="replace an existing FILE")
     plot = sub.add_parser("plot", help="redraw the figures of a saved run")
     plot.add_argument("folder", metavar="DIR", help="a run folder written by `run`")
+    plot.add_argument("--t", type=float, nargs="+", default=None, metavar="T",
+                      help="snapshot times (h) to draw, one cross_section_<t>h.png each "
+                           "(default: every kept snapshot)")
+    for register in extra:
+        register(sub)
     return parser
 
 
@@ -87,30 +156,81 @@ def _run(args, argv) -> int:
     grid = _parse_grid(args.grid) or spec.grid or DEFAULT_GRID
     solver = _override(spec.solver or Solver(), scheme=args.scheme,
                        integrator=args.integrator, rtol=args.rtol, atol=args.atol)
+    memory_limit = _parse_size(args.memory_limit)
     out = Path(args.out)
-    check_destination(out, overwrite=args.force)
+    check_destination(args.out, overwrite=args.force)
+    for note in remove_stale(out):
+        print(f"mol_drum: {note}", file=sys.stderr)
+    for warning in _method_warnings(solver):
+        print(f"mol_drum: warning: {warning}", file=sys.stderr)
     progress = NoProgress() if args.quiet else TextProgress()
     if not args.quiet:
         print(f"mol_drum: solving scene {name!r}, {spec.scene.duration:g} h, grid "
               f"{grid.nx}x({grid.n_inner}+{grid.n_surface}) = {grid.n} unknowns, "
               f"{solver.scheme} advection, {solver.integrator}", file=sys.stderr)
     try:
-        result = solve(spec.scene, grid, scheme=solver.scheme, integrator=solver.integrator,
-                       rtol=solver.rtol, atol=solver.atol, progress=progress)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = _one_line_warning
+            result = solve(spec.scene, grid, scheme=solver.scheme,
+                           integrator=solver.integrator, rtol=solver.rtol, atol=solver.atol,
+                           progress=progress, memory_limit=memory_limit)
     finally:
         progress.close()
-    command = ["python", "-m", "mol_drum", *(sys.argv[1:] if argv is None else argv)]
-    files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
-                      name=name, integrator=solver.integrator, command=command)
+    command = ["python", "-m", "mol_drum", *argv]
+    options = dict(name=name, integrator=solver.integrator, command=command)
+    try:
+        files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
+                          **options)
+    except (OSError, ValueError, MemoryError) as exc:
+        raise OSError(f"{exc or type(exc).__name__}; {_rescue(result, name, options)}") \
+            from exc
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
+    estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
+        solver.integrator), half=str(result.stats.get("domain", "")).startswith("half"))
+    print(f"  memory    estimated {format_bytes(estimate.total)} before the run "
+          f"(limit: {format_bytes(memory_limit) if memory_limit else 'the memory available'})")
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
           f"{'' if args.no_figures else ', figures *.png'}")
     return 0
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"mol_drum: warning: {message}", file=sys.stderr)
+
+
+def _method_warnings(solver: Solver) -> list[str]:
+    """Why a chosen method may surprise: measured in the README's method section."""
+    notes = []
+    if solver.integrator == "cvode-band":
+        notes.append("cvode-band does not conserve the tracer exactly: its difference-"
+                     "quotient Newton matrix lets the total drift by 1e-6 to 1e-4 over a "
+                     "run; cvode and cvode-sparse conserve it to 1e-15")
+    if solver.scheme == "central":
+        notes.append("central advection is unbounded: where advection dominates "
+                     "diffusion on the grid, phi leaves [0, 1], by orders of magnitude for "
+                     "fast flows; vanleer (the default) is bounded")
+    return notes
+
+
+def _rescue(result, name, options) -> str:
+    """Save a finished result that could not be written where asked; say where it went."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for base in (Path.cwd(), Path(tempfile.gettempdir()), Path.home()):
+        folder = base / f"mol_drum_rescued_{stamp}_{os.getpid()}"
+        try:
+            write_run(result, folder, figures=False, **options)
+        except (OSError, ValueError, MemoryError):
+            continue
+        return (f"the finished result was saved instead in {folder} (mol_drum.load or "
+                f"`python -m mol_drum plot {folder}` read it)")
+    return "the result could not be saved anywhere else either"
+
+
 def _scene(args, argv) -> int:
-    text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name="paper")
+    # no name: a run of the written file is titled by the file's name, not "paper"
+    text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name=None)
     if args.file is None:
         sys.stdout.write(text)
         return 0
@@ -127,7 +247,7 @@ def _plot(args, argv) -> int:
     folder = Path(args.folder)
     result = load(folder)
     name = read_scene_file(folder / "scene.toml").name
-    files = write_png(result, folder, name=name)
+    files = write_png(result, folder, name=name, times=args.t)
     print(f"mol_drum: redrew {len(files)} figures in {folder.resolve()}")
     return 0
 
@@ -135,6 +255,23 @@ def _plot(args, argv) -> int:
 def _override(solver: Solver, **options) -> Solver:
     """``solver`` with the options given on the command line (None = not given)."""
     return dataclasses.replace(solver, **{k: v for k, v in options.items() if v is not None})
+
+
+def _parse_size(text):
+    """``--memory-limit``: bytes from '8G', '500M', '2.5e9'; inf for 'none'; None if absent."""
+    if text is None:
+        return None
+    if text.strip().lower() in ("none", "off", "inf"):
+        return math.inf
+    factor = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text.strip()[-1:].upper(), 1)
+    try:
+        value = float(text.strip()[:-1] if factor > 1 else text) * factor
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--memory-limit must be a size such as 8G or 500M (or 'none'), "
+                         f"got {text!r}")
+    return value
 
 
 def _parse_grid(text) -> Grid | None:

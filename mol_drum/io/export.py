@@ -20,10 +20,8 @@ from __future__ import annotations
 
 import datetime
 import json
-import os
+import logging
 import platform
-import secrets
-import shutil
 from importlib import metadata
 from pathlib import Path
 
@@ -31,7 +29,12 @@ import numpy as np
 
 from ..model.velocity import velocity_profiles
 from ..run.result import Result
-from .scenefile import Solver, read_scene_file, write_scene_file
+from .runfolder import (check_destination, real_destination, remove_run_folder,
+                        remove_stale, sibling, signals_deferred, swap_in)
+from .reading import ARRAYS, load
+from .scenefile import Solver, write_scene_file
+
+log = logging.getLogger(__name__)
 
 __all__ = ["write_run", "check_destination", "write_csv", "write_png", "save", "load",
            "snapshot_filenames", "run_info", "FIGURES", "DEPENDENCIES"]
@@ -49,17 +52,16 @@ FIGURES = {
     "tracer_drift.png": ("tracer_drift", "total tracer drift against time"),
 }
 
-_ARRAYS = ("x", "r", "diagram_times", "diagram", "mass_times", "mass")
-
-
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
               name: str | None = None, integrator: str | None = None,
               command: list | None = None) -> list[Path]:
     """Write everything about a run into ``folder``, all or nothing.
 
     The files (:func:`save`, :func:`write_csv`, :func:`write_png`) are written into a hidden
-    sibling folder that is renamed to ``folder`` at the end, so a failure leaves no partial
-    output; a previous run in ``folder`` is replaced only then.
+    sibling folder that is renamed to ``folder`` at the end, so a failure or an interruption
+    leaves no partial output; a previous run in ``folder`` is replaced only then, and only
+    when it holds nothing but a run's own files (:mod:`mol_drum.io.runfolder`). A link to a
+    run folder is kept and its target receives the new run.
 
     Parameters
     ----------
@@ -77,48 +79,44 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     -------
     list of pathlib.Path
         The files written, under ``folder``.
-    """
-    folder = Path(folder)
-    check_destination(folder, overwrite)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    partial = _sibling(folder, "partial")
-    partial.mkdir()           # not mkdtemp: the folder keeps the user's umask permissions
-    try:
-        files = save(result, partial, name=name, integrator=integrator, command=command)
-        files += write_csv(result, partial)
-        if figures:
-            files += write_png(result, partial, name=name)
-        check_destination(folder, overwrite)
-        _swap_in(partial, folder)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
-    return [folder / f.name for f in files]
-
-
-def check_destination(folder, overwrite: bool = False) -> None:
-    """Refuse to write a run into ``folder`` unless it is new, empty, or (with
-    ``overwrite``) a previous run.
 
     Raises
     ------
     ValueError
-        ``folder`` holds a previous run and ``overwrite`` is False, or it is a file or a
-        non-empty folder that is not a run (never replaced).
+        The destination is refused (:func:`check_destination`).
+    OSError
+        Writing failed; the message names ``folder`` and the reason. Nothing is left.
     """
-    folder = Path(folder)
-    if not folder.exists():
-        return
-    if not folder.is_dir():
-        raise ValueError(f"output {folder} exists and is not a folder")
-    if not any(folder.iterdir()):
-        return
-    if not (folder / "run.json").is_file():
-        raise ValueError(f"output folder {folder} is not empty and holds no mol_drum run "
-                         "(no run.json): choose another folder")
-    if not overwrite:
-        raise ValueError(f"output folder {folder} already holds a run (run.json): "
-                         "use --force to replace it, or choose another folder")
+    shown = Path(folder)
+    check_destination(shown, overwrite)
+    target = real_destination(shown)
+    for note in remove_stale(shown):
+        log.warning("%s", note)
+    partial = sibling(target, "partial")
+    swapped = False
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial.mkdir()       # not mkdtemp: the folder keeps the user's umask permissions
+        files = save(result, partial, name=name, integrator=integrator, command=command)
+        files += write_csv(result, partial)
+        if figures:
+            files += write_png(result, partial, name=name)
+        check_destination(shown, overwrite)
+        with signals_deferred():
+            kept = swap_in(partial, target)
+            swapped = True
+        for path in kept:
+            log.warning("kept %s, which appeared in %s while the run was written", path, shown)
+    except BaseException as exc:
+        if not swapped:
+            remove_run_folder(partial)
+            if isinstance(exc, OSError):
+                raise OSError(f"could not write the run into {shown}: "
+                              f"{exc.strerror or exc}") from exc
+        else:
+            exc.add_note(f"mol_drum: the run was written to {shown}")
+        raise
+    return [shown / f.name for f in files]
 
 
 def write_csv(result: Result, folder) -> list[Path]:
@@ -157,8 +155,9 @@ def write_csv(result: Result, folder) -> list[Path]:
     return written
 
 
-def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -> list[Path]:
-    """Draw the figures of :data:`FIGURES` and save them as PNGs in ``folder``.
+def write_png(result: Result, folder, name: str | None = None, dpi: int = 150,
+              times=None, per_snapshot: bool | None = None) -> list[Path]:
+    """Draw the figures of a run (:func:`mol_drum.io.plot.run_figures`) as PNGs in ``folder``.
 
     Parameters
     ----------
@@ -169,6 +168,11 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -
         Scene name for the titles (see :func:`mol_drum.plot.scene_label`).
     dpi : int
         Resolution; the pixel size of each figure is its size in inches times ``dpi``.
+    times : sequence of float, optional
+        Snapshot times (h) to draw; default every kept snapshot.
+    per_snapshot : bool, optional
+        Also one ``cross_section_<t>h.png`` per drawn snapshot; default when more than one
+        snapshot is drawn.
 
     Returns
     -------
@@ -179,15 +183,11 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150) -
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    if per_snapshot is None:
+        per_snapshot = len(result.snapshots if times is None else times) > 1
     written = []
-    for filename, (function, _) in FIGURES.items():
-        if function == "diagram" and not result.diagram.size:
-            continue
-        if function == "cross_section" and not result.snapshots:
-            continue
-        if function == "tracer_drift" and not result.mass.size:
-            continue
-        fig = getattr(plot, function)(result, name=name)
+    for filename, fig in plot.run_figures(result, name=name, times=times,
+                                          per_snapshot=per_snapshot).items():
         fig.savefig(folder / filename, dpi=dpi)
         written.append(folder / filename)
     return written
@@ -208,8 +208,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`);
-        by default ``result.integrator``.
+        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
+        e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
+        whose name is the default.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -220,14 +221,14 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     Raises
     ------
     ValueError
-        The scene has a callable initial condition, which scene.toml cannot hold; nothing
-        is written.
+        The scene has a callable initial condition, or the integrator cannot be named in
+        scene.toml (:meth:`Result.repeatable_integrator`); nothing is written.
     """
     from .scenefile import scene_file_text
 
-    integrator = integrator or result.integrator
+    integrator = result.repeatable_integrator(integrator)
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
-                    **({"integrator": integrator} if integrator else {}))
+                    integrator=integrator)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -235,37 +236,12 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     shape = (0, result.r.size, result.x.size)
     stack = np.array([result.snapshots[t] for t in times]) if times.size else np.empty(shape)
     np.savez_compressed(folder / "result.npz", snapshot_times=times, snapshots=stack,
-                        **{k: getattr(result, k) for k in _ARRAYS})
+                        **{k: getattr(result, k) for k in ARRAYS})
     write_scene_file(folder / "scene.toml", result.scene, result.grid, solver, name)
     info = run_info(result, integrator=integrator, command=command)
     (folder / "run.json").write_text(json.dumps(info, indent=2, default=_jsonable) + "\n",
                                      encoding="utf-8")
     return [folder / "result.npz", folder / "scene.toml", folder / "run.json"]
-
-
-def load(folder) -> Result:
-    """The Result saved in ``folder`` by :func:`save` (or ``python -m mol_drum run``).
-
-    Raises
-    ------
-    ValueError
-        ``folder`` does not hold a saved run (names the missing file).
-    """
-    folder = Path(folder)
-    for needed in ("result.npz", "scene.toml", "run.json"):
-        if not (folder / needed).is_file():
-            raise ValueError(f"{folder} does not hold a saved mol_drum run: "
-                             f"{needed} is missing")
-    spec = read_scene_file(folder / "scene.toml")
-    info = json.loads((folder / "run.json").read_text(encoding="utf-8"))
-    with np.load(folder / "result.npz") as data:
-        arrays = {k: data[k] for k in _ARRAYS}
-        snapshots = {float(t): s for t, s in zip(data["snapshot_times"], data["snapshots"])}
-    stats = {k: tuple(v) if isinstance(v, list) else v for k, v in info["stats"].items()}
-    return Result(**arrays, snapshots=snapshots, scene=spec.scene, grid=spec.grid,
-                  scheme=info["scheme"], method=info["method"], rtol=info["rtol"],
-                  atol=info["atol"], stats=stats, success=info["success"],
-                  message=info["message"], integrator=info.get("integrator") or "")
 
 
 def snapshot_filenames(times) -> dict:
@@ -315,30 +291,11 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
     }
 
 
-def _swap_in(new: Path, folder: Path) -> None:
-    """Rename ``new`` to ``folder``, replacing what is there only once ``new`` is in place."""
-    if not folder.exists():
-        os.rename(new, folder)
-        return
-    old = _sibling(folder, "old")
-    os.rename(folder, old)
-    try:
-        os.rename(new, folder)
-    except OSError:
-        os.rename(old, folder)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-
-
-def _sibling(folder: Path, kind: str) -> Path:
-    """A new hidden path beside ``folder``: ``.<name>.<kind>-<pid>-<random>``."""
-    return folder.parent / f".{folder.name}.{kind}-{os.getpid()}-{secrets.token_hex(4)}"
-
-
 def _write_table(path: Path, header: list, rows: np.ndarray) -> Path:
-    lines = [",".join(header)]
-    lines += [",".join(map(repr, row)) for row in np.asarray(rows, dtype=float).tolist()]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with open(path, "w", encoding="utf-8") as f:       # row by row: no text copy of it all
+        f.write(",".join(header) + "\n")
+        for row in np.asarray(rows, dtype=float):
+            f.write(",".join(map(repr, row.tolist())) + "\n")
     return path
 
 

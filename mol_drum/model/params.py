@@ -14,10 +14,18 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import require_number
+
 __all__ = ["Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "INTERFACE_RULES"]
 
 #: Face-diffusivity rules at the layer boundary r_b (see :class:`Diffusion`).
 INTERFACE_RULES = ("harmonic", "arithmetic")
+
+#: Largest length (mm), speed coefficient (mm/h) and diffusivity (mm^2/h) accepted: far
+#: beyond any drum, they keep every product of the solver finite (1e200 mm overflowed).
+MAX_LENGTH_MM = 1e6
+MAX_SPEED_MM_PER_H = 1e8
+MAX_DIFFUSIVITY = 1e8
 
 #: The camera's frame interval in the paper: one diagram row every 30 s (in h).
 CAMERA_INTERVAL_H = 30.0 / 3600.0
@@ -75,7 +83,7 @@ class Geometry(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("r_inner", "r_outer", "length", "surface_thickness"):
-            _set_float(self, name)
+            _set_float(self, name, 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
         _require(self.r_inner > 0, "r_inner", self.r_inner, "r_inner > 0 mm")
         _require(self.r_outer > self.r_inner, "r_outer", self.r_outer,
                  f"r_outer > r_inner = {self.r_inner} mm")
@@ -113,17 +121,9 @@ class SurfaceFlow(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("A", "B"):
-            vals = getattr(self, name)
-            try:
-                arr = np.atleast_1d(np.asarray(vals, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be a sequence of finite numbers (mm/h), "
-                                 f"got {vals!r}") from None
-            if arr.ndim != 1:
-                raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} must be finite (mm/h), got {vals!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            vals = _numbers(name, getattr(self, name), -MAX_SPEED_MM_PER_H,
+                            MAX_SPEED_MM_PER_H, unit="mm/h")
+            object.__setattr__(self, name, vals)
 
     @property
     def is_mirror_symmetric(self) -> bool:
@@ -148,9 +148,10 @@ class Diffusion(_DictRoundTrip):
     inner_axial, inner_radial : float
         D_x^i and D_r^i, default 0 (no diffusion in the bulk).
     interface : {"harmonic", "arithmetic"}
-        Face diffusivity on r = r_b. ``"harmonic"`` (default) is the distance-weighted
-        harmonic mean, i.e. the two half-cell resistances in series: zero when either side
-        is zero. ``"arithmetic"`` averages the two sides.
+        Face diffusivity on r = r_b (:meth:`face_diffusivity`), both distance-weighted means
+        over the segment between the two neighbouring points. ``"harmonic"`` (default): the
+        two half-cell resistances in series, zero when either side is zero.
+        ``"arithmetic"``: the mean of D along the segment.
     """
 
     surface_axial: float = 30.0
@@ -161,9 +162,7 @@ class Diffusion(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("surface_axial", "surface_radial", "inner_axial", "inner_radial"):
-            _set_float(self, name)
-            value = getattr(self, name)
-            _require(value >= 0, name, value, "a finite diffusivity >= 0 mm^2/h")
+            _set_float(self, name, 0.0, MAX_DIFFUSIVITY, unit="mm^2/h")
         if self.interface not in INTERFACE_RULES:
             raise ValueError(f"interface must be one of {INTERFACE_RULES}, "
                              f"got {self.interface!r}")
@@ -172,17 +171,42 @@ class Diffusion(_DictRoundTrip):
         """Diffusivity (mm^2/h) of a face between two points with D_m, D_p at distances h_m,
         h_p (mm) from it, so that the flux density is D_f (phi_p - phi_m) / (h_m + h_p).
 
-        ``"harmonic"``: the two half-resistances in series, (h_m + h_p) / (h_m/D_m + h_p/D_p),
-        zero when either side is zero; ``"arithmetic"``: (D_m + D_p) / 2. Both give D where
-        D_m = D_p = D. Arrays broadcast.
+        D is D_m over the distance h_m on one side of the face and D_p over h_p on the
+        other; both rules are means of it over the segment h_m + h_p:
+
+        .. math::
+
+            D_f^{\\mathrm{harmonic}} = \\frac{h_m + h_p}{h_m / D_m + h_p / D_p}, \\qquad
+            D_f^{\\mathrm{arithmetic}} = \\frac{h_m D_m + h_p D_p}{h_m + h_p}.
+
+        The harmonic rule is the two half-resistances in series, zero when either side is
+        zero. Both give D where D_m = D_p = D, and (D_m + D_p) / 2 or its harmonic
+        counterpart where h_m = h_p. Arrays broadcast.
         """
         D_m, D_p = np.asarray(D_m, float), np.asarray(D_p, float)
         if self.interface == "arithmetic":
-            return np.broadcast_to(0.5 * (D_m + D_p), np.broadcast(D_m, D_p, h_m, h_p).shape)
+            return (h_m * D_m + h_p * D_p) / (h_m + h_p)
         both = (D_m > 0) & (D_p > 0)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # over: a tiny D (1e-308) makes h/D overflow to inf, and D_f rightly 0.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             D_f = (h_m + h_p) / (h_m / np.where(both, D_m, 1.0) + h_p / np.where(both, D_p, 1.0))
         return np.where(both, D_f, 0.0)
+
+    def per_row(self, is_surface) -> tuple[np.ndarray, np.ndarray]:
+        """(D_x, D_r) in mm^2/h of each radial row of cells or nodes, from its layer.
+
+        Parameters
+        ----------
+        is_surface : array of bool
+            Whether each row lies in the surface layer (r > r_b).
+
+        Returns
+        -------
+        D_x, D_r : ndarray of float, the shape of ``is_surface``
+        """
+        is_surface = np.asarray(is_surface, dtype=bool)
+        return (np.where(is_surface, self.surface_axial, self.inner_axial),
+                np.where(is_surface, self.surface_radial, self.inner_radial))
 
     @property
     def is_zero(self) -> bool:
@@ -225,24 +249,16 @@ class Pulses(_DictRoundTrip):
     edge: float = 0.5
 
     def __post_init__(self):
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) \
-                or self.count < 1:
-            raise ValueError(f"count must be an integer >= 1, got {self.count!r}")
-        object.__setattr__(self, "count", int(self.count))
+        object.__setattr__(self, "count", require_number("count", self.count, 1,
+                                                         integer=True))
         if self.centres is not None:
-            try:
-                c = np.atleast_1d(np.asarray(self.centres, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"centres must be a sequence of numbers (mm), "
-                                 f"got {self.centres!r}") from None
-            if c.ndim != 1 or c.size != self.count or not np.all(np.isfinite(c)):
+            c = _numbers("centres", self.centres, -MAX_LENGTH_MM, MAX_LENGTH_MM, unit="mm")
+            if len(c) != self.count:
                 raise ValueError(f"centres must be {self.count} finite positions (mm) "
                                  f"(one per pulse), got {self.centres!r}")
-            object.__setattr__(self, "centres", tuple(float(v) for v in c))
-        _set_float(self, "width")
-        _set_float(self, "edge")
-        _require(self.width > 0, "width", self.width, "width > 0 mm")
-        _require(self.edge >= 0, "edge", self.edge, "edge >= 0 mm")
+            object.__setattr__(self, "centres", c)
+        _set_float(self, "width", 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
+        _set_float(self, "edge", 0.0, MAX_LENGTH_MM, unit="mm")
 
     def centres_mm(self, length: float) -> np.ndarray:
         """Pulse centres (mm) in a drum of ``length`` mm."""
@@ -293,18 +309,10 @@ class Observe(_DictRoundTrip):
 
     def __post_init__(self):
         if self.diagram_every is not None:
-            _set_float(self, "diagram_every")
-            _require(self.diagram_every > 0, "diagram_every", self.diagram_every,
-                     "diagram_every > 0 h (or None for no diagram)")
+            _set_float(self, "diagram_every", 0.0, lo_open=True, unit="h")
         if self.snapshots is not None:
-            try:
-                s = np.atleast_1d(np.asarray(self.snapshots, dtype=float))
-            except (TypeError, ValueError):
-                raise ValueError(f"snapshots must be a sequence of times (h), "
-                                 f"got {self.snapshots!r}") from None
-            if s.ndim != 1 or not np.all(np.isfinite(s)):
-                raise ValueError(f"snapshots must be finite times (h), got {self.snapshots!r}")
-            object.__setattr__(self, "snapshots", tuple(float(v) for v in s))
+            object.__setattr__(self, "snapshots", _numbers("snapshots", self.snapshots,
+                                                           unit="h"))
         if not isinstance(self.mass, (bool, np.bool_)):
             raise ValueError(f"mass must be True or False, got {self.mass!r}")
 
@@ -313,7 +321,8 @@ class Observe(_DictRoundTrip):
         if self.diagram_every is None:
             return np.empty(0)
         n = int(np.floor(duration / self.diagram_every * (1 + 1e-12))) + 1
-        return np.arange(n) * self.diagram_every
+        # 3 * 0.1 is 0.30000000000000004: the last row is at the end, never past it.
+        return np.minimum(np.arange(n) * self.diagram_every, duration)
 
     def snapshot_times(self, duration: float) -> np.ndarray:
         """Snapshot times (h), sorted; the end of the run when ``snapshots`` is None."""
@@ -323,17 +332,17 @@ class Observe(_DictRoundTrip):
 
 
 
-def _set_float(obj, name):
-    value = getattr(obj, name)
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(f):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    object.__setattr__(obj, name, f)
+def _set_float(obj, name, lo=None, hi=None, **options):
+    object.__setattr__(obj, name, require_number(name, getattr(obj, name), lo, hi, **options))
+
+
+def _numbers(name, values, lo=None, hi=None, **options) -> tuple:
+    """A number or a flat sequence of numbers as a tuple of floats (each checked)."""
+    if isinstance(values, np.ndarray) and values.ndim > 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {values.shape}")
+    if isinstance(values, (str, bytes, dict)) or not np.iterable(values):
+        values = (values,)
+    return tuple(require_number(name, v, lo, hi, **options) for v in values)
 
 
 def _require(ok, name, value, allowed):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model.params import Geometry, _DictRoundTrip
 
 __all__ = ["Grid", "Mesh", "DEFAULT_GRID"]
@@ -34,8 +35,9 @@ class Grid(_DictRoundTrip):
         Radial cells across the surface layer r_b..r_s (default 21: 0.171 mm).
 
     The default is the coarsest grid on which the default scheme meets 2 % diagram and 20 %
-    cross-section error on the paper scene (measured 0.27 % and 18.3 %, 1.2 s on the half
-    drum); 345 x (16 + 12), the paper-like 1 mm grid, gives 0.62 % and 32.5 %.
+    cross-section error on the paper scene; 345 x (16 + 12), the paper-like 1 mm grid,
+    misses the second (``python validation/defaults.py`` prints both errors for both grids;
+    validation/benchmark/README.md).
     """
 
     nx: int = 600
@@ -44,11 +46,8 @@ class Grid(_DictRoundTrip):
 
     def __post_init__(self):
         for name in ("nx", "n_inner", "n_surface"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} = {v!r} is out of range: need an integer >= 1 "
-                                 "(at least one cell per layer)")
-            object.__setattr__(self, name, int(v))
+            object.__setattr__(self, name, require_number(name, getattr(self, name), 1,
+                                                          integer=True))
 
     @classmethod
     def from_spacing(cls, geometry: Geometry, dx: float, dr_inner: float,

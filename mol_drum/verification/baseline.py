@@ -23,8 +23,8 @@ velocity is positive, the forward one where it is negative), second-order centra
 diffusion with the 1/r term, h_{j+1/2} = r_{j+1} - r_j the node spacing, \\bar h_j the mean
 of the two spacings at node j, r_{j+1/2} the midpoint of two nodes, and forward Euler in
 time. Each layer has its own D; between the last inner and the first surface node the
-diffusivity follows ``Diffusion.interface`` (distance-weighted harmonic mean, or the
-arithmetic mean). The walls are no-flux: mirror (ghost) nodes copy the wall node, so every
+diffusivity follows ``Diffusion.interface`` (the distance-weighted harmonic or arithmetic
+mean, :meth:`Diffusion.face_diffusivity`). The walls are no-flux: mirror (ghost) nodes copy the wall node, so every
 difference reaching through a wall vanishes.
 
 Written as dphi/dt = sum_nb c_nb (phi_nb - phi), every c_nb is >= 0, so a step is a
@@ -47,7 +47,8 @@ the upwind difference across the jump injects the inflow with weight 2 h_s / (h_
 drift, and the difference from the conservative solution, therefore stall at a level set by
 h_i / h_s instead of vanishing; with equal spacings (e.g. 41 : 9 or, to 1 %, 9 : 2 inner :
 surface cells on the paper's drum) the scheme is consistent. The validation suite uses
-such grids for the comparison and reports the stall on the default 16 : 12 grid shape.
+such grids for the comparison and reports the stall on the 16 : 12 shape of the
+paper-like 1 mm grid 345 x (16 + 12) (h_i / h_s = 3.4).
 """
 
 from __future__ import annotations
@@ -60,9 +61,10 @@ import numpy as np
 
 from ..numerics.grid import Grid, Mesh
 from ..numerics.initial import from_function
+from ..numerics.integrators.base import sample
 from ..run.observers import Observers
 from ..model.params import Pulses
-from ..run.progress import NoProgress
+from ..run.progress import Progress, as_progress
 from ..run.result import Result
 from ..model.scene import Scene
 from ..run.solve import scene_and_grid
@@ -140,7 +142,7 @@ def stencil(mesh: Mesh, scene: Scene) -> Stencil:
            "up": np.maximum(-vr, 0.0) / hr[None, 1:]}
 
     # Central diffusion. Axial: D_x / (h_{k+-1/2} hbar_k); radial: (D_r r)_{j+-1/2} / (r_j h hbar_j).
-    Dx, Dr = _node_diffusivities(mesh, scene)
+    Dx, Dr = scene.diffusion.per_row(r > g.r_boundary)       # (n_r,) each, at the nodes
     Dr_half = _half_node_radial_diffusivity(mesh, scene, Dr)   # (n_r + 1,), walls at the ends
     r_half = np.concatenate([[g.r_inner], 0.5 * (r[1:] + r[:-1]), [g.r_outer]])
     dif = {"west": Dx[None, :] / (hx[:-1] * hx_mean)[:, None],
@@ -172,7 +174,7 @@ def stability_limits(coef: Stencil) -> dict:
 
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | None = None,
           safety: float = DEFAULT_SAFETY, max_steps: int = DEFAULT_MAX_STEPS,
-          progress=None) -> Result:
+          progress: Progress | None = None) -> Result:
     """Solve Eq. (1) of ``scene`` by the paper's explicit finite-difference method.
 
     Parameters
@@ -189,8 +191,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     max_steps : int
         Largest number of steps allowed (default 5,000,000); a run needing more raises
         ``ValueError`` before it starts.
-    progress : object with ``update(t, t_end)`` and ``close()``, optional
-        Called at every sample time; silent by default.
+    progress : Progress, optional
+        As for :func:`mol_drum.solve`: updated at every sample time and closed at the end,
+        also when the run fails; silent by default.
 
     Returns
     -------
@@ -206,6 +209,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     ------
     ValueError
         Bad scene, grid, ``dt``, ``safety`` or ``max_steps``, or more steps than ``max_steps``.
+    mol_drum.numerics.integrators.IntegrationError
+        Non-finite values (which a step within the stability limit cannot produce).
     """
     scene, grid = scene_and_grid(scene, grid)
     if isinstance(safety, bool) or not (isinstance(safety, (int, float)) and 0 < safety <= 1):
@@ -213,7 +218,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     if isinstance(max_steps, bool) or not (isinstance(max_steps, (int, np.integer))
                                            and max_steps >= 1):
         raise ValueError(f"max_steps = {max_steps!r} is out of range: need an integer >= 1")
-    progress = NoProgress() if progress is None else progress
+    progress = as_progress(progress)
 
     start = time.perf_counter()
     mesh = grid.build(scene.geometry)
@@ -231,34 +236,26 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
 
     stepper = _Stepper(coef)
     state = u.reshape(-1)                        # a view: what the observers see
-    t_end = float(obs.times[-1])
-    obs.record(float(obs.times[0]), state)
-    progress.update(float(obs.times[0]), t_end)
-    steps = 0
-    for t_prev, t_next in zip(obs.times[:-1], obs.times[1:]):
-        m = _steps_in(float(t_next) - float(t_prev), dt)
-        for _ in range(m - 1):
-            stepper.step(u, dt)
-        stepper.step(u, (float(t_next) - float(t_prev)) - (m - 1) * dt)
-        steps += m
-        obs.record(float(t_next), state)
-        progress.update(float(t_next), t_end)
-    progress.close()
-    if not np.all(np.isfinite(u)):
-        raise RuntimeError("the explicit scheme produced non-finite values despite a step "
-                           "within the stability limit; please report this")
+    previous = dict(zip(obs.times[1:].tolist(), obs.times[:-1].tolist()))
 
-    mass_drift = _relative_drift(obs.mass)
+    def advance(t):
+        stepper.march(u, t - previous[t], dt)
+        return state
+
+    try:
+        sample(obs.times, state, advance, obs.record, progress, "the explicit scheme")
+    finally:
+        progress.close()
+    steps = n_steps
+
     stats = {"n": mesh.n, "dt_h": dt, "dt_limit_h": limits, "safety": float(safety),
-             "steps": steps, "nfev": steps, "njev": 0, "mass_drift": mass_drift,
-             "setup_s": setup - start, "wall_s": time.perf_counter() - start}
-    return Result(x=mesh.x_centres.copy(), r=mesh.r_centres.copy(),
-                  diagram_times=obs.diagram_times, diagram=obs.diagram,
-                  snapshots=obs.snapshots, mass_times=obs.mass_times, mass=obs.mass,
-                  scene=scene, grid=grid, scheme="upwind-fd",
-                  method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
-                  rtol=float("nan"), atol=float("nan"), stats=stats,
-                  message=f"completed in {steps} steps")
+             "steps": steps, "nfev": steps, "njev": 0, "setup_s": setup - start}
+    res = obs.result(scene, grid, scheme="upwind-fd",
+                     method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
+                     rtol=float("nan"), atol=float("nan"), stats=stats,
+                     message=f"completed in {steps} steps")
+    stats.update(mass_drift=res.mass_drift, wall_s=time.perf_counter() - start)
+    return res
 
 
 class _Stepper:
@@ -276,6 +273,14 @@ class _Stepper:
         self.diag = coef.total_rate
         self.rate = np.empty_like(coef.west)
         self.tmp = np.empty_like(coef.west)
+
+    def march(self, phi: np.ndarray, interval: float, dt: float) -> None:
+        """Advance ``phi`` over ``interval`` (h) by :func:`_steps_in` steps of at most ``dt``,
+        the last one shortened to end exactly there (as :func:`_count_steps` counts them)."""
+        m = _steps_in(interval, dt)
+        for _ in range(m - 1):
+            self.step(phi, dt)
+        self.step(phi, interval - (m - 1) * dt)
 
     def step(self, phi: np.ndarray, dt: float) -> None:
         rate, tmp = self.rate, self.tmp
@@ -311,22 +316,14 @@ def _spacings(nodes, lo, hi):
     return np.concatenate([[2 * (nodes[0] - lo)], np.diff(nodes), [2 * (hi - nodes[-1])]])
 
 
-def _node_diffusivities(mesh: Mesh, scene: Scene):
-    """D_x and D_r (mm^2/h) of the layer each radial node lies in, shape (n_r,)."""
-    d = scene.diffusion
-    surface = mesh.r_centres > scene.geometry.r_boundary
-    Dx = np.where(surface, d.surface_axial, d.inner_axial)
-    Dr = np.where(surface, d.surface_radial, d.inner_radial)
-    return Dx, Dr
-
-
 def _half_node_radial_diffusivity(mesh: Mesh, scene: Scene, Dr):
     """D_r (mm^2/h) midway between radial nodes, shape (n_r + 1,) with the walls at the ends.
 
-    Inside a layer it is that layer's D_r. Between two nodes on either side of r_b it follows
-    ``scene.diffusion.interface``: ``"harmonic"`` is the mean weighted by the nodes' distances
-    from r_b, (d_m + d_p) / (d_m / D_m + d_p / D_p), zero when either side is zero;
-    ``"arithmetic"`` is (D_m + D_p) / 2. The wall values do not matter (mirror nodes).
+    Inside a layer it is that layer's D_r. Between two nodes on either side of r_b it is
+    :meth:`Diffusion.face_diffusivity` with the nodes' distances d_m, d_p from r_b:
+    ``"harmonic"`` (d_m + d_p) / (d_m / D_m + d_p / D_p), zero when either side is zero;
+    ``"arithmetic"`` (d_m D_m + d_p D_p) / (d_m + d_p). The wall values do not matter
+    (mirror nodes).
     """
     rb = scene.geometry.r_boundary
     r = mesh.r_centres
@@ -377,8 +374,3 @@ def _inverse_max(rate):
     m = float(np.max(rate)) if rate.size else 0.0
     return 1.0 / m if m > 0 else float("inf")
 
-
-def _relative_drift(mass):
-    if mass.size == 0 or mass[0] == 0:
-        return float("nan")
-    return float(np.max(np.abs(mass - mass[0])) / abs(mass[0]))
