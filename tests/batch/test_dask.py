@@ -67,3 +67,20 @@ def test_cli_with_dask_local(tmp_path, capsys):
                  "--dask", "local", "--dask-workers", "1", "--quiet", "--out", str(out)]) == 0
     assert "2/2 points done, 0 failed" in capsys.readouterr().out
     assert (out / "sweep.csv").read_text().count("\n") == 3
+
+
+def _die_once(item):
+    """Kill the worker process the first time item 2 is run (a marker file remembers)."""
+    import os
+    x, marker = item
+    if x == 2 and not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(1)
+    return x + 100
+
+
+def test_dask_reruns_the_task_of_a_lost_worker(dask_executor, tmp_path):
+    items = [(x, str(tmp_path / "died")) for x in range(4)]
+    got = map_ordered(_die_once, items, dask_executor)
+    assert (tmp_path / "died").exists()                  # a worker really died
+    assert [o.value for o in got] == [100, 101, 102, 103]
