@@ -25,7 +25,7 @@ _EXPORTS = {
     "SCHEMES": ".numerics.schemes", "INTEGRATORS": ".numerics.integrators",
     "get_integrator": ".numerics.integrators", "IntegrationError": ".numerics.integrators",
     "load": ".io.export", "plot": ".io.plot", "NoProgress": ".run.progress",
-    "TextProgress": ".run.progress",
+    "TextProgress": ".run.progress", "sweep": ".batch.sweep", "Sweep": ".batch.sweep",
 }
 
 __all__ = [*_EXPORTS, "__version__"]

@@ -11,12 +11,13 @@ def main(argv=None) -> int:
     """The command line; a Ctrl-C while scipy and scikit-sundae load ends in one line."""
     try:
         from .analysis import compare
+        from .batch import cli as batch_cli
         from .io import movie
         from .io.cli import main as cli_main
     except KeyboardInterrupt:
         sys.stderr.write("mol_drum: interrupted; nothing written\n")
         return 130
-    return cli_main(argv, extra=(movie.register, compare.register))
+    return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register))
 
 
 if __name__ == "__main__":
