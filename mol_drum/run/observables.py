@@ -57,9 +57,7 @@ def inner_depth_average(result: Result, time: float | None = None) -> np.ndarray
         At the axial cell centres ``result.x`` (mm).
     """
     _, field = _snapshot(result, time)
-    g = result.scene.geometry
-    r_faces = np.linspace(g.r_inner, g.r_boundary, result.grid.n_inner + 1)
-    w = np.diff(r_faces**2)
+    w = np.diff(result.r_faces[: result.grid.n_inner + 1] ** 2)
     return w @ field[: result.grid.n_inner] / w.sum()
 
 

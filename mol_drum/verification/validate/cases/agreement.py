@@ -30,7 +30,7 @@ def agreement(ctx: Context, scheme: str) -> Row:
         grid = Grid(69 * m, 9 * m, 2 * m)
         mol, fd = ctx.mol(scene, grid, scheme), ctx.fd(scene, grid)
         diag.append(relative_l2(fd.diagram, mol.diagram))
-        xsec.append(relative_l2(fd.final, mol.final, grid.build(scene.geometry).volumes))
+        xsec.append(relative_l2(fd.final, mol.final, mol.volumes))
         if scheme == "upwind" and m == levels[-1]:
             ctx.figures.finest_upwind = RunPair(mol, fd)
     ctx.figures.agreement[scheme] = AgreementCurves(

@@ -142,7 +142,7 @@ class DriftCurve:
 
     @classmethod
     def of(cls, result: Result) -> "DriftCurve":
-        return cls(result.mass_times, (result.mass - result.mass[0]) / result.mass[0])
+        return cls(result.mass_times, result.drift_curve)
 
 
 @dataclass(frozen=True)

@@ -4,14 +4,12 @@ trajectories towards the centre (Fig. 1b)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy import integrate
-from scipy.signal import find_peaks
 
-from ....model.params import Pulses
 from ....model.scene import Scene
+from ....run import observables
+from ....run.companion import from_below_scene
 from .context import Context, InnerPulses, Row, StreamFunction, SurfaceDiagram, fmt
 from .readback import fit_pulses
 
@@ -59,20 +57,17 @@ def paper_inner_spacing(ctx: Context) -> Row:
     scene = Scene.paper()
     grid = ctx.settings.paper_grid
     res = ctx.mol(scene, grid)
-    mesh = grid.build(scene.geometry)
-    inner = ~mesh.is_surface
-    row = (res.final[inner] * mesh.area_x[inner, None]).sum(0) / mesh.area_x[inner].sum()
-    peaks, _ = find_peaks(row, prominence=0.02)
+    row = observables.inner_depth_average(res)
+    found = observables.pulse_positions(res.x, row)
     L = scene.geometry.length
     initial = L / (scene.initial.count + 1)
-    spacing = float(np.mean(np.diff(res.x[peaks]))) if peaks.size > 1 else float("nan")
-    ratio = spacing / initial
-    ctx.figures.inner_pulses = InnerPulses(res.x, row, res.x[peaks],
+    ratio = observables.inner_spacing_ratio(res)
+    ctx.figures.inner_pulses = InnerPulses(res.x, row, found,
                                            np.asarray(scene.initial.centres_mm(L)))
     return Row("paper-inner-spacing", ratio, "< 1 with 7 pulses",
-               bool(peaks.size == scene.initial.count and ratio < 1),
-               f"{peaks.size} pulses in the inner-layer depth average at 5 h, at "
-               f"{fmt(res.x[peaks], '.0f')} mm; mean spacing {spacing:.1f} mm vs "
+               bool(found.size == scene.initial.count and ratio < 1),
+               f"{found.size} pulses in the inner-layer depth average at 5 h, at "
+               f"{fmt(found, '.0f')} mm; mean spacing {ratio * initial:.1f} mm vs "
                f"{initial:.1f} initially ({grid}, upwind)")
 
 
@@ -97,37 +92,16 @@ def paper_surface_outward(ctx: Context) -> Row:
                f"{fmt(moved, '+.1f')} mm (centre pulse {moved[~off][0]:+.2f} mm)")
 
 
-def _from_below_scene(centres):
-    scene = Scene.paper()
-    pulses = Pulses(count=len(centres), centres=tuple(centres))
-    return scene.replace(initial=_InnerOnly(pulses, scene.geometry.r_boundary,
-                                            scene.geometry.length))
-
-
-@dataclass(frozen=True)
-class _InnerOnly:
-    """The pulses' inner-layer part only: by linearity, the tracer that starts below."""
-
-    pulses: Pulses
-    r_b: float
-    L: float
-
-    def __call__(self, r, x):
-        return self.pulses.profile(x, self.L) * (r < self.r_b)
-
-
 def paper_upwelling(ctx: Context) -> Row:
     """Tracer starting in the inner layer reaches the surface where v_r(r_b) > 0: near the centre."""
     base = Scene.paper()
-    L, rb = base.geometry.length, base.geometry.r_boundary
-    scene = _from_below_scene(base.initial.centres_mm(L))
+    rb = base.geometry.r_boundary
+    scene = from_below_scene(base, exclude_centre=False)
     res = ctx.mol(scene, ctx.settings.paper_grid)
-    up = base.velocity.vr(np.full_like(res.x, rb * (1 - 1e-12)), res.x) > 0
     peak = res.diagram.max(axis=1)
     first = int(np.argmax(peak > 0.01))
-    row = res.diagram[first]
-    frac = float(row[up].sum() / row.sum())
-    zone = res.x[up]
+    frac = observables.upwelling_share(res, res.diagram_times[first])
+    zone = res.x[base.velocity.vr(np.full_like(res.x, rb), res.x) > 0]
     return Row("paper-upwelling", frac, ">= 0.8", bool(peak[first] > 0.01 and frac >= 0.8),
                f"the tracer that starts below first shows at the surface at "
                f"t = {res.diagram_times[first] * 60:.1f} min, {frac:.0%} of it in the "
@@ -139,8 +113,7 @@ def paper_blurred(ctx: Context) -> Row:
     """Blurred trajectories: tracer exuding from below moves towards the centre on the surface."""
     base = Scene.paper()
     L = base.geometry.length
-    centres = base.initial.centres_mm(L)
-    scene = _from_below_scene(centres[np.abs(centres - L / 2) > 1.0])
+    scene = from_below_scene(base, exclude_centre=True)
     res = ctx.mol(scene, ctx.settings.paper_grid)
     x, D, t = res.x, res.diagram, res.diagram_times
     i1, i5 = int(np.argmin(np.abs(t - 1.0))), len(t) - 1
