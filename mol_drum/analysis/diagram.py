@@ -1,0 +1,351 @@
+"""A spatio-temporal diagram as data: x across (mm), time downward (h), as the paper's Fig. 1b.
+
+:class:`Diagram` holds what a camera (or a run) saw: ``values[i, j]`` at time ``t[i]`` (h) and
+axial position ``x[j]`` (mm, pixel or cell centres), either the tracer fraction phi
+(``kind="phi"``) or a raw intensity (``kind="intensity"``, what a photograph gives). Sources:
+
+* :meth:`Diagram.from_csv` reads mol_drum's own run-folder ``diagram.csv`` exactly (first
+  column ``time_h``, header of x in mm; :mod:`mol_drum.io.export`); :meth:`Diagram.to_csv`
+  writes the same format;
+* :meth:`Diagram.from_image` reads a PNG/TIFF/JPEG diagram with Pillow (8- and 16-bit), the
+  calibration being the positions of the outer pixel edges;
+* :meth:`Diagram.from_result` takes the diagram of a :class:`~mol_drum.run.result.Result`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..io.export import _write_table
+from ..run.result import Result
+
+__all__ = ["Diagram", "KINDS", "CHANNELS"]
+
+#: What the values of a diagram are.
+KINDS = ("phi", "intensity")
+
+#: Named image channels of :meth:`Diagram.from_image` ("luma": Rec. 601 weights).
+CHANNELS = ("luma", "r", "g", "b")
+
+_LUMA = np.array([0.299, 0.587, 0.114])
+
+
+class Diagram:
+    """Values on a (time, x) lattice, with optional per-pixel noise and a mask.
+
+    Parameters
+    ----------
+    x : array_like, shape (n_x,)
+        Axial positions of the columns (mm): pixel or cell centres, strictly increasing.
+    t : array_like, shape (n_t,)
+        Times of the rows (h), strictly increasing, >= 0.
+    values : array_like, shape (n_t, n_x)
+        phi (dimensionless) or intensity (any affine unit).
+    kind : {"phi", "intensity"}
+    sigma : float or array_like (n_t, n_x), optional
+        Noise standard deviation of the values (their unit), > 0. ``None``: unknown;
+        :meth:`noise_sigma` estimates it from the data.
+    mask : array_like of bool, shape (n_t, n_x), optional
+        True marks pixels to ignore (as :mod:`numpy.ma`); only they may be NaN.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: wrong shape, NaN or inf outside the mask, x or t not strictly
+        increasing, t < 0, sigma not > 0, unknown kind.
+    """
+
+    def __init__(self, x, t, values, *, kind: str = "phi", sigma=None, mask=None):
+        x = _vector("x", x)
+        t = _vector("t", t)
+        if t[0] < 0:
+            raise ValueError(f"t must be times >= 0 h, got t[0] = {t[0]!r}")
+        try:
+            values = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("values must be an array of numbers (n_t x n_x)") from None
+        if values.shape != (t.size, x.size):
+            raise ValueError(f"values must have shape (len(t), len(x)) = ({t.size}, {x.size}),"
+                             f" got {values.shape}")
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.shape != values.shape or mask.dtype != bool:
+                raise ValueError(f"mask must be a bool array of shape {values.shape}, "
+                                 f"got {mask.dtype} {mask.shape}")
+            mask = mask.copy()
+        bad = ~np.isfinite(values) & (True if mask is None else ~mask)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise ValueError(f"values must be finite outside the mask: {int(bad.sum())} NaN or "
+                             f"inf pixel(s), the first at row {i}, column {j} (pass mask=)")
+        if sigma is not None:
+            s = np.array(sigma, dtype=float)
+            if s.ndim not in (0, 2) or (s.ndim == 2 and s.shape != values.shape):
+                raise ValueError(f"sigma must be a number or an array of shape {values.shape}, "
+                                 f"got shape {s.shape}")
+            use = s if mask is None or s.ndim == 0 else s[~mask]
+            if not np.all(np.isfinite(use) & (use > 0)):
+                raise ValueError("sigma must be a finite noise level > 0 (unit of the values)")
+            sigma = float(s) if s.ndim == 0 else s
+        self.x, self.t, self.values = x, t, values
+        self.kind, self.sigma, self.mask = kind, sigma, mask
+        for a in (self.x, self.t, self.values):
+            a.setflags(write=False)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(n_t, n_x)."""
+        return self.values.shape
+
+    @property
+    def x_edges(self) -> np.ndarray:
+        """Column edges (mm): midpoints inside, half a spacing beyond the outer centres."""
+        x = self.x
+        if x.size == 1:
+            return np.array([x[0] - 0.5, x[0] + 0.5])
+        mid = 0.5 * (x[1:] + x[:-1])
+        return np.r_[x[0] - (mid[0] - x[0]), mid, x[-1] + (x[-1] - mid[-1])]
+
+    @property
+    def length(self) -> float:
+        """x_edges[-1] - x_edges[0] (mm): the drum length a full-width diagram spans."""
+        e = self.x_edges
+        return float(e[-1] - e[0])
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Bool array (n_t, n_x), True where a pixel is used (not masked)."""
+        return np.ones(self.shape, bool) if self.mask is None else ~self.mask
+
+    def noise_sigma(self) -> float:
+        """The noise standard deviation: ``sigma`` when given as a number, else an estimate.
+
+        The estimate is sqrt(mean(d^2) / 6) with d = v[i-1] - 2 v[i] + v[i+1], the second
+        difference along time at fixed x: for white noise var(d) = 6 sigma^2, while a
+        diagram sampled every 30 s changes so little from row to row that the signal adds
+        almost nothing. Noise correlated from row to row (a slow flicker) is not seen.
+        """
+        if self.sigma is not None:
+            return float(np.sqrt(np.mean(np.square(self.sigma))))
+        if self.shape[0] < 3:
+            raise ValueError("noise_sigma needs at least 3 rows to estimate the noise; "
+                             "pass sigma=")
+        v = self.values
+        d = v[:-2] - 2 * v[1:-1] + v[2:]
+        ok = self.valid[:-2] & self.valid[1:-1] & self.valid[2:]
+        return float(np.sqrt(np.mean(np.square(d[ok])) / 6.0))
+
+    def window(self, x=None, t=None) -> "Diagram":
+        """The sub-diagram with x in [x0, x1] (mm) and t in [t0, t1] (h) (None: all)."""
+        cols = _select(self.x, x, "x")
+        rows = _select(self.t, t, "t")
+        pick = np.ix_(rows, cols)
+        sigma = self.sigma if self.sigma is None or np.ndim(self.sigma) == 0 \
+            else self.sigma[pick]
+        return Diagram(self.x[cols], self.t[rows], self.values[pick], kind=self.kind,
+                       sigma=sigma, mask=None if self.mask is None else self.mask[pick])
+
+    def with_values(self, values, kind: str | None = None) -> "Diagram":
+        """The same lattice, mask and sigma with other ``values`` (and ``kind``)."""
+        return Diagram(self.x, self.t, values, kind=kind or self.kind, sigma=self.sigma,
+                       mask=self.mask)
+
+    def __repr__(self):
+        return (f"Diagram(kind={self.kind!r}, {self.shape[0]} rows t = {self.t[0]:g}.."
+                f"{self.t[-1]:g} h, {self.shape[1]} columns x = {self.x[0]:g}..{self.x[-1]:g}"
+                f" mm{'' if self.mask is None else f', {int(self.mask.sum())} masked'})")
+
+    def __eq__(self, other):
+        if not isinstance(other, Diagram):
+            return NotImplemented
+        same = lambda a, b: (a is None and b is None) or (  # noqa: E731
+            a is not None and b is not None and np.array_equal(a, b, equal_nan=True))
+        return (self.kind == other.kind and np.array_equal(self.x, other.x)
+                and np.array_equal(self.t, other.t) and same(self.sigma, other.sigma)
+                and same(self.mask, other.mask)
+                and np.array_equal(self.values, other.values, equal_nan=True))
+
+    __hash__ = None
+
+    # ------------------------------------------------------------------ sources
+    @classmethod
+    def from_result(cls, result: Result) -> "Diagram":
+        """The surface diagram of a run: phi at the outer wall (``kind="phi"``)."""
+        if not isinstance(result, Result):
+            raise ValueError(f"result must be a Result, got {type(result).__name__}")
+        if not result.diagram.size:
+            raise ValueError("result kept no diagram (Observe(diagram_every=None))")
+        return cls(result.x, result.diagram_times, result.diagram, kind="phi")
+
+    @classmethod
+    def from_csv(cls, path, *, kind: str = "phi", sigma=None) -> "Diagram":
+        """Read a ``diagram.csv`` of a mol_drum run folder (or of :meth:`to_csv`) exactly.
+
+        The first line is ``time_h,x_1,x_2,...`` (x in mm), each further line a time (h) and
+        the row's values. Empty fields and ``nan`` are masked.
+
+        Raises
+        ------
+        ValueError
+            Naming the file: no ``time_h`` first column, unreadable numbers, ragged rows.
+        """
+        path = Path(path)
+        lines = path.read_text(encoding="utf-8").splitlines()
+        if not lines or lines[0].split(",")[0].strip() != "time_h":
+            raise ValueError(f"{path}: not a diagram table: the first column must be "
+                             "'time_h' (mol_drum's diagram.csv)")
+        try:
+            x = [float(v) for v in lines[0].split(",")[1:]]
+            rows = [[float(v) if v.strip() else np.nan for v in line.split(",")]
+                    for line in lines[1:] if line.strip()]
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+        if any(len(r) != len(x) + 1 for r in rows):
+            raise ValueError(f"{path}: every row must hold a time and {len(x)} values")
+        table = np.array(rows, dtype=float).reshape(len(rows), len(x) + 1)
+        values = table[:, 1:]
+        nan = np.isnan(values)
+        return cls(x, table[:, 0], values, kind=kind, sigma=sigma,
+                   mask=nan if nan.any() else None)
+
+    def to_csv(self, path) -> Path:
+        """Write the values in mol_drum's ``diagram.csv`` format (masked pixels as nan);
+        :meth:`from_csv` reads them back bit for bit."""
+        values = self.values if self.mask is None else np.where(self.mask, np.nan, self.values)
+        return _write_table(Path(path), ["time_h", *map(repr, self.x.tolist())],
+                            np.column_stack([self.t, values]))
+
+    @classmethod
+    def from_image(cls, path, *, x_mm, t_h, channel: str | Callable = "luma",
+                   invert: bool = False, crop=None, sigma=None, mask=None) -> "Diagram":
+        """Read a spatio-temporal diagram image (time downward, x to the right) with Pillow.
+
+        Parameters
+        ----------
+        path : str or path-like
+            PNG, TIFF or JPEG; 8-bit (scaled by 1/255) or 16-bit (1/65535) grey or RGB(A).
+        x_mm : (float, float)
+            Axial positions (mm) of the left edge of the first kept pixel column and of the
+            right edge of the last one; column j's centre is x_left + (j + 1/2) dx.
+        t_h : (float, float)
+            Times (h) of the top edge of the first kept row and the bottom edge of the last.
+        channel : {"luma", "r", "g", "b"} or callable
+            What intensity to read from a colour image: Rec. 601 luma (default) or one
+            channel, or a function of the float RGB array (n_t, n_x, 3) in [0, 1] returning
+            (n_t, n_x). Grey images ignore it.
+        invert : bool
+            Use 1 - value: when the tracer is dark on a light background.
+        crop : (row0, row1, col0, col1), optional
+            Keep pixel rows row0..row1-1 and columns col0..col1-1 (the diagram inside a
+            figure's axes); the calibration refers to the kept pixels.
+        sigma, mask
+            As for :class:`Diagram` (of the kept pixels).
+
+        Returns
+        -------
+        Diagram
+            ``kind="intensity"``, values in [0, 1].
+        """
+        from PIL import Image
+
+        x0, x1 = _calibration("x_mm", x_mm)
+        t0, t1 = _calibration("t_h", t_h)
+        with Image.open(path) as img:
+            img.load()
+            data, scale = _pixels(img)
+        if data.ndim == 3:
+            rgb = data[..., :3] / scale
+            if callable(channel):
+                gray = np.asarray(channel(rgb), dtype=float)
+            elif channel == "luma":
+                gray = rgb @ _LUMA
+            elif channel in ("r", "g", "b"):
+                gray = rgb[..., "rgb".index(channel)]
+            else:
+                raise ValueError(f"channel must be one of {CHANNELS} or a callable, "
+                                 f"got {channel!r}")
+        else:
+            if not (callable(channel) or channel in CHANNELS):
+                raise ValueError(f"channel must be one of {CHANNELS} or a callable, "
+                                 f"got {channel!r}")
+            gray = data / scale
+        if crop is not None:
+            r0, r1, c0, c1 = _crop(crop, gray.shape)
+            gray = gray[r0:r1, c0:c1]
+        if invert:
+            gray = 1.0 - gray
+        n_t, n_x = gray.shape
+        x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
+        t = t0 + (np.arange(n_t) + 0.5) * (t1 - t0) / n_t
+        return cls(x, t, gray, kind="intensity", sigma=sigma, mask=mask)
+
+
+def _vector(name, v) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a 1-d array of numbers") from None
+    if a.ndim != 1 or a.size < 1:
+        raise ValueError(f"{name} must be a non-empty 1-d array, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    if np.any(np.diff(a) <= 0):
+        raise ValueError(f"{name} must be strictly increasing")
+    return a
+
+
+def _select(axis, bounds, name):
+    if bounds is None:
+        return np.arange(axis.size)
+    lo, hi = bounds
+    idx = np.where((axis >= lo - 1e-12) & (axis <= hi + 1e-12))[0]
+    if idx.size == 0:
+        raise ValueError(f"{name} window {bounds} holds no {name} of the diagram "
+                         f"({axis[0]:g}..{axis[-1]:g})")
+    return idx
+
+
+def _calibration(name, pair):
+    try:
+        a, b = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be two numbers (first edge, last edge), "
+                         f"got {pair!r}") from None
+    if not (np.isfinite(a) and np.isfinite(b) and b > a):
+        raise ValueError(f"{name} = {pair!r} is out of range: need finite edges with "
+                         "last > first (a calibration of non-zero width)")
+    return a, b
+
+
+def _crop(crop, shape):
+    try:
+        r0, r1, c0, c1 = (int(v) for v in crop)
+    except (TypeError, ValueError):
+        raise ValueError(f"crop must be (row0, row1, col0, col1), got {crop!r}") from None
+    if not (0 <= r0 < r1 <= shape[0] and 0 <= c0 < c1 <= shape[1]):
+        raise ValueError(f"crop = {crop!r} is out of range: need 0 <= row0 < row1 <= "
+                         f"{shape[0]} and 0 <= col0 < col1 <= {shape[1]}")
+    return r0, r1, c0, c1
+
+
+def _pixels(img):
+    """(array, full scale) of a Pillow image: grey (h, w) or colour (h, w, 3|4)."""
+    mode = img.mode
+    if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
+        return np.asarray(img, dtype=float), 65535.0
+    if mode == "I":
+        a = np.asarray(img, dtype=float)
+        if a.min() < 0 or a.max() > 65535:
+            raise ValueError("32-bit integer images are not supported: need 8- or 16-bit")
+        return a, 65535.0
+    if mode == "F":
+        return np.asarray(img, dtype=float), 1.0
+    if mode in ("1", "L", "P", "LA", "PA"):
+        return np.asarray(img.convert("L"), dtype=float), 255.0
+    return np.asarray(img.convert("RGB"), dtype=float), 255.0
