@@ -94,7 +94,7 @@ class PulseTracks:
 
 def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
                  min_snr: float = 5.0, max_jump_mm: float = 5.0, wall_mm: float = 8.0,
-                 merge_sd: float = 2.0, background: bool = True,
+                 merge_sd: float = 1.5, background: bool = True,
                  prominence: float = 0.2) -> PulseTracks:
     """Track the pulses of ``diagram`` from its first row on by local Gaussian fits.
 
@@ -148,7 +148,9 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
     for i in range(n_t):
         if not alive.any():
             break
-        params, converged = fit_gaussians(x, v[i], ok[i], params, window_mm, background)
+        limits = _neighbour_limits(prev_c, alive, edges)
+        params, converged = fit_gaussians(x, v[i], ok[i], params, window_mm, background,
+                                          limits=limits)
         a, c, var, b = params.T
         why = np.full(n_p, "", dtype=object)
         why[~(converged & np.isfinite(params).all(axis=1) & (var > 0))] = "fit failed"
@@ -176,7 +178,7 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
 
 
 def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=100,
-                  xtol=1e-7):
+                  xtol=1e-7, limits=None):
     """Fit a exp(-(x - c)^2 / (2 var)) + b to every pulse of one row together.
 
     Parameters
@@ -190,6 +192,9 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
         |x - c_p| < max(window_mm, 3 sqrt(var_p)) around its starting centre.
     background : bool
         Fit b; otherwise b stays at its starting value.
+    limits : ndarray (n_p, 2), optional
+        Each window is also cut to lo < x < hi (the midpoints to the neighbouring pulses, so
+        that a neighbour's peak never enters a fit).
 
     Returns
     -------
@@ -210,6 +215,8 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
     xs, ys = x[idx], row[idx]
     w = ((raw == idx) & valid[idx] & (np.abs(xs - np.where(use, p[:, 1], 0)[:, None])
                                       < hw[:, None]) & use[:, None]).astype(float)
+    if limits is not None:
+        w *= (xs > limits[:, :1]) & (xs < limits[:, 1:])
     ys = np.where(w > 0, ys, 0.0)
     n_par = 4 if background else 3
     lam = np.full(p.shape[0], 1e-3)
@@ -250,6 +257,16 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
             if converged.all():
                 break
     return p, converged
+
+
+def _neighbour_limits(c, alive, edges):
+    """(n_p, 2): the midpoints between each pulse and its alive neighbours (or the walls)."""
+    lim = np.column_stack([np.full(c.size, edges[0]), np.full(c.size, edges[-1])])
+    idx = np.nonzero(alive)[0]
+    mids = 0.5 * (c[idx[1:]] + c[idx[:-1]])
+    lim[idx[1:], 0] = mids
+    lim[idx[:-1], 1] = mids
+    return lim
 
 
 def _first_peaks(x, row, prominence):

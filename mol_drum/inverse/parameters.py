@@ -1,0 +1,163 @@
+"""Free, tied and bounded scene parameters of a fit, by dotted path (:mod:`mol_drum.model.paths`).
+
+A fit's unknowns are scalar entries of the scene: ``"diffusion.surface_axial"``,
+``"flow.A[2]"``, ``"geometry.surface_thickness"``, ... A tuple field given whole
+(``"flow.A"``) stands for all its entries. A *tie* ``{target: source}`` keeps ``target``
+equal to ``source`` (the paper's D_r^s = D_x^s). Each free entry has bounds (physical ranges
+by default) and an absolute finite-difference step (per kind of parameter: relative steps
+would shrink to nothing for a B_k near 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import paths
+from ..model.scene import Scene
+
+__all__ = ["ParameterSpec", "expand", "default_step", "default_bounds"]
+
+
+def expand(scene: Scene, names) -> list[str]:
+    """The scalar paths of ``names``: a tuple field becomes its entries ``field[k]``.
+
+    Raises
+    ------
+    ValueError
+        An unknown path (listing the allowed ones), or a path that is not numeric.
+    """
+    if isinstance(names, str):
+        names = (names,)
+    out = []
+    for name in names:
+        value = paths.get(scene, name)            # unknown path -> ValueError naming it
+        if isinstance(value, tuple) and paths._is_numeric(value):
+            out.extend(f"{name}[{k}]" for k in range(len(value)))
+        elif paths._is_numeric(value):
+            out.append(name)
+        else:
+            raise ValueError(f"parameter path {name!r} is not numeric ({value!r}): a fit can "
+                             "free only numbers; numeric paths: "
+                             f"{', '.join(paths.numeric_paths(scene))}")
+    if len(set(out)) != len(out):
+        raise ValueError(f"free parameters repeat: {out}")
+    return out
+
+
+def default_step(name: str, value: float) -> float:
+    """Absolute forward-difference step (the feasibility study: D 0.5, A/B 0.2, h 0.05)."""
+    part, field, _ = paths.split(name)
+    if part == "diffusion":
+        return max(0.02 * abs(value), 0.1)
+    if part == "flow":
+        return 0.2
+    if part in ("geometry", "initial") and field in ("surface_thickness", "width", "edge",
+                                                      "centres"):
+        return 0.05
+    return 0.01 * max(abs(value), 1.0)
+
+
+def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
+    """Physical range of a parameter (what its class accepts, kept off the open ends)."""
+    part, field, _ = paths.split(name)
+    g = scene.geometry
+    if part == "diffusion":
+        return 0.0, np.inf
+    if name == "geometry.surface_thickness":
+        gap = g.r_outer - g.r_inner
+        return 0.02 * gap, 0.98 * gap
+    if part == "initial" and field in ("width", "edge"):
+        return (0.1 if field == "width" else 0.0), g.length / 2
+    if part == "initial" and field == "centres":
+        return 0.0, g.length
+    if part == "geometry" or name == "duration":
+        return 1e-6, np.inf
+    return -np.inf, np.inf
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """The scalar unknowns of a fit and how to put them into a scene.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Scalar paths, in the order of the parameter vector.
+    tie : dict
+        target path -> source path, applied after every change.
+    lower, upper, steps : ndarray
+        Bounds and absolute finite-difference steps per name.
+    """
+
+    names: tuple
+    tie: dict
+    lower: np.ndarray
+    upper: np.ndarray
+    steps: np.ndarray
+
+    @classmethod
+    def build(cls, scene: Scene, free, tie=None, bounds=None, steps=None) -> "ParameterSpec":
+        names = tuple(expand(scene, free))
+        if not names:
+            raise ValueError("free must name at least one parameter")
+        tie = dict(tie or {})
+        for target, source in tie.items():
+            for p in (target, source):
+                value = paths.get(scene, p)
+                if not paths._is_numeric(value):
+                    raise ValueError(f"tie: {p!r} is not a numeric parameter")
+            if target in names or any(n.startswith(target + "[") for n in names):
+                raise ValueError(f"tie: {target!r} is free and tied at once; free it or tie "
+                                 "it, not both")
+        lo, hi = zip(*(default_bounds(scene, n) for n in names))
+        lower, upper = np.array(lo, float), np.array(hi, float)
+        for key, pair in (bounds or {}).items():
+            targets = expand(scene, key)
+            try:
+                a, b = (float(v) for v in pair)
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{key!r}] must be (low, high), got {pair!r}") from None
+            if not a < b:
+                raise ValueError(f"bounds[{key!r}] = {pair!r} is out of range: need low < high")
+            for t in targets:
+                if t not in names:
+                    raise ValueError(f"bounds given for {t!r}, which is not free")
+                i = names.index(t)
+                lower[i], upper[i] = a, b
+        start = [float(paths.get(scene, n)) for n in names]
+        step = np.array([default_step(n, v) for n, v in zip(names, start)])
+        for key, h in (steps or {}).items():
+            for t in expand(scene, key):
+                if t not in names:
+                    raise ValueError(f"steps given for {t!r}, which is not free")
+                if not (np.isfinite(h) and h > 0):
+                    raise ValueError(f"steps[{key!r}] = {h!r} is out of range: need > 0")
+                step[names.index(t)] = float(h)
+        return cls(names, tie, lower, upper, step)
+
+    def values(self, scene: Scene) -> np.ndarray:
+        """The parameter vector of ``scene``; ValueError naming a non-finite start."""
+        v = np.array([float(paths.get(scene, n)) for n in self.names])
+        for n, x, a, b in zip(self.names, v, self.lower, self.upper):
+            if not np.isfinite(x):
+                raise ValueError(f"free parameter {n!r} has no finite start value ({x!r})")
+            if not a <= x <= b:
+                raise ValueError(f"start value of {n!r} = {x!r} is out of its bounds "
+                                 f"[{a:g}, {b:g}]")
+        return v
+
+    def apply(self, scene: Scene, theta) -> Scene:
+        """``scene`` with the parameter vector ``theta`` and the ties applied."""
+        out = scene.replace(**{n: float(v) for n, v in zip(self.names, theta)})
+        if self.tie:
+            out = out.replace(**{t: paths.get(out, s) for t, s in self.tie.items()})
+        return out
+
+    def fd_steps(self, theta) -> np.ndarray:
+        """Signed steps: forward, or backward where a forward step would leave the bounds."""
+        h = self.steps.copy()
+        back = np.asarray(theta) + h > self.upper
+        h[back] = -h[back]
+        return h

@@ -1,0 +1,242 @@
+"""The outcome of a fit: the fitted scene, values with uncertainties, diagnostics, files.
+
+A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
+
+=======================  ==============================================================
+``fit.json``             values, standard errors, covariance, correlation, chi^2/dof,
+                         solves, wall time and timings, warnings, settings
+``scene_fitted.toml``    the fitted scene (with the fit's grid and scheme):
+                         ``python -m mol_drum run scene_fitted.toml`` repeats it
+``model_diagram.csv``    the fitted model as the camera sees it (mol_drum's diagram format)
+``residuals.csv``        data - model, same format
+``fit.png``              data | model | residual
+=======================  ==============================================================
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.diagram import Diagram
+from ..io.export import _sibling
+from ..io.scenefile import Solver, read_scene_file, write_scene_file
+from ..model.scene import Scene
+from ..numerics.grid import Grid
+from .photometry import Photometry
+
+__all__ = ["FitResult", "load_fit", "FILES", "prepare_folder", "commit_folder"]
+
+FILES = ("fit.json", "scene_fitted.toml", "model_diagram.csv", "residuals.csv", "fit.png")
+
+
+@dataclass
+class FitResult:
+    """A finished fit (see :func:`mol_drum.inverse.fit`).
+
+    Attributes
+    ----------
+    scene : Scene
+        The fitted scene, runnable by :func:`mol_drum.solve` and ``python -m mol_drum run``.
+    values, stderr : dict of str -> float
+        By dotted name, with ``photometry.offset`` and ``photometry.gain`` unless fixed.
+        stderr is sqrt(diag(covariance)).
+    covariance, correlation : dict of str -> dict of str -> float
+        (J^T J)^-1 scaled by chi^2/dof (J of the residuals in noise units).
+    chi2_dof : float
+        sum(r^2) / (N - p) of the final model, r = (model - data) / sigma.
+    noise_sigma : float
+        The noise level used (given, or estimated from the data: Diagram.noise_sigma).
+    data, model, residuals : Diagram
+        What was fitted, the fitted model as the camera sees it, and data - model.
+    n_solves : int
+        Forward solves in all (fit, Jacobians, finer-grid check and polish, diagnostics).
+    wall_s : float
+    timings : dict
+        residual_s, jacobian_s, polish_s, optimiser_s (the rest).
+    converged : bool
+    message : str
+    warnings : list of str
+    settings : dict
+        free, tie, bounds, photometry, grid, scheme, polish grid and scheme, start values,
+        and the finer-grid check (costs before and after the polish).
+    """
+
+    scene: Scene
+    values: dict
+    stderr: dict
+    covariance: dict
+    correlation: dict
+    chi2_dof: float
+    noise_sigma: float
+    data: Diagram
+    model: Diagram
+    residuals: Diagram
+    n_solves: int
+    wall_s: float
+    timings: dict = field(default_factory=dict)
+    converged: bool = True
+    message: str = ""
+    warnings: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def n_data(self) -> int:
+        return int(self.data.valid.sum())
+
+    def summary(self) -> str:
+        """A table of values ± standard errors and the diagnostics."""
+        lines = [f"mol_drum fit: {len(self.values)} parameters, {self.n_data} pixels, "
+                 f"chi2/dof {self.chi2_dof:.4f} (noise sigma {self.noise_sigma:.4g}), "
+                 f"{self.n_solves} solves, {self.wall_s:.1f} s, "
+                 f"{'converged' if self.converged else 'NOT converged'} ({self.message})"]
+        width = max(len(n) for n in self.values)
+        for n, v in self.values.items():
+            lines.append(f"  {n:<{width}}  {v:12.5g} ± {self.stderr[n]:.3g}")
+        check = self.settings.get("check")
+        if check:
+            lines.append(f"  finer-grid check {check['grid']} {check['scheme']}: cost "
+                         f"{check['cost_at_fit']:.6g} at the coarse optimum, "
+                         f"{check['cost_final']:.6g} after {check['steps_accepted']} polish "
+                         "step(s)")
+        lines += [f"  warning: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        return {"values": self.values, "stderr": self.stderr, "covariance": self.covariance,
+                "correlation": self.correlation, "chi2_dof": self.chi2_dof,
+                "noise_sigma": self.noise_sigma, "n_data": self.n_data,
+                "n_solves": self.n_solves, "wall_s": self.wall_s, "timings": self.timings,
+                "converged": self.converged, "message": self.message,
+                "warnings": self.warnings, "settings": self.settings,
+                "data": {"kind": self.data.kind, "sigma": _jsonable(self.data.sigma)}}
+
+    def figure(self):
+        """matplotlib Figure: data | model | residual (x across, time downward)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+        axes = fig.subplots(1, 3, sharey=True)
+        e, t = self.data.x_edges, self.data.t
+        dt = np.diff(t)
+        te = np.r_[t[0] - (dt[0] if dt.size else 0.5) / 2, t[:-1] + dt / 2,
+                   t[-1] + (dt[-1] if dt.size else 0.5) / 2]
+        lo, hi = np.nanpercentile(self.data.values, [0.5, 99.5])
+        res = np.where(self.data.valid, self.residuals.values, np.nan)
+        lim = 4 * self.noise_sigma if self.noise_sigma > 0 else np.nanmax(np.abs(res))
+        panels = [("data", self.data.values, "gray", lo, hi),
+                  ("model", self.model.values, "gray", lo, hi),
+                  ("residual (data - model)", res, "RdBu_r", -lim, lim)]
+        for ax, (title, v, cmap, a, b) in zip(axes, panels):
+            img = ax.pcolormesh(e, te, v, cmap=cmap, vmin=a, vmax=b, shading="flat",
+                                rasterized=True)
+            ax.set_title(title)
+            ax.set_xlabel("x (mm)")
+            fig.colorbar(img, ax=ax, location="bottom", shrink=0.8, pad=0.02)
+        axes[0].set_ylabel("t (h)")
+        axes[0].set_ylim(te[-1], te[0])
+        fig.suptitle(f"fit: chi2/dof {self.chi2_dof:.3f}, " + ", ".join(
+            f"{n.split('.')[-1]} {v:.4g}" for n, v in list(self.values.items())[:4]),
+            fontsize=9)
+        return fig
+
+    def save(self, folder) -> list[Path]:
+        """Write :data:`FILES` into the new folder ``folder``, all or nothing.
+
+        Raises
+        ------
+        ValueError
+            ``folder`` exists and is not an empty folder; the scene cannot be written as
+            TOML (a callable initial condition). Nothing is written then.
+        """
+        folder, partial = prepare_folder(folder)
+        try:
+            write_fit_files(self, partial)
+            commit_folder(partial, folder)
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
+        return [folder / f for f in FILES]
+
+
+def write_fit_files(res: FitResult, folder: Path) -> None:
+    s = res.settings
+    grid = Grid(**s["polish"]) if s.get("polish") else Grid(**s["grid"])
+    scheme = s.get("polish_scheme") or s["scheme"]
+    write_scene_file(folder / "scene_fitted.toml", res.scene, grid, Solver(scheme=scheme),
+                     name="fitted")
+    (folder / "fit.json").write_text(json.dumps(res.to_json(), indent=2, default=_jsonable)
+                                     + "\n", encoding="utf-8")
+    res.model.to_csv(folder / "model_diagram.csv")
+    res.residuals.to_csv(folder / "residuals.csv")
+    res.figure().savefig(folder / "fit.png", dpi=120)
+
+
+def prepare_folder(folder) -> tuple[Path, Path]:
+    """(folder, a new hidden sibling to write into); ValueError unless ``folder`` is new or
+    an empty folder."""
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise ValueError(f"output {folder} exists and is not an empty folder: choose a new one")
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    partial = _sibling(folder, "partial")
+    partial.mkdir()
+    return folder, partial
+
+
+def commit_folder(partial: Path, folder: Path) -> None:
+    """Rename the finished ``partial`` to ``folder`` (removing an empty ``folder`` first)."""
+    if folder.exists():
+        if any(folder.iterdir()):
+            raise ValueError(f"output {folder} was filled while writing: choose a new one")
+        folder.rmdir()
+    os.rename(partial, folder)
+
+
+def load_fit(folder) -> FitResult:
+    """The FitResult saved in ``folder``; ``data`` is rebuilt as model + residuals.
+
+    Raises
+    ------
+    ValueError
+        A file of :data:`FILES` (other than fit.png) is missing.
+    """
+    folder = Path(folder)
+    for f in FILES[:-1]:
+        if not (folder / f).is_file():
+            raise ValueError(f"{folder} does not hold a mol_drum fit: {f} is missing")
+    info = json.loads((folder / "fit.json").read_text(encoding="utf-8"))
+    kind = info["data"]["kind"]
+    model = Diagram.from_csv(folder / "model_diagram.csv", kind=kind)
+    residuals = Diagram.from_csv(folder / "residuals.csv", kind=kind)
+    sigma = info["data"]["sigma"]
+    data = Diagram(model.x, model.t, model.values + np.nan_to_num(residuals.values), kind=kind,
+                   sigma=None if sigma is None else np.asarray(sigma, float),
+                   mask=residuals.mask)
+    return FitResult(scene=read_scene_file(folder / "scene_fitted.toml").scene,
+                     values=info["values"], stderr=info["stderr"],
+                     covariance=info["covariance"], correlation=info["correlation"],
+                     chi2_dof=info["chi2_dof"], noise_sigma=info["noise_sigma"], data=data,
+                     model=model, residuals=residuals, n_solves=info["n_solves"],
+                     wall_s=info["wall_s"], timings=info["timings"],
+                     converged=info["converged"], message=info["message"],
+                     warnings=info["warnings"], settings=info["settings"])
+
+
+def _jsonable(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Photometry):
+        return value.to_dict()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if value is None or isinstance(value, (int, float, str)):
+        return value
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")

@@ -1,0 +1,129 @@
+"""Pulse tracking, Eq. (3) from the tracks and D from the variances (the paper's analysis)."""
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, Scene, SurfaceFlow, solve
+from mol_drum.analysis.diagram import Diagram
+from mol_drum.analysis.diffusivity import estimate_diffusivity, paper_estimates
+from mol_drum.analysis.pulses import track_pulses
+from mol_drum.analysis.surface_flow import eq3_basis, fit_velocity
+
+L = 345.0
+X = np.arange(345) + 0.5
+T = np.arange(121) / 120          # 1 h at 30 s
+
+
+def _gaussians(centres, var, amp=1.0, base=0.0):
+    """Diagram of Gaussians: centres (n_t, n_p), var (n_t, n_p) or (n_t, 1)."""
+    v = base + sum(amp * np.exp(-(X[None, :] - centres[:, p:p + 1]) ** 2
+                                / (2 * var[:, min(p, var.shape[1] - 1)][:, None]))
+                   for p in range(centres.shape[1]))
+    return Diagram(X, T[:centres.shape[0]], v)
+
+
+def test_static_diffusing_gaussians_give_D_exactly():
+    D = 30.0
+    c = np.tile([80.0, 172.5, 260.0], (T.size, 1))
+    var = (4.0 + 2 * D * T)[:, None]
+    tr = track_pulses(_gaussians(c, var, amp=0.6, base=0.15), window_mm=25)
+    assert np.allclose(tr.centre, c, atol=1e-6)
+    assert np.allclose(tr.variance, np.broadcast_to(var, c.shape), rtol=1e-6)
+    assert np.allclose(tr.amplitude, 0.6, rtol=1e-6) and np.allclose(tr.background, 0.15)
+    est = estimate_diffusivity(tr)
+    assert est.naive == pytest.approx(D, rel=1e-6)
+    assert np.allclose(est.naive_per_pulse, D, rtol=1e-6)
+    assert est.corrected is None
+
+
+def test_strain_correction_on_a_stretched_gaussian():
+    """A pulse at the centre of v = A1 sin(2 pi x~): rate 2 D + 2 g var with g = 2 pi A1 / L."""
+    D, A1 = 30.0, 20.0
+    g = 2 * np.pi * A1 / L
+    v0 = 4.0
+    var = ((v0 + D / g) * np.exp(2 * g * T) - D / g)[:, None]
+    tr = track_pulses(_gaussians(np.full((T.size, 1), L / 2), var), window_mm=25)
+    est = estimate_diffusivity(tr, SurfaceFlow(A=(A1,), B=(0.0,)), window_h=(0.05, 1.0))
+    assert est.naive > 1.1 * D                      # the naive estimate reads strain as D
+    assert est.corrected == pytest.approx(D, rel=0.01)
+
+
+def test_losses_are_reported():
+    n = 120
+    t = T[:n]
+    c = np.column_stack([30 - 40 * t, 150 + 40 * t, 200 - 40 * t, np.full(n, 300.0)])
+    amp = np.ones((n, 4))
+    amp[:, 3] = np.exp(-20 * t)                    # fades
+    v = sum(amp[:, p:p + 1] * np.exp(-(X[None, :] - c[:, p:p + 1]) ** 2 / 18)
+            for p in range(4))
+    v = v + 0.01 * np.random.default_rng(0).standard_normal(v.shape)
+    tr = track_pulses(Diagram(X, t, v), centres=c[0], background=False)
+    assert tr.reason == ("reached a wall", "merged", "merged", "faded")
+    assert tr.noise == pytest.approx(0.01, rel=0.05)
+    i = np.searchsorted(t, tr.lost_at)
+    assert 8 - 0.4 < c[i[0], 0] < 8 and np.all(np.isnan(tr.centre[i[0]:, 0]))
+    assert 8 < c[i[1], 2] - c[i[1], 1] < 11 and i[1] == i[2]       # merge_sd 1.5: 9 mm
+    assert amp[i[3], 3] < 0.05 * 1.3 and amp[i[3] - 3, 3] > 0.05
+    apart = c[:, 2] - c[:, 1] > 20                  # tails no longer overlap
+    # Cramer-Rao sd of a centre: 0.01 noise, amplitude 1, s = 3 mm, 1 mm pixels: 0.018 mm
+    assert np.max(np.abs(tr.centre[apart, 1:3] - c[apart, 1:3])) < 0.08
+
+
+def test_fit_velocity_recovers_eq3_from_exact_trajectories():
+    """Pulses moving exactly with v_x^s of a known flow (RK4 trajectories)."""
+    flow = SurfaceFlow(A=(20, 6, 3, 1.5), B=(1.0, -0.5, 0.2, 0.1))
+    coef = np.r_[flow.A, flow.B]
+    vel = lambda x: eq3_basis(x, L, 4, 4) @ coef  # noqa: E731
+    c = [np.array([20 + 305 * k / 24 for k in range(25)])]
+    dt = T[1]
+    for _ in T[1:]:
+        x = c[-1]
+        k1 = vel(x); k2 = vel(x + dt / 2 * k1); k3 = vel(x + dt / 2 * k2); k4 = vel(x + dt * k3)  # noqa
+        c.append(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+    c = np.array(c)
+    tr = track_pulses(_gaussians(c, np.full((T.size, 1), 2.0)), centres=c[0], window_mm=4,
+                      merge_sd=0.5, wall_mm=0)
+    fitv = fit_velocity(tr)
+    assert np.allclose(fitv.A, flow.A, atol=0.05) and np.allclose(fitv.B, flow.B, atol=0.05)
+    assert np.all(fitv.stderr_A > 0) and fitv.flow.A == pytest.approx(tuple(fitv.A))
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return solve(Scene.paper(), Grid(345, 16, 12), scheme="vanleer")
+
+
+def test_paper_style_estimates_on_noise_free_phi(paper_run):
+    """The study's figures on the model's own phi: A1 within 2 %, A2 within 6 %, naive D
+    within 10 % (it is 7 % low), the strain-corrected D within 5 %."""
+    est = paper_estimates(Diagram.from_result(paper_run))
+    A = est.velocity.A
+    assert A[0] == pytest.approx(20, rel=0.02) and A[1] == pytest.approx(6, rel=0.06)
+    assert est.diffusivity.naive == pytest.approx(30, rel=0.10)
+    assert est.diffusivity.naive < 30                    # strain does not make it 82
+    assert est.diffusivity.corrected == pytest.approx(30, rel=0.05)
+    assert est.flow == est.velocity.flow
+
+
+def test_symmetric_scene_gives_B_zero(paper_run):
+    est = paper_estimates(Diagram.from_result(paper_run))
+    assert np.max(np.abs(est.velocity.B)) < 1e-3
+    # mirror images to the fits' convergence (the centre pulse's valley in c is flat late on)
+    assert np.allclose(est.tracks.centre[:, ::-1], L - est.tracks.centre, atol=0.01,
+                       equal_nan=True)
+    assert est.tracks.reason == est.tracks.reason[::-1]
+
+
+def test_bad_inputs():
+    d = _gaussians(np.full((10, 1), 100.0), np.full((10, 1), 4.0))
+    with pytest.raises(ValueError, match="window_mm"):
+        track_pulses(d, window_mm=0)
+    with pytest.raises(ValueError, match="diagram must be a Diagram"):
+        track_pulses(np.zeros((3, 3)))
+    tr = track_pulses(d)
+    with pytest.raises(ValueError, match="velocity samples"):
+        fit_velocity(tr)
+    with pytest.raises(ValueError, match="n_A"):
+        fit_velocity(tr, n_A=-1)
+    with pytest.raises(ValueError, match="window_h"):
+        estimate_diffusivity(tr, window_h=(0.5, 0.1))
