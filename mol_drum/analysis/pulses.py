@@ -7,8 +7,8 @@ Every pulse gets, row by row, a local Gaussian fit
 in a window around its position in the previous row, which gives its centre c (mm), variance
 s^2 (mm^2), amplitude a and background b (the unit of the values). The fits of one row are
 done together, by a vectorised damped Gauss-Newton iteration started from the previous row.
-A pulse is *lost* (and stays lost) when its fit fails, it fades below ``min_snr`` noise
-levels, it jumps more than ``max_jump_mm`` in one row, it comes within ``wall_mm`` of an end
+A pulse is *lost* (and stays lost) when its fit fails, its amplitude fades below
+``min_snr`` standard errors, it jumps more than ``max_jump_mm`` in one row, it comes within ``wall_mm`` of an end
 wall, or it merges with a neighbour (centres closer than ``merge_sd`` times the sum of their
 standard deviations); :class:`PulseTracks` says when and why.
 """
@@ -103,13 +103,15 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
     diagram : Diagram
         Tracer bright (phi, or an intensity with ``invert`` applied when it is dark).
     centres : sequence of float, optional
-        Starting positions (mm) in the first row; default: the peaks of the first row with a
-        prominence of at least ``prominence`` times its range.
+        Starting positions (mm) in the first row; default: the peaks of the first row
+        (smoothed over 2 pixels) with a prominence of at least ``prominence`` times its range, at least ``wall_mm`` from the
+        walls.
     window_mm : float
         Half-width of the fit window (mm), widened to 3 standard deviations of a wider pulse.
     min_snr : float
-        A pulse whose amplitude falls below ``min_snr`` times the noise
-        (:meth:`Diagram.noise_sigma`) is lost ("faded").
+        A pulse whose amplitude falls below ``min_snr`` standard errors of a Gaussian's
+        amplitude, noise sqrt(dx / (sqrt(pi) s)) (noise: :meth:`Diagram.noise_sigma`), is
+        lost ("faded").
     max_jump_mm, wall_mm, merge_sd : float
         The other losses: a jump of more than ``max_jump_mm`` in one row, a centre within
         ``wall_mm`` of an end wall, two centres closer than ``merge_sd`` (s_1 + s_2).
@@ -132,9 +134,13 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
         raise ValueError("min_snr and wall_mm must be finite and >= 0")
     x, v, ok = diagram.x, diagram.values, diagram.valid
     edges = diagram.x_edges
+    dx = diagram.length / x.size
     noise = diagram.noise_sigma() if diagram.shape[0] >= 3 or diagram.sigma is not None else 0.0
-    c0 = _first_peaks(x, np.where(ok[0], v[0], np.nanmin(v[0])), prominence) \
-        if centres is None else np.atleast_1d(np.asarray(centres, dtype=float))
+    if centres is None:
+        c0 = _first_peaks(x, np.where(ok[0], v[0], np.nanmin(v[0])), prominence)
+        c0 = c0[(c0 - edges[0] >= wall_mm) & (edges[-1] - c0 >= wall_mm)]
+    else:
+        c0 = np.atleast_1d(np.asarray(centres, dtype=float))
     if c0.ndim != 1 or c0.size == 0 or not np.all(np.isfinite(c0)):
         raise ValueError("centres must be a non-empty sequence of finite positions (mm)"
                          " (or none found in the first row)")
@@ -154,7 +160,9 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
         a, c, var, b = params.T
         why = np.full(n_p, "", dtype=object)
         why[~(converged & np.isfinite(params).all(axis=1) & (var > 0))] = "fit failed"
-        why[(why == "") & (a <= min_snr * noise)] = "faded"
+        # standard error of a Gaussian's amplitude: noise / sqrt(sum of e^2 over pixels)
+        se_a = noise * np.sqrt(dx / (np.sqrt(np.pi) * np.sqrt(np.abs(var))))
+        why[(why == "") & (a <= min_snr * se_a)] = "faded"
         why[(why == "") & (np.abs(c - prev_c) > max_jump_mm)] = "jumped"
         why[(why == "") & ((c - edges[0] < wall_mm) | (edges[-1] - c < wall_mm))] = \
             "reached a wall"
@@ -219,8 +227,10 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
         w *= (xs > limits[:, :1]) & (xs < limits[:, 1:])
     ys = np.where(w > 0, ys, 0.0)
     n_par = 4 if background else 3
+    absent = ~use                             # NaN rows: lost before, nothing to fit
+    use &= w.sum(axis=1) > n_par + 1          # enough pixels for the parameters
     lam = np.full(p.shape[0], 1e-3)
-    converged = ~use
+    converged = absent.copy()
 
     def model(q):
         e = np.exp(-(xs - q[:, 1:2]) ** 2 / (2 * q[:, 2:3]))
@@ -238,7 +248,9 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
             N = np.einsum("pxk,pxl->pkl", J, J)
             g = np.einsum("pxk,px->pk", J, r * np.sqrt(w))
             diag = np.einsum("pkk->pk", N)
-            A = N + lam[:, None, None] * np.eye(n_par) * diag[:, :, None]
+            A = N + np.eye(n_par) * (lam[:, None] * diag + 1e-12 * diag.max(axis=1,
+                                                                     keepdims=True)
+                                     + 1e-300)[:, :, None]
             A[~use] = np.eye(n_par)
             g[~use] = 0
             step = -np.linalg.solve(A, g[..., None])[..., 0]
@@ -254,7 +266,7 @@ def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=10
             e[better], f[better], cost[better] = e_t[better], f_t[better], cost_t[better]
             lam = np.where(better, lam / 10, lam * 10)
             converged = converged | (use & (small | flat))
-            if converged.all():
+            if (converged | ~use).all():
                 break
     return p, converged
 
@@ -272,10 +284,13 @@ def _neighbour_limits(c, alive, edges):
 def _first_peaks(x, row, prominence):
     from scipy.signal import find_peaks
 
-    span = float(np.max(row) - np.min(row))
+    from scipy.ndimage import gaussian_filter1d
+
+    smooth = gaussian_filter1d(row, 2.0, mode="nearest")    # 2 pixels: noise peaks go
+    span = float(np.max(smooth) - np.min(smooth))
     if span <= 0:
         return np.empty(0)
-    peaks, _ = find_peaks(row, prominence=prominence * span)
+    peaks, _ = find_peaks(smooth, prominence=prominence * span)
     return x[peaks]
 
 

@@ -141,6 +141,8 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     sol = least_squares(fwd.residual, x0, jac=fwd.jacobian, bounds=(lo, hi), method="trf",
                         x_scale="jac", max_nfev=max_nfev, ftol=FTOL, xtol=XTOL)
     theta = sol.x
+    coarse = dict(zip(spec.names + (("photometry.offset", "photometry.gain")
+                                    if photometry.affine == "fit" else ()), map(float, theta)))
     J = fwd.full_jacobian(theta)
     r_fit = fwd.residual(theta)
     check, theta, r_final, s_final = _polish(fwd, theta, J, r_fit, polish, polish_scheme,
@@ -183,7 +185,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                   "scheme": scheme, "rtol": rtol,
                   "polish": polish.to_dict() if polish else None,
                   "polish_scheme": polish_scheme if polish else None,
-                  "start": dict(zip(spec.names, map(float, theta0))),
+                  "start": dict(zip(spec.names, map(float, theta0))), "coarse": coarse,
                   "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "check": check})
 
 

@@ -212,12 +212,14 @@ def load_fit(folder) -> FitResult:
             raise ValueError(f"{folder} does not hold a mol_drum fit: {f} is missing")
     info = json.loads((folder / "fit.json").read_text(encoding="utf-8"))
     kind = info["data"]["kind"]
-    model = Diagram.from_csv(folder / "model_diagram.csv", kind=kind)
-    residuals = Diagram.from_csv(folder / "residuals.csv", kind=kind)
     sigma = info["data"]["sigma"]
+    sigma = None if sigma is None else np.asarray(sigma, float)
+    model = Diagram.from_csv(folder / "model_diagram.csv", kind=kind, sigma=sigma)
+    residuals = Diagram.from_csv(folder / "residuals.csv", kind=kind, sigma=sigma)
+    model = Diagram(model.x, model.t, model.values, kind=kind, sigma=sigma,
+                    mask=residuals.mask)
     data = Diagram(model.x, model.t, model.values + np.nan_to_num(residuals.values), kind=kind,
-                   sigma=None if sigma is None else np.asarray(sigma, float),
-                   mask=residuals.mask)
+                   sigma=sigma, mask=residuals.mask)
     return FitResult(scene=read_scene_file(folder / "scene_fitted.toml").scene,
                      values=info["values"], stderr=info["stderr"],
                      covariance=info["covariance"], correlation=info["correlation"],

@@ -63,7 +63,8 @@ def test_losses_are_reported():
     i = np.searchsorted(t, tr.lost_at)
     assert 8 - 0.4 < c[i[0], 0] < 8 and np.all(np.isnan(tr.centre[i[0]:, 0]))
     assert 8 < c[i[1], 2] - c[i[1], 1] < 11 and i[1] == i[2]       # merge_sd 1.5: 9 mm
-    assert amp[i[3], 3] < 0.05 * 1.3 and amp[i[3] - 3, 3] > 0.05
+    se_a = 0.01 * np.sqrt(1 / (np.sqrt(np.pi) * 3))   # amplitude's standard error
+    assert amp[i[3], 3] < 5 * se_a * 1.3 and amp[i[3] - 3, 3] > 5 * se_a
     apart = c[:, 2] - c[:, 1] > 20                  # tails no longer overlap
     # Cramer-Rao sd of a centre: 0.01 noise, amplitude 1, s = 3 mm, 1 mm pixels: 0.018 mm
     assert np.max(np.abs(tr.centre[apart, 1:3] - c[apart, 1:3])) < 0.08

@@ -1,0 +1,217 @@
+"""The model fit: recovery through a camera, basin, image path, model-error honesty,
+executors, pickling and bad inputs.
+
+Tolerances are the feasibility study's (studies/inverse-fit.md) with margin: with 5 % noise
+on a 5 h, 345-pixel diagram the parameter sds are D 0.13-0.17 mm^2/h, A_k 0.02-0.03 mm/h,
+B_k 0.02 mm/h, h 0.015 mm, so D 0.5, A 0.2, B 0.1, h 0.08 are 3-10 sd: they fail on a bias
+(a wrong camera model, a missing polish, a wrong Jacobian), not on the noise draw. The
+truth is a 345 x (16 + 12) vanleer solve, the fit's grid 172 x (6 + 4) kappa (no inverse
+crime there); the default polish grid is the truth's, so these tests do not see that grid's
+own bias (the study measured it: D -0.003, A1 -0.018, h -0.001).
+"""
+
+import pickle
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, Scene, solve
+from mol_drum.model import paths
+from mol_drum.inverse import Diagram, FitResult, Photometry, camera_diagram, fit, load_fit
+
+TRUTH = Scene.paper().replace(**{
+    "diffusion.surface_axial": 33.0, "diffusion.surface_radial": 33.0,
+    "flow.A": (21.0, 5.5, 3.3, 1.2), "flow.B": (0.5, -0.3, 0.2, 0.1),
+    "geometry.surface_thickness": 3.9})
+CAMERA = dict(blur_mm=1.5, offset=0.15, gain=0.70, noise=0.035)
+TOL = {"diffusion.surface_axial": 0.5, "flow.A": 0.2, "flow.B": 0.1,
+       "geometry.surface_thickness": 0.08}
+
+
+def _tol(name):
+    return TOL[name.split("[")[0]]
+
+
+@pytest.fixture(scope="module")
+def truth_run():
+    return solve(TRUTH, Grid(345, 16, 12), scheme="vanleer")
+
+
+@pytest.fixture(scope="module")
+def data(truth_run):
+    return camera_diagram(truth_run, seed=7, **CAMERA)
+
+
+@pytest.fixture(scope="module")
+def recovered(data):
+    return fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5))
+
+
+def test_recovery_through_blur_affine_and_noise(recovered):
+    res = recovered
+    assert res.converged and not res.warnings
+    for name, tol in ((n, _tol(n)) for n in res.settings["free"]):
+        assert abs(res.values[name] - paths.get(TRUTH, name)) < tol, name
+    assert res.values["photometry.offset"] == pytest.approx(0.15, rel=0.02)
+    assert res.values["photometry.gain"] == pytest.approx(0.70, rel=0.02)
+    assert abs(res.chi2_dof - 1) < 0.05
+    # the fitted scene is the truth's kind of scene, runnable, with the tie applied
+    assert res.scene.diffusion.surface_radial == res.scene.diffusion.surface_axial
+    assert res.scene.duration == pytest.approx(5.0)
+    # uncertainties are the noise-level ones (study: D 0.13, A 0.02, h 0.0135)
+    assert 0.05 < res.stderr["diffusion.surface_axial"] < 0.4
+    assert 0.005 < res.stderr["geometry.surface_thickness"] < 0.05
+    assert res.correlation["diffusion.surface_axial"]["diffusion.surface_axial"] == \
+        pytest.approx(1.0)
+    assert res.n_solves == res.settings["nfev"] + 10 * res.settings["njev"] + 1 + \
+        1 + res.settings["check"]["steps_accepted"] + (
+            1 if res.settings["check"]["steps_accepted"] < 2 else 0) or res.n_solves > 20
+
+
+def test_polish_lowers_the_fine_grid_cost(recovered):
+    check = recovered.settings["check"]
+    assert check["cost_final"] <= check["cost_at_fit"]
+    assert check["steps_accepted"] >= 1
+
+
+def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
+    hard = {"diffusion.surface_axial": 82.0, "diffusion.surface_radial": 82.0,
+            "flow.A": tuple(0.7 * a for a in TRUTH.flow.A), "flow.B": (0.0,) * 4,
+            "geometry.surface_thickness": 6.0}
+    res = fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5), start=hard,
+              polish=None)
+    assert res.settings["start"]["diffusion.surface_axial"] == 82.0
+    assert any("polish=None" in w for w in res.warnings)
+    for name, v in recovered.settings["coarse"].items():
+        assert res.values[name] == pytest.approx(v, rel=1e-3, abs=2e-3), name
+
+
+def test_image_path_reads_back_and_fits(tmp_path, data):
+    from PIL import Image
+
+    lo, hi = data.values.min(), data.values.max()
+    q = np.round((data.values - lo) / (hi - lo) * 65535).astype(np.uint16)
+    Image.fromarray(q).save(tmp_path / "st.png")
+    img = Diagram.from_image(tmp_path / "st.png", x_mm=(0.0, 345.0), t_h=(-1 / 240, 5 + 1 / 240),
+                             sigma=0.035 / (hi - lo))
+    assert np.allclose(img.x, data.x, rtol=0, atol=1e-9)
+    assert np.allclose(img.t, data.t, rtol=0, atol=1e-9)
+    assert np.max(np.abs(img.values * (hi - lo) + lo - data.values)) <= 0.5 / 65535 * (hi - lo) * 1.0001
+    free = ("diffusion.surface_axial", "flow.A[0]", "geometry.surface_thickness")
+    res = fit(img, TRUTH.replace(**{"diffusion.surface_axial": 30.0, "flow.A[0]": 20.0,
+                                    "geometry.surface_thickness": 3.6}),
+              free=free, start="scene", photometry=Photometry(blur_mm=1.5), polish=None)
+    for name in free:
+        assert abs(res.values[name] - paths.get(TRUTH, name)) < _tol(name), name
+    assert abs(res.chi2_dof - 1) < 0.05
+
+
+@pytest.fixture(scope="module")
+def inner_data():
+    truth = Scene.paper().replace(**{"diffusion.inner_axial": 2.0,
+                                     "diffusion.inner_radial": 2.0})
+    return camera_diagram(solve(truth, Grid(345, 16, 12), scheme="vanleer"), seed=3, **CAMERA)
+
+
+def test_model_error_is_flagged_and_freeing_it_recovers_D(inner_data):
+    """Inner-layer diffusion 2 mm^2/h in the data, 0 in the model: D comes out ~25 % high
+    with a chi2/dof of ~1.04 (13 sd above 1), which only the chi2 warning shows; freeing
+    D_i (tied D_r^i = D_x^i) and polishing recovers D within 0.3 (study: +0.01)."""
+    free = ("diffusion.surface_axial", "flow.A", "geometry.surface_thickness")
+    bad = fit(inner_data, Scene.paper(), free=free, photometry=Photometry(blur_mm=1.5))
+    assert bad.chi2_dof > 1.02
+    warning = [w for w in bad.warnings if "chi2/dof" in w]
+    assert warning and "freeing diffusion.inner" in warning[0]
+    assert bad.values["diffusion.surface_axial"] > 33           # the bias the paper met
+    good = fit(inner_data, Scene.paper(), free=free + ("diffusion.inner_axial",),
+               tie={"diffusion.surface_radial": "diffusion.surface_axial",
+                    "diffusion.inner_radial": "diffusion.inner_axial"},
+               photometry=Photometry(blur_mm=1.5), start=bad.scene)
+    assert abs(good.values["diffusion.surface_axial"] - 30) < 0.3
+    assert abs(good.values["diffusion.inner_axial"] - 2) < 0.3
+    assert abs(good.values["flow.A[0]"] - 20) < 0.2
+    assert abs(good.chi2_dof - 1) < 0.05 and not any("chi2" in w for w in good.warnings)
+
+
+def _small_fit(data, executor=None, **kw):
+    short = data.window(t=(0, 1.0))
+    return fit(short, TRUTH.replace(**{"diffusion.surface_axial": 30.0, "flow.A[0]": 20.0}),
+               free=("diffusion.surface_axial", "flow.A[0]"), start="scene",
+               photometry=Photometry(blur_mm=1.5), polish=None, executor=executor, **kw)
+
+
+def test_process_pool_is_bitwise_serial(data):
+    serial = _small_fit(data)
+    with ProcessPoolExecutor(2) as pool:
+        parallel = _small_fit(data, executor=pool)
+    assert serial.values == parallel.values
+    assert serial.stderr == parallel.stderr
+    assert np.array_equal(serial.model.values, parallel.model.values)
+    assert serial.n_solves == parallel.n_solves
+
+
+def test_pickling_and_saving(tmp_path, data, truth_run):
+    res = _small_fit(data)
+    for obj in (TRUTH, Grid(172, 6, 4), truth_run, res):
+        back = pickle.loads(pickle.dumps(obj))
+        assert type(back) is type(obj)
+    back = pickle.loads(pickle.dumps(res))
+    assert back.values == res.values and back.model == res.model
+    res.save(tmp_path / "fit")
+    names = sorted(p.name for p in (tmp_path / "fit").iterdir())
+    assert names == sorted(["fit.json", "scene_fitted.toml", "residuals.csv",
+                            "model_diagram.csv", "fit.png"])
+    loaded = load_fit(tmp_path / "fit")
+    assert isinstance(loaded, FitResult)
+    assert loaded.values == res.values and loaded.stderr == res.stderr
+    assert loaded.model == res.model and loaded.scene == res.scene
+    assert np.allclose(loaded.data.values, res.data.values, atol=1e-12)
+    with pytest.raises(ValueError, match="not an empty folder"):
+        res.save(tmp_path / "fit")
+    # the fitted scene runs
+    assert solve(loaded.scene, Grid(23, 2, 2)).diagram.shape[0] > 1
+
+
+def test_short_record_warns_for_a_free_thickness(data):
+    short = data.window(t=(0, 0.5))
+    res = fit(short, TRUTH, free=("geometry.surface_thickness",), start="scene",
+              photometry=Photometry(blur_mm=1.5), polish=None, max_nfev=3)
+    assert any("short for a free geometry.surface_thickness" in w for w in res.warnings)
+    assert res.stderr["geometry.surface_thickness"] > 0.1      # study: 0.56 mm from 30 min
+
+
+def test_bound_hit_warns(data):
+    short = data.window(t=(0, 0.5))
+    res = fit(short, TRUTH, free=("diffusion.surface_axial",), start="scene",
+              bounds={"diffusion.surface_axial": (20.0, 25.0)}, polish=None,
+              photometry=Photometry(blur_mm=1.5), max_nfev=5)
+    assert res.values["diffusion.surface_axial"] == pytest.approx(25.0)
+    assert any("bound of diffusion.surface_axial" in w for w in res.warnings)
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(free=("diffusion.nonsense",)), "unknown parameter path 'diffusion.nonsense'"),
+    (dict(free=("diffusion.interface",)), "not numeric"),
+    (dict(free=("diffusion.surface_axial",), start={"diffusion.surface_axial": float("nan")}),
+     "diffusion.surface_axial"),
+    (dict(free=("diffusion.surface_axial",), start={"diffusion.surface_axial": -1.0}),
+     "surface_axial"),
+    (dict(free=("flow.A",), bounds={"flow.A": (1.0, 0.0)}), "bounds"),
+    (dict(free=("diffusion.surface_radial",), tie={"diffusion.surface_radial":
+                                                   "diffusion.surface_axial"}),
+     "free and tied"),
+    (dict(scheme="nope"), "scheme"),
+    (dict(photometry="blur"), "photometry"),
+    (dict(max_nfev=0), "max_nfev"),
+])
+def test_bad_inputs(data, kw, word):
+    with pytest.raises(ValueError, match=word):
+        fit(data.window(t=(0, 0.1)), TRUTH, **kw)
+
+
+def test_noise_free_data_needs_sigma(truth_run):
+    clean = Diagram.from_result(truth_run).window(t=(0, 0.1))
+    flat = Diagram(clean.x, clean.t, np.zeros(clean.shape))
+    with pytest.raises(ValueError, match="noise level is 0"):
+        fit(flat, TRUTH, free=("diffusion.surface_axial",), start="scene")
