@@ -205,6 +205,10 @@ def _start_scene(diagram, scene, spec, start, warnings):
     if isinstance(start, Scene):
         return scene.replace(**{n: paths.get(start, n) for n in spec.names})
     if isinstance(start, dict):
+        for name, value in start.items():
+            if not all(np.isfinite(np.atleast_1d(np.asarray(value, dtype=float)))):
+                raise ValueError(f"start value of {name!r} = {value!r} is not finite: a free "
+                                 "parameter needs a finite start")
         return scene.replace(**start)
     if start == "scene":
         return scene

@@ -183,7 +183,8 @@ def test_short_record_warns_for_a_free_thickness(data):
 
 def test_bound_hit_warns(data):
     short = data.window(t=(0, 0.5))
-    res = fit(short, TRUTH, free=("diffusion.surface_axial",), start="scene",
+    res = fit(short, TRUTH, free=("diffusion.surface_axial",),
+              start={"diffusion.surface_axial": 22.0},
               bounds={"diffusion.surface_axial": (20.0, 25.0)}, polish=None,
               photometry=Photometry(blur_mm=1.5), max_nfev=5)
     assert res.values["diffusion.surface_axial"] == pytest.approx(25.0)

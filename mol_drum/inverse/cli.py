@@ -1,0 +1,272 @@
+"""Command line of the inverse problem: ``track`` (the paper's analysis) and ``fit``.
+
+  python -m mol_drum track DIAGRAM [--image --x-mm A,B --t-h A,B --channel C --invert
+                                    --crop R0,R1,C0,C1] --out DIR
+  python -m mol_drum fit DIAGRAM [--scene S.toml] [--free D,A,B,h] [--tie T=S | --tie none]
+                                 [--blur-mm B] [--affine fit|varpro|fixed] [--sigma S]
+                                 [--grid NX,NI,NS] [--scheme S] [--polish NX,NI,NS|none]
+                                 [--workers N] [--max-nfev N] [--quiet] --out DIR
+
+DIAGRAM is a ``diagram.csv`` (mol_drum's format), a run folder holding one, or an image
+(PNG/TIFF/JPEG, or ``--image``) with its calibration ``--x-mm`` and ``--t-h`` (outer pixel
+edges). ``track`` writes tracks.csv, velocity_fit.json, diffusivity.json and tracks.png;
+``fit`` writes fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv and fit.png.
+Both write into a new (or empty) folder, all or nothing.
+
+:func:`register` adds both commands to an ``argparse`` sub-parser set (handlers return an exit
+status: 0 done, 1 failed, 2 bad input); :func:`main` runs them on their own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.diagram import CHANNELS, Diagram
+from ..analysis.diffusivity import paper_estimates
+from ..io.scenefile import read_scene_file
+from ..numerics.grid import Grid
+from ..numerics.integrators import IntegrationError
+from ..numerics.schemes import SCHEMES
+from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, fit
+from .photometry import AFFINE_MODES, Photometry
+from .result import commit_folder, prepare_folder
+
+__all__ = ["register", "main", "ALIASES", "read_diagram"]
+
+#: Short names accepted by --free and --tie.
+ALIASES = {"D": "diffusion.surface_axial", "Dr": "diffusion.surface_radial",
+           "A": "flow.A", "B": "flow.B", "h": "geometry.surface_thickness",
+           "Di": "diffusion.inner_axial", "Dri": "diffusion.inner_radial",
+           "width": "initial.width"}
+
+_IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg"}
+
+
+def register(subparsers) -> None:
+    """Add ``track`` and ``fit`` to ``subparsers`` (from ``parser.add_subparsers()``)."""
+    track = subparsers.add_parser("track", help="the paper's analysis: pulse tracks, Eq. (3), D")
+    _input_options(track)
+    track.set_defaults(handler=_track)
+    p = subparsers.add_parser("fit", help="fit the model's parameters to a diagram")
+    _input_options(p)
+    p.add_argument("--scene", metavar="S.toml", help="scene of the fixed parameters "
+                   "(default: the paper scene with the pulse centres of the first row)")
+    p.add_argument("--free", default=",".join(DEFAULT_FREE), metavar="P,P,...",
+                   help="free parameters, dotted paths or " + ", ".join(
+                       f"{k}={v}" for k, v in ALIASES.items()) + " (default D,A,B,h)")
+    p.add_argument("--tie", action="append", default=None, metavar="TARGET=SOURCE",
+                   help="keep TARGET equal to SOURCE (repeatable; default Dr=D; 'none')")
+    p.add_argument("--blur-mm", type=float, default=0.0, help="camera blur sd (mm)")
+    p.add_argument("--affine", default="fit", choices=AFFINE_MODES,
+                   help="offset and gain: fitted, projected out (varpro) or fixed 0 and 1")
+    p.add_argument("--sigma", type=float, default=None,
+                   help="noise sd of the values (default: estimated from the data)")
+    p.add_argument("--grid", default=None, metavar="NX,NI,NS",
+                   help=f"fit grid (default {FIT_GRID.nx},{FIT_GRID.n_inner},{FIT_GRID.n_surface})")
+    p.add_argument("--scheme", default=FIT_SCHEME, choices=sorted(SCHEMES))
+    p.add_argument("--polish", default=None, metavar="NX,NI,NS|none",
+                   help=f"finer-grid check and polish (default {POLISH_GRID.nx},"
+                        f"{POLISH_GRID.n_inner},{POLISH_GRID.n_surface} {POLISH_SCHEME})")
+    p.add_argument("--polish-scheme", default=POLISH_SCHEME, choices=sorted(SCHEMES))
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes for the Jacobian's solves (default 1: serial)")
+    p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(handler=_fit)
+
+
+def main(argv=None) -> int:
+    """Run ``track`` or ``fit`` as a program of its own; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.handler(args)
+
+
+def _input_options(p):
+    p.add_argument("diagram", metavar="DIAGRAM",
+                   help="diagram.csv, a run folder, or an image (PNG/TIFF/JPEG)")
+    p.add_argument("--out", required=True, metavar="DIR", help="new output folder")
+    p.add_argument("--image", action="store_true", help="DIAGRAM is an image")
+    p.add_argument("--x-mm", metavar="LEFT,RIGHT", help="image: x of the outer pixel edges")
+    p.add_argument("--t-h", metavar="TOP,BOTTOM", help="image: t of the outer pixel edges")
+    p.add_argument("--channel", default="luma", choices=CHANNELS, help="image channel")
+    p.add_argument("--invert", action="store_true", help="image: tracer dark on light")
+    p.add_argument("--crop", metavar="R0,R1,C0,C1", help="image: keep these pixels")
+    p.add_argument("--kind", choices=("phi", "intensity"), default=None,
+                   help="what a CSV's values are (default phi)")
+
+
+def read_diagram(args) -> Diagram:
+    """The Diagram named on the command line (ValueError naming the bad option)."""
+    path = Path(args.diagram)
+    sigma = getattr(args, "sigma", None)
+    if path.is_dir():
+        path = path / "diagram.csv"
+    if not path.exists():
+        raise ValueError(f"DIAGRAM {path} does not exist")
+    if args.image or path.suffix.lower() in _IMAGE_SUFFIXES:
+        if args.x_mm is None or args.t_h is None:
+            raise ValueError("an image needs its calibration: --x-mm LEFT,RIGHT and "
+                             "--t-h TOP,BOTTOM (positions of the outer pixel edges)")
+        return Diagram.from_image(path, x_mm=_numbers("--x-mm", args.x_mm, 2),
+                                  t_h=_numbers("--t-h", args.t_h, 2), channel=args.channel,
+                                  invert=args.invert,
+                                  crop=_numbers("--crop", args.crop, 4, int) if args.crop
+                                  else None, sigma=sigma)
+    return Diagram.from_csv(path, kind=args.kind or "phi", sigma=sigma)
+
+
+def _guarded(run):
+    """Exit statuses: 0 done, 1 failed solve or file error, 2 bad input."""
+    def handler(args):
+        try:
+            return run(args)
+        except ValueError as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 2
+        except (IntegrationError, OSError) as exc:
+            print(f"mol_drum: error: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("mol_drum: interrupted; nothing written", file=sys.stderr)
+            return 130
+    return handler
+
+
+@_guarded
+def _track(args) -> int:
+    diagram = read_diagram(args)
+    out, partial = prepare_folder(args.out)
+    try:
+        est = paper_estimates(diagram, background=diagram.kind == "intensity")
+        est.tracks.to_csv(partial / "tracks.csv")
+        v, d = est.velocity, est.diffusivity
+        _write_json(partial / "velocity_fit.json", {
+            "A": v.A, "B": v.B, "stderr_A": v.stderr_A, "stderr_B": v.stderr_B,
+            "covariance": v.covariance, "n_samples": int(v.v.size),
+            "residual_rms_mm_per_h": v.residual_rms, "length_mm": v.length})
+        _write_json(partial / "diffusivity.json", {
+            "naive": d.naive, "naive_stderr": d.naive_stderr,
+            "naive_per_pulse": d.naive_per_pulse, "corrected": d.corrected,
+            "corrected_stderr": d.corrected_stderr, "corrected_per_pulse": d.corrected_per_pulse,
+            "window_h": list(d.window_h), "units": "mm^2/h",
+            "lost_at_h": est.tracks.lost_at, "lost_reason": list(est.tracks.reason)})
+        _tracks_figure(diagram, est).savefig(partial / "tracks.png", dpi=120)
+        commit_folder(partial, out)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    print(est.summary())
+    print(f"  output    tracks.csv, velocity_fit.json, diffusivity.json, tracks.png in "
+          f"{out.resolve()}")
+    return 0
+
+
+@_guarded
+def _fit(args) -> int:
+    diagram = read_diagram(args)
+    scene = read_scene_file(args.scene).scene if args.scene else None
+    free = tuple(ALIASES.get(n.strip(), n.strip()) for n in args.free.split(",") if n.strip())
+    kwargs = {}
+    if args.tie is not None:
+        kwargs["tie"] = {} if args.tie == ["none"] else dict(_tie(t) for t in args.tie)
+    grid = _grid("--grid", args.grid) if args.grid else None
+    polish = None if (args.polish or "").lower() == "none" else (
+        _grid("--polish", args.polish) if args.polish else POLISH_GRID)
+    if args.workers < 1:
+        raise ValueError(f"--workers = {args.workers} is out of range: need >= 1")
+    if Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
+        raise ValueError(f"output {args.out} exists and is not an empty folder: choose a new one")
+    progress = None if args.quiet else _progress
+    photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine)
+    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
+    try:
+        res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
+                  scheme=args.scheme, polish=polish, polish_scheme=args.polish_scheme,
+                  executor=pool, max_nfev=args.max_nfev, progress=progress, **kwargs)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    if progress:
+        print(file=sys.stderr)
+    res.save(args.out)
+    print(res.summary())
+    print(f"  output    fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv, fit.png"
+          f" in {Path(args.out).resolve()}")
+    return 0
+
+
+def _progress(n_solves, cost, stage):
+    if stage == "jacobian":
+        return
+    print(f"\rmol_drum fit: {n_solves} solves, cost {cost:.6g} ({stage})      ", end="",
+          file=sys.stderr, flush=True)
+
+
+def _tracks_figure(diagram, est):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.5, 5.0), layout="constrained")
+    ax = fig.subplots()
+    ax.pcolormesh(diagram.x_edges, np.r_[diagram.t, diagram.t[-1] + (diagram.t[-1] - diagram.t[-2]
+                                                                     if diagram.t.size > 1 else 1)],
+                  diagram.values, cmap="gray_r", shading="flat", rasterized=True)
+    for p in range(est.tracks.n_pulses):
+        ax.plot(est.tracks.centre[:, p], est.tracks.t, lw=1.0)
+    ax.set_ylim(diagram.t[-1], diagram.t[0])
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("t (h)")
+    ax.set_title(f"pulse tracks; Eq. (3) A1 = {est.velocity.A[0]:.2f} mm/h, D naive "
+                 f"{est.diffusivity.naive:.1f}, corrected {est.diffusivity.value:.1f} mm^2/h",
+                 fontsize=9)
+    return fig
+
+
+def _write_json(path, data):
+    path.write_text(json.dumps(data, indent=2, default=_plain) + "\n", encoding="utf-8")
+
+
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return [None if not np.isfinite(x) else float(x) for x in v.ravel()] \
+            if v.ndim == 1 else v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    raise TypeError(f"{type(v).__name__} is not JSON serialisable")
+
+
+def _numbers(option, text, n, kind=float):
+    try:
+        values = tuple(kind(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}") from None
+    if len(values) != n:
+        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _grid(option, text):
+    try:
+        return Grid(*_numbers(option, text, 3, int))
+    except ValueError as exc:
+        raise ValueError(f"{option}: {exc}") from None
+
+
+def _tie(text):
+    if "=" not in text:
+        raise ValueError(f"--tie must be TARGET=SOURCE, got {text!r}")
+    t, s = (ALIASES.get(v.strip(), v.strip()) for v in text.split("=", 1))
+    return t, s
+
+
+if __name__ == "__main__":
+    sys.exit(main())

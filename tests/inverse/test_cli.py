@@ -1,0 +1,67 @@
+"""python -m mol_drum track|fit through mol_drum.inverse.cli.main (the lead wires them)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, Observe, Scene, solve
+from mol_drum.inverse.cli import main
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    scene = Scene(duration=1.0, observe=Observe(diagram_every=1 / 120))
+    solve(scene, Grid(172, 6, 4), scheme="kappa").to_csv(folder)
+    return folder
+
+
+def test_track_writes_its_files(tmp_path, run_folder, capsys):
+    out = tmp_path / "track"
+    assert main(["track", str(run_folder), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "tracks.csv",
+                                                     "tracks.png", "velocity_fit.json"]
+    vel = json.loads((out / "velocity_fit.json").read_text())
+    assert vel["A"][0] == pytest.approx(20, rel=0.05)
+    assert "D naive" in capsys.readouterr().out
+
+
+def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["track", str(run_folder), "--out", str(out)]) == 2
+    assert "not an empty folder" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    assert not list(tmp_path.glob(".busy.*"))
+
+
+def test_fit_with_workers(tmp_path, run_folder, capsys):
+    out = tmp_path / "fit"
+    argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",
+            "--grid", "172,6,4", "--polish", "none", "--max-nfev", "4", "--workers", "2",
+            "--affine", "fixed", "--out", str(out)]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "solves" in captured.err
+    info = json.loads((out / "fit.json").read_text())
+    # the data are this very model (kappa, 172 cells), so D comes back to the solver's noise
+    assert info["values"]["diffusion.surface_axial"] == pytest.approx(30, abs=0.05)
+    assert (out / "scene_fitted.toml").is_file() and (out / "fit.png").is_file()
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--image"], "--x-mm"),
+    (["--free", "diffusion.bogus"], "unknown parameter path"),
+    (["--grid", "1,2"], "--grid"),
+    (["--tie", "D"], "--tie"),
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_options_exit_2(tmp_path, run_folder, capsys, extra, word):
+    argv = ["fit", str(run_folder / "diagram.csv"), "--out", str(tmp_path / "o"),
+            "--sigma", "0.01", *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mol_drum: error:") and word in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
