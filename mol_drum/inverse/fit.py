@@ -167,7 +167,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                                             np.nan if diagram.mask is not None else 0.0))
     wall = time.perf_counter() - t_start
     timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
-    timings["optimiser_s"] = wall - timings["residual_s"] - timings["jacobian_s"]
+    timings["other_s"] = wall - timings["residual_s"] - timings["jacobian_s"]
     fitted = spec.apply(scene, theta[:fwd.n_phys]).replace(duration=fwd.scene.duration)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
                        for i, a in enumerate(names)}

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
 __all__ = ["Photometry", "Camera", "AFFINE_MODES"]
 
@@ -85,7 +86,11 @@ class Camera:
 
     def __init__(self, model_x, model_t, data_x, data_t, walls, blur_mm: float):
         model_x, data_x = np.asarray(model_x, float), np.asarray(data_x, float)
-        self.space = _blur_matrix(data_x, walls, blur_mm) @ _interp_matrix(model_x, data_x)
+        space = _blur_matrix(data_x, walls, blur_mm) @ _interp_matrix(model_x, data_x)
+        # the Gaussian beyond 8 sd is below 1e-14 of a row's sum: keep the band only
+        space[space < 1e-14 * space.max(axis=1, keepdims=True)] = 0.0
+        self.space_t = sparse.csr_matrix(space.T)
+        self.space = space
         model_t, data_t = np.asarray(model_t, float), np.asarray(data_t, float)
         if data_t[0] < model_t[0] - 1e-9 or data_t[-1] > model_t[-1] + 1e-9:
             raise ValueError(f"data times {data_t[0]:g}..{data_t[-1]:g} h are outside the "
@@ -109,7 +114,7 @@ class Camera:
         else:
             k1 = np.minimum(self._k + 1, rows.shape[0] - 1)
             at_t = (1 - self._w)[:, None] * rows[self._k] + self._w[:, None] * rows[k1]
-        return at_t @ self.space.T
+        return np.asarray((self.space_t.T @ at_t.T).T)
 
 
 def _interp_matrix(src, dst):

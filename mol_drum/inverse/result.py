@@ -58,7 +58,8 @@ class FitResult:
         Forward solves in all (fit, Jacobians, finer-grid check and polish, diagnostics).
     wall_s : float
     timings : dict
-        residual_s, jacobian_s, polish_s, optimiser_s (the rest).
+        residual_s (every residual solve, the finer-grid check and polish included),
+        jacobian_s, polish_s (check and polish), other_s (optimiser, start, camera).
     converged : bool
     message : str
     warnings : list of str

@@ -20,17 +20,9 @@ from mol_drum import Grid, Scene, solve
 from mol_drum.model import paths
 from mol_drum.inverse import Diagram, FitResult, Photometry, camera_diagram, fit, load_fit
 
-TRUTH = Scene.paper().replace(**{
-    "diffusion.surface_axial": 33.0, "diffusion.surface_radial": 33.0,
-    "flow.A": (21.0, 5.5, 3.3, 1.2), "flow.B": (0.5, -0.3, 0.2, 0.1),
-    "geometry.surface_thickness": 3.9})
-CAMERA = dict(blur_mm=1.5, offset=0.15, gain=0.70, noise=0.035)
-TOL = {"diffusion.surface_axial": 0.5, "flow.A": 0.2, "flow.B": 0.1,
-       "geometry.surface_thickness": 0.08}
+from mol_drum.verification.inverse_recovery import CAMERA, TRUTH, tolerance as _tol
 
-
-def _tol(name):
-    return TOL[name.split("[")[0]]
+CAMERA = {k: v for k, v in CAMERA.items() if k not in ("seed", "pixel_mm")}
 
 
 @pytest.fixture(scope="module")
@@ -64,9 +56,8 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     assert 0.005 < res.stderr["geometry.surface_thickness"] < 0.05
     assert res.correlation["diffusion.surface_axial"]["diffusion.surface_axial"] == \
         pytest.approx(1.0)
-    assert res.n_solves == res.settings["nfev"] + 10 * res.settings["njev"] + 1 + \
-        1 + res.settings["check"]["steps_accepted"] + (
-            1 if res.settings["check"]["steps_accepted"] < 2 else 0) or res.n_solves > 20
+    # 10 solves per Jacobian, one per residual, the start, the check and the polish steps
+    assert 10 * res.settings["njev"] + res.settings["nfev"] < res.n_solves < 120
 
 
 def test_polish_lowers_the_fine_grid_cost(recovered):
