@@ -104,7 +104,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     -------
     FitResult
     """
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     if not isinstance(diagram, Diagram):
         raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
     if not isinstance(photometry, Photometry):
@@ -168,6 +168,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     wall = time.perf_counter() - t_start
     timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
     timings["other_s"] = wall - timings["residual_s"] - timings["jacobian_s"]
+    timings["cpu_s"] = time.process_time() - cpu_start        # this process only
     fitted = spec.apply(scene, theta[:fwd.n_phys]).replace(duration=fwd.scene.duration)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
                        for i, a in enumerate(names)}

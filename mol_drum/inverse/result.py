@@ -59,7 +59,8 @@ class FitResult:
     wall_s : float
     timings : dict
         residual_s (every residual solve, the finer-grid check and polish included),
-        jacobian_s, polish_s (check and polish), other_s (optimiser, start, camera).
+        jacobian_s, polish_s (check and polish), other_s (optimiser, start, camera),
+        cpu_s (CPU time of this process; worker processes not included).
     converged : bool
     message : str
     warnings : list of str

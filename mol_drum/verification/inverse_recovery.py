@@ -79,9 +79,14 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mol_drum.verification.inverse_recovery")
     parser.add_argument("out", help="new output folder")
     parser.add_argument("--full", action="store_true", help="truth on 460 x (20 + 15)")
+    parser.add_argument("--model-error", action="store_true",
+                        help="instead: data with inner-layer diffusion 2 mm^2/h, fitted "
+                             "without it, then with it free")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=False)
+    if args.model_error:
+        return _model_error(out)
     grid = Grid(460, 20, 15) if args.full else Grid(345, 16, 12)
     start = time.perf_counter()
     data = camera_diagram(solve(TRUTH, grid, scheme="vanleer"), **CAMERA)
@@ -96,6 +101,26 @@ def main(argv=None) -> int:
         e = res.values[n] - paths.get(TRUTH, n)
         print(f"  {n:28s} true {paths.get(TRUTH, n):8.3f}  error {e:+.4f}  "
               f"({e / res.stderr[n]:+.1f} sd, tolerance {tolerance(n)})")
+    return 0
+
+
+def _model_error(out) -> int:
+    """The study's model-error case: D_i = 2 in the data, 0 in the model, then freed."""
+    truth = Scene.paper().replace(**{"diffusion.inner_axial": 2.0,
+                                     "diffusion.inner_radial": 2.0})
+    camera = dict(CAMERA, seed=3)
+    data = camera_diagram(solve(truth, Grid(345, 16, 12), scheme="vanleer"), **camera)
+    free = ("diffusion.surface_axial", "flow.A", "geometry.surface_thickness")
+    photometry = Photometry(blur_mm=CAMERA["blur_mm"])
+    bad = fit(data, Scene.paper(), free=free, photometry=photometry)
+    bad.save(out / "fit_without_inner_diffusion")
+    print(bad.summary())
+    good = fit(data, Scene.paper(), free=free + ("diffusion.inner_axial",),
+               tie={"diffusion.surface_radial": "diffusion.surface_axial",
+                    "diffusion.inner_radial": "diffusion.inner_axial"},
+               photometry=photometry, start=bad.scene)
+    good.save(out / "fit_with_inner_diffusion")
+    print(good.summary())
     return 0
 
 
