@@ -207,3 +207,31 @@ def test_noise_free_data_needs_sigma(truth_run):
     flat = Diagram(clean.x, clean.t, np.zeros(clean.shape))
     with pytest.raises(ValueError, match="noise level is 0"):
         fit(flat, TRUTH, free=("diffusion.surface_axial",), start="scene")
+
+
+def test_jacobian_columns(data):
+    """FD columns at steps s and s/2 agree (the steps are in the linear range), and the
+    analytic offset and gain columns equal finite differences of the residual."""
+    from mol_drum.inverse.forward import Forward
+    from mol_drum.inverse.parameters import ParameterSpec
+
+    short = data.window(t=(0, 1.0))
+    spec = ParameterSpec.build(TRUTH, ("diffusion.surface_axial", "flow.A[0]",
+                                       "geometry.surface_thickness"), {})
+    fwd = Forward(short, TRUTH, spec, Photometry(blur_mm=1.5), Grid(172, 6, 4), "kappa",
+                  1e-3, None, 0.035)
+    theta = np.r_[spec.values(TRUTH), 0.15, 0.70]
+    J = fwd.jacobian(theta)
+    half = Forward(short, TRUTH, ParameterSpec(spec.names, {}, spec.lower, spec.upper,
+                                               spec.steps / 2),
+                   Photometry(blur_mm=1.5), Grid(172, 6, 4), "kappa", 1e-3, None, 0.035)
+    J2 = half.jacobian(theta)
+    for j in range(3):
+        rel = np.linalg.norm(J[:, j] - J2[:, j]) / np.linalg.norm(J[:, j])
+        assert rel < 0.05, spec.names[j]
+    r0 = fwd.residual(theta)
+    for j, h in ((3, 1e-4), (4, 1e-4)):
+        th = theta.copy()
+        th[j] += h
+        fd = (fwd.residual(th) - r0) / h
+        assert np.allclose(fd, J[:, j], rtol=1e-6, atol=1e-6 * np.abs(J[:, j]).max())
