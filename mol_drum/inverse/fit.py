@@ -24,6 +24,7 @@ from scipy.optimize import least_squares
 from ..analysis.diagram import Diagram
 from ..analysis.diffusivity import paper_estimates
 from ..model import paths
+from ..model.params import Pulses
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..numerics.schemes import SCHEMES
@@ -121,6 +122,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     scene = _default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    scene = _explicit_centres(scene, free)
     if tie is _DEFAULT_TIE:
         named = set(free if not isinstance(free, str) else (free,))
         tie = {t: s for t, s in DEFAULT_TIE.items() if t not in named}
@@ -160,6 +162,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
     _warn(warnings, fwd, diagram, spec, sol, theta, J, r_final, chi2_dof, n, scene)
+    sv, weakest = _conditioning(J, names)
     model_vals = np.full(diagram.shape, np.nan)
     model_vals.ravel()[fwd.valid] = o + g * s_final
     model = diagram.with_values(np.where(diagram.valid, model_vals, 0.0))
@@ -187,12 +190,12 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                   "polish": polish.to_dict() if polish else None,
                   "polish_scheme": polish_scheme if polish else None,
                   "start": dict(zip(spec.names, map(float, theta0))), "coarse": coarse,
-                  "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "check": check})
+                  "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "check": check,
+                  "singular_values": sv, "weakest_direction": weakest})
 
 
 def _default_scene(diagram):
     from ..analysis.pulses import track_pulses
-    from ..model.params import Pulses
 
     base = Scene.paper()
     c = track_pulses(diagram.window(t=(diagram.t[0], diagram.t[0])), background=True).centre[0]
@@ -200,6 +203,16 @@ def _default_scene(diagram):
     if c.size == 0:
         raise ValueError("no pulse found in the first row of the diagram: pass scene=")
     return base.replace(initial=Pulses(count=int(c.size), centres=tuple(c)))
+
+
+def _explicit_centres(scene, free):
+    """Pulses(centres=None) spells out its centres when they are to be fitted."""
+    names = (free,) if isinstance(free, str) else tuple(free)
+    if any(n.startswith("initial.centres") for n in names) \
+            and isinstance(scene.initial, Pulses) and scene.initial.centres is None:
+        c = scene.initial.centres_mm(scene.geometry.length)
+        return scene.replace(**{"initial.centres": tuple(map(float, c))})
+    return scene
 
 
 def _start_scene(diagram, scene, spec, start, warnings):
@@ -316,6 +329,18 @@ def _best_candidate(fwd, spec, theta, J, r, scene):
     return (f"; freeing {best} would lower chi2 by about {drops[best]:.0f} "
             f"(of {float(r @ r):.0f}; " + ", ".join(f"{k} {v:.0f}" for k, v in drops.items())
             + ")")
+
+
+def _conditioning(J, names):
+    """Singular values of J with unit-norm columns (largest 1) and the direction in the
+    parameters (unit vector, by name) that the data constrain least (study: D against
+    offset and gain)."""
+    norms = np.sqrt(np.einsum("ij,ij->j", J, J))
+    C = (J.T @ J) / np.outer(norms, norms)
+    w, V = np.linalg.eigh(C)
+    sv = np.sqrt(np.clip(w[::-1], 0, None))
+    v = V[:, 0] * np.sign(V[np.argmax(np.abs(V[:, 0])), 0])
+    return (sv / sv[0]).tolist(), dict(zip(names, map(float, v)))
 
 
 def _finite(v):

@@ -66,7 +66,9 @@ class FitResult:
     warnings : list of str
     settings : dict
         free, tie, bounds, photometry, grid, scheme, polish grid and scheme, start values,
-        and the finer-grid check (costs before and after the polish).
+        the coarse optimum, the finer-grid check (costs before and after the polish), and
+        ``singular_values`` / ``weakest_direction``: of the Jacobian with unit columns, and
+        the least constrained combination of parameters.
     """
 
     scene: Scene
@@ -106,6 +108,12 @@ class FitResult:
                          f"{check['cost_at_fit']:.6g} at the coarse optimum, "
                          f"{check['cost_final']:.6g} after {check['steps_accepted']} polish "
                          "step(s)")
+        weak = self.settings.get("weakest_direction")
+        if weak:
+            sv = self.settings["singular_values"]
+            top = sorted(weak.items(), key=lambda kv: -abs(kv[1]))[:3]
+            lines.append(f"  weakest direction (singular value {sv[-1]:.2g} of 1): "
+                         + " ".join(f"{v:+.2f} {n}" for n, v in top))
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 

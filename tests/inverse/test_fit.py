@@ -235,3 +235,27 @@ def test_jacobian_columns(data):
         th[j] += h
         fd = (fwd.residual(th) - r0) / h
         assert np.allclose(fd, J[:, j], rtol=1e-6, atol=1e-6 * np.abs(J[:, j]).max())
+
+
+def test_identifiability_report(recovered):
+    """The study: columns scaled to unit norm span 1 -> 0.18, and the weakest direction is
+    D against offset and gain (the photometric calibration trades against diffusion)."""
+    sv = recovered.settings["singular_values"]
+    assert sv[0] == pytest.approx(1.0) and 0.01 < sv[-1] < 0.5
+    weak = recovered.settings["weakest_direction"]
+    top = sorted(weak, key=lambda n: -abs(weak[n]))[:3]
+    assert set(top) >= {"photometry.offset", "photometry.gain"}
+    assert "weakest direction" in recovered.summary()
+
+
+def test_free_pulse_centres(data):
+    """initial.centres can be freed (the default Pulses spell theirs out): 0.3 mm offsets
+    come back to the truth within 0.05 mm from a 30 min record (noise sd ~0.01 mm)."""
+    short = data.window(t=(0, 0.5))
+    L = TRUTH.geometry.length
+    true_c = TRUTH.initial.centres_mm(L)
+    res = fit(short, TRUTH, free=("initial.centres",), photometry=Photometry(blur_mm=1.5),
+              start={"initial.centres": tuple(true_c + 0.3)}, polish=None)
+    got = np.array([res.values[f"initial.centres[{k}]"] for k in range(7)])
+    assert np.max(np.abs(got - true_c)) < 0.05
+    assert res.scene.initial.centres == pytest.approx(tuple(got))
