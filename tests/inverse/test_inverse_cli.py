@@ -65,3 +65,22 @@ def test_bad_options_exit_2(tmp_path, run_folder, capsys, extra, word):
     err = capsys.readouterr().err
     assert err.startswith("mol_drum: error:") and word in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_track_an_image(tmp_path, run_folder):
+    """A dark-on-light 8-bit PNG of the run's diagram, calibrated by its outer pixel edges."""
+    from PIL import Image
+
+    from mol_drum.analysis.diagram import Diagram
+
+    d = Diagram.from_csv(run_folder / "diagram.csv")
+    img = np.round((1 - 0.8 * d.values) * 255).astype(np.uint8)      # tracer dark
+    Image.fromarray(img).save(tmp_path / "st.png")
+    dt = d.t[1] - d.t[0]
+    out = tmp_path / "t"
+    argv = ["track", str(tmp_path / "st.png"), "--x-mm", "0,345",
+            f"--t-h={float(-dt / 2)!r},{float(d.t[-1] + dt / 2)!r}", "--invert",
+            "--out", str(out)]
+    assert main(argv) == 0
+    vel = json.loads((out / "velocity_fit.json").read_text())
+    assert vel["A"][0] == pytest.approx(20, rel=0.05)
