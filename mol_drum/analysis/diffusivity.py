@@ -153,16 +153,21 @@ def estimate_diffusivity(tracks: PulseTracks, flow=None, *, window_h=DEFAULT_WIN
 
 
 def paper_estimates(diagram: Diagram, *, n_A: int = 4, n_B: int = 4,
-                    window_h=DEFAULT_WINDOW_H, **track_options) -> PaperEstimates:
+                    window_h=DEFAULT_WINDOW_H, window_rows: int = 13,
+                    **track_options) -> PaperEstimates:
     """The paper's analysis of ``diagram``: :func:`track_pulses`, :func:`fit_velocity`,
     then :func:`estimate_diffusivity` with the fitted flow.
 
+    ``window_rows`` (rows per velocity sample and variance-rate block) goes to both; with
+    noisy data longer blocks help: with 5 % noise a pulse centre scatters by ~0.4 mm per row
+    (the Cramer-Rao bound), so a 13-row (6 min) velocity sample scatters by ~4 mm/h.
     ``track_options`` go to :func:`~mol_drum.analysis.pulses.track_pulses`.
     """
     tracks = track_pulses(diagram, **track_options)
-    velocity = fit_velocity(tracks, n_A=n_A, n_B=n_B)
+    velocity = fit_velocity(tracks, n_A=n_A, n_B=n_B, window_rows=window_rows)
     return PaperEstimates(tracks, velocity,
-                          estimate_diffusivity(tracks, velocity, window_h=window_h))
+                          estimate_diffusivity(tracks, velocity, window_h=window_h,
+                                               window_rows=window_rows))
 
 
 def _half_slope(t, y):

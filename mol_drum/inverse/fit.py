@@ -55,6 +55,11 @@ SHORT_RECORD_H = 2.0
 #: finite-difference noise of the adaptive integrator (measured: 10 rejected steps).
 FTOL = XTOL = 1e-6
 
+#: Rows per velocity sample of the paper-style start: 12 min. With 5 % noise a centre
+#: scatters by ~0.4 mm per row, and 6-min samples gave A_4 = 4.0 +- 1.5 for a true 1.5,
+#: 12-min ones 1.1 +- 0.7 (the pulse paths are smooth on that scale).
+START_WINDOW_ROWS = 25
+
 #: A polish step is taken only when Gauss-Newton predicts a cost drop above this (half a
 #: chi^2 unit less is not worth a fine solve).
 MIN_POLISH_GAIN = 0.25
@@ -230,7 +235,8 @@ def _start_scene(diagram, scene, spec, start, warnings):
         raise ValueError(f"start must be 'paper', 'scene', a Scene or a dict, got {start!r}")
     want = {}
     try:
-        est = paper_estimates(diagram, n_A=len(scene.flow.A), n_B=len(scene.flow.B))
+        est = paper_estimates(diagram, n_A=len(scene.flow.A), n_B=len(scene.flow.B),
+                              window_rows=START_WINDOW_ROWS)
     except (ValueError, np.linalg.LinAlgError) as exc:
         warnings.append(f"paper-style start failed ({exc}); starting from the scene")
         return scene

@@ -82,11 +82,16 @@ def main(argv=None) -> int:
     parser.add_argument("--model-error", action="store_true",
                         help="instead: data with inner-layer diffusion 2 mm^2/h, fitted "
                              "without it, then with it free")
+    parser.add_argument("--timing", type=int, default=0, metavar="N",
+                        help="instead: N fits serial and N with a ProcessPoolExecutor(2), "
+                             "alternating; medians printed, timing.csv written")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=False)
     if args.model_error:
         return _model_error(out)
+    if args.timing:
+        return _timing(out, args.timing)
     grid = Grid(460, 20, 15) if args.full else Grid(345, 16, 12)
     start = time.perf_counter()
     data = camera_diagram(solve(TRUTH, grid, scheme="vanleer"), **CAMERA)
@@ -101,6 +106,33 @@ def main(argv=None) -> int:
         e = res.values[n] - paths.get(TRUTH, n)
         print(f"  {n:28s} true {paths.get(TRUTH, n):8.3f}  error {e:+.4f}  "
               f"({e / res.stderr[n]:+.1f} sd, tolerance {tolerance(n)})")
+    return 0
+
+
+def _timing(out, n) -> int:
+    """Wall time and solves of the recovery fit, serial against 2 worker processes."""
+    import statistics
+    from concurrent.futures import ProcessPoolExecutor
+
+    data = camera_diagram(solve(TRUTH, Grid(345, 16, 12), scheme="vanleer"), **CAMERA)
+    photometry = Photometry(blur_mm=CAMERA["blur_mm"])
+    rows = []
+    with ProcessPoolExecutor(2) as pool:
+        pool.submit(int).result()                       # start-up not timed
+        for i in range(n):
+            for label, ex in (("serial", None), ("processes2", pool)):
+                res = fit(data, Scene.paper(), photometry=photometry, executor=ex)
+                rows.append((label, i, res.n_solves, res.wall_s, res.timings["jacobian_s"]))
+                print(f"{label:10s} run {i}: {res.n_solves} solves, {res.wall_s:.2f} s wall, "
+                      f"Jacobian solves {res.timings['jacobian_s']:.2f} s", flush=True)
+    lines = ["executor,run,n_solves,wall_s,jacobian_s"]
+    lines += [f"{a},{b},{c},{d!r},{e!r}" for a, b, c, d, e in rows]
+    (out / "timing.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    for label in ("serial", "processes2"):
+        w = [r[3] for r in rows if r[0] == label]
+        j = [r[4] for r in rows if r[0] == label]
+        print(f"median {label}: {statistics.median(w):.2f} s wall, Jacobian "
+              f"{statistics.median(j):.2f} s")
     return 0
 
 
