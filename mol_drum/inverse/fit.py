@@ -111,18 +111,8 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     FitResult
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
-    if not isinstance(diagram, Diagram):
-        raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
-    if not isinstance(photometry, Photometry):
-        raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
     grid, scheme = grid or FIT_GRID, scheme or FIT_SCHEME
-    for name, s in (("scheme", scheme), ("polish_scheme", polish_scheme)):
-        if s not in SCHEMES:
-            raise ValueError(f"{name} must be one of {sorted(SCHEMES)}, got {s!r}")
-    if polish is not None and not isinstance(polish, Grid):
-        raise ValueError(f"polish must be a Grid or None, got {type(polish).__name__}")
-    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
-        raise ValueError(f"max_nfev = {max_nfev!r} is out of range: need an integer >= 1")
+    _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev)
     warnings: list[str] = []
     scene = _default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
@@ -147,56 +137,80 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                                                                                  np.inf]
     sol = least_squares(fwd.residual, x0, jac=fwd.jacobian, bounds=(lo, hi), method="trf",
                         x_scale="jac", max_nfev=max_nfev, ftol=FTOL, xtol=XTOL)
-    theta = sol.x
-    coarse = dict(zip(spec.names + (("photometry.offset", "photometry.gain")
-                                    if photometry.affine == "fit" else ()), map(float, theta)))
-    J = fwd.full_jacobian(theta)
-    r_fit = fwd.residual(theta)
-    check, theta, r_final, s_final = _polish(fwd, theta, J, r_fit, polish, polish_scheme,
+    names = list(spec.names) + (["photometry.offset", "photometry.gain"]
+                                if photometry.affine != "fixed" else [])
+    settings = {"free": list(spec.names), "tie": spec.tie,
+                "bounds": {nm: [_finite(a), _finite(b)] for nm, a, b in
+                           zip(spec.names, spec.lower, spec.upper)},
+                "photometry": photometry.to_dict(), "grid": grid.to_dict(),
+                "scheme": scheme, "rtol": rtol,
+                "polish": polish.to_dict() if polish else None,
+                "polish_scheme": polish_scheme if polish else None,
+                "start": dict(zip(spec.names, map(float, theta0))),
+                "coarse": dict(zip(names if photometry.affine == "fit" else spec.names,
+                                   map(float, sol.x))),
+                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)}
+    J = fwd.full_jacobian(sol.x)
+    r_fit = fwd.residual(sol.x)
+    check, theta, r_final, s_final = _polish(fwd, sol.x, J, r_fit, polish, polish_scheme,
                                              polish_steps, lo, hi)
     if polish is None:
         warnings.append("no finer-grid check (polish=None): the coarse grid's bias is unknown")
-    names = list(spec.names) + (["photometry.offset", "photometry.gain"]
-                                if photometry.affine != "fixed" else [])
-    o, g = fwd.affine(theta, s_final)
-    full = np.r_[theta[:fwd.n_phys], o, g] if photometry.affine != "fixed" else theta
-    n, p = r_final.size, len(names)
-    chi2_dof = float(r_final @ r_final) / max(n - p, 1)
+    settings["check"] = check
+    res = _build_result(fwd, diagram, names, theta, J, r_final, s_final, sigma, settings)
+    # the diagnosis reuses the coarse optimum's Jacobian: one extra solve per candidate
+    _warn(warnings, fwd, diagram, spec, sol, sol.x, J, r_fit, res.chi2_dof, r_final.size,
+          scene)
+    res.warnings = warnings
+    res.converged, res.message = bool(sol.status > 0), str(sol.message)
+    res.wall_s = time.perf_counter() - t_start
+    res.timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
+    res.timings["other_s"] = res.wall_s - res.timings["residual_s"] - res.timings["jacobian_s"]
+    res.timings["cpu_s"] = time.process_time() - cpu_start        # this process only
+    res.n_solves = fwd.n_solves
+    return res
+
+
+def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev):
+    if not isinstance(diagram, Diagram):
+        raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
+    if not isinstance(photometry, Photometry):
+        raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
+    for name, s in (("scheme", scheme), ("polish_scheme", polish_scheme)):
+        if s not in SCHEMES:
+            raise ValueError(f"{name} must be one of {sorted(SCHEMES)}, got {s!r}")
+    if polish is not None and not isinstance(polish, Grid):
+        raise ValueError(f"polish must be a Grid or None, got {type(polish).__name__}")
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
+        raise ValueError(f"max_nfev = {max_nfev!r} is out of range: need an integer >= 1")
+
+
+def _build_result(fwd, diagram, names, theta, J, r, s, sigma, settings) -> FitResult:
+    """Values, covariance (scaled by chi^2/dof), model and residual diagrams at ``theta``."""
+    o, g = fwd.affine(theta, s)
+    full = np.r_[theta[:fwd.n_phys], o, g] if fwd.photometry.affine != "fixed" else theta
+    chi2_dof = float(r @ r) / max(r.size - len(names), 1)
     cov = np.linalg.pinv(J.T @ J) * chi2_dof
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
-    _warn(warnings, fwd, diagram, spec, sol, theta, J, r_final, chi2_dof, n, scene)
     sv, weakest = _conditioning(J, names)
-    model_vals = np.full(diagram.shape, np.nan)
-    model_vals.ravel()[fwd.valid] = o + g * s_final
-    model = diagram.with_values(np.where(diagram.valid, model_vals, 0.0))
-    residual = diagram.with_values(np.where(diagram.valid, diagram.values - model.values,
-                                            np.nan if diagram.mask is not None else 0.0))
-    wall = time.perf_counter() - t_start
-    timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
-    timings["other_s"] = wall - timings["residual_s"] - timings["jacobian_s"]
-    timings["cpu_s"] = time.process_time() - cpu_start        # this process only
-    fitted = spec.apply(scene, theta[:fwd.n_phys]).replace(duration=fwd.scene.duration)
+    settings.update(singular_values=sv, weakest_direction=weakest)
+    model_vals = np.zeros(diagram.shape)
+    model_vals.ravel()[fwd.valid] = o + g * s
+    model = diagram.with_values(model_vals)
+    residual = diagram.with_values(np.where(diagram.valid, diagram.values - model_vals,
+                                            np.nan))
+    fitted = fwd.spec.apply(fwd.scene, theta[:fwd.n_phys])
+    fitted = fitted.replace(observe=fwd.user_observe)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
                        for i, a in enumerate(names)}
     return FitResult(
         scene=fitted, values=dict(zip(names, map(float, full))),
         stderr=dict(zip(names, map(float, se))), covariance=table(cov),
         correlation=table(corr), chi2_dof=chi2_dof, noise_sigma=float(np.mean(sigma)),
-        data=diagram, model=model, residuals=residual, n_solves=fwd.n_solves, wall_s=wall,
-        timings=timings, converged=bool(sol.status > 0), message=str(sol.message),
-        warnings=warnings,
-        settings={"free": list(spec.names), "tie": spec.tie,
-                  "bounds": {nm: [_finite(a), _finite(b)] for nm, a, b in
-                             zip(spec.names, spec.lower, spec.upper)},
-                  "photometry": photometry.to_dict(), "grid": grid.to_dict(),
-                  "scheme": scheme, "rtol": rtol,
-                  "polish": polish.to_dict() if polish else None,
-                  "polish_scheme": polish_scheme if polish else None,
-                  "start": dict(zip(spec.names, map(float, theta0))), "coarse": coarse,
-                  "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "check": check,
-                  "singular_values": sv, "weakest_direction": weakest})
+        data=diagram, model=model, residuals=residual, n_solves=fwd.n_solves, wall_s=0.0,
+        settings=settings)
 
 
 def _default_scene(diagram):
@@ -321,13 +335,14 @@ def _best_candidate(fwd, spec, theta, J, r, scene):
     _, s0, o, g = fwd._last
     Q, _ = np.linalg.qr(J)
     drops = {}
-    for c in cands:
-        h = 0.1 if c.startswith("diffusion") else 0.05
-        sc = fwd.spec.apply(fwd.scene, theta[:fwd.n_phys])
-        task = (sc.replace(**{c: float(paths.get(sc, c)) + h}), fwd.grid, fwd.scheme,
-                fwd.rtol, fwd.symmetry)
-        col = g * fwd.w * (fwd.seen(map_solves(None, [task])[0]) - s0) / h
-        fwd._count(1, "diagnose")
+    sc = fwd.spec.apply(fwd.scene, theta[:fwd.n_phys])
+    steps = [0.1 if c.startswith("diffusion") else 0.05 for c in cands]
+    tasks = [(sc.replace(**{c: float(paths.get(sc, c)) + h}), fwd.grid, fwd.scheme,
+              fwd.rtol, fwd.symmetry) for c, h in zip(cands, steps)]
+    outs = map_solves(fwd.executor, tasks)
+    fwd._count(len(tasks), "diagnose")
+    for c, h, out in zip(cands, steps, outs):
+        col = g * fwd.w * (fwd.seen(out) - s0) / h
         col -= Q @ (Q.T @ col)
         nn = float(col @ col)
         drops[c] = float(col @ r) ** 2 / nn if nn > 0 else 0.0

@@ -82,6 +82,7 @@ class Forward:
                  photometry: Photometry, grid: Grid, scheme: str, rtol: float, executor,
                  sigma, progress=None):
         every, duration = model_times(data.t)
+        self.user_observe = scene.observe
         self.scene = scene.replace(duration=duration,
                                    observe=Observe(diagram_every=every, snapshots=(),
                                                    mass=False))
