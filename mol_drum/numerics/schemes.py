@@ -69,7 +69,13 @@ def _upwind_weights(Q, faces, interface=None):
 
 
 def _central_weights(Q, faces, interface=None):
-    """Second-order central: linear interpolation between the two centres."""
+    """Second-order central: phi_f linear between the two centres, on every face.
+
+    phi_f = (1 - theta) phi_m + theta phi_p with theta = (f - c_m) / (c_p - c_m) for the face
+    f between the centres c_m < c_p. Inside a uniform layer theta = 1/2; on r_b, between an
+    inner cell of width dr_i and a surface cell of width dr_s, theta = dr_i / (dr_i + dr_s)
+    (0.77 on the default grid): linear interpolation in the unequal cells, not the mean.
+    """
     centres = 0.5 * (faces[1:] + faces[:-1])
     inner = faces[1:-1]
     theta = ((inner - centres[:-1]) / (centres[1:] - centres[:-1]))[:, None]
@@ -106,6 +112,43 @@ def _van_leer(ratio):
     return (ratio + np.abs(ratio)) / (1.0 + np.abs(ratio))
 
 
+def _koren(ratio):
+    """Koren's limiter psi(r) = max(0, min(2r, (2 + r)/3, 2)): TVD, and the kappa = 1/3
+    face value (third-order reconstruction) wherever 0.4 <= r <= 4."""
+    return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, (2.0 + ratio) / 3.0), 2.0))
+
+
+def _monotonized_central(ratio):
+    """van Leer's monotonized central limiter psi(r) = max(0, min(2r, (1 + r)/2, 2)): TVD,
+    the central (Fromm, kappa = 0) slope wherever 1/3 <= r <= 3."""
+    return np.maximum(0.0, np.minimum(np.minimum(2.0 * ratio, 0.5 * (1.0 + ratio)), 2.0))
+
+
+def _rational3(ratio):
+    """A smooth bounded third-order limiter, psi(r) = 2r (2r^2 + 1) / (2r^3 + 3r^2 + 1), r > 0.
+
+    Rational like van Leer's (no kinks but the one at r = 0, so CVODE's error test is not
+    tripped by the switches of piecewise limiters), with psi(1) = 1 and psi'(1) = 1/3, the
+    kappa = 1/3 face value to second order in r - 1 (third-order reconstruction), and inside
+    the TVD region: psi <= 2r (since 3r^2 - r + 1 > 0) and psi <= 2 (6r^2 - 2r + 2 > 0).
+    """
+    r = np.clip(ratio, 0.0, 1e6)                    # psi = 0 for r <= 0; r^3 stays finite
+    return 2.0 * r * (2.0 * r * r + 1.0) / ((2.0 * r + 3.0) * r * r + 1.0)
+
+
+def _weno3(ratio):
+    """Third-order WENO (Jiang-Shu weights, scale-free: no epsilon) as a slope ratio rule.
+
+    Candidates phi_U + (phi_U - phi_UU)/2 and (phi_U + phi_D)/2 with linear weights 1/3 and
+    2/3 and smoothness (phi_U - phi_UU)^2 and (phi_D - phi_U)^2 give phi_f = phi_U +
+    1/2 psi(r) (phi_D - phi_U) with psi = (r + 2 r^4)/(1 + 2 r^4) = 1 - (1 - r)/(1 + 2 r^4):
+    kappa = 1/3 near r = 1 (psi(1) = 1, psi'(1) = 1/3), nearly upwind-downwind at a jump.
+    Not bounded: psi < 0 for -0.79 < r < 0, so extrema can grow slightly.
+    """
+    r = np.clip(ratio, -1e6, 1e6)                   # r^4 stays finite
+    return 1.0 - (1.0 - r) / (1.0 + 2.0 * r**4)
+
+
 def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
@@ -138,6 +181,14 @@ SCHEMES = {
                         weights=_kappa_weights, reach=2),
         AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
                         weights=_upwind_weights, limiter=_van_leer),
+        AdvectionScheme("mc", order=2, reconstruction_order=2, bounded=True,
+                        weights=_upwind_weights, limiter=_monotonized_central),
+        AdvectionScheme("koren", order=2, reconstruction_order=3, bounded=True,
+                        weights=_upwind_weights, limiter=_koren),
+        AdvectionScheme("rational3", order=2, reconstruction_order=3, bounded=True,
+                        weights=_upwind_weights, limiter=_rational3),
+        AdvectionScheme("weno3", order=2, reconstruction_order=3, bounded=False,
+                        weights=_upwind_weights, limiter=_weno3),
     )
 }
 

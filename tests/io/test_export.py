@@ -1,5 +1,6 @@
 import csv
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -125,11 +126,23 @@ def test_write_png_sizes(tmp_path, result):
     from matplotlib.image import imread
 
     files = write_png(result, tmp_path, dpi=50)
-    assert [f.name for f in files] == list(FIGURES)
+    # the fixture keeps two snapshots: the figures of FIGURES, then one PNG per snapshot
+    assert [f.name for f in files] == [*FIGURES, "cross_section_0.5h.png",
+                                       "cross_section_1h.png"]
+    drawn = plot.run_figures(result, per_snapshot=True)
     for f in files:
-        fig = getattr(plot, FIGURES[f.name][0])(result)
+        fig = drawn[f.name]
         h, w = imread(f).shape[:2]
         assert (w, h) == tuple(np.round(fig.get_size_inches() * 50).astype(int)), f.name
+
+
+def test_write_png_draws_the_chosen_snapshots(tmp_path, result):
+    files = write_png(result, tmp_path, dpi=30, times=[0.5])
+    assert "cross_section_0.5h.png" not in [f.name for f in files]     # one time: one panel
+    files = write_png(result, tmp_path, dpi=30, times=[0.5], per_snapshot=True)
+    assert [f.name for f in files][-1] == "cross_section_0.5h.png"
+    with pytest.raises(ValueError, match="snapshot"):
+        write_png(result, tmp_path, dpi=30, times=[0.7])
 
 
 def test_write_run_is_all_or_nothing(tmp_path, result, monkeypatch):
@@ -164,3 +177,15 @@ def test_import_is_light_and_plots_avoid_pyplot():
             "from mol_drum import Scene; from mol_drum.io import plot; plot.streamlines(Scene.paper()); "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_readme_figures_of_a_default_run(tmp_path, paper_default_run):
+    """The README's "a default run writes N files, X MB" is what a default run writes (±10 %)."""
+    import re
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    m = re.search(r"a default run writes (\d+) files,\s+([\d.]+) MB", readme)
+    assert m, "the README no longer states the size of a default run"
+    files = write_run(paper_default_run, tmp_path / "run")
+    size_mb = sum(f.stat().st_size for f in files) / 1e6
+    assert len(files) == int(m[1])
+    assert abs(size_mb - float(m[2])) <= 0.1 * float(m[2]), size_mb
