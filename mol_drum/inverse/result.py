@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.diagram import Diagram
-from ..io.export import _sibling
-from ..io.scenefile import Solver, read_scene_file, write_scene_file
+from ..io.runfolder import sibling
+from ..io.scenefile import read_scene_file, write_scene_file
+from ..numerics.method import Solver
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from .photometry import Photometry
@@ -194,7 +195,7 @@ def prepare_folder(folder) -> tuple[Path, Path]:
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise ValueError(f"output {folder} exists and is not an empty folder: choose a new one")
     folder.parent.mkdir(parents=True, exist_ok=True)
-    partial = _sibling(folder, "partial")
+    partial = sibling(folder, "partial")
     partial.mkdir()
     return folder, partial
 
