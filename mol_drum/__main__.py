@@ -12,12 +12,14 @@ def main(argv=None) -> int:
     try:
         from .analysis import compare
         from .batch import cli as batch_cli
+        from .inverse import cli as inverse_cli
         from .io import movie
         from .io.cli import main as cli_main
     except KeyboardInterrupt:
         sys.stderr.write("mol_drum: interrupted; nothing written\n")
         return 130
-    return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register))
+    return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
+                                    inverse_cli.register))
 
 
 if __name__ == "__main__":

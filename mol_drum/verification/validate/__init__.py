@@ -56,6 +56,7 @@ def _registry() -> dict:
     checks["paper-upwelling"] = cases.paper_upwelling
     checks["paper-blurred-trajectories"] = cases.paper_blurred
     checks["diffusion-readback"] = cases.diffusion_readback
+    checks["inverse-recovery"] = cases.inverse_recovery
     for case in cases.STRESS_NAMES:
         checks[f"stress[{case}]"] = partial(cases.stress, case=case)
     return checks

@@ -13,6 +13,7 @@ symmetry           mirror symmetry and boundedness
 paper              the paper's observations (vortices, inner spacing, outward surface flow,
                    upwelling, blurred trajectories)
 readback           D read back from the surface diagram by Gaussian fits
+recovery           the inverse fit recovers the parameters of a synthetic camera diagram
 stress             the stability stress cases
 =================  ==========================================================================
 
@@ -28,6 +29,7 @@ from .manufactured import manufactured
 from .paper import (paper_blurred, paper_inner_spacing, paper_surface_outward, paper_upwelling,
                     paper_vortices)
 from .readback import diffusion_readback
+from .recovery import inverse_recovery
 from .stress import STRESS_NAMES, stress
 from .symmetry import boundedness, symmetry
 
@@ -36,4 +38,4 @@ __all__ = ["Row", "Settings", "Context", "FigureData", "QUICK", "FULL", "observe
            "analytic_axial", "analytic_radial", "manufactured", "symmetry", "boundedness",
            "paper_vortices", "paper_inner_spacing", "paper_surface_outward",
            "paper_upwelling", "paper_blurred", "diffusion_readback", "stress",
-           "STRESS_NAMES"]
+           "STRESS_NAMES", "inverse_recovery"]

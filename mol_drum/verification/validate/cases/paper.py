@@ -7,11 +7,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import integrate
 
+from ....analysis.diagram import Diagram
+from ....analysis.pulses import track_pulses
 from ....model.scene import Scene
 from ....run import observables
 from ....run.companion import from_below_scene
 from .context import Context, InnerPulses, Row, StreamFunction, SurfaceDiagram, fmt
-from .readback import fit_pulses
 
 __all__ = ["paper_vortices", "paper_inner_spacing", "paper_surface_outward",
            "paper_upwelling", "paper_blurred"]
@@ -78,10 +79,9 @@ def paper_surface_outward(ctx: Context) -> Row:
     L = scene.geometry.length
     centres = scene.initial.centres_mm(L)
     t_track = 0.25
-    track = np.array(centres, float)
-    rows = np.where(res.diagram_times <= t_track + 1e-12)[0]
-    for i in rows[1:]:
-        track = fit_pulses(res.x, res.diagram[i], track, L / 16)[:, 1]
+    tracks = track_pulses(Diagram.from_result(res).window(t=(0.0, t_track)), centres=centres,
+                          window_mm=L / 16, background=False)
+    track = tracks.centre[-1]
     moved = track - centres
     off = np.abs(centres - L / 2) > 1.0
     outward = moved[off] * np.sign(centres[off] - L / 2)
