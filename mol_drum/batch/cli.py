@@ -108,6 +108,9 @@ def engine_from_args(args):
     """
     if args.dask_workers is not None and args.dask != "local":
         raise ValueError("--dask-workers applies only to --dask local")
+    for option, value in (("--workers", args.workers), ("--dask-workers", args.dask_workers)):
+        if value is not None and value < 1:
+            raise ValueError(f"{option} = {value} is out of range: need an integer >= 1")
     workers = args.dask_workers if args.dask else args.workers
     engine = (f"dask {args.dask}" if args.dask else
               f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")

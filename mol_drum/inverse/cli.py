@@ -23,7 +23,6 @@ import argparse
 import json
 import shutil
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +31,8 @@ from ..analysis.diagram import CHANNELS, Diagram
 from ..analysis.diffusivity import paper_estimates
 from ..io.scenefile import read_scene_file
 from ..numerics.grid import Grid
+from ..batch.cli import add_engine_options, engine_from_args
+from ..batch.executor import BatchError
 from ..numerics.integrators import IntegrationError
 from ..numerics.schemes import SCHEMES
 from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, fit
@@ -75,8 +76,7 @@ def register(subparsers) -> None:
                    help=f"finer-grid check and polish (default {POLISH_GRID.nx},"
                         f"{POLISH_GRID.n_inner},{POLISH_GRID.n_surface} {POLISH_SCHEME})")
     p.add_argument("--polish-scheme", default=POLISH_SCHEME, choices=sorted(SCHEMES))
-    p.add_argument("--workers", type=int, default=1,
-                   help="processes for the Jacobian's solves (default 1: serial)")
+    add_engine_options(p)       # --workers N | --dask ADDRESS|local: the Jacobian's solves
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(handler=_fit)
@@ -133,7 +133,7 @@ def _guarded(run):
         except ValueError as exc:
             print(f"mol_drum: error: {exc}", file=sys.stderr)
             return 2
-        except (IntegrationError, OSError) as exc:
+        except (IntegrationError, BatchError, OSError) as exc:
             print(f"mol_drum: error: {exc}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:
@@ -182,20 +182,15 @@ def _fit(args) -> int:
     grid = _grid("--grid", args.grid) if args.grid else None
     polish = None if (args.polish or "").lower() == "none" else (
         _grid("--polish", args.polish) if args.polish else POLISH_GRID)
-    if args.workers < 1:
-        raise ValueError(f"--workers = {args.workers} is out of range: need >= 1")
+    engine, _ = engine_from_args(args)
     if Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
         raise ValueError(f"output {args.out} exists and is not an empty folder: choose a new one")
     progress = None if args.quiet else _progress
     photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine)
-    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
-    try:
+    with engine as pool:
         res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                   scheme=args.scheme, polish=polish, polish_scheme=args.polish_scheme,
                   executor=pool, max_nfev=args.max_nfev, progress=progress, **kwargs)
-    finally:
-        if pool is not None:
-            pool.shutdown()
     if progress:
         print(file=sys.stderr)
     res.save(args.out)

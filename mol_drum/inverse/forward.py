@@ -13,12 +13,14 @@ import time
 import numpy as np
 
 from ..analysis.diagram import Diagram
+from ..batch.executor import map_values
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..run.solve import solve
 from .parameters import ParameterSpec
 from .photometry import Camera, Photometry
+
 
 __all__ = ["solve_task", "map_solves", "Forward", "model_times"]
 
@@ -31,10 +33,13 @@ def solve_task(task):
 
 
 def map_solves(executor, tasks) -> list:
-    """``solve_task`` over ``tasks``, serially (``executor`` None) or by ``executor.map``."""
+    """``solve_task`` over ``tasks``, in order: serially (``executor`` None, so a failing solve
+    raises its own exception), or through the batch machinery of sweeps
+    (:func:`mol_drum.batch.executor.map_values`: a lost process-pool worker is retried once;
+    a failed solve is a :class:`~mol_drum.batch.executor.BatchError` naming it)."""
     if executor is None:
         return [solve_task(t) for t in tasks]
-    return list(executor.map(solve_task, tasks))
+    return map_values(solve_task, tasks, executor)
 
 
 def model_times(t) -> tuple[float, float]:

@@ -150,7 +150,8 @@ def test_plot_picks_snapshot_times_and_higher_commands_are_wired(tmp_path, capsy
     assert front_door(["compare", "o", "o"]) == 0
     assert "rel. L2" in capsys.readouterr().out
     assert front_door(["movie", "o", "--out", "m.gif"]) == 0 and (tmp_path / "m.gif").stat().st_size
-    for command, option in (("sweep", "--vary"), ("fit", "--free"), ("track", "--x-mm")):
+    for command, option in (("sweep", "--vary"), ("fit", "--free"), ("fit", "--dask"),
+                            ("track", "--x-mm")):
         with pytest.raises(SystemExit):
             front_door([command, "--help"])
         assert option in capsys.readouterr().out
