@@ -19,7 +19,7 @@ def test_readme_has_python_examples():
     assert len(_python_blocks()) >= 2
 
 
-def test_readme_python_examples_run(paper_default_run, monkeypatch):
+def test_readme_python_examples_run(paper_default_run, monkeypatch, tmp_path):
     """Each block runs as written and ends with a conserving Result named ``result``.
 
     ``solve(Scene.paper())`` on the default grid, the first example, is the session's shared
@@ -34,6 +34,7 @@ def test_readme_python_examples_run(paper_default_run, monkeypatch):
         return real_solve(scene, grid, **options)
 
     monkeypatch.setattr(mol_drum, "solve", solve)
+    monkeypatch.chdir(tmp_path)                    # the examples write their files here
     for block in _python_blocks():
         namespace = {}
         exec(compile(block, str(README), "exec"), namespace)   # noqa: S102

@@ -19,6 +19,7 @@ it the same way (lengths mm, times h, phi dimensionless):
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import find_peaks
 
 from ..model.params import Pulses
 from .result import Result
@@ -61,21 +62,24 @@ def inner_depth_average(result: Result, time: float | None = None) -> np.ndarray
     return w @ field[: result.grid.n_inner] / w.sum()
 
 
-def pulse_positions(x, profile, level: float = 0.5) -> np.ndarray:
+def pulse_positions(x, profile, prominence: float = 0.05) -> np.ndarray:
     """Centres (mm) of the pulses of a sampled profile.
 
-    A pulse is a run of consecutive samples above ``min + level * (max - min)``; its centre is
-    the centroid of ``profile - threshold`` over the run, so a pulse symmetric about c on the
-    samples gives c exactly. A flat profile has no pulses.
+    A pulse is a local maximum whose prominence (its height above the higher of the two
+    saddles that separate it from taller peaks) is at least ``prominence`` times the
+    profile's range, so a low pulse beside tall ones still counts (the thin pulses near the
+    centre of a thick-layer drum, Fig. 1c). Its centre is the centroid of the excess over
+    half its prominence, on the run of samples around the peak above that level: a pulse
+    symmetric about c on the samples gives c exactly. A flat profile has no pulses.
 
     Parameters
     ----------
     x : array_like, shape (n,)
         Sample positions (mm), increasing.
     profile : array_like, shape (n,)
-    level : float
-        Threshold as a fraction of the profile's range, 0 < level < 1 (default 0.5: half
-        height).
+    prominence : float
+        Smallest prominence of a pulse as a fraction of the profile's range,
+        0 < prominence < 1 (default 0.05).
 
     Returns
     -------
@@ -87,17 +91,26 @@ def pulse_positions(x, profile, level: float = 0.5) -> np.ndarray:
     if x.ndim != 1 or p.shape != x.shape:
         raise ValueError(f"x and profile must be 1-d of one length, got shapes {x.shape} "
                          f"and {p.shape}")
-    if not 0 < level < 1:
-        raise ValueError(f"level = {level!r} is out of range: need 0 < level < 1")
+    if not 0 < prominence < 1:
+        raise ValueError(f"prominence = {prominence!r} is out of range: need 0 < prominence < 1")
     lo, hi = float(p.min()), float(p.max())
     if not hi > lo:
         return np.empty(0)
-    excess = p - (lo + level * (hi - lo))
-    above = np.concatenate([[False], excess > 0, [False]])
-    starts = np.flatnonzero(~above[:-1] & above[1:])
-    ends = np.flatnonzero(above[:-1] & ~above[1:])
-    return np.array([np.dot(x[a:b], excess[a:b]) / excess[a:b].sum()
-                     for a, b in zip(starts, ends)])
+    # pad with the minimum so that a pulse touching an end wall is a peak too
+    padded = np.r_[lo, p, lo]
+    peaks, props = find_peaks(padded, prominence=prominence * (hi - lo))
+    centres = []
+    for k, prom in zip(peaks, props["prominences"]):
+        level = padded[k] - 0.5 * prom
+        a = k
+        while padded[a - 1] > level:
+            a -= 1
+        b = k
+        while padded[b + 1] > level:
+            b += 1
+        excess = padded[a:b + 1] - level
+        centres.append(float(np.dot(x[a - 1:b], excess) / excess.sum()))
+    return np.array(centres)
 
 
 def mean_spacing(positions) -> float:
@@ -109,7 +122,7 @@ def mean_spacing(positions) -> float:
 
 
 def inner_spacing_ratio(result: Result, time: float | None = None,
-                        level: float = 0.5) -> float:
+                        prominence: float = 0.05) -> float:
     """Mean pulse interval of the inner layer at ``time`` over that of the initial pulses.
 
     The paper's Fig. 1c: after 5 h the pulses of the bulk "remain nearly equal but narrower
@@ -124,11 +137,11 @@ def inner_spacing_ratio(result: Result, time: float | None = None,
         Dimensionless; nan when fewer than two pulses are found (e.g. all washed out) or
         their number differs from the initial one (pulses merged).
     """
-    now = pulse_positions(result.x, inner_depth_average(result, time), level)
+    now = pulse_positions(result.x, inner_depth_average(result, time), prominence)
     if isinstance(result.scene.initial, Pulses):
         start = result.scene.initial.centres_mm(result.scene.geometry.length)
     else:
-        start = pulse_positions(result.x, inner_depth_average(result, 0.0), level)
+        start = pulse_positions(result.x, inner_depth_average(result, 0.0), prominence)
     if now.size != start.size or now.size < 2:
         return float("nan")
     return mean_spacing(now) / mean_spacing(start)

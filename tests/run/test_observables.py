@@ -25,8 +25,20 @@ def test_pulse_positions_flat_and_single():
     x = np.linspace(0, 10, 11)
     assert ob.pulse_positions(x, np.ones(11)).size == 0
     assert np.isnan(ob.mean_spacing([3.0]))
-    with pytest.raises(ValueError, match="level"):
-        ob.pulse_positions(x, x, level=1.5)
+    with pytest.raises(ValueError, match="prominence"):
+        ob.pulse_positions(x, x, prominence=1.5)
+
+
+def test_low_pulses_between_tall_ones_are_found():
+    """The thick-layer case of Fig. 1c: thin low pulses near the centre, tall ones outside;
+    a threshold at half the global range would miss the low ones."""
+    x = np.arange(0.5, 345.0, 1.0)
+    centres = [40.0, 150.0, 170.0, 190.0, 300.0]
+    heights = [1.0, 0.3, 0.3, 0.3, 1.0]
+    profile = sum(h * np.exp(-0.5 * ((x - c) / 2.0) ** 2) for c, h in zip(centres, heights))
+    np.testing.assert_allclose(ob.pulse_positions(x, profile), centres, rtol=0, atol=1e-9)
+    edge = np.exp(-0.5 * ((x - 0.5) / 3.0) ** 2) + np.exp(-0.5 * ((x - 100.0) / 3.0) ** 2)
+    assert ob.pulse_positions(x, edge).size == 2          # a pulse at the end wall counts
 
 
 def _still_scene(**observe):
