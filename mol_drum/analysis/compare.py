@@ -304,20 +304,10 @@ def handle(args, argv=None) -> int:
 
 def main(argv=None) -> int:
     """``python -m mol_drum.analysis.compare RUN_A RUN_B [--out DIR]``; the exit status."""
-    import argparse
+    from ..io.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="python -m mol_drum.analysis.compare",
-                                     description=__doc__.split("\n\n")[0])
-    _arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return handle(args, argv)
-    except ValueError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 1
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return cli_main(["compare", *argv], extra=(register,))
 
 
 def _arguments(p):

@@ -241,20 +241,10 @@ def handle(args, argv=None) -> int:
 
 def main(argv=None) -> int:
     """``python -m mol_drum.io.movie DIR [--out FILE]``; returns the exit status."""
-    import argparse
+    from .cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="python -m mol_drum.io.movie",
-                                     description=__doc__.split("\n\n")[0])
-    _arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return handle(args, argv)
-    except ValueError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"mol_drum: error: {exc}", file=sys.stderr)
-        return 1
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return cli_main(["movie", *argv], extra=(register,))
 
 
 def _arguments(p):
