@@ -92,6 +92,12 @@ class Result:
                     setattr(self, name, getattr(mesh, name))
 
     @property
+    def is_surface(self) -> np.ndarray:
+        """Layer mask of the radial cell rows, shape (n_r,): True in the surface layer
+        r_b < r < r_s, False in the inner layer r_i < r < r_b (r_b is a face of the grid)."""
+        return np.arange(self.r_faces.size - 1) >= self.grid.n_inner
+
+    @property
     def drift_curve(self) -> np.ndarray:
         """(M(t) - M(0)) / M(0) at ``mass_times``, the relative tracer drift, shape (n_m,);
         nan throughout when M(0) = 0 (no tracer)."""

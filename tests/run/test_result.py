@@ -65,3 +65,13 @@ def test_no_tracer_record_gives_nan(tiny_grid):
     assert np.all(np.isnan(res.drift_curve)) and np.isnan(res.mass_drift)
     res = solve(Scene(duration=0.1, observe=Observe(mass=False)), tiny_grid)
     assert res.drift_curve.shape == (0,) and np.isnan(res.mass_drift)
+
+
+def test_result_layer_mask_matches_the_mesh():
+    from mol_drum import Geometry, Grid, Observe, Scene, solve
+    scene = Scene(geometry=Geometry(surface_thickness=5.0), duration=0.1,
+                  observe=Observe(diagram_every=0.05))
+    res = solve(scene, Grid(20, 3, 2))
+    mesh = res.grid.build(scene.geometry)
+    np.testing.assert_array_equal(res.is_surface, mesh.is_surface)
+    assert res.r[res.is_surface].min() > scene.geometry.r_boundary > res.r[~res.is_surface].max()
