@@ -4,7 +4,9 @@
 drum (``solve``'s default), for schemes x tolerances given as ``scheme@rtol`` (atol = 1e-3
 rtol), each run in its own forked child (the bench's :func:`measure_isolated`), the cases
 interleaved over ``--rounds``; wall s of the solve call (median over rounds), CPU s (the
-child's user + system time, ``RUSAGE_CHILDREN``), steps, errors against ``reference.npz``.
+child's user + system time, ``RUSAGE_CHILDREN``, over the bench's repeats of runs shorter
+than 2 s), steps, errors against ``reference.npz``. ``--grids`` runs the same cases on
+other grids (and prints the CPU s to ``--field-level`` field error between them).
 
 ``scaling``: the bench's scaling cases (0.25 h, a diagram row every 30 s, grids 345 f x
 (16 f + 12 f), each in a freshly spawned interpreter) on the **half drum** with the default
@@ -30,8 +32,10 @@ import numpy as np
 
 from mol_drum.io import tables
 from mol_drum.model.scene import Scene
+from mol_drum.numerics.grid import Grid
 from mol_drum.verification.bench.candidates import SOLVE_DEFAULTS, Candidate
 from mol_drum.verification.bench.measure import ROW_FIELDS, machine_info, measure_isolated, warm_up
+from mol_drum.verification.bench.pareto import time_at_error
 from mol_drum.verification.bench.reference import load_reference, score_rows
 from mol_drum.verification.bench.report import plot_scaling
 from mol_drum.verification.bench.scaling import (GRAIN_RESOLVED_GRID, ScalingCase, fit_exponent,
@@ -47,12 +51,14 @@ def _children_cpu() -> float:
 
 def grain(args) -> None:
     scene = Scene.paper()
+    grids = ([Grid(*(int(v) for v in g.split(","))) for g in args.grids] if args.grids
+             else [GRAIN_RESOLVED_GRID])
     cases = []
     for spec in args.cases:
         scheme, rtol = spec.split("@")
         rtol = float(rtol)
-        cases.append(Candidate("mol", scheme, args.integrator, GRAIN_RESOLVED_GRID, rtol,
-                               rtol * 1e-3, symmetry=None))
+        cases += [Candidate("mol", scheme, args.integrator, g, rtol, rtol * 1e-3,
+                            symmetry=None) for g in grids]
     warm_up(scene, sorted({c.scheme for c in cases}), [args.integrator], False)
     raw = args.out / "raw_grain"
     rows = []
@@ -60,7 +66,8 @@ def grain(args) -> None:
         for c in cases:
             before = _children_cpu()
             row = measure_isolated(c, scene, raw, timeout_s=args.timeout_s)
-            row.update({"round": k, "cpu_s": _children_cpu() - before,
+            reps = row.get("repeats") or 1     # short runs are repeated by the bench
+            row.update({"round": k, "cpu_s": (_children_cpu() - before) / reps,
                         "load1": os.getloadavg()[0]})
             rows.append(row)
             print(f"round {k} {c.label}: wall {row.get('wall_s', float('nan')):.2f} s, cpu "
@@ -68,12 +75,13 @@ def grain(args) -> None:
                   f"{row.get('status')}", flush=True)
     ok = [r for r in rows if r.get("status") == "ok"]
     score_rows(ok, raw, load_reference(args.reference))
-    tables.write_rows(args.out / "grain_resolved.csv", rows, GRAIN_FIELDS)
+    tables.write_rows(args.out / f"{args.stem}.csv", rows, GRAIN_FIELDS)
     print(f"\n{'case':<46} {'wall s (med)':>12} {'cpu s (med)':>11} {'steps':>6} "
           f"{'diagram':>8} {'field':>7} {'phi_min':>9}")
     base = None
     for c in cases:
-        rs = [r for r in ok if r["curve"] == c.curve and r["rtol"] == c.rtol]
+        rs = [r for r in ok if r["curve"] == c.curve and r["rtol"] == c.rtol
+              and r["nx"] == c.grid.nx]
         if not rs:
             continue
         w = float(np.median([r["wall_s"] for r in rs]))
@@ -82,6 +90,21 @@ def grain(args) -> None:
         print(f"{c.label:<46} {w:12.2f} {cpu:11.2f} {rs[0]['steps']:>6} "
               f"{rs[0]['diagram_error']:8.4%} {rs[0]['field_error']:7.2%} "
               f"{rs[0]['phi_min']:9.2e}   cpu ratio {base / cpu:.2f}x")
+    if len(grids) > 1:
+        print(f"\nCPU s to {args.field_level:.0%} field error (median CPU per grid, "
+              "log-log between grids):")
+        for spec in args.cases:
+            scheme, rtol = spec.split("@")
+            rs = [r for r in ok if r["scheme"] == scheme and r["rtol"] == float(rtol)]
+            by_grid = {}
+            for r in rs:
+                by_grid.setdefault(r["nx"], []).append(r)
+            cpu = [float(np.median([r["cpu_s"] for r in v]))
+                   for v in by_grid.values()]
+            err = [v[0]["field_error"] for v in by_grid.values()]
+            t, how = time_at_error(cpu, err, args.field_level)
+            print(f"  {spec:<16} {t:.3f} s ({how}); per grid "
+                  + ", ".join(f"{e:.2%} at {c:.3f} s" for e, c in zip(err, cpu)))
 
 
 def scaling(args) -> None:
@@ -128,6 +151,11 @@ def main(argv=None) -> int:
     g.add_argument("--cases", nargs="*", default=["vanleer@1e-3", "vanleer@1e-2",
                                                   "rational3@1e-3", "rational3@1e-2"])
     g.add_argument("--integrator", default=SOLVE_DEFAULTS["integrator"])
+    g.add_argument("--grids", nargs="*", default=None,
+                   help="grids nx,n_inner,n_surface (default the grain-resolved 1232,59,13)")
+    g.add_argument("--stem", default="grain_resolved", help="name of the CSV written")
+    g.add_argument("--field-level", type=float, default=0.20,
+                   help="with several grids: print the CPU s to this field error")
     g.add_argument("--rounds", type=int, default=2)
     g.add_argument("--timeout-s", type=float, default=300.0)
     g.add_argument("--reference", type=Path,
