@@ -31,12 +31,13 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import os
-import sys
 import time
 import traceback
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
+
+from ..run.progress import StatusLine
 
 __all__ = ["Failure", "Outcome", "BatchError", "map_ordered", "map_values", "open_executor",
            "PointProgress", "DASK_EXTRA"]
@@ -248,7 +249,7 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         yield client.get_executor(pure=False)
 
 
-class PointProgress:
+class PointProgress(StatusLine):
     """Progress over tasks on a stream: done, failed, remaining and the estimated time left.
 
     Writes one line at most every ``every_s`` seconds and at the end (a redrawn line on a
@@ -256,13 +257,11 @@ class PointProgress:
     """
 
     def __init__(self, stream=None, every_s: float = 2.0, label: str = "points"):
-        self.stream = stream if stream is not None else sys.stderr
+        super().__init__(stream)
         self.every_s = every_s
         self.label = label
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._start = time.perf_counter()
         self._last = -float("inf")
-        self._open_line = False
 
     def update(self, done: int, failed: int, total: int) -> None:
         now = time.perf_counter()
@@ -273,17 +272,4 @@ class PointProgress:
         eta = f"{elapsed * (total - done) / done:.1f} s" if done else "?"
         text = (f"{self.label}: {done}/{total} done, {failed} failed, {total - done} "
                 f"remaining; elapsed {elapsed:.1f} s, ETA {eta}")
-        if self.tty:
-            self.stream.write("\r" + text)
-            self._open_line = done < total
-            if not self._open_line:
-                self.stream.write("\n")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self._open_line:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._open_line = False
+        self.write_status(text, finished=done >= total)

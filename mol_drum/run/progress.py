@@ -65,7 +65,39 @@ class NoProgress:
         pass
 
 
-class TextProgress:
+class StatusLine:
+    """One status line on a stream: redrawn in place on a terminal, appended otherwise.
+
+    The shared writer of :class:`TextProgress` and of the batch progress over points;
+    :meth:`close` ends a line left open by an unfinished (failed or interrupted) run and is
+    safe to call twice.
+    """
+
+    def __init__(self, stream=None):
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._open_line = False
+
+    def write_status(self, text: str, finished: bool) -> None:
+        """Show ``text``; ``finished`` ends the line on a terminal."""
+        if self.tty:
+            self.stream.write("\r" + text)
+            self._open_line = not finished
+            if finished:
+                self.stream.write("\n")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End a line left open (a failed or interrupted run); safe to call twice."""
+        if self._open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open_line = False
+
+
+class TextProgress(StatusLine):
     """Progress over simulated time with elapsed and remaining wall time.
 
     On a terminal one line is redrawn as a bar (at most every ``redraw_s``); otherwise a
@@ -85,14 +117,12 @@ class TextProgress:
 
     def __init__(self, stream=None, every_s: float = 5.0, width: int = 30,
                  redraw_s: float = 0.1):
-        self.stream = stream if stream is not None else sys.stderr
+        super().__init__(stream)
         self.every_s = every_s
         self.width = width
         self.redraw_s = redraw_s
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._start = None
         self._last = -float("inf")
-        self._open_line = False
 
     def update(self, t: float, t_end: float) -> None:
         now = time.perf_counter()
@@ -108,19 +138,6 @@ class TextProgress:
                      else "     ? s")
         text = (f"t = {t:6.3f} / {t_end:g} h  {100 * done:5.1f} %  "
                 f"elapsed {elapsed:6.1f} s  remaining {remaining}")
-        if self.tty:
-            n = int(round(self.width * done))
-            self.stream.write(f"\r[{'#' * n}{'.' * (self.width - n)}] {text}")
-            self._open_line = done < 1.0
-            if not self._open_line:
-                self.stream.write("\n")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-
-    def close(self) -> None:
-        """End a bar left unfinished (a failed or interrupted run); safe to call twice."""
-        if self._open_line:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._open_line = False
+        n = int(round(self.width * done))
+        bar = f"[{'#' * n}{'.' * (self.width - n)}] " if self.tty else ""
+        self.write_status(bar + text, finished=done >= 1.0)
