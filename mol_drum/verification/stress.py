@@ -24,7 +24,8 @@ from ..model.params import Diffusion, Observe, Pulses, SurfaceFlow
 from ..model.scene import Scene
 from ..run.solve import solve
 
-__all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK"]
+__all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK", "TIGHTEN",
+           "TIGHTEN_GAIN", "excursion", "integration_error_check"]
 
 #: Relative tracer drift allowed in every stress run.
 DRIFT_BOUND = 1e-10
@@ -33,6 +34,25 @@ DRIFT_BOUND = 1e-10
 #: an integration error that falls with the tolerance (measured: the stress row of
 #: validation/README.md).
 BOUND_SLACK = 10.0
+#: Beyond that slack a bounded scheme's excursion must still be integration error: rerun
+#: with rtol and atol divided by TIGHTEN, it must fall by at least TIGHTEN_GAIN. An excursion
+#: of the scheme itself (kappa's -0.09 on top-hats) does not move with the tolerance.
+TIGHTEN = 100.0
+TIGHTEN_GAIN = 10.0
+
+
+def excursion(lo: float, hi: float) -> float:
+    """How far phi leaves [0, 1]: max(0, -min, max - 1)."""
+    return max(0.0, -lo, hi - 1.0)
+
+
+def integration_error_check(first: float, rerun) -> tuple[bool, float]:
+    """Whether an excursion ``first`` is integration error: ``rerun(factor)`` solves again
+    with the tolerances divided by ``factor`` and returns (min, max) of phi; True when the
+    excursion falls at least :data:`TIGHTEN_GAIN`-fold under :data:`TIGHTEN`. Returns
+    (verdict, the excursion of the rerun)."""
+    tight = excursion(*rerun(TIGHTEN))
+    return tight <= first / TIGHTEN_GAIN, tight
 #: Baseline runs that would need more forward-Euler steps than this are refused up front.
 BASELINE_MAX_STEPS = 2_000_000
 
@@ -97,9 +117,17 @@ def run_case(case: StressCase, scheme: str) -> dict:
     bounded = SCHEMES[scheme].bounded
     slack = BOUND_SLACK * res.atol
     within = lo >= -slack and hi <= 1 + slack
+    tight = None
+    if bounded and finite and not within:
+        def rerun(factor):
+            return solve(case.scene, case.grid, scheme=scheme, rtol=res.rtol / factor,
+                         atol=res.atol / factor,
+                         symmetry=False if case.whole_drum else None).phi_range
+        within, tight = integration_error_check(excursion(lo, hi), rerun)
     return {"case": case.name, "method": scheme, "n": res.stats["n"],
             "steps": res.stats["steps"], "wall_s": res.stats["wall_s"], "drift": drift,
             "phi_min": lo, "phi_max": hi, "bounded_scheme": bounded,
+            "excursion_tight": tight,
             "passed": finite and drift <= DRIFT_BOUND and (within or not bounded),
             "error": ""}
 

@@ -155,3 +155,19 @@ def test_main_exit_status_is_1_on_a_failure_only(monkeypatch, capsys):
 def test_unknown_check_is_a_usage_error():
     with pytest.raises(SystemExit):
         validate.main(["--quick", "--only", "no-such-check"])
+
+
+def test_boundedness_tells_a_scheme_excursion_from_integration_error(monkeypatch):
+    """kappa's overshoot on top-hats is the scheme's own: declared bounded, it must FAIL,
+    because the excursion does not fall when the tolerances do (mc's does: it passes)."""
+    import dataclasses
+    from mol_drum.numerics import schemes
+    from mol_drum.verification.stress import integration_error_check
+
+    monkeypatch.setitem(schemes.SCHEMES, "kappa",
+                        dataclasses.replace(schemes.SCHEMES["kappa"], bounded=True))
+    rows, _ = run(QUICK, ["boundedness[kappa]"])
+    assert not rows[0].passed and "with tolerances / 100" in rows[0].detail, rows[0]
+    # the criterion itself: an excursion that falls 10x passes, one that stays does not
+    assert integration_error_check(1e-5, lambda f: (-1e-5 / f, 1.0))[0]
+    assert not integration_error_check(1e-5, lambda f: (-0.5e-5, 1.0))[0]

@@ -29,11 +29,15 @@ def stress(ctx: Context, case: str) -> Row:
         if r["error"]:
             parts.append(f"{r['method']}: {r['error']}")
         else:
-            parts.append(f"{r['method']} phi [{r['phi_min']:.3g}, {r['phi_max']:.3g}] "
-                         f"drift {r['drift']:.2g} {r['steps']} steps {r['wall_s']:.2f} s")
+            tight = r.get("excursion_tight")
+            parts.append(f"{r['method']} phi [{r['phi_min']:.3g}, {r['phi_max']:.3g}]"
+                         + ("" if tight is None else
+                            f" ({tight:.2g} with tolerances / {st.TIGHTEN:g})")
+                         + f" drift {r['drift']:.2g} {r['steps']} steps {r['wall_s']:.2f} s")
     mol = [r for r in runs if r["method"] != "baseline" and not r["error"]]
     value = max((r["drift"] for r in mol), default=float("nan"))
     return Row(f"stress[{case}]", value,
-               f"MOL drift <= {st.DRIFT_BOUND:g}, bounded to {st.BOUND_SLACK:g} atol",
+               f"MOL drift <= {st.DRIFT_BOUND:g}, bounded to {st.BOUND_SLACK:g} atol "
+               f"or an excursion that falls {st.TIGHTEN_GAIN:g}x with the tolerances",
                all(r["passed"] for r in runs),
                f"{c.what}; n = {c.grid.n}: " + "; ".join(parts))

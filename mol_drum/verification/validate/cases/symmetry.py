@@ -7,6 +7,7 @@ import numpy as np
 from ....model.params import Pulses, SurfaceFlow
 from ....model.scene import Scene
 from ....numerics.schemes import SCHEMES
+from ...stress import TIGHTEN, TIGHTEN_GAIN, excursion, integration_error_check
 from .context import Context, Row
 
 __all__ = ["symmetry", "boundedness", "SYMMETRY_BOUND", "BOUND_TOL"]
@@ -48,9 +49,16 @@ def boundedness(ctx: Context, method: str) -> Row:
     else:
         res, bounded, tol = ctx.mol(scene, grid, method), SCHEMES[method].bounded, BOUND_TOL
     lo, hi = res.phi_range
-    over = max(0.0, -lo, hi - 1.0)
+    over = excursion(lo, hi)
     detail = f"phi in [{lo:.3g}, {hi:.4g}] for top-hat pulses over 5 h, {grid}"
     if bounded:
-        return Row(f"boundedness[{method}]", over, f"<= {tol:g}", over <= tol, detail)
+        ok = over <= tol
+        if not ok and method != "baseline":
+            # beyond the tolerance: integration error (falls with the tolerances) or not
+            ok, tight = integration_error_check(over, lambda f: ctx.mol(
+                scene, grid, method, rtol=res.rtol / f, atol=res.atol / f).phi_range)
+            detail += f"; {tight:.2g} with tolerances / {TIGHTEN:g}"
+        return Row(f"boundedness[{method}]", over,
+                   f"<= {tol:g}, or falls {TIGHTEN_GAIN:g}x with the tolerances", ok, detail)
     return Row(f"boundedness[{method}]", over, "info: the overshoot (unbounded scheme)", True,
                detail, info=True)
