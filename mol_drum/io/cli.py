@@ -33,7 +33,7 @@ from .export import check_destination, load, write_png, write_run
 from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
-from ..numerics.schemes import SCHEMES
+from ..numerics.schemes import DEFAULT_SCHEME, SCHEMES
 from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
@@ -124,7 +124,7 @@ def _parser(extra=()):
                           f"(default: the file's [grid], else {DEFAULT_GRID.nx},"
                           f"{DEFAULT_GRID.n_inner},{DEFAULT_GRID.n_surface})")
     run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
-                     help="advection scheme (default: the file's, else vanleer)")
+                     help=f"advection scheme (default: the file's, else {DEFAULT_SCHEME})")
     run.add_argument("--integrator", default=None, choices=sorted(INTEGRATORS),
                      help="time integrator (default: the file's, else cvode)")
     run.add_argument("--rtol", type=float, default=None, help="relative tolerance")
@@ -210,7 +210,7 @@ def _method_warnings(solver: Solver) -> list[str]:
     if solver.scheme == "central":
         notes.append("central advection is unbounded: where advection dominates "
                      "diffusion on the grid, phi leaves [0, 1], by orders of magnitude for "
-                     "fast flows; vanleer (the default) is bounded")
+                     f"fast flows; {DEFAULT_SCHEME} (the default) is bounded")
     return notes
 
 

@@ -19,7 +19,7 @@ class Solver(_DictRoundTrip):
     Parameters
     ----------
     scheme : str
-        Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default "vanleer").
+        Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default "rational3").
     integrator : str
         Time integrator, one of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default "cvode").
     rtol, atol : float

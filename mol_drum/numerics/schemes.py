@@ -166,11 +166,10 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
     return np.where(live, a_over_dplus * psi * jump, 0.0)
 
 
-#: The default scheme: bounded, and the fastest curve of the first round's work-precision
-#: benchmark at 2 % diagram and 20 % cross-section error. The 2026-12-16 rerun found the new
-#: rational3 limiter 1.3x faster at 20 % (1.5x with rtol 1e-2); the switch waits for that
-#: limiter to pass a full validation run (validation/benchmark/README.md, "Today's defaults").
-DEFAULT_SCHEME = "vanleer"
+#: The default scheme: the fastest to the benchmark's targets (2 % diagram, 20 %
+#: cross-section error) whose values stay in [0, 1] to 1e-9 (validation/benchmark/README.md,
+#: "Today's defaults"; vanleer before 2026-12-16).
+DEFAULT_SCHEME = "rational3"
 
 #: Advection schemes by name.
 SCHEMES = {

@@ -40,8 +40,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     grid : Grid, optional
         Default :data:`mol_drum.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
     scheme : str
-        Advection scheme, one of :data:`mol_drum.operator.SCHEMES` (default "vanleer", the
-        bounded flux-limited scheme).
+        Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default
+        "rational3", a smooth bounded limiter: the fastest to the benchmark's targets).
     integrator : str or Integrator
         A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
         GMRES preconditioned by the radial lines) or an instance. ``Result.integrator`` is

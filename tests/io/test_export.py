@@ -72,7 +72,7 @@ def test_run_json_records_method_versions_and_cost(tmp_path, result):
     save(result, tmp_path, command=["python", "-m", "mol_drum", "run"])
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["grid"] == {"nx": 23, "n_inner": 3, "n_surface": 2}
-    assert info["integrator"] == "cvode" and info["scheme"] == result.scheme == "vanleer"
+    assert info["integrator"] == "cvode" and info["scheme"] == result.scheme == "rational3"
     assert (info["rtol"], info["atol"]) == (result.rtol, result.atol)
     assert info["stats"]["steps"] == result.stats["steps"] > 0
     assert info["wall_s"] == result.stats["wall_s"]

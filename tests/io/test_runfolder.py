@@ -185,11 +185,11 @@ def test_stale_old_folder_is_restored_when_the_run_folder_is_missing(tmp_path, r
 def test_expm_with_a_nonlinear_scheme_is_refused_before_solving(capsys, no_solve):
     assert main(["run", *QUICK, "--integrator", "expm"]) == 2
     err = capsys.readouterr().err
-    assert "expm" in err and "vanleer" in err and "scheme" in err
+    assert "expm" in err and "rational3" in err and "scheme" in err
 
 
 @pytest.mark.parametrize("option, words", [
-    (["--scheme", "central"], ["warning: central advection is unbounded", "vanleer"]),
+    (["--scheme", "central"], ["warning: central advection is unbounded", "rational3"]),
 ])
 def test_the_cli_says_why_a_method_may_surprise(capsys, option, words):
     assert main(["run", *QUICK, *option]) == 0

@@ -106,5 +106,5 @@ def test_upwind_is_bounded(tiny_grid):
 
 def test_paper_scene_in_one_call_default_grid(paper_default_run):
     res = paper_default_run
-    assert res.diagram.shape == (601, 600) and res.scheme == "vanleer"
+    assert res.diagram.shape == (601, 600) and res.scheme == "rational3"
     assert res.mass_drift < 1e-10
