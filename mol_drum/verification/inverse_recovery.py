@@ -110,17 +110,34 @@ def main(argv=None) -> int:
 
 
 def _timing(out, n) -> int:
-    """Wall time and solves of the recovery fit, serial against 2 worker processes."""
+    """Wall time and solves of the recovery fit: serial, 1 and 2 worker processes, and a dask
+    LocalCluster of 1 and 2 single-threaded workers when dask is installed; the engines
+    alternate within each of ``n`` rounds, so the ratios are taken under the same load."""
+    import contextlib
     import statistics
     from concurrent.futures import ProcessPoolExecutor
 
     data = camera_diagram(solve(TRUTH, Grid(345, 16, 12), scheme="vanleer"), **CAMERA)
     photometry = Photometry(blur_mm=CAMERA["blur_mm"])
     rows = []
-    with ProcessPoolExecutor(2) as pool:
-        pool.submit(int).result()                       # start-up not timed
+    with contextlib.ExitStack() as stack:
+        engines = {"serial": None}
+        for k in (1, 2):
+            engines[f"processes{k}"] = stack.enter_context(ProcessPoolExecutor(k))
+        try:
+            import distributed
+        except ImportError:
+            distributed = None
+        for k in (1, 2) if distributed is not None else ():
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=k, threads_per_worker=1, processes=True, dashboard_address=None))
+            client = stack.enter_context(distributed.Client(cluster))
+            engines[f"dask{k}"] = client.get_executor(pure=False)
+        for ex in engines.values():                       # start-up is not timed
+            if ex is not None:
+                list(ex.map(int, range(4)))
         for i in range(n):
-            for label, ex in (("serial", None), ("processes2", pool)):
+            for label, ex in engines.items():
                 res = fit(data, Scene.paper(), photometry=photometry, executor=ex)
                 rows.append((label, i, res.n_solves, res.wall_s, res.timings["jacobian_s"]))
                 print(f"{label:10s} run {i}: {res.n_solves} solves, {res.wall_s:.2f} s wall, "
@@ -128,7 +145,7 @@ def _timing(out, n) -> int:
     lines = ["executor,run,n_solves,wall_s,jacobian_s"]
     lines += [f"{a},{b},{c},{d!r},{e!r}" for a, b, c, d, e in rows]
     (out / "timing.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    for label in ("serial", "processes2"):
+    for label in dict.fromkeys(r[0] for r in rows):
         w = [r[3] for r in rows if r[0] == label]
         j = [r[4] for r in rows if r[0] == label]
         print(f"median {label}: {statistics.median(w):.2f} s wall, Jacobian "
