@@ -34,9 +34,10 @@ def test_a_slow_layer_is_warned_about_and_a_failure_names_it():
 
 
 def test_ordinary_layers_give_no_warning():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        solve(Scene(**QUICK), Grid(11, 2, 1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = solve(Scene(**QUICK), Grid(11, 2, 1))
+    assert [str(w.message) for w in caught] == [] and res.mass_drift <= 1e-10
 
 
 def test_cli_prints_the_layer_warning_in_one_line(tmp_path, monkeypatch, capsys):

@@ -38,8 +38,8 @@ def test_consumers_do_not_rebuild_the_mesh(runs, monkeypatch):
         raise AssertionError("the mesh was rebuilt")
 
     monkeypatch.setattr(GridClass, "build", refuse)
-    for figure in (plot.diagram, plot.cross_section, plot.tracer_drift):
-        figure(res)
+    drawn = [figure(res) for figure in (plot.diagram, plot.cross_section, plot.tracer_drift)]
+    assert all(fig.axes for fig in drawn)
 
 
 def test_loaded_result_has_faces_and_volumes(runs, tmp_path):
