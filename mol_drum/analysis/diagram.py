@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..io.export import _write_table
+from ..io.tables import write_array
 from ..run.result import Result
 
 __all__ = ["Diagram", "KINDS", "CHANNELS"]
@@ -218,7 +218,7 @@ class Diagram:
         """Write the values in mol_drum's ``diagram.csv`` format (masked pixels as nan);
         :meth:`from_csv` reads them back bit for bit."""
         values = self.values if self.mask is None else np.where(self.mask, np.nan, self.values)
-        return _write_table(Path(path), ["time_h", *map(repr, self.x.tolist())],
+        return write_array(Path(path), ["time_h", *map(repr, self.x.tolist())],
                             np.column_stack([self.t, values]))
 
     @classmethod

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.tables import write_rows
 from .executor import Failure
 
 __all__ = ["Sweep"]
@@ -92,14 +92,8 @@ class Sweep:
 
     def to_csv(self, path) -> Path:
         """Write :meth:`table` as CSV (floats with ``repr``: they re-read exactly)."""
-        path = Path(path)
         header, rows = self.table()
-        with path.open("w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            w.writerows([[repr(v) if isinstance(v, float) else v for v in row]
-                         for row in rows])
-        return path
+        return write_rows(path, [dict(zip(header, row)) for row in rows], header)
 
     def plot(self, columns=None, name: str | None = None):
         """A matplotlib Figure of scalar observations against the varied parameters.

@@ -32,6 +32,7 @@ from ..run.result import Result
 from .runfolder import (check_destination, real_destination, remove_run_folder,
                         remove_stale, sibling, signals_deferred, swap_in)
 from .reading import ARRAYS, load
+from .tables import write_array
 from .scenefile import Solver, write_scene_file
 
 log = logging.getLogger(__name__)
@@ -138,19 +139,19 @@ def write_csv(result: Result, folder) -> list[Path]:
     x_header = [repr(v) for v in result.x.tolist()]
     written = []
     if result.diagram.size:
-        written.append(_write_table(folder / "diagram.csv", ["time_h", *x_header],
+        written.append(write_array(folder / "diagram.csv", ["time_h", *x_header],
                                     np.column_stack([result.diagram_times, result.diagram])))
     names = snapshot_filenames(result.snapshots)
     for t in sorted(result.snapshots):
-        written.append(_write_table(folder / names[t], ["r_mm", *x_header],
+        written.append(write_array(folder / names[t], ["r_mm", *x_header],
                                     np.column_stack([result.r, result.snapshots[t]])))
     v = velocity_profiles(result.scene, result.x)
-    written.append(_write_table(
+    written.append(write_array(
         folder / "velocity.csv",
         ["x_mm", "vx_surface_mm_per_h", "vx_inner_mm_per_h", "vr_inner_at_rb_mm_per_h"],
         np.column_stack([v["x"], v["vx_surface"], v["vx_inner"], v["vr_inner_at_rb"]])))
     if result.mass.size:
-        written.append(_write_table(folder / "mass.csv", ["time_h", "total_tracer_mm3"],
+        written.append(write_array(folder / "mass.csv", ["time_h", "total_tracer_mm3"],
                                     np.column_stack([result.mass_times, result.mass])))
     return written
 
@@ -289,14 +290,6 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": command,
     }
-
-
-def _write_table(path: Path, header: list, rows: np.ndarray) -> Path:
-    with open(path, "w", encoding="utf-8") as f:       # row by row: no text copy of it all
-        f.write(",".join(header) + "\n")
-        for row in np.asarray(rows, dtype=float):
-            f.write(",".join(map(repr, row.tolist())) + "\n")
-    return path
 
 
 def _versions() -> dict:

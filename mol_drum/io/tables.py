@@ -126,7 +126,8 @@ def write_array(path, header, values) -> Path:
     if values.ndim != 2 or values.shape[1] != len(header):
         raise ValueError(f"values must have shape (n_rows, {len(header)}) for a header of "
                          f"{len(header)} names, got {values.shape}")
-    return _write(path, header, ([repr(v) for v in row] for row in values.tolist()))
+    # row by row: a long diagram is never held as text or Python floats all at once
+    return _write(path, header, ([repr(v) for v in row.tolist()] for row in values))
 
 
 def read_array(path) -> tuple[list[str], np.ndarray]:

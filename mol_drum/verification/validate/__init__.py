@@ -17,7 +17,6 @@ are in :mod:`.cases` (one module per family), the figures in :mod:`.figures`.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from functools import partial
@@ -25,6 +24,7 @@ from pathlib import Path
 
 from . import cases
 from .cases import FULL, QUICK, Context, Row, Settings
+from ...io.tables import write_rows
 from ...numerics.schemes import SCHEMES
 
 __all__ = ["CHECKS", "run", "format_table", "summary", "write_csv", "main", "QUICK", "FULL",
@@ -126,14 +126,10 @@ def format_table(rows) -> str:
 
 def write_csv(rows, path) -> Path:
     """report.csv: name, value, threshold, result (PASS, FAIL or INFO), passed, detail."""
-    path = Path(path)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["name", "value", "threshold", "result", "passed", "detail"])
-        for r in rows:
-            w.writerow([r.name, repr(float(r.value)), r.threshold, r.result, r.passed,
-                        r.detail])
-    return path
+    fields = ["name", "value", "threshold", "result", "passed", "detail"]
+    return write_rows(path, [dict(name=r.name, value=float(r.value), threshold=r.threshold,
+                                  result=r.result, passed=bool(r.passed), detail=r.detail)
+                             for r in rows], fields)
 
 
 def summary(rows) -> str:
