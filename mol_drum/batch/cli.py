@@ -27,9 +27,7 @@ import argparse
 import dataclasses
 import datetime
 import json
-import os
 import platform
-import secrets
 import shutil
 import sys
 import time
@@ -39,6 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io.export import DEPENDENCIES, write_run
+from ..io.runfolder import (is_run_file, remove_run_folder, sibling, signals_deferred,
+                            swap_in)
 from ..io.scenefile import SceneFile, Solver, read_scene_file, write_scene_file
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
@@ -50,6 +50,9 @@ from .sweep import sweep
 __all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
 
 _MARKER = "sweep.json"
+#: What a sweep writes into its folder (and the per-point run folders under _RUNS).
+SWEEP_FILES = frozenset({"sweep.csv", "sweep.png", _MARKER, "scene.toml"})
+_RUNS = "runs"
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -202,6 +205,49 @@ def _check_out(folder: Path, force: bool) -> None:
     if not force:
         raise ValueError(f"--out folder {folder} already holds a sweep: use --force to "
                          "replace it, or choose another folder")
+    foreign = _foreign_entries(folder)
+    if foreign:
+        raise ValueError(f"--out folder {folder} holds files that a sweep does not write: "
+                         f"{', '.join(foreign)}; --force replaces only a sweep's own files: "
+                         "move them away or choose another folder")
+
+
+def _foreign_entries(folder: Path) -> list[str]:
+    """Entries of a sweep folder that a sweep did not write (run folders under runs/ are
+    judged like a run's own folder)."""
+    out = []
+    for entry in sorted(folder.iterdir()):
+        if entry.name == _RUNS and entry.is_dir() and not entry.is_symlink():
+            for run in sorted(entry.iterdir()):
+                if not run.is_dir() or run.is_symlink():
+                    out.append(f"{_RUNS}/{run.name}")
+                    continue
+                out += [f"{_RUNS}/{run.name}/{f.name}" for f in sorted(run.iterdir())
+                        if not is_run_file(f.name)]
+        elif entry.name not in SWEEP_FILES or not entry.is_file():
+            out.append(entry.name)
+    return out
+
+
+def _remove_sweep_folder(path: Path) -> list[str]:
+    """Delete what a sweep wrote in ``path`` (never anything else), then ``path`` if empty;
+    the entries kept (see :func:`mol_drum.io.runfolder.remove_run_folder`)."""
+    kept = []
+    for entry in sorted(path.iterdir()):
+        if entry.name == _RUNS and entry.is_dir() and not entry.is_symlink():
+            for run in sorted(entry.iterdir()):
+                kept += [f"{_RUNS}/{run.name}/{k}" for k in remove_run_folder(run)]
+            if not any(entry.iterdir()):
+                entry.rmdir()
+            else:
+                kept.append(_RUNS)
+        elif entry.name in SWEEP_FILES and entry.is_file():
+            entry.unlink()
+        else:
+            kept.append(entry.name)
+    if not any(path.iterdir()):
+        path.rmdir()
+    return kept
 
 
 def _sweep(args) -> int:
@@ -245,7 +291,7 @@ def _sweep(args) -> int:
 
 def _write(out, args, spec, name, vary, grid, solver, engine, result, timing):
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.partial-{os.getpid()}-{secrets.token_hex(4)}"
+    tmp = sibling(out, "partial")
     tmp.mkdir()
     try:
         result.to_csv(tmp / "sweep.csv")
@@ -256,7 +302,7 @@ def _write(out, args, spec, name, vary, grid, solver, engine, result, timing):
         if args.runs:
             for i, r in enumerate(result.results or []):
                 if r is not None:
-                    write_run(r, tmp / "runs" / f"{i:04d}", figures=False, name=f"{name} #{i}")
+                    write_run(r, tmp / _RUNS / f"{i:04d}", figures=False, name=f"{name} #{i}")
         info = {
             "command": getattr(args, "command_line", None)
             or ["python", "-m", "mol_drum", *sys.argv[1:]],
@@ -273,15 +319,13 @@ def _write(out, args, spec, name, vary, grid, solver, engine, result, timing):
         (tmp / _MARKER).write_text(json.dumps(info, indent=2, default=str) + "\n",
                                    encoding="utf-8")
         _check_out(out, args.force)
-        if out.exists():
-            old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
-            os.rename(out, old)           # an empty folder or a previous sweep (--force)
-            os.rename(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out)
+        with signals_deferred():
+            kept = swap_in(tmp, out, remove=_remove_sweep_folder)
+        for entry in kept:
+            print(f"mol_drum sweep: kept {entry}, which appeared in the previous sweep "
+                  "folder while this one ran", file=sys.stderr)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(tmp, ignore_errors=True)       # our own hidden folder, never the user's
         raise
 
 

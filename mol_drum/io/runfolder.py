@@ -192,11 +192,13 @@ def remove_stale(folder) -> list[str]:
     return notes
 
 
-def swap_in(new: Path, target: Path) -> list[str]:
+def swap_in(new: Path, target: Path, remove=None) -> list[str]:
     """Rename ``new`` to ``target``, replacing a previous run only once ``new`` is in place.
 
-    Returns the entries kept from the previous run (files a run does not write that appeared
-    after :func:`check_destination`; they stay in a hidden ``.old`` folder, which is named).
+    ``remove(old) -> kept`` empties the previous folder of what the program wrote (default
+    :func:`remove_run_folder`; a sweep passes its own). Returns the entries kept from the
+    previous folder (files it did not write that appeared after the up-front check; they
+    stay in a hidden ``.old`` folder, which is named).
     """
     if not os.path.lexists(target):
         os.rename(new, target)
@@ -208,7 +210,7 @@ def swap_in(new: Path, target: Path) -> list[str]:
     except OSError:
         os.rename(old, target)
         raise
-    kept = remove_run_folder(old)
+    kept = (remove or remove_run_folder)(old)
     return [f"{old}/{name}" for name in kept]
 
 

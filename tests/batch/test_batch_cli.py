@@ -67,6 +67,29 @@ def test_cli_force_replaces_previous_sweep(tmp_path, scene_file):
         "spacing_mm": [8.625, 5.0, 1.0]}
 
 
+def test_cli_force_keeps_a_users_file_in_a_previous_sweep(tmp_path, scene_file, capsys):
+    """--force replaces only what a sweep wrote (as run --force does): a note the user put
+    in the previous sweep folder, or into one of its run folders, makes it refuse."""
+    out = tmp_path / "sw"
+    args = [str(scene_file), "--vary", "diffusion.surface_axial=20", "--out", str(out),
+            "--quiet", "--runs"]
+    assert main(args) == 0
+    (out / "runs" / "0000" / "my_fit.txt").write_text("keep me")
+    (out / "notes.txt").write_text("keep me too")
+    capsys.readouterr()
+    assert main([*args, "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "notes.txt" in err and "runs/0000/my_fit.txt" in err
+    assert (out / "notes.txt").read_text() == "keep me too"
+    assert (out / "runs" / "0000" / "my_fit.txt").read_text() == "keep me"
+    (out / "notes.txt").unlink()
+    (out / "runs" / "0000" / "my_fit.txt").unlink()
+    assert main([*args, "--force"]) == 0                  # a sweep's own files: replaced
+    assert sorted(p.name for p in out.iterdir()) == [
+        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no leftovers
+
+
 @pytest.mark.parametrize("spec, message", [
     ("diffusion.surface_axial", "PATH=a:b:n"),
     ("diffusion.surface_axial=1:2", "a:b:n needs"),
