@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import require_number
+from .meta import ParameterError, Range, param, validate
 
 __all__ = ["Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "INTERFACE_RULES"]
 
@@ -29,6 +29,18 @@ MAX_DIFFUSIVITY = 1e8
 
 #: The camera's frame interval in the paper: one diagram row every 30 s (in h).
 CAMERA_INTERVAL_H = 30.0 / 3600.0
+
+# Shared metadata (model/meta.py). A fit's steps (relative, minimum) are those of the
+# feasibility study: D 2 % but at least 0.1 mm^2/h, A/B 0.2 mm/h, lengths of the pulses and
+# the layer 0.05 mm, anything else 1 % but at least 0.01. Its bounds: D >= 0, flow
+# unbounded, other lengths kept off 0.
+_LENGTH = Range(0.0, MAX_LENGTH_MM, lo_open=True)
+_SPEED = Range(-MAX_SPEED_MM_PER_H, MAX_SPEED_MM_PER_H)
+_FIT_OTHER = (0.01, 0.01)
+_FIT_LENGTH = {"fit_step": _FIT_OTHER, "fit_bounds": (1e-6, math.inf)}
+_FIT_FLOW = {"fit_step": (0.0, 0.2), "fit_bounds": (-math.inf, math.inf)}
+_D = {"bounds": Range(0.0, MAX_DIFFUSIVITY), "fit_step": (0.02, 0.1),
+      "fit_bounds": (0.0, math.inf)}
 
 
 class _DictRoundTrip:
@@ -76,18 +88,23 @@ class Geometry(_DictRoundTrip):
         (0, r_outer - r_inner).
     """
 
-    r_inner: float = 20.0
-    r_outer: float = 40.0
-    length: float = 345.0
-    surface_thickness: float = 3.6
+    r_inner: float = param(20.0, kind="float", unit="mm", label="r_i", bounds=_LENGTH,
+                           meaning="inner cylinder radius r_i", **_FIT_LENGTH)
+    r_outer: float = param(40.0, kind="float", unit="mm", label="r_s", bounds=_LENGTH,
+                           meaning="outer (transparent) cylinder radius r_s",
+                           constraint="> r_inner", **_FIT_LENGTH)
+    length: float = param(345.0, kind="float", unit="mm", label="L", bounds=_LENGTH,
+                          meaning="drum length L", **_FIT_LENGTH)
+    surface_thickness: float = param(
+        3.6, kind="float", unit="mm", label="surface layer", title="surface layer {} mm",
+        meaning="surface-layer thickness r_s - r_b", bounds=_LENGTH,
+        constraint="< r_outer - r_inner", fit_step=(0.0, 0.05),
+        fit_bounds=lambda scene: _fraction_of_gap(scene.geometry), alias="h")
 
     def __post_init__(self):
-        for name in ("r_inner", "r_outer", "length", "surface_thickness"):
-            _set_float(self, name, 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
-        _require(self.r_inner > 0, "r_inner", self.r_inner, "r_inner > 0 mm")
+        validate(self)
         _require(self.r_outer > self.r_inner, "r_outer", self.r_outer,
                  f"r_outer > r_inner = {self.r_inner} mm")
-        _require(self.length > 0, "length", self.length, "length > 0 mm")
         gap = self.r_outer - self.r_inner
         _require(0 < self.surface_thickness < gap, "surface_thickness", self.surface_thickness,
                  f"0 < surface_thickness < r_outer - r_inner = {gap} mm")
@@ -116,14 +133,15 @@ class SurfaceFlow(_DictRoundTrip):
     paper's fitted values are in its unavailable Supplemental B. Pass your own.
     """
 
-    A: tuple = (20.0, 6.0, 3.0, 1.5)
-    B: tuple = (0.0, 0.0, 0.0, 0.0)
+    A: tuple = param((20.0, 6.0, 3.0, 1.5), kind="tuple[float]", unit="mm/h", label="A",
+                     meaning="sine coefficients A_k of v_x^s, Eq. (3); defaults are "
+                             "illustrative", bounds=_SPEED, **_FIT_FLOW, alias="A")
+    B: tuple = param((0.0, 0.0, 0.0, 0.0), kind="tuple[float]", unit="mm/h", label="B",
+                     meaning="cosine coefficients B_k of v_x^s, Eq. (3)", bounds=_SPEED,
+                     **_FIT_FLOW, alias="B")
 
     def __post_init__(self):
-        for name in ("A", "B"):
-            vals = _numbers(name, getattr(self, name), -MAX_SPEED_MM_PER_H,
-                            MAX_SPEED_MM_PER_H, unit="mm/h")
-            object.__setattr__(self, name, vals)
+        validate(self)
 
     @property
     def is_mirror_symmetric(self) -> bool:
@@ -154,18 +172,20 @@ class Diffusion(_DictRoundTrip):
         ``"arithmetic"``: the mean of D along the segment.
     """
 
-    surface_axial: float = 30.0
-    surface_radial: float = 30.0
-    inner_axial: float = 0.0
-    inner_radial: float = 0.0
-    interface: str = "harmonic"
+    surface_axial: float = param(30.0, kind="float", unit="mm^2/h", label="D_x^s",
+                                 meaning="D_x^s, surface layer, axial", **_D, alias="D")
+    surface_radial: float = param(30.0, kind="float", unit="mm^2/h", label="D_r^s",
+                                  meaning="D_r^s, surface layer, radial", **_D, alias="Dr")
+    inner_axial: float = param(0.0, kind="float", unit="mm^2/h", label="D_x^i",
+                               meaning="D_x^i, inner layer, axial", **_D, alias="Di")
+    inner_radial: float = param(0.0, kind="float", unit="mm^2/h", label="D_r^i",
+                                meaning="D_r^i, inner layer, radial", **_D, alias="Dri")
+    interface: str = param("harmonic", kind="str", unit="", label="interface",
+                           title="interface {}", choices=INTERFACE_RULES,
+                           meaning="face diffusivity rule at r_b")
 
     def __post_init__(self):
-        for name in ("surface_axial", "surface_radial", "inner_axial", "inner_radial"):
-            _set_float(self, name, 0.0, MAX_DIFFUSIVITY, unit="mm^2/h")
-        if self.interface not in INTERFACE_RULES:
-            raise ValueError(f"interface must be one of {INTERFACE_RULES}, "
-                             f"got {self.interface!r}")
+        validate(self)
 
     def face_diffusivity(self, D_m, D_p, h_m, h_p):
         """Diffusivity (mm^2/h) of a face between two points with D_m, D_p at distances h_m,
@@ -243,22 +263,30 @@ class Pulses(_DictRoundTrip):
         Edge smoothing delta (mm), default 0.5; 0 for top-hats.
     """
 
-    count: int = 7
-    centres: tuple | None = None
-    width: float = 5.0
-    edge: float = 0.5
+    count: int = param(7, kind="int", unit="", label="pulses", title="pulses: {}",
+                       meaning="number of coloured pulses", bounds=Range(1),
+                       fit_step=_FIT_OTHER)
+    centres: tuple | None = param(
+        None, kind="optional tuple[float]", unit="mm", label="centres", title="centres {} mm",
+        meaning="pulse centres; left out: k L/(count+1)", bounds=Range(-MAX_LENGTH_MM,
+                                                                       MAX_LENGTH_MM),
+        constraint="one per pulse, 0 <= centre <= geometry.length", fit_step=(0.0, 0.05),
+        fit_bounds=lambda scene: (0.0, scene.geometry.length))
+    width: float = param(5.0, kind="float", unit="mm", label="pulse width",
+                         title="pulse width {} mm", meaning="pulse width w", bounds=_LENGTH,
+                         fit_step=(0.0, 0.05), alias="width",
+                         fit_bounds=lambda scene: (0.1, scene.geometry.length / 2))
+    edge: float = param(0.5, kind="float", unit="mm", label="pulse edge",
+                        title="pulse edge {} mm", bounds=Range(0.0, MAX_LENGTH_MM),
+                        meaning="edge smoothing delta (0 = sharp top-hats)",
+                        fit_step=(0.0, 0.05),
+                        fit_bounds=lambda scene: (0.0, scene.geometry.length / 2))
 
     def __post_init__(self):
-        object.__setattr__(self, "count", require_number("count", self.count, 1,
-                                                         integer=True))
-        if self.centres is not None:
-            c = _numbers("centres", self.centres, -MAX_LENGTH_MM, MAX_LENGTH_MM, unit="mm")
-            if len(c) != self.count:
-                raise ValueError(f"centres must be {self.count} finite positions (mm) "
-                                 f"(one per pulse), got {self.centres!r}")
-            object.__setattr__(self, "centres", c)
-        _set_float(self, "width", 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm")
-        _set_float(self, "edge", 0.0, MAX_LENGTH_MM, unit="mm")
+        validate(self)
+        if self.centres is not None and len(self.centres) != self.count:
+            raise ParameterError(f"centres must be {self.count} finite positions (mm) "
+                                 f"(one per pulse), got {self.centres!r}", "centres")
 
     def centres_mm(self, length: float) -> np.ndarray:
         """Pulse centres (mm) in a drum of ``length`` mm."""
@@ -303,18 +331,20 @@ class Observe(_DictRoundTrip):
         the snapshot times and the ends of the run when there is no diagram). Default True.
     """
 
-    diagram_every: float | None = CAMERA_INTERVAL_H
-    snapshots: tuple | None = None
-    mass: bool = True
+    diagram_every: float | None = param(
+        CAMERA_INTERVAL_H, kind="optional float", unit="h", label="diagram interval",
+        meaning="interval of the surface diagram (1/120 h = 30 s, as the camera); "
+                "false = no diagram", bounds=Range(0.0, lo_open=True),
+        constraint="<= duration", fit_step=_FIT_OTHER)
+    snapshots: tuple | None = param(
+        None, kind="optional tuple[float]", unit="h", label="snapshots",
+        meaning="times of the kept cross-sections phi(r, x); left out: the end of the run, "
+                "[] for none", constraint="0 <= time <= duration", fit_step=_FIT_OTHER)
+    mass: bool = param(True, kind="bool", unit="", label="mass record",
+                       meaning="record the total tracer (mm^3)")
 
     def __post_init__(self):
-        if self.diagram_every is not None:
-            _set_float(self, "diagram_every", 0.0, lo_open=True, unit="h")
-        if self.snapshots is not None:
-            object.__setattr__(self, "snapshots", _numbers("snapshots", self.snapshots,
-                                                           unit="h"))
-        if not isinstance(self.mass, (bool, np.bool_)):
-            raise ValueError(f"mass must be True or False, got {self.mass!r}")
+        validate(self)
 
     def diagram_times(self, duration: float) -> np.ndarray:
         """Diagram sample times (h): 0, every, 2 every, ... up to ``duration`` inclusive."""
@@ -332,19 +362,11 @@ class Observe(_DictRoundTrip):
 
 
 
-def _set_float(obj, name, lo=None, hi=None, **options):
-    object.__setattr__(obj, name, require_number(name, getattr(obj, name), lo, hi, **options))
-
-
-def _numbers(name, values, lo=None, hi=None, **options) -> tuple:
-    """A number or a flat sequence of numbers as a tuple of floats (each checked)."""
-    if isinstance(values, np.ndarray) and values.ndim > 1:
-        raise ValueError(f"{name} must be one-dimensional, got shape {values.shape}")
-    if isinstance(values, (str, bytes, dict)) or not np.iterable(values):
-        values = (values,)
-    return tuple(require_number(name, v, lo, hi, **options) for v in values)
+def _fraction_of_gap(g: Geometry) -> tuple[float, float]:
+    gap = g.r_outer - g.r_inner
+    return 0.02 * gap, 0.98 * gap
 
 
 def _require(ok, name, value, allowed):
     if not ok:
-        raise ValueError(f"{name} = {value!r} is out of range: need {allowed}")
+        raise ParameterError(f"{name} = {value!r} is out of range: need {allowed}", name)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Union
 
-import numpy as np
-
-from .._checks import require_number
 from . import paths
+from .meta import ParameterError, Range, param, validate
 from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
 from .velocity import VelocityField
 
@@ -48,33 +47,37 @@ class Scene:
     flow: SurfaceFlow = field(default_factory=SurfaceFlow)
     diffusion: Diffusion = field(default_factory=Diffusion)
     initial: Initial = field(default_factory=Pulses)
-    duration: float = PAPER_DURATION_H
+    duration: float = param(PAPER_DURATION_H, kind="float", unit="h", label="duration",
+                            title="duration {} h", meaning="simulated time",
+                            bounds=Range(0.0, MAX_DURATION_H, lo_open=True),
+                            fit_step=(0.01, 0.01), fit_bounds=(1e-6, float("inf")))
     observe: Observe = field(default_factory=Observe)
 
     def __post_init__(self):
         for name, cls in (("geometry", Geometry), ("flow", SurfaceFlow),
                           ("diffusion", Diffusion), ("observe", Observe)):
             if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__name__}, "
-                                 f"got {type(getattr(self, name)).__name__}")
+                raise ParameterError(f"{name} must be a {cls.__name__}, "
+                                     f"got {type(getattr(self, name)).__name__}", name)
         if not (isinstance(self.initial, Pulses) or callable(self.initial)):
-            raise ValueError("initial must be a Pulses or a callable phi0(r, x), "
-                             f"got {type(self.initial).__name__}")
-        duration = require_number("duration", self.duration, 0.0, MAX_DURATION_H,
-                                  lo_open=True, unit="h")
-        object.__setattr__(self, "duration", duration)
+            raise ParameterError("initial must be a Pulses or a callable phi0(r, x), "
+                                 f"got {type(self.initial).__name__}", "initial")
+        validate(self, ("duration",))
+        duration = self.duration
         snaps = self.observe.snapshot_times(duration)
         if snaps.size and (snaps.min() < 0 or snaps.max() > duration * (1 + 1e-12)):
-            raise ValueError(f"snapshots {snaps.tolist()} are out of range: need times in "
-                             f"[0, duration = {duration}] h")
+            raise ParameterError(f"snapshots {snaps.tolist()} are out of range: need times "
+                                 f"in [0, duration = {duration}] h", "observe.snapshots")
         if self.observe.diagram_every is not None and self.observe.diagram_every > duration:
-            raise ValueError(f"diagram_every = {self.observe.diagram_every} h is out of range: "
-                             f"need 0 < diagram_every <= duration = {duration} h")
+            raise ParameterError(f"diagram_every = {self.observe.diagram_every} h is out of "
+                                 f"range: need 0 < diagram_every <= duration = {duration} h",
+                                 "observe.diagram_every")
         if isinstance(self.initial, Pulses):
             c = self.initial.centres_mm(self.geometry.length)
             if c.min() < 0 or c.max() > self.geometry.length:
-                raise ValueError(f"pulse centres {c.tolist()} are out of range: need "
-                                 f"0 <= centre <= length = {self.geometry.length} mm")
+                raise ParameterError(f"pulse centres {c.tolist()} are out of range: need "
+                                     f"0 <= centre <= length = {self.geometry.length} mm",
+                                     "initial.centres")
 
     @classmethod
     def paper(cls) -> "Scene":
@@ -83,14 +86,22 @@ class Scene:
 
     @classmethod
     def from_toml(cls, path) -> "Scene":
-        """The scene of a scene file (its [grid]/[solver] tables are ignored here; see
-        :func:`mol_drum.scenefile.read_scene_file`). ValueError names the file and key."""
-        from ..io.scenefile import read_scene_file
-        return read_scene_file(path).scene
+        """The scene of a scene file: a thin alias of
+        :func:`mol_drum.io.scenefile.read_scene`, which also returns the file's grid, solver
+        and name. Warns when the file has a ``[grid]`` or ``[solver]`` table, which this
+        drops. ValueError names the file and key."""
+        from ..io.scenefile import read_scene
+        spec = read_scene(path)
+        dropped = [f"[{t}]" for t in ("grid", "solver") if getattr(spec, t) is not None]
+        if dropped:
+            warnings.warn(f"{path}: Scene.from_toml drops the file's {' and '.join(dropped)}; "
+                          "mol_drum.io.scenefile.read_scene(path) returns them",
+                          UserWarning, stacklevel=2)
+        return spec.scene
 
     def to_toml(self, path) -> None:
         """Write this scene to ``path`` as a commented scene file; ValueError when the
-        initial condition is a callable (see :func:`mol_drum.scenefile.write_scene_file`)."""
+        initial condition is a callable (see :func:`mol_drum.io.scenefile.write_scene_file`)."""
         from ..io.scenefile import write_scene_file
         write_scene_file(path, self)
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import require_number
+from ..model.meta import Range, param, validate
 from ..model.params import Geometry, _DictRoundTrip
 
 __all__ = ["Grid", "Mesh", "DEFAULT_GRID"]
@@ -40,14 +40,15 @@ class Grid(_DictRoundTrip):
     validation/benchmark/README.md).
     """
 
-    nx: int = 600
-    n_inner: int = 28
-    n_surface: int = 21
+    nx: int = param(600, kind="int", unit="", label="n_x", bounds=Range(1),
+                    meaning="axial cells over the length")
+    n_inner: int = param(28, kind="int", unit="", label="n_inner", bounds=Range(1),
+                         meaning="radial cells across the inner layer r_i..r_b")
+    n_surface: int = param(21, kind="int", unit="", label="n_surface", bounds=Range(1),
+                           meaning="radial cells across the surface layer r_b..r_s")
 
     def __post_init__(self):
-        for name in ("nx", "n_inner", "n_surface"):
-            object.__setattr__(self, name, require_number(name, getattr(self, name), 1,
-                                                          integer=True))
+        validate(self)
 
     @classmethod
     def from_spacing(cls, geometry: Geometry, dx: float, dr_inner: float,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .._checks import require_number
+from ..model.meta import ParameterError, Range, param, validate
 from ..model.params import _DictRoundTrip
 from .integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS
 from .schemes import DEFAULT_SCHEME, SCHEMES
@@ -26,21 +26,21 @@ class Solver(_DictRoundTrip):
         Integrator tolerances, 0 < tol < 1 (defaults 1e-3 and 1e-6; phi is dimensionless).
     """
 
-    scheme: str = DEFAULT_SCHEME
-    integrator: str = DEFAULT_INTEGRATOR
-    rtol: float = DEFAULT_RTOL
-    atol: float = DEFAULT_ATOL
+    scheme: str = param(DEFAULT_SCHEME, kind="str", unit="", label="scheme",
+                        choices=SCHEMES, meaning="advection scheme")
+    integrator: str = param(DEFAULT_INTEGRATOR, kind="str", unit="", label="integrator",
+                            choices=INTEGRATORS, meaning="time integrator",
+                            constraint="\"expm\" needs a linear scheme")
+    rtol: float = param(DEFAULT_RTOL, kind="float", unit="", label="rtol",
+                        bounds=Range(0, 1, lo_open=True, hi_open=True),
+                        meaning="relative tolerance of the integrator")
+    atol: float = param(DEFAULT_ATOL, kind="float", unit="", label="atol",
+                        bounds=Range(0, 1, lo_open=True, hi_open=True),
+                        meaning="absolute tolerance of the integrator; phi is dimensionless")
 
     def __post_init__(self):
-        if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
-                             f"got {self.integrator!r}")
+        validate(self)
         if self.integrator == "expm" and not SCHEMES[self.scheme].is_linear:
             linear = sorted(k for k, v in SCHEMES.items() if v.is_linear)
-            raise ValueError(f"integrator 'expm' (exp(A t) phi_0) needs a linear scheme, one "
-                             f"of {linear}; got scheme {self.scheme!r}")
-        for name in ("rtol", "atol"):
-            object.__setattr__(self, name, require_number(name, getattr(self, name), 0, 1,
-                                                          lo_open=True, hi_open=True))
+            raise ParameterError(f"integrator 'expm' (exp(A t) phi_0) needs a linear scheme, "
+                                 f"one of {linear}; got scheme {self.scheme!r}", "integrator")
