@@ -1,4 +1,5 @@
-"""Scene files: a :class:`~mol_drum.scene.Scene` (plus an optional grid and solver) as TOML.
+"""Scene files: a :class:`~mol_drum.model.scene.Scene` (plus an optional grid and solver) as
+TOML.
 
 The format mirrors the dataclasses one to one, so there is nothing to learn twice:
 
@@ -6,22 +7,28 @@ The format mirrors the dataclasses one to one, so there is nothing to learn twic
   ``[initial]``, ``[observe]``), each key is a field of its parameter class, with the same
   name; ``duration`` is a top-level key;
 * the units are those of the whole package, millimetres and hours, and the writer puts the
-  unit of every key in a comment beside it (:data:`KEYS` is that documentation);
-* two optional tables say how to solve: ``[grid]`` (:class:`~mol_drum.grid.Grid`) and
-  ``[solver]`` (:class:`Solver`); an optional top-level ``name`` labels figures;
+  unit, meaning and allowed range of every key in a comment beside it; all three come from
+  the parameter metadata (:mod:`mol_drum.model.meta`), as do :data:`KEYS` and the generated
+  table docs/scene-files.md (:func:`scene_keys_markdown`);
+* two optional tables say how to solve: ``[grid]`` (:class:`~mol_drum.numerics.grid.Grid`)
+  and ``[solver]`` (:class:`~mol_drum.numerics.method.Solver`); an optional top-level
+  ``name`` labels figures;
 * a key left out takes its default, so a file holding only the changes is a valid scene;
 * ``None`` has no TOML spelling: a key whose default is ``None`` is left out (the writer
   shows it as a comment), and ``diagram_every = false`` means "no diagram".
 
 Reading is strict: an unknown table or key, a value of the wrong TOML type or a value out of
-range is a ``ValueError`` naming the file, the key (``table.key``) and what is allowed. Range
-checks are those of the parameter classes (:mod:`mol_drum.params`); this module adds only
-the type checks that TOML needs. Floats are written with ``repr`` so that
-``read_scene_file(write_scene_file(...))`` returns an equal scene, bit for bit.
+range is a ``ValueError`` naming the file, the key (``table.key``) and what is allowed. The
+TOML type of a key is its metadata ``kind``; the range checks are those of the parameter
+classes, whose errors carry the field they are about. Floats are written with ``repr`` so
+that ``read_scene(write_scene_file(...))`` returns an equal scene, bit for bit.
+
+``python -m mol_drum.io.scenefile --markdown docs/scene-files.md`` regenerates the table.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -29,17 +36,14 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..numerics.grid import Grid
-from ..numerics.integrators import INTEGRATORS
-from ..numerics.method import Solver
-from ..numerics.schemes import SCHEMES
-from ..model.params import (INTERFACE_RULES, Diffusion, Geometry, Observe, Pulses, SurfaceFlow,
-                     _DictRoundTrip)
+from ..model.meta import ParameterError, ParamInfo, infos, info_of, param
+from ..model.params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
 from ..model.scene import Scene
+from ..numerics.grid import Grid
+from ..numerics.method import Solver
 
-__all__ = ["Solver", "SceneFile", "KEYS", "read_scene_file", "write_scene_file",
-           "parse_scene_text", "scene_file_text"]
-
+__all__ = ["Solver", "SceneFile", "KEYS", "read_scene", "read_scene_file", "write_scene_file",
+           "parse_scene_text", "scene_file_text", "scene_keys_markdown"]
 
 
 @dataclass(frozen=True)
@@ -60,50 +64,20 @@ class SceneFile:
     scene: Scene
     grid: Grid | None = None
     solver: Solver | None = None
-    name: str | None = None
+    name: str | None = param(None, kind="optional str", unit="", label="name",
+                             meaning="label used in figure titles; left out: the file name")
 
 
 #: Tables of a scene file: table name -> parameter class (the scene's own tables first).
 TABLES = {"geometry": Geometry, "flow": SurfaceFlow, "diffusion": Diffusion,
           "initial": Pulses, "observe": Observe, "grid": Grid, "solver": Solver}
 
-#: Every key of a scene file: ``"table.key"`` -> (unit, meaning). The writer's comments and
-#: the README's table come from here. Top-level keys have no table prefix; "" = no unit.
-KEYS = {
-    "name": ("", "label used in figure titles (optional; default: the file name)"),
-    "duration": ("h", "simulated time (> 0)"),
-    "geometry.r_inner": ("mm", "inner cylinder radius r_i (> 0)"),
-    "geometry.r_outer": ("mm", "outer (transparent) cylinder radius r_s (> r_inner)"),
-    "geometry.length": ("mm", "drum length L (> 0)"),
-    "geometry.surface_thickness": ("mm", "surface-layer thickness r_s - r_b "
-                                         "(0 < value < r_outer - r_inner)"),
-    "flow.A": ("mm/h", "sine coefficients A_k of v_x^s, Eq. (3); defaults are illustrative"),
-    "flow.B": ("mm/h", "cosine coefficients B_k of v_x^s, Eq. (3)"),
-    "diffusion.surface_axial": ("mm^2/h", "D_x^s, surface layer, axial (>= 0)"),
-    "diffusion.surface_radial": ("mm^2/h", "D_r^s, surface layer, radial (>= 0)"),
-    "diffusion.inner_axial": ("mm^2/h", "D_x^i, inner layer, axial (>= 0)"),
-    "diffusion.inner_radial": ("mm^2/h", "D_r^i, inner layer, radial (>= 0)"),
-    "diffusion.interface": ("", "face diffusivity rule at r_b: "
-                                + " or ".join(f'"{r}"' for r in INTERFACE_RULES)),
-    "initial.count": ("", "number of coloured pulses (integer >= 1)"),
-    "initial.centres": ("mm", "pulse centres, one per pulse; leave out for k L/(count+1)"),
-    "initial.width": ("mm", "pulse width (> 0)"),
-    "initial.edge": ("mm", "edge smoothing delta (>= 0; 0 = sharp top-hats)"),
-    "observe.diagram_every": ("h", "interval of the surface diagram (1/120 h = 30 s, as the "
-                                   "camera); false = no diagram"),
-    "observe.snapshots": ("h", "times of the kept cross-sections phi(r, x); leave out for "
-                               "the end of the run, [] for none"),
-    "observe.mass": ("", "true/false: record the total tracer (mm^3)"),
-    "grid.nx": ("", "axial cells over the length (integer >= 1)"),
-    "grid.n_inner": ("", "radial cells across the inner layer r_i..r_b (integer >= 1)"),
-    "grid.n_surface": ("", "radial cells across the surface layer r_b..r_s (integer >= 1)"),
-    "solver.scheme": ("", "advection scheme: " + ", ".join(f'"{s}"' for s in sorted(SCHEMES))),
-    "solver.integrator": ("", "time integrator: "
-                              + ", ".join(f'"{s}"' for s in sorted(INTEGRATORS))),
-    "solver.rtol": ("", "relative tolerance of the integrator (0 < rtol < 1)"),
-    "solver.atol": ("", "absolute tolerance of the integrator; phi is dimensionless "
-                        "(0 < atol < 1)"),
-}
+#: Every key of a scene file: ``"table.key"`` -> its :class:`~mol_drum.model.meta.ParamInfo`
+#: (top-level keys have no table prefix), in file order. Built from the field metadata.
+KEYS: dict[str, ParamInfo] = {
+    i.path: i for i in [info_of(f) for f in dataclasses.fields(SceneFile) if f.name == "name"]
+    + [info_of(f) for f in dataclasses.fields(Scene) if f.name == "duration"]
+    + [i for table, cls in TABLES.items() for i in infos(cls, table + ".")]}
 
 _TITLES = {
     "geometry": "Drum geometry (mm).",
@@ -117,8 +91,8 @@ _TITLES = {
 }
 
 
-def read_scene_file(path) -> SceneFile:
-    """Read and validate a scene file.
+def read_scene(path) -> SceneFile:
+    """Read and validate a scene file: the scene, and its grid, solver and name.
 
     Parameters
     ----------
@@ -144,6 +118,10 @@ def read_scene_file(path) -> SceneFile:
     return parse_scene_text(text, source=str(path))
 
 
+#: The former name of :func:`read_scene`.
+read_scene_file = read_scene
+
+
 def parse_scene_text(text: str, source: str = "<string>") -> SceneFile:
     """Parse scene-file TOML ``text``; ``source`` names it in error messages."""
     try:
@@ -160,17 +138,17 @@ def parse_scene_text(text: str, source: str = "<string>") -> SceneFile:
     for table, cls in TABLES.items():
         if table in data:
             parts[table] = _build_table(source, table, cls, data[table])
-    name = data.get("name")
-    if name is not None and not isinstance(name, str):
-        raise ValueError(f"{source}: name: must be a string, got {_describe(name)}")
+    name = _check_value(source, KEYS["name"], data["name"]) if "name" in data else None
     scene_args = {t: parts[t] for t in ("geometry", "flow", "diffusion", "initial", "observe")
                   if t in parts}
     if "duration" in data:
-        scene_args["duration"] = _check_value(source, "duration", data["duration"], "float")
+        scene_args["duration"] = _check_value(source, KEYS["duration"], data["duration"])
     try:
         scene = Scene(**scene_args)
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: {exc.key}: {exc}", exc.key) from None
     except ValueError as exc:
-        raise ValueError(f"{source}: {_scene_key(str(exc))}: {exc}") from None
+        raise ValueError(f"{source}: scene: {exc}") from None
     return SceneFile(scene=scene, grid=parts.get("grid"), solver=parts.get("solver"),
                      name=name)
 
@@ -203,7 +181,7 @@ def scene_file_text(scene: Scene, grid: Grid | None = None, solver: Solver | Non
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
             comment = KEYS[f"{table}.{f.name}"]
-            if value is None and f.default is None:
+            if value is None and comment.default is None:
                 lines.append(f"# {f.name} = ...  # {_comment(comment)}")
             else:
                 lines.append(_line(f.name, False if value is None else value, comment))
@@ -231,45 +209,54 @@ def _build_table(source, table, cls, data):
     if not isinstance(data, dict):
         raise ValueError(f"{source}: {table}: must be a table [{table}], got "
                          f"{_describe(data)}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    keys = {i.name: i for i in infos(cls, table + ".")}
     for key in data:
-        if key not in fields:
+        if key not in keys:
             raise ValueError(f"{source}: unknown key {table}.{key}; allowed in [{table}]: "
-                             f"{list(fields)}")
+                             f"{list(keys)}")
     values = {}
     for key, value in data.items():
-        f = fields[key]
-        optional = "None" in str(f.type)
-        if optional and f.default is not None and value is False:
+        info = keys[key]
+        if info.optional and info.default is not None and value is False:
             values[key] = None      # diagram_every = false: no diagram
-            continue
-        spelling = "" if not optional else (" (or leave the key out)" if f.default is None
-                                            else " or false")
-        values[key] = _check_value(source, f"{table}.{key}", value, str(f.type), spelling)
+        else:
+            values[key] = _check_value(source, info, value)
     try:
         return cls.from_dict(values)
+    except ParameterError as exc:
+        key = f"{table}.{exc.key}"
+        raise ParameterError(f"{source}: {key}: {exc}", key) from None
     except ValueError as exc:
-        word = str(exc).split(" ", 1)[0]
-        key = f"{table}.{word}" if word in fields else f"[{table}]"
-        raise ValueError(f"{source}: {key}: {exc}") from None
+        raise ValueError(f"{source}: [{table}]: {exc}") from None
 
 
-def _check_value(source, key, value, annotation, none_spelling=""):
-    """The TOML type check of ``value`` against a dataclass annotation string."""
-    kind = annotation.replace("| None", "").strip()
-    ok = {"float": _is_number(value),
-          "int": isinstance(value, int) and not isinstance(value, bool),
-          "str": isinstance(value, str),
-          "bool": isinstance(value, bool),
-          "tuple": isinstance(value, list) and all(_is_number(v) for v in value)}[kind]
-    if not ok:
-        want = {"float": "a number", "int": "an integer", "str": "a string",
-                "bool": "true or false", "tuple": "an array of numbers"}[kind]
-        unit = KEYS.get(key, ("", ""))[0]
-        unit = f" in {unit}" if unit else ""
-        raise ValueError(f"{source}: {key}: must be {want}{unit}{none_spelling}, "
-                         f"got {_describe(value)}")
+#: TOML type of each metadata kind: (test, what the message asks for).
+_TOML_TYPES = {
+    "float": (lambda v: _is_number(v), "a number"),
+    "int": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    "str": (lambda v: isinstance(v, str), "a string"),
+    "bool": (lambda v: isinstance(v, bool), "true or false"),
+    "tuple[float]": (lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
+                     "an array of numbers"),
+}
+
+
+def _check_value(source, info: ParamInfo, value):
+    """The TOML type check of ``value`` against the ``kind`` of its key."""
+    ok, want = _TOML_TYPES[info.base_kind]
+    if not ok(value):
+        unit = f" in {info.unit}" if info.unit else ""
+        allowed = info.range_text()
+        allowed = f" ({allowed})" if allowed else ""
+        raise ParameterError(f"{source}: {info.path}: must be {want}{unit}{allowed}"
+                             f"{_none_spelling(info)}, got {_describe(value)}", info.path)
     return value
+
+
+def _none_spelling(info):
+    if not info.optional:
+        return ""
+    return " (or leave the key out)" if info.default is None else " or false"
 
 
 def _is_number(value):
@@ -282,21 +269,14 @@ def _describe(value):
     return f"{kind} {_toml_value(value) if not isinstance(value, dict) else '{...}'}"
 
 
-def _scene_key(message):
-    """The file key that a Scene-level ValueError is about."""
-    word = message.split(" ", 1)[0]
-    return {"duration": "duration", "snapshots": "observe.snapshots",
-            "diagram_every": "observe.diagram_every", "pulse": "initial.centres"
-            }.get(word, "scene")
+def _line(key, value, info):
+    return f"{key} = {_toml_value(value)}  # {_comment(info)}"
 
 
-def _line(key, value, doc):
-    return f"{key} = {_toml_value(value)}  # {_comment(doc)}"
-
-
-def _comment(doc):
-    unit, meaning = doc
-    return f"{unit}, {meaning}" if unit else meaning
+def _comment(info: ParamInfo):
+    allowed = info.range_text()
+    return ", ".join(p for p in (info.unit, info.meaning) if p) + \
+        (f"; allowed: {allowed}" if allowed else "")
 
 
 def _toml_value(value):
@@ -313,3 +293,66 @@ def _toml_value(value):
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise ValueError(f"cannot write {value!r} ({type(value).__name__}) to a scene file")
+
+
+#: The TOML type of each metadata kind, in the words of the documentation.
+_TYPE_WORDS = {"float": "number", "int": "integer", "str": "string", "bool": "true/false",
+               "tuple[float]": "array of numbers"}
+
+_DOC_INTRO = """\
+# Scene files
+
+A scene file is TOML. Each table is a part of the `Scene`, each key is a field of that part,
+and units are mm and h. Any key may be left out to take its default, so a file holding only
+your changes is valid (e.g. `[diffusion]` / `surface_axial = 82.0`). An unknown key, a value
+of the wrong type or out of range is an error that names the file, the key and what is
+allowed. [`examples/paper.toml`](../examples/paper.toml) is the paper scene with every key
+written out and commented. `[grid]` and `[solver]` are optional and say how to solve.
+
+Read a file with `mol_drum.io.scenefile.read_scene(path)`, which returns the scene, the grid,
+the solver and the name; `Scene.from_toml(path)` returns the scene alone (and warns when the
+file has a `[grid]` or `[solver]` table). `scene.to_toml(path)` and
+`mol_drum.io.scenefile.write_scene_file(path, scene, grid, solver)` write one; a written file
+reads back to an equal scene. An initial condition given as a Python function φ0(r, x)
+cannot be stored in a scene file.
+
+In the *allowed* column, `(a, b]` is an interval (for an array: each entry); a relation to
+another key is checked too. A `false` for `observe.diagram_every` means no diagram.
+"""
+
+
+def scene_keys_markdown() -> str:
+    """The page docs/scene-files.md: every key of :data:`KEYS` with its type, unit, default,
+    allowed values and meaning, all from the parameter metadata."""
+    rows = ["| key | type | unit | default | allowed | meaning |",
+            "|---|---|---|---|---|---|"]
+    for key, info in KEYS.items():
+        kind = _TYPE_WORDS[info.base_kind] + _none_spelling(info).replace(
+            " (or leave the key out)", " (optional)")
+        default = "left out" if info.default is None else f"`{_toml_value(info.default)}`"
+        cells = [f"`{key}`", kind, info.pretty_unit or "–", default, info.range_text(),
+                 info.meaning]
+        rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return ("<!-- Generated from the parameter metadata (mol_drum/model/meta.py) by\n"
+            "     python -m mol_drum.io.scenefile --markdown docs/scene-files.md\n"
+            "     Do not edit: tests/io/test_scenefile.py fails when it is out of date. -->\n"
+            + _DOC_INTRO + "\n" + "\n".join(rows) + "\n")
+
+
+def main(argv=None) -> int:
+    """``python -m mol_drum.io.scenefile --markdown [PATH]``: print or write the key table."""
+    parser = argparse.ArgumentParser(prog="python -m mol_drum.io.scenefile",
+                                     description=main.__doc__)
+    parser.add_argument("--markdown", nargs="?", const="-", required=True, metavar="PATH",
+                        help="write docs/scene-files.md to PATH ('-' or nothing: stdout)")
+    args = parser.parse_args(argv)
+    text = scene_keys_markdown()
+    if args.markdown == "-":
+        print(text, end="")
+    else:
+        Path(args.markdown).write_text(text, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,16 +1,20 @@
 import dataclasses
 import tomllib
+import warnings
 from pathlib import Path
 
 import pytest
 
 from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow
 from mol_drum.numerics.grid import DEFAULT_GRID
-from mol_drum.io.scenefile import (KEYS, TABLES, SceneFile, Solver, parse_scene_text,
-                                read_scene_file, scene_file_text, write_scene_file)
+from mol_drum.io.scenefile import (KEYS, TABLES, SceneFile, Solver, main, parse_scene_text,
+                                   read_scene, read_scene_file, scene_file_text,
+                                   scene_keys_markdown, write_scene_file)
+from mol_drum.model.meta import ParameterError
 from mol_drum.numerics.integrators import DEFAULT_ATOL, DEFAULT_RTOL
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "paper.toml"
 
 AWKWARD = Scene(
     geometry=Geometry(r_inner=19.9, r_outer=40.1, length=0.1 + 0.2 + 344.7,
@@ -98,6 +102,9 @@ def test_callable_initial_cannot_be_written(tmp_path):
 @pytest.mark.parametrize("text, key, allowed", [
     ("[diffusion]\nsurface_axial = -1.0", "diffusion.surface_axial", "0 <= surface_axial"),
     ("[diffusion]\nsurface_axial = '30'", "diffusion.surface_axial", "number"),
+    ("[diffusion]\nsurface_axial = '30'", "diffusion.surface_axial", "[0, 1e+08]"),
+    ("[diffusion]\nsurface_axial = 2e8", "diffusion.surface_axial", "<= 1e+08"),
+    ("[diffusion]\ninterface = 'mean'", "diffusion.interface", "'arithmetic'"),
     ("[diffusion]\nsurface_axail = 30.0", "diffusion.surface_axail", "surface_axial"),
     ("[geometry]\nsurface_thickness = 25.0", "geometry.surface_thickness", "< r_outer"),
     ("[geometry]\nr_outer = 10", "geometry.r_outer", "r_outer > r_inner"),
@@ -113,6 +120,8 @@ def test_callable_initial_cannot_be_written(tmp_path):
     ("[grid]\nnx = 1.5", "grid.nx", "integer"),
     ("[solver]\nscheme = 'fast'", "solver.scheme", "upwind"),
     ("[solver]\nrtol = 2.0", "solver.rtol", "0 < rtol < 1"),
+    ("[solver]\nintegrator = 'expm'", "solver.integrator", "linear scheme"),
+    ("[initial]\nwidth = 1e7", "initial.width", "1e+06"),
     ("duration = 0", "duration", "0 < duration"),
     ("duration = true", "duration", "number"),
     ("name = 3", "name", "string"),
@@ -138,3 +147,62 @@ def test_a_scene_file_with_a_utf8_bom_is_read(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + "duration = 0.5\n".encode())
     assert read_scene_file(path).scene.duration == 0.5
+
+
+def test_the_reader_is_read_scene_and_the_old_name_an_alias(tmp_path):
+    path = write_scene_file(tmp_path / "s.toml", AWKWARD, Grid(11, 2, 3), Solver())
+    assert read_scene_file is read_scene
+    assert read_scene(path) == SceneFile(AWKWARD, Grid(11, 2, 3), Solver())
+
+
+@pytest.mark.parametrize("tables, dropped", [((Grid(11, 2, 3), None), "[grid]"),
+                                             ((None, Solver("central")), "[solver]")])
+def test_from_toml_warns_that_it_drops_grid_and_solver(tmp_path, tables, dropped):
+    path = write_scene_file(tmp_path / "s.toml", AWKWARD, *tables)
+    with pytest.warns(UserWarning, match=rf"drops the file's \{dropped}.*read_scene"):
+        assert Scene.from_toml(path) == AWKWARD
+    write_scene_file(path, AWKWARD)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert Scene.from_toml(path) == AWKWARD
+
+
+def test_bad_values_carry_the_file_key_not_the_wording(monkeypatch):
+    """The key comes from the error's field: a message that starts with another word (or
+    none) still names the right key."""
+    with pytest.raises(ParameterError) as info:
+        parse_scene_text("[geometry]\nr_outer = 10.0\n")
+    assert info.value.key == "geometry.r_outer"
+
+    def thick(self):
+        raise ParameterError("the layer is too thick", "surface_thickness")
+
+    monkeypatch.setattr(Geometry, "__post_init__", thick)
+    with pytest.raises(ValueError, match=r"^f.toml: geometry.surface_thickness: the layer"):
+        parse_scene_text("[geometry]\nlength = 300.0\n", source="f.toml")
+
+
+def test_type_checks_do_not_read_annotations(monkeypatch):
+    """The TOML type comes from the metadata kind; another spelling of the annotation
+    (typing.Optional, a module prefix) changes nothing."""
+    monkeypatch.setattr(Observe.__dataclass_fields__["diagram_every"], "type",
+                        "typing.Optional[float]")
+    monkeypatch.setattr(Geometry.__dataclass_fields__["length"], "type", "builtins.float")
+    spec = parse_scene_text("[observe]\ndiagram_every = false\n[geometry]\nlength = 300\n")
+    assert spec.scene.observe.diagram_every is None and spec.scene.geometry.length == 300.0
+    with pytest.raises(ValueError, match="geometry.length: must be a number in mm"):
+        parse_scene_text("[geometry]\nlength = 'long'\n")
+
+
+def test_docs_scene_files_table_is_generated_and_up_to_date(tmp_path):
+    """docs/scene-files.md is what the metadata says; regenerate it with
+    ``python -m mol_drum.io.scenefile --markdown docs/scene-files.md``."""
+    text = (ROOT / "docs" / "scene-files.md").read_text(encoding="utf-8")
+    assert text == scene_keys_markdown(), "regenerate docs/scene-files.md"
+    for key in KEYS:
+        assert f"| `{key}` |" in text
+    assert ("| `diffusion.surface_axial` | number | mm²/h | `30.0` | [0, 1e+08] | "
+            "D_x^s, surface layer, axial |") in text
+    assert "| `observe.diagram_every` | number or false | h |" in text
+    assert main(["--markdown", str(tmp_path / "keys.md")]) == 0
+    assert (tmp_path / "keys.md").read_text(encoding="utf-8") == text
