@@ -10,14 +10,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from . import paths
+from .meta import param_info
 
 if TYPE_CHECKING:
     from .scene import Scene
 
-__all__ = ["differences", "describe", "format_value", "PHYSICAL_PARTS"]
-
-#: The parts whose fields change the physics (``observe`` only changes what is kept).
-PHYSICAL_PARTS = ("geometry", "flow", "diffusion", "initial")
+__all__ = ["differences", "describe", "format_value"]
 
 
 def differences(a: "Scene", b: "Scene", physical_only: bool = False) -> dict[str, tuple]:
@@ -62,9 +60,10 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
     """Short label of the physical parameters of ``scene`` that differ from ``reference``.
 
     ``reference`` defaults to ``Scene.paper()``; an equal scene gives ``"paper scene"``.
-    The surface diffusivity is written ``D = 82 mm²/h`` when axial and radial are equal,
-    the thickness as ``surface layer 5 mm`` and flow coefficients as ``A = (25, 6, 3, 1.5)
-    mm/h``; other paths as ``path = value``. Beyond ``max_items`` entries a count is added.
+    The surface diffusivity is written ``D = 82 mm²/h`` when axial and radial are equal;
+    every other parameter as its metadata's title (:meth:`mol_drum.model.meta.ParamInfo.
+    title_text`): the thickness as ``surface layer 5 mm``, flow coefficients as
+    ``A = (25, 6, 3, 1.5) mm/h``. Beyond ``max_items`` entries a count is added.
     ``parts`` (e.g. ``("geometry", "flow")`` for a figure of the flow alone) limits the label
     to those parts; nothing differing there gives ``"paper geometry and flow"``.
 
@@ -90,7 +89,8 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
     d = scene.diffusion
     if sa in diff and sr in diff and d.surface_axial == d.surface_radial:
         del diff[sa], diff[sr]
-        items.append(f"D = {d.surface_axial:g} mm²/h")
+        unit = param_info(sa).pretty_unit
+        items.append(f"D = {format_value(d.surface_axial)} {unit}")
     for path, (value, _) in diff.items():
         items.append(_label(path, value))
     if len(items) > max_items:
@@ -98,31 +98,10 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
     return ", ".join(items)
 
 
-_LABELS = {
-    "duration": ("{} h", "duration "),
-    "geometry.surface_thickness": ("{} mm", "surface layer "),
-    "geometry.r_inner": ("{} mm", "r_i = "),
-    "geometry.r_outer": ("{} mm", "r_s = "),
-    "geometry.length": ("{} mm", "L = "),
-    "flow.A": ("{} mm/h", "A = "),
-    "flow.B": ("{} mm/h", "B = "),
-    "diffusion.surface_axial": ("{} mm²/h", "D_x^s = "),
-    "diffusion.surface_radial": ("{} mm²/h", "D_r^s = "),
-    "diffusion.inner_axial": ("{} mm²/h", "D_x^i = "),
-    "diffusion.inner_radial": ("{} mm²/h", "D_r^i = "),
-    "diffusion.interface": ("{}", "interface "),
-    "initial.width": ("{} mm", "pulse width "),
-    "initial.edge": ("{} mm", "pulse edge "),
-    "initial.count": ("{}", "pulses: "),
-    "initial.centres": ("{} mm", "centres "),
-}
-
-
 def _label(path: str, value: Any) -> str:
-    unit, prefix = _LABELS.get(path, ("{}", f"{path} = "))
     if path == "initial":
         return "initial: " + (type(value).__name__ if not callable(value) else "function")
-    return prefix + unit.format(format_value(value))
+    return param_info(path).title_text(format_value(value))
 
 
 def format_value(value: Any) -> str:
