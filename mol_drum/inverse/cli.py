@@ -30,6 +30,7 @@ import numpy as np
 from ..analysis.diagram import CHANNELS, Diagram
 from ..analysis.diffusivity import paper_estimates
 from ..io.scenefile import read_scene_file
+from ..model.meta import scene_params
 from ..numerics.grid import Grid
 from ..batch.cli import add_engine_options, engine_from_args
 from ..batch.executor import BatchError
@@ -41,11 +42,8 @@ from .result import commit_folder, prepare_folder
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
 
-#: Short names accepted by --free and --tie.
-ALIASES = {"D": "diffusion.surface_axial", "Dr": "diffusion.surface_radial",
-           "A": "flow.A", "B": "flow.B", "h": "geometry.surface_thickness",
-           "Di": "diffusion.inner_axial", "Dri": "diffusion.inner_radial",
-           "width": "initial.width"}
+#: Short names accepted by --free and --tie: the ``alias`` of each parameter's metadata.
+ALIASES = {i.alias: i.path for i in scene_params() if i.alias}
 
 _IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg"}
 

@@ -5,7 +5,8 @@ A fit's unknowns are scalar entries of the scene: ``"diffusion.surface_axial"``,
 (``"flow.A"``) stands for all its entries. A *tie* ``{target: source}`` keeps ``target``
 equal to ``source`` (the paper's D_r^s = D_x^s). Each free entry has bounds (physical ranges
 by default) and an absolute finite-difference step (per kind of parameter: relative steps
-would shrink to nothing for a B_k near 0).
+would shrink to nothing for a B_k near 0); both defaults are the parameter's metadata
+(:mod:`mol_drum.model.meta`, ``fit_bounds`` and ``fit_step``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import paths
+from ..model.meta import param_info
 from ..model.scene import Scene
 
 __all__ = ["ParameterSpec", "expand", "default_step", "default_bounds"]
@@ -47,34 +49,15 @@ def expand(scene: Scene, names) -> list[str]:
 
 
 def default_step(name: str, value: float) -> float:
-    """Absolute forward-difference step (the feasibility study: D 0.5, A/B 0.2, h 0.05)."""
-    part, field, _ = paths.split(name)
-    if part == "diffusion":
-        return max(0.02 * abs(value), 0.1)
-    if part == "flow":
-        return 0.2
-    if part in ("geometry", "initial") and field in ("surface_thickness", "width", "edge",
-                                                      "centres"):
-        return 0.05
-    return 0.01 * max(abs(value), 1.0)
+    """Absolute forward-difference step of the scene parameter ``name`` at ``value``: its
+    metadata's ``fit_step`` (:meth:`mol_drum.model.meta.ParamInfo.step`)."""
+    return param_info(name).step(value)
 
 
 def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
-    """Physical range of a parameter (what its class accepts, kept off the open ends)."""
-    part, field, _ = paths.split(name)
-    g = scene.geometry
-    if part == "diffusion":
-        return 0.0, np.inf
-    if name == "geometry.surface_thickness":
-        gap = g.r_outer - g.r_inner
-        return 0.02 * gap, 0.98 * gap
-    if part == "initial" and field in ("width", "edge"):
-        return (0.1 if field == "width" else 0.0), g.length / 2
-    if part == "initial" and field == "centres":
-        return 0.0, g.length
-    if part == "geometry" or name == "duration":
-        return 1e-6, np.inf
-    return -np.inf, np.inf
+    """Default (low, high) of the scene parameter ``name`` in ``scene``: its metadata's
+    ``fit_bounds``, else its validity range (:meth:`mol_drum.model.meta.ParamInfo.fit_range`)."""
+    return param_info(name).fit_range(scene)
 
 
 @dataclass(frozen=True)
