@@ -168,10 +168,7 @@ class ParamInfo:
     @property
     def allowed(self) -> tuple | None:
         """The allowed strings in display order (sorted for a registry), or None."""
-        if self.choices is None:
-            return None
-        return tuple(sorted(self.choices)) if isinstance(self.choices, Mapping) \
-            else tuple(self.choices)
+        return None if self.choices is None else _display(self.choices)
 
     @property
     def pretty_unit(self) -> str:
@@ -205,28 +202,8 @@ class ParamInfo:
         ParameterError
             Naming ``name`` (default: the field name) and what is allowed.
         """
-        name = self.name if name is None else name
-        if value is None and self.optional:
-            return None
-        kind, b = self.base_kind, self.bounds
-        try:
-            if kind in ("float", "int"):
-                return require_number(name, value, b.lo, b.hi, integer=kind == "int",
-                                      lo_open=b.lo_open, hi_open=b.hi_open, unit=self.unit)
-            if kind == "tuple[float]":
-                return _numbers(name, value, b, self.unit)
-        except ValueError as exc:
-            raise ParameterError(str(exc), name) from None
-        if kind == "bool":
-            if not isinstance(value, (bool, np.bool_)):
-                raise ParameterError(f"{name} must be True or False, got {value!r}", name)
-            return bool(value)
-        if not isinstance(value, str) or (self.choices is not None
-                                          and value not in self.choices):
-            want = ("one of " + ", ".join(repr(c) for c in self.allowed)
-                    if self.choices is not None else "a string")
-            raise ParameterError(f"{name} must be {want}, got {value!r}", name)
-        return value
+        return _check(self.kind, self.bounds, self.choices, self.unit,
+                      self.name if name is None else name, value)
 
     def step(self, value: float) -> float:
         """A fit's absolute finite-difference step at ``value``."""
@@ -272,7 +249,37 @@ def validate(obj, names=None) -> None:
     instance against their metadata; :class:`ParameterError` naming the first bad one."""
     for f in dataclasses.fields(obj):
         if names is None or f.name in names:
-            object.__setattr__(obj, f.name, info_of(f).check(getattr(obj, f.name)))
+            m = f.metadata
+            if "kind" not in m:
+                info_of(f)                  # the TypeError naming the field
+            value = _check(m["kind"], m["bounds"], m["choices"], m["unit"], f.name,
+                           getattr(obj, f.name))
+            object.__setattr__(obj, f.name, value)
+
+
+def _check(kind, bounds, choices, unit, name, value):
+    """The check of :meth:`ParamInfo.check`, on the metadata entries themselves (it runs on
+    every construction of a parameter class)."""
+    if value is None and kind.startswith("optional "):
+        return None
+    kind, b = kind.removeprefix("optional "), bounds
+    try:
+        if kind in ("float", "int"):
+            return require_number(name, value, b.lo, b.hi, integer=kind == "int",
+                                  lo_open=b.lo_open, hi_open=b.hi_open, unit=unit)
+        if kind == "tuple[float]":
+            return _numbers(name, value, b, unit)
+    except ValueError as exc:
+        raise ParameterError(str(exc), name) from None
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise ParameterError(f"{name} must be True or False, got {value!r}", name)
+        return bool(value)
+    if not isinstance(value, str) or (choices is not None and value not in choices):
+        want = ("one of " + ", ".join(repr(c) for c in _display(choices))
+                if choices is not None else "a string")
+        raise ParameterError(f"{name} must be {want}, got {value!r}", name)
+    return value
 
 
 def _scene_classes() -> dict:
@@ -315,6 +322,11 @@ def scene_params() -> list[ParamInfo]:
     for part in paths.PARTS:
         out += infos(classes[part], part + ".")
     return out
+
+
+def _display(choices) -> tuple:
+    """Choices in display order: a registry (mapping) sorted, a tuple as given."""
+    return tuple(sorted(choices)) if isinstance(choices, Mapping) else tuple(choices)
 
 
 def _numbers(name, values, bounds: Range, unit: str) -> tuple:
