@@ -72,12 +72,19 @@ class SceneFile:
 TABLES = {"geometry": Geometry, "flow": SurfaceFlow, "diffusion": Diffusion,
           "initial": Pulses, "observe": Observe, "grid": Grid, "solver": Solver}
 
+
+
+def _keys() -> dict[str, ParamInfo]:
+    """Every key of a scene file -> its metadata, read from the fields now."""
+    top = [info_of(f) for f in dataclasses.fields(SceneFile) if f.name == "name"] \
+        + [info_of(f) for f in dataclasses.fields(Scene) if f.name == "duration"]
+    return {i.path: i for i in top + [i for table, cls in TABLES.items()
+                                      for i in infos(cls, table + ".")]}
+
+
 #: Every key of a scene file: ``"table.key"`` -> its :class:`~mol_drum.model.meta.ParamInfo`
-#: (top-level keys have no table prefix), in file order. Built from the field metadata.
-KEYS: dict[str, ParamInfo] = {
-    i.path: i for i in [info_of(f) for f in dataclasses.fields(SceneFile) if f.name == "name"]
-    + [info_of(f) for f in dataclasses.fields(Scene) if f.name == "duration"]
-    + [i for table, cls in TABLES.items() for i in infos(cls, table + ".")]}
+#: (top-level keys have no table prefix), in file order; built from the field metadata.
+KEYS: dict[str, ParamInfo] = _keys()
 
 _TITLES = {
     "geometry": "Drum geometry (mm).",
@@ -138,11 +145,12 @@ def parse_scene_text(text: str, source: str = "<string>") -> SceneFile:
     for table, cls in TABLES.items():
         if table in data:
             parts[table] = _build_table(source, table, cls, data[table])
-    name = _check_value(source, KEYS["name"], data["name"]) if "name" in data else None
+    keys = _keys()
+    name = _check_value(source, keys["name"], data["name"]) if "name" in data else None
     scene_args = {t: parts[t] for t in ("geometry", "flow", "diffusion", "initial", "observe")
                   if t in parts}
     if "duration" in data:
-        scene_args["duration"] = _check_value(source, KEYS["duration"], data["duration"])
+        scene_args["duration"] = _check_value(source, keys["duration"], data["duration"])
     try:
         scene = Scene(**scene_args)
     except ParameterError as exc:
@@ -168,9 +176,10 @@ def scene_file_text(scene: Scene, grid: Grid | None = None, solver: Solver | Non
     lines = ["# mol_drum scene file (units: mm and h). Run it: python -m mol_drum run FILE",
              "# Every key may be left out to take its default; an unknown key is an error.",
              ""]
+    keys = _keys()
     if name is not None:
-        lines.append(_line("name", name, KEYS["name"]))
-    lines.append(_line("duration", scene.duration, KEYS["duration"]))
+        lines.append(_line("name", name, keys["name"]))
+    lines.append(_line("duration", scene.duration, keys["duration"]))
     tables = [("geometry", scene.geometry), ("flow", scene.flow),
               ("diffusion", scene.diffusion), ("initial", scene.initial),
               ("observe", scene.observe)]
@@ -180,7 +189,7 @@ def scene_file_text(scene: Scene, grid: Grid | None = None, solver: Solver | Non
         lines += ["", f"# {_TITLES[table]}", f"[{table}]"]
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
-            comment = KEYS[f"{table}.{f.name}"]
+            comment = keys[f"{table}.{f.name}"]
             if value is None and comment.default is None:
                 lines.append(f"# {f.name} = ...  # {_comment(comment)}")
             else:
@@ -322,11 +331,11 @@ another key is checked too. A `false` for `observe.diagram_every` means no diagr
 
 
 def scene_keys_markdown() -> str:
-    """The page docs/scene-files.md: every key of :data:`KEYS` with its type, unit, default,
+    """The page docs/scene-files.md: every key of a scene file with its type, unit, default,
     allowed values and meaning, all from the parameter metadata."""
     rows = ["| key | type | unit | default | allowed | meaning |",
             "|---|---|---|---|---|---|"]
-    for key, info in KEYS.items():
+    for key, info in _keys().items():
         kind = _TYPE_WORDS[info.base_kind] + _none_spelling(info).replace(
             " (or leave the key out)", " (optional)")
         default = "left out" if info.default is None else f"`{_toml_value(info.default)}`"

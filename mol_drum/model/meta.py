@@ -252,7 +252,7 @@ def validate(obj, names=None) -> None:
             m = f.metadata
             if "kind" not in m:
                 info_of(f)                  # the TypeError naming the field
-            value = _check(m["kind"], m["bounds"], m["choices"], m["unit"], f.name,
+            value = _check(m["kind"], m["bounds"], m.get("choices"), m["unit"], f.name,
                            getattr(obj, f.name))
             object.__setattr__(obj, f.name, value)
 

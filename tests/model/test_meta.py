@@ -12,7 +12,8 @@ from mol_drum import Diffusion, Geometry, Scene
 from mol_drum.inverse import cli as inverse_cli
 from mol_drum.inverse.cli import ALIASES
 from mol_drum.inverse.parameters import ParameterSpec, default_bounds, default_step
-from mol_drum.io.scenefile import TABLES, SceneFile, parse_scene_text
+from mol_drum.io.scenefile import (TABLES, SceneFile, parse_scene_text, scene_file_text,
+                                   scene_keys_markdown)
 from mol_drum.model.differences import describe
 from mol_drum.model.meta import (KINDS, ParameterError, Range, info_of, param_info,
                                  scene_params, validate)
@@ -73,6 +74,10 @@ def test_validation_and_the_reader_read_the_bounds(monkeypatch):
         Diffusion(surface_axial=150.0)
     with pytest.raises(ValueError, match=r"f.toml: diffusion.surface_axial: .*<= 100"):
         parse_scene_text("[diffusion]\nsurface_axial = 150.0\n", source="f.toml")
+    assert "| `diffusion.surface_axial` | number | mm²/h | `30.0` | [0, 100] |" \
+        in scene_keys_markdown()
+    assert "surface_axial = 30.0  # mm^2/h, D_x^s, surface layer, axial; allowed: [0, 100]" \
+        in scene_file_text(Scene())
 
 
 def test_titles_follow_the_label(monkeypatch):
