@@ -17,10 +17,10 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "paper.toml"
 
 AWKWARD = Scene(
-    geometry=Geometry(r_inner=19.9, r_outer=40.1, length=0.1 + 0.2 + 344.7,
+    geometry=Geometry(r_inner=19.9, r_outer=40.1, length=345.0 + 1 / 7,
                       surface_thickness=1 / 3),
     flow=SurfaceFlow(A=(0.1 + 0.2, -1e-300, 1e8 / 3), B=(2 / 3,)),   # 1e8: MAX_SPEED
-    diffusion=Diffusion(surface_axial=82.0, surface_radial=1e-7, inner_axial=0.0,
+    diffusion=Diffusion(surface_axial=82.0, surface_radial=1e-7, inner_axial=1 / 3,
                         inner_radial=0.5, interface="arithmetic"),
     initial=Pulses(count=2, centres=(100 / 3, 300.0), width=7.25, edge=0.0),
     duration=1 / 7,
@@ -38,6 +38,14 @@ def test_round_trip_is_exact(tmp_path, scene):
     back = Scene.from_toml(path)
     assert back == scene
     assert all(a.hex() == b.hex() for a, b in zip(back.flow.A, scene.flow.A))
+
+
+def test_the_awkward_scene_changes_every_key():
+    """So that its exact round trip above covers every key of a scene file."""
+    from mol_drum.model import paths
+    same = [k for k in KEYS if k not in ("name",) and k.split(".")[0] not in ("grid", "solver")
+            and paths.get(AWKWARD, k) == paths.get(Scene.paper(), k)]
+    assert same == []
 
 
 def test_grid_solver_and_name_round_trip(tmp_path):
