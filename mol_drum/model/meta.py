@@ -35,7 +35,7 @@ from .._checks import require_number
 from . import paths
 
 __all__ = ["KINDS", "Range", "ParamInfo", "ParameterError", "param", "info_of", "infos",
-           "param_info", "scene_params", "validate"]
+           "param_info", "axis_label", "scene_params", "validate"]
 
 #: The value types a parameter may have ("optional" ones also take None).
 KINDS = ("float", "int", "str", "bool", "tuple[float]",
@@ -313,6 +313,15 @@ def param_info(path: str) -> ParamInfo:
                          f"{', '.join(i.path for i in scene_params())} "
                          "(tuple fields also take [k])")
     return info_of(f, "" if part is None else part + ".")
+
+
+def axis_label(path: str) -> str:
+    """The axis label of a scene path with its unit: ``"D_x^s (mm²/h)"``, ``"A[0] (mm/h)"``
+    (a tuple entry keeps its index)."""
+    info = param_info(path)
+    _, _, index = paths.split(path)
+    label = info.label if index is None else f"{info.label}[{index}]"
+    return f"{label} ({info.pretty_unit})" if info.unit else label
 
 
 def scene_params() -> list[ParamInfo]:

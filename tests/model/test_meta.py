@@ -15,8 +15,8 @@ from mol_drum.inverse.parameters import ParameterSpec, default_bounds, default_s
 from mol_drum.io.scenefile import (TABLES, SceneFile, parse_scene_text, scene_file_text,
                                    scene_keys_markdown)
 from mol_drum.model.differences import describe
-from mol_drum.model.meta import (KINDS, ParameterError, Range, info_of, param_info,
-                                 scene_params, validate)
+from mol_drum.model.meta import (KINDS, ParameterError, Range, axis_label, info_of,
+                                 param_info, scene_params, validate)
 
 UNITS = {"", "mm", "h", "mm/h", "mm^2/h"}
 
@@ -55,6 +55,8 @@ def test_scene_paths_reach_the_metadata():
     assert param_info("flow.A[2]").path == "flow.A"
     assert param_info("duration").unit == "h"
     assert param_info("diffusion.surface_axial").axis_label == "D_x^s (mm²/h)"
+    assert axis_label("flow.A[2]") == "A[2] (mm/h)"
+    assert axis_label("initial.count") == "pulses"
     with pytest.raises(ValueError, match="unknown parameter path"):
         param_info("diffusion.bogus")
     with pytest.raises(ValueError, match="unknown parameter path"):
