@@ -63,7 +63,8 @@ def describe(scene: "Scene", reference: "Scene | None" = None, max_items: int = 
     The surface diffusivity is written ``D = 82 mm²/h`` when axial and radial are equal;
     every other parameter as the title of its metadata
     (:meth:`~mol_drum.model.meta.ParamInfo.title_text`): the thickness as
-    ``surface layer 5 mm``, flow coefficients as ``A = (25, 6, 3, 1.5) mm/h``. Beyond ``max_items`` entries a count is added.
+    ``surface layer 5 mm``, flow coefficients as ``A = (25, 6, 3, 1.5) mm/h``. Beyond
+    ``max_items`` entries a count is added.
     ``parts`` (e.g. ``("geometry", "flow")`` for a figure of the flow alone) limits the label
     to those parts; nothing differing there gives ``"paper geometry and flow"``.
 

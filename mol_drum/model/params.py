@@ -4,8 +4,9 @@ Every field is declared with :func:`mol_drum.model.meta.param`, which records it
 meaning, label, allowed range, kind, fit step and bounds and CLI alias once; every class
 validates in ``__post_init__`` against that range (:func:`~mol_drum.model.meta.validate`)
 and raises a ``ValueError`` (:class:`~mol_drum.model.meta.ParameterError`, carrying the
-field) naming the field and the allowed range. Variants are made with :func:`dataclasses.replace`; ``to_dict``/``from_dict``
-round-trip every class (unknown keys raise).
+field) naming the field and the allowed range. Variants are made with
+:func:`dataclasses.replace`; ``to_dict``/``from_dict`` round-trip every class (unknown keys
+raise).
 """
 
 from __future__ import annotations
