@@ -257,8 +257,9 @@ def _setting(result, path):
     table, key = path.split(".")
     if table == "grid":
         return getattr(result.grid, key)
-    return {"scheme": result.scheme, "integrator": result.integrator or None,
-            "rtol": result.rtol, "atol": result.atol}[key]
+    if key == "integrator":            # the registry name ("" -> None: not registered)
+        return result.integrator or None
+    return getattr(result.solver, key)
 
 
 def _jsonable(value):

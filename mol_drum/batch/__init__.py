@@ -1,14 +1,37 @@
 """Batches of independent solves on an existing engine: sweeps (and a fit's Jacobians).
 
-See :mod:`mol_drum.batch.executor` (the machinery), :mod:`mol_drum.batch.sweep` and
-docs/sweeps.md (processes, dask, clusters).
+Layer 6 of the pipeline (model -> numerics -> run -> io -> analysis -> **batch** -> inverse
+-> verification): it may import every layer to its left, never ``inverse`` or
+``verification``. mol_drum does not schedule work; it hands picklable tasks to any
+``concurrent.futures.Executor`` (serial, processes, dask).
+
+Main names
+----------
+.. autosummary::
+   :nosignatures:
+
+   ~mol_drum.batch.sweep.sweep
+   ~mol_drum.batch.table.Sweep
+   ~mol_drum.batch.sweep.points_of
+   ~mol_drum.batch.executor.map_ordered
+   ~mol_drum.batch.executor.map_values
+   ~mol_drum.batch.executor.open_executor
+   ~mol_drum.batch.executor.PointProgress
+
+How to extend
+-------------
+- a new quantity recorded for every sweep point: one function registered in
+  :data:`mol_drum.analysis.observables.OBSERVABLES` (nothing to change here);
+- a new engine: anything with the ``Executor.submit`` interface works as is; its setup
+  belongs in :func:`~mol_drum.batch.executor.open_executor`.
+
+See docs/sweeps.md (processes, dask, clusters).
 """
 
 from .executor import (BatchError, Failure, Outcome, PointProgress, map_ordered, map_values,
                        open_executor)
-from .sweep import SUMMARIES, points_of, summaries, sweep
+from .sweep import points_of, sweep
 from .table import Sweep
 
-__all__ = ["sweep", "Sweep", "SUMMARIES", "summaries", "points_of", "map_ordered",
-           "map_values", "open_executor", "Outcome", "Failure", "BatchError",
-           "PointProgress"]
+__all__ = ["sweep", "Sweep", "points_of", "map_ordered", "map_values", "open_executor",
+           "Outcome", "Failure", "BatchError", "PointProgress"]

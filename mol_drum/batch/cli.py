@@ -39,7 +39,8 @@ import numpy as np
 from ..io.export import DEPENDENCIES, write_run
 from ..io.runfolder import (is_run_file, remove_run_folder, sibling, signals_deferred,
                             swap_in)
-from ..io.scenefile import SceneFile, Solver, read_scene_file, write_scene_file
+from ..io.scenefile import SceneFile, read_scene_file, write_scene_file
+from ..numerics.method import Solver
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS
@@ -75,6 +76,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     grid.add_argument("--spacing", default=None, metavar="DX,DRI,DRS",
                       help="cell sizes (mm), re-counted on each point's geometry")
     p.add_argument("--zip", action="store_true", help="pair the values instead of crossing")
+    p.add_argument("--tie", action="append", default=[], metavar="TARGET=SOURCE",
+                   help="keep path TARGET equal to SOURCE at every point; repeat per path")
     add_engine_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--runs", action="store_true", help="also write a run folder per point")
@@ -275,11 +278,11 @@ def _sweep(args) -> int:
         if not args.quiet:
             print(f"mol_drum sweep: scene {name!r}, {', '.join(vary)} on {engine}",
                   file=sys.stderr)
-        result = sweep(spec.scene, vary, grid, zip=args.zip,
-                       observe="result" if args.runs else None, executor=executor,
+        result = sweep(spec.scene, vary, grid, zip=args.zip, tie=dict(
+                           t.split("=", 1) if "=" in t else (t, "") for t in args.tie),
+                       measure="result" if args.runs else None, executor=executor,
                        out=args.store, progress=None if args.quiet else PointProgress(),
-                       scheme=solver.scheme, integrator=solver.integrator,
-                       rtol=solver.rtol, atol=solver.atol)
+                       solver=solver)
     timing = {"engine_start_s": ready - start, "sweep_s": result.stats["wall_s"],
               "total_s": time.perf_counter() - start}
     _write(out, args, spec, name, vary, grid, solver, engine, result, timing)

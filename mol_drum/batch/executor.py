@@ -31,13 +31,12 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import os
-import time
 import traceback
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
-from ..run.progress import StatusLine
+from ..run.progress import TextProgress, as_progress
 
 __all__ = ["Failure", "Outcome", "BatchError", "map_ordered", "map_values", "open_executor",
            "PointProgress", "DASK_EXTRA"]
@@ -107,8 +106,10 @@ def map_ordered(fn: Callable, items: Iterable, executor: cf.Executor | None = No
         Picklable arguments, one task each.
     executor : concurrent.futures.Executor, optional
         ``None`` runs serially here. The executor is not shut down.
-    progress : object with ``update(done, failed, total)`` and ``close()``, optional
-        E.g. :class:`PointProgress`; called in this process as answers arrive.
+    progress : Progress, optional
+        A :class:`~mol_drum.run.progress.Progress` (e.g. :class:`PointProgress`), updated in
+        this process as answers arrive with ``(done, total, unit="points", failed=...)``
+        and closed at the end.
     on_result : callable ``(index, Outcome)``, optional
         Called here for each answer as it arrives (in completion order): a sweep stores
         finished points with it.
@@ -123,6 +124,7 @@ def map_ordered(fn: Callable, items: Iterable, executor: cf.Executor | None = No
         and never abort the others.
     """
     items = list(items)
+    progress = as_progress(progress, unit="points")
     outcomes: list[Outcome | None] = [None] * len(items)
     count = {"done": 0, "failed": 0}
 
@@ -133,15 +135,15 @@ def map_ordered(fn: Callable, items: Iterable, executor: cf.Executor | None = No
         outcomes[i] = outcome
         if on_result is not None:
             on_result(i, outcome)
-        if progress is not None:
-            progress.update(count["done"], count["failed"], len(items))
+        progress.update(count["done"], len(items), failed=count["failed"])
 
-    if executor is None:
-        for i, item in enumerate(items):
-            record(i, *_guarded(fn, item))
-    else:
-        _run_on(executor, fn, items, record, outcomes, retry_lost)
-    if progress is not None:
+    try:
+        if executor is None:
+            for i, item in enumerate(items):
+                record(i, *_guarded(fn, item))
+        else:
+            _run_on(executor, fn, items, record, outcomes, retry_lost)
+    finally:
         progress.close()
     return outcomes
 
@@ -249,27 +251,14 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         yield client.get_executor(pure=False)
 
 
-class PointProgress(StatusLine):
-    """Progress over tasks on a stream: done, failed, remaining and the estimated time left.
-
-    Writes one line at most every ``every_s`` seconds and at the end (a redrawn line on a
-    terminal). ``update(done, failed, total)`` as answers arrive; ``close()`` ends the line.
-    """
+class PointProgress(TextProgress):
+    """:class:`~mol_drum.run.progress.TextProgress` over tasks: done, failed, remaining and
+    the estimated time left, a line at most every ``every_s`` seconds (default 2) and at
+    the end (a redrawn line on a terminal). ``label`` is the unit when an update does not
+    name one (default "points")."""
 
     def __init__(self, stream=None, every_s: float = 2.0, label: str = "points"):
-        super().__init__(stream)
-        self.every_s = every_s
-        self.label = label
-        self._start = time.perf_counter()
-        self._last = -float("inf")
+        super().__init__(stream, every_s=every_s, unit=label)
 
-    def update(self, done: int, failed: int, total: int) -> None:
-        now = time.perf_counter()
-        if now - self._last < (0.1 if self.tty else self.every_s) and done < total:
-            return
-        self._last = now
-        elapsed = now - self._start
-        eta = f"{elapsed * (total - done) / done:.1f} s" if done else "?"
-        text = (f"{self.label}: {done}/{total} done, {failed} failed, {total - done} "
-                f"remaining; elapsed {elapsed:.1f} s, ETA {eta}")
-        self.write_status(text, finished=done >= total)
+    def update(self, done: float, total: float, **info) -> None:
+        super().update(done, total, **{**info, "unit": self.unit})

@@ -12,70 +12,31 @@ from __future__ import annotations
 import builtins
 import itertools
 import time
+import warnings
 from typing import Any, Callable
 
 import numpy as np
 
+from ..analysis.observables import summaries
 from ..model import paths as _paths
 from ..model.params import Geometry
 from ..numerics.grid import DEFAULT_GRID, Grid
-from ..run import observables as ob
+from ..numerics.method import Solver
+from ..run.progress import as_progress
 from ..run.result import Result
-from ..run.solve import solve
+from ..run.solve import solve, solver_of
 from .executor import Failure, Outcome, map_ordered
 from .table import Sweep
 from .store import PointStore, point_key
 
-__all__ = ["sweep", "summaries", "SUMMARIES", "points_of"]
-
-#: The default observations of a sweep point (computed on the worker), name -> meaning.
-SUMMARIES = {
-    "inner_spacing_ratio": "mean interval of the inner-layer pulses at the end over the "
-                           "initial one (Fig. 1c; <1: the pulses drew together)",
-    "surface_contrast_end": "std over x of phi at the wall in the last diagram row (Fig. 1b)",
-    "surface_mixing": "1 - surface contrast at the end / at t = 0: 0 unmixed, 1 uniform",
-    "washout_half_time_h": "when the surface contrast first falls to half its start (h); "
-                           "nan if not within the run",
-    "upwelling_share": "share of the wall's tracer above the upwelling zone v_r^i(r_b) > 0 "
-                       "at the end (Figs. 1b, 3a)",
-    "wall_s": "wall time of the solve (s)",
-    "cpu_s": "CPU time of the solve on its worker (s): its cost without the machine's load",
-    "tracer_drift": "max |M(t) - M(0)| / M(0), the conservation check",
-    "steps": "integrator steps",
-}
-
-
-def summaries(result: Result) -> dict:
-    """The :data:`SUMMARIES` of one run: scalars from :mod:`mol_drum.run.observables`.
-
-    Observables the run did not keep (no diagram, no snapshot) are nan.
-    """
-    nan = float("nan")
-    out = dict.fromkeys(SUMMARIES, nan)
-    if result.snapshots:
-        out["inner_spacing_ratio"] = ob.inner_spacing_ratio(result)
-    if result.diagram.size:
-        c = ob.surface_contrast(result)
-        out["surface_contrast_end"] = float(c[-1])
-        out["surface_mixing"] = float(1 - c[-1] / c[0]) if c[0] > 0 else nan
-        out["washout_half_time_h"] = ob.washout_half_time(result)
-        out["upwelling_share"] = ob.upwelling_share(result)
-    out["wall_s"] = float(result.stats.get("wall_s", nan))
-    out["cpu_s"] = float(result.stats.get("cpu_s", nan))
-    out["tracer_drift"] = result.mass_drift
-    out["steps"] = result.stats.get("steps", nan)
-    return out
-
-
-def _keep_result(result: Result) -> Result:
-    return result
+__all__ = ["sweep", "points_of"]
 
 
 class _Point:
     """What a worker runs: solve one (scene, grid) and observe it (picklable)."""
 
-    def __init__(self, observe: Callable, solve_options: dict):
-        self.observe = observe
+    def __init__(self, measure: Callable | None, solve_options: dict):
+        self.measure = measure
         self.solve_options = solve_options
 
     def __call__(self, item):
@@ -83,7 +44,7 @@ class _Point:
         start = time.process_time()
         result = solve(scene, grid, **self.solve_options)
         result.stats["cpu_s"] = time.process_time() - start
-        return self.observe(result)
+        return result if self.measure is None else self.measure(result)
 
 
 def points_of(scene, vary: dict, zip: bool = False) -> tuple[list[str], list[dict]]:
@@ -136,23 +97,35 @@ def _grid_for(scene, grid):
                      f"(dx, dr_inner, dr_surface) in mm, got {grid!r}")
 
 
-def _observer(observe):
-    """(function run on the worker, its name for the store key, keep Results?)."""
-    if observe is None:
+def _measurer(measure):
+    """(function run on the worker or None for the Result itself, its name for the store
+    key, keep Results?)."""
+    if measure is None:
         return summaries, "mol_drum.summaries", False
-    if isinstance(observe, str):
-        if observe == "result":
-            return _keep_result, "result", True
-        raise ValueError(f"observe = {observe!r}: need None (the default summaries), "
+    if isinstance(measure, str):
+        if measure == "result":
+            return None, "result", True
+        raise ValueError(f"measure = {measure!r}: need None (the default summaries), "
                          "\"result\" or a callable Result -> dict | array")
-    if not callable(observe):
-        raise ValueError(f"observe must be None, \"result\" or a callable, got {observe!r}")
-    name = getattr(observe, "__qualname__", type(observe).__qualname__)
-    return observe, f"{getattr(observe, '__module__', '?')}.{name}", False
+    if not callable(measure):
+        raise ValueError(f"measure must be None, \"result\" or a callable, got {measure!r}")
+    name = getattr(measure, "__qualname__", type(measure).__qualname__)
+    return measure, f"{getattr(measure, '__module__', '?')}.{name}", False
 
 
-def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, executor=None,
-          out=None, progress=None, **solve_options) -> Sweep:
+def _key_options(solve_options: dict) -> dict:
+    """The solve options as a store key sees them: the Solver's fields that differ from
+    ``Solver()`` (so a store made with ``scheme=...`` keeps its keys), then the rest."""
+    options = dict(solve_options)
+    solver = options.pop("solver")
+    default = Solver()
+    fields = {k: getattr(solver, k) for k in ("scheme", "integrator", "rtol", "atol")}
+    return {**{k: v for k, v in fields.items() if v != getattr(default, k)}, **options}
+
+
+def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None = None,
+          measure=None, solver: Solver | None = None, executor=None, out=None,
+          progress=None, observe=None, **solve_options) -> Sweep:
     """Solve ``scene`` at every point of ``vary`` and observe each run.
 
     Parameters
@@ -170,21 +143,35 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
         is the default grid's cell sizes on the paper drum (0.575, 0.586, 0.171 mm).
     zip : bool
         Pair the values in order instead of taking their outer product.
-    observe : None, "result" or callable, optional
-        ``None``: the scalars of :data:`SUMMARIES`, computed on the worker. A picklable
-        callable ``Result -> dict | array``: its value. ``"result"``: the whole Result is
-        sent back and kept (``Sweep.results``; ~0.8 MB per 5 h diagram), with the summaries
-        computed here.
+    tie : dict target -> source, optional
+        Paths that follow another one at every point, as in a fit:
+        ``{"diffusion.surface_radial": "diffusion.surface_axial"}`` keeps D_r^s = D_x^s
+        while D_x^s is varied. A target may not be varied itself.
+    measure : None, "result" or callable, optional
+        ``None``: the scalars of :data:`mol_drum.analysis.observables.OBSERVABLES`
+        (:func:`~mol_drum.analysis.observables.summaries`), computed on the worker. A
+        picklable callable ``Result -> dict | array``: its value. ``"result"``: the whole
+        Result is sent back and kept (``Sweep.results``; ~0.8 MB per 5 h diagram), with the
+        summaries computed here.
+    solver : Solver, optional
+        How every point is solved (default ``Solver()``); ``scheme=``, ``integrator=``,
+        ``rtol=``, ``atol=`` in ``solve_options`` override its fields, as for
+        :func:`mol_drum.solve`.
     executor : concurrent.futures.Executor, optional
         Serial when None; see :mod:`mol_drum.batch.executor` (processes, dask).
     out : str or path-like, optional
         A resumable store (:mod:`mol_drum.batch.store`): each finished point is written as
         it arrives, and points already there are not solved again. Unlike the CLI's output
         folder, this folder is meant to be re-used and grows; nothing in it is deleted.
-    progress : object with ``update(done, failed, total)``, optional
-        E.g. :class:`~mol_drum.batch.executor.PointProgress`.
+    progress : Progress, optional
+        A :class:`~mol_drum.run.progress.Progress` over points (e.g. ``TextProgress()`` or
+        :class:`~mol_drum.batch.executor.PointProgress`): ``update(done, total,
+        unit="points", failed=...)``; closed at the end.
+    observe : deprecated
+        The former name of ``measure``.
     **solve_options
-        Passed to :func:`mol_drum.solve` (``scheme``, ``rtol``, ``integrator``, ...).
+        Passed to :func:`mol_drum.solve` (the Solver shorthands, ``symmetry``, integrator
+        options, ...).
 
     Returns
     -------
@@ -193,8 +180,18 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
         in ``Sweep.errors`` with their exception's type and message; the others complete.
     """
     start = time.perf_counter()
+    if observe is not None:
+        if measure is not None:
+            raise ValueError("give measure= only (observe= is its former name)")
+        warnings.warn("sweep(observe=) is now sweep(measure=)", DeprecationWarning,
+                      stacklevel=2)
+        measure = observe
+    shorthands = {k: solve_options.pop(k) for k in ("scheme", "integrator", "rtol", "atol")
+                  if k in solve_options}
+    solve_options["solver"] = solver_of(solver, **shorthands)
     names, points = points_of(scene, vary, zip)
-    fn, observer, keep = _observer(observe)
+    tie = _paths.check_ties(scene, tie, varied=names)
+    fn, observer, keep = _measurer(measure)
     store = None if out is None else PointStore(out)
     values: list[Any] = [None] * len(points)
     results: list[Result | None] = [None] * len(points)
@@ -202,12 +199,12 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
     todo, keys = [], {}
     for i, point in enumerate(points):
         try:
-            point_scene = scene.replace(**point)
+            point_scene = _paths.apply_ties(scene.replace(**point), tie)
             point_grid = _grid_for(point_scene, grid)
         except ValueError as exc:
             errors[i] = Failure(type(exc).__name__, str(exc))
             continue
-        keys[i] = point_key(point_scene, point_grid, solve_options, observer)
+        keys[i] = point_key(point_scene, point_grid, _key_options(solve_options), observer)
         stored = store.get(keys[i], with_result=keep) if store is not None else None
         if stored is not None:
             values[i], results[i] = stored
@@ -229,15 +226,16 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
             except (TypeError, ValueError, OSError) as exc:
                 errors[i] = Failure(type(exc).__name__, f"not stored: {exc}")
 
-    if progress is not None:
-        progress = _Offset(progress, len(points) - len(todo), len(errors), len(points))
+    progress = _Offset(as_progress(progress, unit="points"), len(points) - len(todo),
+                       len(errors), len(points))
     map_ordered(_Point(fn, solve_options), [item for _, item in todo], executor,
                 progress=progress, on_result=arrived)
     stats = {"points": len(points), "solved": len(todo), "reused": len(keys) - len(todo),
              "failed": len(errors), "wall_s": time.perf_counter() - start}
     return Sweep(vary=tuple(names), points_list=points, values=values,
                  errors=dict(sorted(errors.items())),
-                 results=results if keep else None, zipped=bool(zip), stats=stats)
+                 results=results if keep else None, zipped=bool(zip), stats=stats,
+                 tie=tie)
 
 
 class _Offset:
@@ -245,10 +243,11 @@ class _Offset:
 
     def __init__(self, progress, done: int, failed: int, total: int):
         self.progress, self.done, self.failed, self.total = progress, done, failed, total
-        progress.update(done, failed, total)
+        progress.update(done, total, failed=failed)
 
-    def update(self, done: int, failed: int, total: int) -> None:
-        self.progress.update(self.done + done, self.failed + failed, self.total)
+    def update(self, done: float, total: float, **info) -> None:
+        info["failed"] = self.failed + info.get("failed", 0)
+        self.progress.update(self.done + done, self.total, **info)
 
     def close(self) -> None:
         self.progress.close()

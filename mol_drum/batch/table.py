@@ -9,10 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.observables import OBSERVABLES
+from ..io.scenefile import KEYS
 from ..io.tables import write_rows
 from .executor import Failure
 
-__all__ = ["Sweep"]
+__all__ = ["Sweep", "path_label", "observation_label"]
 
 
 @dataclass
@@ -36,6 +38,8 @@ class Sweep:
     stats : dict
         ``points``, ``solved`` (this call), ``reused`` (from ``out``), ``failed``,
         ``wall_s``.
+    tie : dict
+        ``{target: source}`` paths that followed another at every point.
     """
 
     vary: tuple
@@ -45,6 +49,7 @@ class Sweep:
     results: list | None = None
     zipped: bool = False
     stats: dict = field(default_factory=dict)
+    tie: dict = field(default_factory=dict)
 
     def __len__(self):
         return len(self.points_list)
@@ -98,15 +103,18 @@ class Sweep:
     def plot(self, columns=None, name: str | None = None):
         """A matplotlib Figure of scalar observations against the varied parameters.
 
-        One varied parameter: a line plot per column. Two, crossed: a heat map per column
-        (first path down, second across). Otherwise (zipped, or three or more): against the
-        point index. Failed points are gaps.
+        One varied parameter, or zipped ones: a line plot per column against the first
+        varied path whose values increase or decrease throughout (the others follow it).
+        Two, crossed: a heat map per column (first path down, second across). Otherwise
+        (three or more crossed): against the point index. Failed points are gaps. Axis
+        labels carry units; ticks are rounded to 4 significant digits.
 
         Parameters
         ----------
         columns : list of str, optional
-            Observation names, default every scalar column but the costs (``wall_s``,
-            ``cpu_s``, ``steps``).
+            Observation names, default every scalar column that is not bookkeeping (the
+            observables registered with ``cost=True``: ``wall_s``, ``cpu_s``, ``steps``,
+            ``tracer_drift``).
         name : str, optional
             A title.
         """
@@ -114,8 +122,7 @@ class Sweep:
 
         observed = {k: c for k, c in self.observed.items() if c.dtype != object}
         if columns is None:
-            costs = ("wall_s", "cpu_s", "steps")
-            columns = [k for k in observed if k not in costs] or list(observed)
+            columns = [k for k in observed if not _is_cost(k)] or list(observed)
         missing = [c for c in columns if c not in observed]
         if missing or not columns:
             raise ValueError(f"columns {missing or columns!r}: no such scalar observation; "
@@ -129,6 +136,7 @@ class Sweep:
             ax.set_visible(False)
         points = self.points
         heat = len(self.vary) == 2 and not self.zipped
+        along = self.axis_path()
         for ax, col in zip(axes, columns):
             y = observed[col].astype(float)
             if heat:
@@ -138,25 +146,41 @@ class Sweep:
                 im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
                 ax.set_xticks(range(len(ub)), [_label(v) for v in ub], fontsize=7)
                 ax.set_yticks(range(len(ua)), [_label(v) for v in ua], fontsize=7)
-                ax.set_xlabel(self.vary[1])
-                ax.set_ylabel(self.vary[0])
-                fig.colorbar(im, ax=ax)
-                ax.set_title(col, fontsize=9)
+                ax.set_xlabel(path_label(self.vary[1]))
+                ax.set_ylabel(path_label(self.vary[0]))
+                bar = fig.colorbar(im, ax=ax)
+                bar.formatter.set_useOffset(False)
+                ax.set_title(observation_label(col), fontsize=9)
                 continue
-            x = points[self.vary[0]] if len(self.vary) == 1 else None
-            if x is not None and x.dtype != object:
-                ax.plot(x, y, "o-")
-                ax.set_xlabel(self.vary[0])
+            if along is not None:
+                ax.plot(points[along], y, "o-")
+                ax.set_xlabel(path_label(along))
             else:
                 ax.plot(np.arange(len(y)), y, "o-")
                 ax.set_xlabel("point")
-            ax.set_ylabel(col)
+            ax.set_ylabel(observation_label(col))
+            ax.ticklabel_format(axis="both", useOffset=False, style="plain")
             ax.grid(alpha=0.3)
             if not np.isfinite(y).any():
                 ax.text(0.5, 0.5, "no finite value", transform=ax.transAxes, ha="center")
         if name:
             fig.suptitle(name)
         return fig
+
+    def axis_path(self) -> str | None:
+        """The varied path a line plot runs along: the only one, or for zipped values the
+        first whose numeric values are strictly monotonic; None otherwise."""
+        if len(self.vary) != 1 and not self.zipped:
+            return None
+        points = self.points
+        for p in self.vary:
+            v = points[p]
+            if v.dtype == object:
+                continue
+            d = np.diff(v)
+            if len(self.vary) == 1 or np.all(d > 0) or np.all(d < 0):
+                return p
+        return None
 
     def failure(self, i: int) -> Failure | None:
         """The error of point ``i`` (None if it succeeded)."""
@@ -181,4 +205,22 @@ def _unique(a: np.ndarray) -> list:
 
 
 def _label(v) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _is_cost(name: str) -> bool:
+    o = OBSERVABLES.get(name)
+    return o is not None and o.cost
+
+
+def path_label(path: str) -> str:
+    """An axis label for a dotted scene path with its unit: ``geometry.surface_thickness
+    (mm)``; indexed entries (``flow.A[1]``) take the unit of their field."""
+    unit = KEYS.get(path.split("[")[0], ("",))[0]
+    return f"{path} ({unit})" if unit else path
+
+
+def observation_label(name: str) -> str:
+    """An axis label for an observation with its unit (from the registry), if any."""
+    o = OBSERVABLES.get(name)
+    return name + (o.label if o is not None else "")

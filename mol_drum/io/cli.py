@@ -37,7 +37,8 @@ from ..numerics.schemes import DEFAULT_SCHEME, SCHEMES
 from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
-from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
+from ..numerics.method import Solver
+from .scenefile import SceneFile, read_scene_file, scene_file_text
 from ..run.solve import solve
 
 #: Default output folder of ``run``.

@@ -33,7 +33,7 @@ from .runfolder import (check_destination, real_destination, remove_run_folder,
                         remove_stale, sibling, signals_deferred, swap_in)
 from .reading import ARRAYS, load
 from .tables import write_array
-from .scenefile import Solver, write_scene_file
+from .scenefile import write_scene_file
 
 log = logging.getLogger(__name__)
 
@@ -227,9 +227,8 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     """
     from .scenefile import scene_file_text
 
-    integrator = result.repeatable_integrator(integrator)
-    solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
-                    integrator=integrator)
+    solver = result.solver.repeatable(integrator)
+    integrator = solver.integrator
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,7 @@ import numpy as np
 from .._checks import require_number
 from ..numerics.grid import Grid
 from ..numerics.integrators import INTEGRATORS
+from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.result import Result
 from .scenefile import read_scene_file
@@ -65,11 +66,12 @@ def load(folder) -> Result:
     arrays, times, stack = _read_arrays(folder / "result.npz")
     _check_shapes(folder / "result.npz", spec, arrays, times, stack)
     stats = {k: tuple(v) if isinstance(v, list) else v for k, v in info["stats"].items()}
+    integrator = info.get("integrator") or (spec.solver or Solver()).integrator
+    solver = Solver(scheme=info["scheme"], integrator=integrator, rtol=info["rtol"],
+                    atol=info["atol"])
     return Result(**arrays, snapshots={float(t): s for t, s in zip(times, stack)},
-                  scene=spec.scene, grid=spec.grid, scheme=info["scheme"],
-                  method=info["method"], rtol=info["rtol"], atol=info["atol"], stats=stats,
-                  success=info["success"], message=info["message"],
-                  integrator=info.get("integrator") or "")
+                  scene=spec.scene, grid=spec.grid, solver=solver, method=info["method"],
+                  stats=stats, success=info["success"], message=info["message"])
 
 
 def _damaged(path: Path, what: str) -> ValueError:

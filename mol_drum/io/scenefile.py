@@ -37,7 +37,7 @@ from ..model.params import (INTERFACE_RULES, Diffusion, Geometry, Observe, Pulse
                      _DictRoundTrip)
 from ..model.scene import Scene
 
-__all__ = ["Solver", "SceneFile", "KEYS", "read_scene_file", "write_scene_file",
+__all__ = ["SceneFile", "KEYS", "read_scene_file", "write_scene_file",
            "parse_scene_text", "scene_file_text"]
 
 

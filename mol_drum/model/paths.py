@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .scene import Scene
 
-__all__ = ["PARTS", "paths", "numeric_paths", "get", "replace", "split"]
+__all__ = ["PARTS", "paths", "numeric_paths", "get", "replace", "split", "check_ties",
+           "apply_ties"]
 
 #: The parameter parts of a Scene that paths reach into (``observe`` holds no physics, but
 #: its fields are addressable too so that scene files and sweeps can vary them).
@@ -129,3 +130,43 @@ def _is_numeric(value) -> bool:
         return True
     return isinstance(value, tuple) and len(value) > 0 and all(
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+
+
+def check_ties(scene: "Scene", tie: dict | None, varied=()) -> dict:
+    """``tie`` ``{target: source}`` checked on ``scene``: both numeric paths, no target
+    among ``varied`` (a target follows its source; it cannot be set as well).
+
+    Raises
+    ------
+    ValueError
+        Naming every bad entry.
+    """
+    if tie is None:
+        return {}
+    if not isinstance(tie, dict):
+        raise ValueError(f"tie must be a dict {{target path: source path}}, got {tie!r}")
+    problems = []
+    for target, source in tie.items():
+        for p in (target, source):
+            try:
+                if not _is_numeric(get(scene, p)):
+                    problems.append(f"{p!r} is not a numeric parameter")
+            except ValueError as exc:
+                problems.append(str(exc))
+        if target in varied:
+            problems.append(f"{target!r} is varied and tied at once; vary it or tie it, "
+                            "not both")
+        if target in tie.values():
+            problems.append(f"{target!r} is a target and a source; tie each to the path it "
+                            "follows")
+    if problems:
+        raise ValueError("bad tie: " + "; ".join(problems))
+    return dict(tie)
+
+
+def apply_ties(scene: "Scene", tie: dict) -> "Scene":
+    """``scene`` with every tied target set to its source's value (the paper's
+    D_r^s = D_x^s is ``{"diffusion.surface_radial": "diffusion.surface_axial"}``)."""
+    if not tie:
+        return scene
+    return replace(scene, {t: get(scene, s) for t, s in tie.items()})

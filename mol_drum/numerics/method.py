@@ -1,12 +1,17 @@
-"""How to solve a scene: the scheme, the integrator and its tolerances, as one value."""
+"""How to solve a scene: the scheme, the integrator and its tolerances, as one value.
+
+:class:`Solver` is what ``solve(solver=)``, ``sweep(solver=)``, ``fit(solver=)``, the
+``[solver]`` table of a scene file and ``Result.solver`` hold.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .._checks import require_number
 from ..model.params import _DictRoundTrip
-from .integrators import DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS
+from .integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS,
+                          Integrator, get_integrator, integrator_spec)
 from .schemes import DEFAULT_SCHEME, SCHEMES
 
 __all__ = ["Solver"]
@@ -20,8 +25,10 @@ class Solver(_DictRoundTrip):
     ----------
     scheme : str
         Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default "rational3").
-    integrator : str
-        Time integrator, one of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default "cvode").
+    integrator : str or Integrator
+        Time integrator, one of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default
+        "cvode"), or an :class:`~mol_drum.numerics.integrators.Integrator` instance (a
+        configuration beyond the registered names; a scene file cannot hold it).
     rtol, atol : float
         Integrator tolerances, 0 < tol < 1 (defaults 1e-3 and 1e-6; phi is dimensionless).
     """
@@ -34,13 +41,67 @@ class Solver(_DictRoundTrip):
     def __post_init__(self):
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        if self.integrator not in INTEGRATORS:
+        if not isinstance(self.integrator, Integrator) and self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
                              f"got {self.integrator!r}")
-        if self.integrator == "expm" and not SCHEMES[self.scheme].is_linear:
+        if self.integrator_name == "expm" and not SCHEMES[self.scheme].is_linear:
             linear = sorted(k for k, v in SCHEMES.items() if v.is_linear)
             raise ValueError(f"integrator 'expm' (exp(A t) phi_0) needs a linear scheme, one "
                              f"of {linear}; got scheme {self.scheme!r}")
         for name in ("rtol", "atol"):
             object.__setattr__(self, name, require_number(name, getattr(self, name), 0, 1,
                                                           lo_open=True, hi_open=True))
+
+    @property
+    def integrator_name(self) -> str:
+        """The registry name of :attr:`integrator` ("" for an unregistered instance)."""
+        if isinstance(self.integrator, Integrator):
+            spec = integrator_spec(self.integrator)
+            return spec[0] if spec else ""
+        return self.integrator
+
+    def build_integrator(self, **options) -> Integrator:
+        """The integrator instance (``options`` go to its factory; none with an instance)."""
+        return get_integrator(self.integrator, **options)
+
+    def recorded(self, integrator: Integrator) -> "Solver":
+        """This Solver as a run records it, having used ``integrator``: by its registry
+        name when that rebuilds it (an alias becomes its canonical name), else the
+        instance itself."""
+        spec = integrator_spec(integrator)
+        if spec is not None and not spec[1]:
+            return replace(self, integrator=spec[0])
+        return replace(self, integrator=integrator)
+
+    def repeatable(self, name: str | None = None) -> "Solver":
+        """This Solver with an integrator a scene file can hold: a registry name.
+
+        Parameters
+        ----------
+        name : str, optional
+            A registry name to write instead (e.g. the alias the user typed); it must have
+            the same configuration as :attr:`integrator`.
+
+        Raises
+        ------
+        ValueError
+            The integrator is not registered, needs options besides its name, or is not
+            the one ``name`` builds: a saved scene.toml would rerun another method.
+        """
+        spec = integrator_spec(get_integrator(self.integrator))
+        if spec is None:
+            raise ValueError(f"the integrator of this run, {self.integrator!r}, is not one "
+                             "of mol_drum.INTEGRATORS, so a saved scene.toml could not "
+                             "repeat it; refusing to save")
+        if spec[1]:
+            raise ValueError(f"the integrator of this run is {spec[0]!r} with options "
+                             f"{spec[1]}, which the [solver] table of scene.toml cannot hold "
+                             "(it names the integrator only), so a rerun would use another "
+                             "method; refusing to save (solve with a registered integrator "
+                             "without options to save the run)")
+        if name is None or name == spec[0]:
+            return replace(self, integrator=spec[0])
+        if integrator_spec(get_integrator(name)) != spec:
+            raise ValueError(f"integrator {name!r} is not the integrator of this run, "
+                             f"{spec[0]!r} ({self.integrator!r}); refusing to save it")
+        return replace(self, integrator=name)

@@ -99,8 +99,5 @@ def solve_from_below(result: Result, exclude_centre: bool = True, **options) -> 
     Costs about twice the original run (a function initial condition forgoes the half-drum
     symmetry). ``options`` are passed to :func:`~mol_drum.run.solve.solve`.
     """
-    settings = dict(scheme=result.scheme, rtol=result.rtol, atol=result.atol)
-    if result.integrator:
-        settings["integrator"] = result.integrator
-    settings.update(options)
-    return solve(from_below_scene(result.scene, exclude_centre), result.grid, **settings)
+    options.setdefault("solver", result.solver)
+    return solve(from_below_scene(result.scene, exclude_centre), result.grid, **options)

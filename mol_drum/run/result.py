@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numerics.grid import Grid
-from ..numerics.integrators import get_integrator, integrator_spec
 from ..model.scene import Scene
+from ..numerics.grid import Grid
+from ..numerics.integrators import integrator_spec
+from ..numerics.method import Solver
 
 __all__ = ["Result"]
 
@@ -35,22 +36,17 @@ class Result:
         Total tracer int phi 2 pi r dr dx (mm^3).
     scene : Scene
     grid : Grid
-    scheme : str
+    solver : Solver
+        How the run was solved: scheme, integrator (its registry name, or the instance when
+        no name rebuilds it), rtol, atol. A run not made by :func:`~mol_drum.run.solve.solve`
+        (the explicit baseline) holds an object with the same four attributes.
     method : str
-        The integrator (and its options) that made the run.
-    rtol, atol : float
+        The integrator (and its options) that made the run, as text.
     stats : dict
         Work and size: ``n`` unknowns, ``bandwidth`` (lband, uband), ``steps``, ``nfev``,
         ``njev``, ``wall_s`` and what else the integrator reports.
     success : bool
     message : str
-    integrator : str
-        The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``, from
-        :func:`~mol_drum.numerics.integrators.integrator_spec`); "" when the integrator is
-        not a registered one.
-    integrator_options : dict
-        The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
-        (empty for a registered configuration as it is).
     x_faces : ndarray, shape (n_x + 1,)
         Axial cell faces (mm), the edges of ``x``.
     r_faces : ndarray, shape (n_r + 1,)
@@ -58,7 +54,8 @@ class Result:
     volumes : ndarray, shape (n_r, n_x)
         Cell volumes pi (r_{j+1}^2 - r_j^2) dx_k (mm^3), the weights of a field's integral.
 
-    A Result made without ``x_faces``, ``r_faces`` or ``volumes`` (e.g. loaded from a
+    ``scheme``, ``rtol``, ``atol``, ``integrator`` and ``integrator_options`` read
+    ``solver``. A Result made without ``x_faces``, ``r_faces`` or ``volumes`` (e.g. loaded from a
     result.npz that lacks them) gets those of ``grid`` on ``scene.geometry``.
     """
 
@@ -71,15 +68,11 @@ class Result:
     mass: np.ndarray
     scene: Scene
     grid: Grid
-    scheme: str
+    solver: Solver
     method: str
-    rtol: float
-    atol: float
     stats: dict = field(default_factory=dict)
     success: bool = True
     message: str = "completed"
-    integrator: str = ""
-    integrator_options: dict = field(default_factory=dict)
     x_faces: np.ndarray | None = None
     r_faces: np.ndarray | None = None
     volumes: np.ndarray | None = None
@@ -90,6 +83,39 @@ class Result:
             for name in ("x_faces", "r_faces", "volumes"):
                 if getattr(self, name) is None:
                     setattr(self, name, getattr(mesh, name))
+
+    @property
+    def scheme(self) -> str:
+        """The advection scheme (``solver.scheme``)."""
+        return self.solver.scheme
+
+    @property
+    def rtol(self) -> float:
+        """Relative tolerance (``solver.rtol``)."""
+        return self.solver.rtol
+
+    @property
+    def atol(self) -> float:
+        """Absolute tolerance (``solver.atol``)."""
+        return self.solver.atol
+
+    @property
+    def integrator(self) -> str:
+        """The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``); ""
+        when the integrator is not a registered one."""
+        name = self.solver.integrator
+        if isinstance(name, str):
+            return name
+        spec = integrator_spec(name)
+        return spec[0] if spec else ""
+
+    @property
+    def integrator_options(self) -> dict:
+        """The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
+        (empty for a registered configuration as it is)."""
+        name = self.solver.integrator
+        spec = None if isinstance(name, str) else integrator_spec(name)
+        return dict(spec[1]) if spec else {}
 
     @property
     def is_surface(self) -> np.ndarray:
@@ -129,37 +155,9 @@ class Result:
         return self.snapshots[max(self.snapshots)]
 
     def repeatable_integrator(self, name: str | None = None) -> str:
-        """The registry name that repeats this run's integrator, all a scene file holds.
-
-        Parameters
-        ----------
-        name : str, optional
-            A registry name the caller means to write instead (e.g. the alias the user
-            typed); it must have the same configuration as this run's integrator.
-
-        Raises
-        ------
-        ValueError
-            The integrator is not registered, needs options besides its name
-            (``integrator_options``), or is not the one ``name`` builds: a saved scene.toml
-            would rerun another method.
-        """
-        if not self.integrator:
-            raise ValueError(f"the integrator of this run, {self.method}, is not one of "
-                             "mol_drum.INTEGRATORS, so a saved scene.toml could not repeat "
-                             "it; refusing to save")
-        if self.integrator_options:
-            raise ValueError(f"the integrator of this run is {self.integrator!r} with options "
-                             f"{self.integrator_options}, which the [solver] table of "
-                             "scene.toml cannot hold (it names the integrator only), so a "
-                             "rerun would use another method; refusing to save (solve with "
-                             "a registered integrator without options to save the run)")
-        if name is None or name == self.integrator:
-            return self.integrator
-        if _identity(name) != _identity(self.integrator):
-            raise ValueError(f"integrator {name!r} is not the integrator of this run, "
-                             f"{self.integrator!r} ({self.method}); refusing to save it")
-        return name
+        """The registry name that repeats this run's integrator, all a scene file holds
+        (:meth:`Solver.repeatable <mol_drum.numerics.method.Solver.repeatable>`)."""
+        return self.solver.repeatable(name).integrator
 
     def to_csv(self, folder) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
@@ -196,7 +194,3 @@ class Result:
                 f"diagram={self.diagram.shape}, snapshots={sorted(self.snapshots)}, "
                 f"mass_drift={self.mass_drift:.2e}, wall_s={self.stats.get('wall_s', 0):.2f})")
 
-
-def _identity(name: str):
-    """The (name, options) identity of a registered integrator name (ValueError if unknown)."""
-    return integrator_spec(get_integrator(name))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 import warnings
@@ -9,26 +10,25 @@ import warnings
 import numpy as np
 
 from .._checks import require_number
+from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
-from ..numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
-                                   IntegrationError, get_integrator, integrator_spec)
+from ..numerics.integrators import IntegrationError
+from ..numerics.method import Solver
+from ..numerics.operator import assemble
 from .budget import check_memory, estimate_memory, layer_warnings
 from .observers import Observers
-from ..numerics.operator import DEFAULT_SCHEME, assemble
 from .progress import Progress, as_progress
 from .result import Result
-from ..model.scene import Scene
 
-__all__ = ["solve", "scene_and_grid"]
+__all__ = ["solve", "scene_and_grid", "solver_of"]
 
 log = logging.getLogger(__name__)
 
 
-
-def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str = DEFAULT_SCHEME,
-          integrator=DEFAULT_INTEGRATOR, rtol: float = DEFAULT_RTOL,
-          atol: float = DEFAULT_ATOL, symmetry: bool | None = None,
+def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solver | None = None,
+          scheme: str | None = None, integrator=None, rtol: float | None = None,
+          atol: float | None = None, symmetry: bool | None = None,
           progress: Progress | None = None, memory_limit: float | None = None,
           **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
@@ -38,14 +38,19 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     scene : Scene, optional
         Default :meth:`Scene.paper`.
     grid : Grid, optional
-        Default :data:`mol_drum.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
+        Default :data:`mol_drum.numerics.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
+    solver : Solver, optional
+        How to solve (:class:`~mol_drum.numerics.method.Solver`), default ``Solver()``. The
+        four keywords below are shorthands: each given one overrides that field of
+        ``solver``; ``Result.solver`` is what was used.
     scheme : str
         Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default
         "rational3", a smooth bounded limiter: the fastest to the benchmark's targets).
     integrator : str or Integrator
-        A name of :data:`mol_drum.integrators.INTEGRATORS` (default "cvode": CVODE BDF with
-        GMRES preconditioned by the radial lines) or an instance. ``Result.integrator`` is
-        its registry name either way (:func:`~mol_drum.numerics.integrators.integrator_spec`).
+        A name of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default "cvode": CVODE
+        BDF with GMRES preconditioned by the radial lines) or an instance.
+        ``Result.integrator`` is its registry name either way
+        (:func:`~mol_drum.numerics.integrators.integrator_spec`).
     rtol, atol : float
         Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
     symmetry : bool or None
@@ -55,7 +60,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
         always solves the whole drum; ``True`` insists (ValueError if impossible).
     progress : Progress, optional
         A :class:`~mol_drum.run.progress.Progress` (e.g. ``TextProgress()``), or any object
-        with ``update(t, t_end)``; silent by default. ``solve`` closes it when the run ends,
+        with ``update(done, total, **info)``: here simulated hours ``(t, t_end)``, with
+        ``unit="h"``; silent by default. ``solve`` closes it when the run ends,
         also when it fails.
     memory_limit : float, optional
         Bytes the run may use; refused before anything is built when the estimate
@@ -73,15 +79,13 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     ValueError
         Bad options (naming the option and the allowed values), or a run that would not
         fit in memory (naming the estimate and the parameter responsible).
-    mol_drum.integrators.IntegrationError
+    mol_drum.numerics.integrators.IntegrationError
         The integrator failed; carries its message and the time reached.
     """
     scene, grid = scene_and_grid(scene, grid)
-    rtol, atol = (require_number(k, v, 0, 1, lo_open=True, hi_open=True)
-                  for k, v in (("rtol", rtol), ("atol", atol)))
-    method = get_integrator(integrator, **integrator_options)
-    name, options = integrator_spec(method) or ("", {})
-    progress = as_progress(progress)
+    solver = solver_of(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
+    method = solver.build_integrator(**integrator_options)
+    progress = as_progress(progress, unit="h")
 
     half = _use_half_domain(scene, grid, symmetry)
     if memory_limit is not None and memory_limit != float("inf"):
@@ -93,13 +97,14 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     start = time.perf_counter()
     L = scene.geometry.length
     mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L) if half else None)
-    op = assemble(mesh, scene, scheme)
+    op = assemble(mesh, scene, solver.scheme)
     y0 = initial_field(mesh, scene.initial, L)
     obs = Observers(mesh, scene.observe, scene.duration, mirror=half)
     assembled = time.perf_counter()
     log.info("assembled %s in %.3f s", mesh, assembled - start)
     try:
-        stats = method.integrate(op, y0, obs.times, obs.record, progress, rtol, atol)
+        stats = method.integrate(op, y0, obs.times, obs.record, progress, solver.rtol,
+                                 solver.atol)
     except IntegrationError as exc:
         if layers:      # the likely cause, rather than the grid or the tolerances
             exc.args = (f"{exc.args[0]}; likely cause: {layers[0]}",)
@@ -112,9 +117,32 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, scheme: str =
     stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    return obs.result(scene, grid, scheme=scheme, method=repr(method), integrator=name,
-                      integrator_options=options, rtol=float(rtol), atol=float(atol),
+    return obs.result(scene, grid, solver=solver.recorded(method), method=repr(method),
                       stats=stats)
+
+
+def solver_of(solver: Solver | None = None, **shorthands) -> Solver:
+    """``solver`` (default ``Solver()``) with the given shorthands (``scheme``,
+    ``integrator``, ``rtol``, ``atol``; None: not given) replacing its fields.
+
+    Raises
+    ------
+    ValueError
+        ``solver`` is not a Solver, or a field is out of range (naming it).
+    """
+    if solver is None:
+        solver = Solver()
+    if not isinstance(solver, Solver):
+        raise ValueError(f"solver must be a mol_drum.Solver, got {type(solver).__name__}")
+    unknown = sorted(set(shorthands) - {"scheme", "integrator", "rtol", "atol"})
+    if unknown:
+        raise ValueError(f"unknown solver field(s) {unknown}; allowed: scheme, integrator, "
+                         "rtol, atol")
+    given = {k: v for k, v in shorthands.items() if v is not None}
+    for k in ("rtol", "atol"):
+        if k in given:
+            given[k] = float(require_number(k, given[k], 0, 1, lo_open=True, hi_open=True))
+    return dataclasses.replace(solver, **given) if given else solver
 
 
 def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]:

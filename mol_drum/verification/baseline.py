@@ -172,6 +172,24 @@ def stability_limits(coef: Stencil) -> dict:
         ("combined", coef.total_rate))}
 
 
+@dataclass(frozen=True)
+class ExplicitMethod:
+    """``Result.solver`` of a baseline run: the four attributes of a Solver, with no error
+    control (the scheme is the paper's upwind finite differences)."""
+
+    scheme: str = "upwind-fd"
+    integrator: str = ""
+    rtol: float = float("nan")
+    atol: float = float("nan")
+
+    def repeatable(self, name=None):
+        raise ValueError("a run of the explicit baseline cannot be repeated from a scene "
+                         "file (its method is not a mol_drum.Solver)")
+
+
+EXPLICIT = ExplicitMethod()
+
+
 def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | None = None,
           safety: float = DEFAULT_SAFETY, max_steps: int = DEFAULT_MAX_STEPS,
           progress: Progress | None = None) -> Result:
@@ -250,9 +268,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
 
     stats = {"n": mesh.n, "dt_h": dt, "dt_limit_h": limits, "safety": float(safety),
              "steps": steps, "nfev": steps, "njev": 0, "setup_s": setup - start}
-    res = obs.result(scene, grid, scheme="upwind-fd",
+    res = obs.result(scene, grid, solver=EXPLICIT,
                      method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
-                     rtol=float("nan"), atol=float("nan"), stats=stats,
+                     stats=stats,
                      message=f"completed in {steps} steps")
     stats.update(mass_drift=res.mass_drift, wall_s=time.perf_counter() - start)
     return res

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mol_drum import Grid, Scene
+from mol_drum.analysis.observables import OBSERVABLES
 from mol_drum.batch import PointProgress, points_of, sweep
 
 GRID = Grid(40, 3, 2)
@@ -39,7 +40,7 @@ def test_serial_sweep_is_the_outer_product(scene, serial):
     np.testing.assert_array_equal(points["diffusion.surface_axial"], [20, 20, 20, 40, 40, 40])
     np.testing.assert_array_equal(points["geometry.surface_thickness"], [2.5, 3.6, 5.0] * 2)
     obs = serial.observed
-    assert set(obs) == set(sweep_module.SUMMARIES)
+    assert set(obs) == set(OBSERVABLES)
     assert np.all(np.isfinite(obs["inner_spacing_ratio"]))
     # more surface diffusion mixes the surface more
     assert np.all(obs["surface_mixing"][3:] > obs["surface_mixing"][:3])
@@ -69,7 +70,7 @@ def test_invalid_point_is_recorded_and_the_rest_complete(scene):
     vary = {"diffusion.surface_axial": [20.0, 30.0, 40.0],
             "geometry.surface_thickness": [3.6, 25.0]}     # 25 mm > r_s - r_i: invalid
     with cf.ProcessPoolExecutor(2) as pool:
-        s = sweep(scene, vary, GRID, executor=pool, observe=_fail_at_40)
+        s = sweep(scene, vary, GRID, executor=pool, measure=_fail_at_40)
     bad = {i for i, p in enumerate(s.points_list)
            if p["geometry.surface_thickness"] == 25.0 or p["diffusion.surface_axial"] == 40.0}
     assert set(s.errors) == bad
@@ -105,10 +106,10 @@ def test_store_key_follows_the_grid(scene, tmp_path):
 
 
 def test_kept_results_and_their_store(scene, tmp_path):
-    s = sweep(scene, {"diffusion.surface_axial": [20.0, 40.0]}, GRID, observe="result",
+    s = sweep(scene, {"diffusion.surface_axial": [20.0, 40.0]}, GRID, measure="result",
               out=tmp_path)
     assert [r.scene.diffusion.surface_axial for r in s.results] == [20.0, 40.0]
-    again = sweep(scene, {"diffusion.surface_axial": [20.0, 40.0]}, GRID, observe="result",
+    again = sweep(scene, {"diffusion.surface_axial": [20.0, 40.0]}, GRID, measure="result",
                   out=tmp_path)
     assert again.stats["solved"] == 0
     np.testing.assert_array_equal(again.results[1].diagram, s.results[1].diagram)
@@ -117,7 +118,7 @@ def test_kept_results_and_their_store(scene, tmp_path):
 
 def test_grid_by_spacing_keeps_cell_sizes(scene):
     s = sweep(scene, {"geometry.surface_thickness": [2.0, 4.0]}, (8.625, 5.0, 1.0),
-              observe="result")
+              measure="result")
     assert [r.grid.n_surface for r in s.results] == [2, 4]
     assert all(r.grid.nx == 40 for r in s.results)
 
@@ -150,7 +151,8 @@ def test_csv_and_plot(serial, tmp_path, capsys):
     ratio = float(lines[1].split(",")[3])
     assert ratio == serial.observed["inner_spacing_ratio"][0]
     fig = serial.plot()
-    assert len([a for a in fig.axes if a.get_images()]) == 6     # heat maps for two paths
+    heat = [a for a in fig.axes if a.get_images()]                 # heat maps for two paths
+    assert len(heat) == 5 and "tracer_drift" not in {a.get_title() for a in heat}
     one = sweep(Scene(duration=0.5), {"diffusion.surface_axial": [20.0, 40.0]}, GRID,
                 progress=PointProgress())
     assert len(one.plot(["surface_mixing"]).axes[0].lines) == 1

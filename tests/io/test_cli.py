@@ -8,7 +8,8 @@ from matplotlib.image import imread
 from mol_drum import Grid, Scene, load, plot, solve
 from mol_drum.io.cli import main
 from mol_drum.io.export import FIGURES
-from mol_drum.io.scenefile import Solver, read_scene_file
+from mol_drum.io.scenefile import read_scene_file
+from mol_drum.numerics.method import Solver
 
 COARSE = ["--grid", "23,3,2", "--quiet"]
 QUICK = [*COARSE, "--no-figures"]          # for the tests that do not look at figures

@@ -6,8 +6,9 @@ import pytest
 
 from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow
 from mol_drum.numerics.grid import DEFAULT_GRID
-from mol_drum.io.scenefile import (KEYS, TABLES, SceneFile, Solver, parse_scene_text,
+from mol_drum.io.scenefile import (KEYS, TABLES, SceneFile, parse_scene_text,
                                 read_scene_file, scene_file_text, write_scene_file)
+from mol_drum.numerics.method import Solver
 from mol_drum.numerics.integrators import DEFAULT_ATOL, DEFAULT_RTOL
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "paper.toml"

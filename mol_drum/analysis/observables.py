@@ -14,18 +14,93 @@ it the same way (lengths mm, times h, phi dimensionless):
 * :func:`upwelling_share` -- the part of the tracer seen at the wall above the zone where the
   inner layer wells up into the surface layer (v_r^i(x, r_b) > 0, Fig. 3a, Eq. 6): the
   "blurred trajectories exuding from the subsurface" of Fig. 1b.
+
+:data:`OBSERVABLES` is the registry of the scalar read-outs a sweep records for every point
+(:func:`summaries`, the table of :func:`mol_drum.batch.sweep`). To add one, write a function
+``Result -> float`` here and decorate it::
+
+    @observable("my_ratio", "what it means (Fig. n)", unit="mm", needs="diagram")
+    def my_ratio(result): ...
+
+``needs`` ("diagram" or "snapshots") makes it nan for a run that kept no such record;
+``cost=True`` marks bookkeeping (wall time, steps, drift) that a sweep's figure leaves out
+by default.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from scipy.signal import find_peaks
 
 from ..model.params import Pulses
-from .result import Result
+
+if TYPE_CHECKING:
+    from ..run.result import Result
 
 __all__ = ["inner_depth_average", "pulse_positions", "mean_spacing", "inner_spacing_ratio",
-           "surface_contrast", "washout_half_time", "upwelling_share"]
+           "surface_contrast", "washout_half_time", "upwelling_share", "Observable",
+           "OBSERVABLES", "observable", "summaries"]
+
+
+@dataclass(frozen=True)
+class Observable:
+    """A scalar read-out of a Result: ``fn(result) -> float``, what it means, its unit.
+
+    Attributes
+    ----------
+    fn : callable
+    doc : str
+        One line: the meaning and the paper's figure.
+    unit : str
+        "" for dimensionless, else e.g. "h", "s", "mm".
+    needs : str
+        "diagram", "snapshots" or "" (nothing beyond the Result).
+    cost : bool
+        Bookkeeping of the solve rather than physics (off in a sweep's default figure).
+    """
+
+    fn: Callable
+    doc: str
+    unit: str = ""
+    needs: str = ""
+    cost: bool = False
+
+    @property
+    def label(self) -> str:
+        """``name (unit)`` style axis label suffix: " (h)", or "" when dimensionless."""
+        return f" ({self.unit})" if self.unit else ""
+
+
+#: name -> :class:`Observable`, in the column order of a sweep's table.
+OBSERVABLES: dict[str, Observable] = {}
+
+
+def observable(name: str, doc: str, *, unit: str = "", needs: str = "", cost: bool = False):
+    """Register the decorated ``fn(result) -> float`` in :data:`OBSERVABLES` as ``name``."""
+    if needs not in ("", "diagram", "snapshots"):
+        raise ValueError(f"needs must be '', 'diagram' or 'snapshots', got {needs!r}")
+
+    def register(fn):
+        OBSERVABLES[name] = Observable(fn, doc, unit, needs, cost)
+        return fn
+    return register
+
+
+def summaries(result: Result, names=None) -> dict:
+    """The :data:`OBSERVABLES` (or those ``names``) of one run, ``{name: float}``.
+
+    An observable whose record the run did not keep (``needs``) is nan.
+    """
+    names = list(OBSERVABLES) if names is None else list(names)
+    unknown = [n for n in names if n not in OBSERVABLES]
+    if unknown:
+        raise ValueError(f"unknown observable(s) {unknown}; have {list(OBSERVABLES)}")
+    kept = {"": True, "diagram": bool(result.diagram.size), "snapshots": bool(result.snapshots)}
+    return {n: float(OBSERVABLES[n].fn(result)) if kept[OBSERVABLES[n].needs] else float("nan")
+            for n in names}
 
 
 def _snapshot(result: Result, time: float | None) -> tuple[float, np.ndarray]:
@@ -62,7 +137,7 @@ def inner_depth_average(result: Result, time: float | None = None) -> np.ndarray
     return w @ field[: result.grid.n_inner] / w.sum()
 
 
-def pulse_positions(x, profile, prominence: float = 0.05) -> np.ndarray:
+def pulse_positions(x, profile, prominence: float = 0.05, walls: bool = True) -> np.ndarray:
     """Centres (mm) of the pulses of a sampled profile.
 
     A pulse is a local maximum whose prominence (its height above the higher of the two
@@ -80,6 +155,9 @@ def pulse_positions(x, profile, prominence: float = 0.05) -> np.ndarray:
     prominence : float
         Smallest prominence of a pulse as a fraction of the profile's range,
         0 < prominence < 1 (default 0.05).
+    walls : bool
+        Whether a maximum at either end counts as a pulse (default True: a pulse touching
+        an end wall of the drum). A photograph's row ends are not walls: pass False.
 
     Returns
     -------
@@ -97,19 +175,20 @@ def pulse_positions(x, profile, prominence: float = 0.05) -> np.ndarray:
     if not hi > lo:
         return np.empty(0)
     # pad with the minimum so that a pulse touching an end wall is a peak too
-    padded = np.r_[lo, p, lo]
+    off = 1 if walls else 0
+    padded = np.r_[lo, p, lo] if walls else p
     peaks, props = find_peaks(padded, prominence=prominence * (hi - lo))
     centres = []
     for k, prom in zip(peaks, props["prominences"]):
         level = padded[k] - 0.5 * prom
         a = k
-        while padded[a - 1] > level:
+        while a > 0 and padded[a - 1] > level:
             a -= 1
         b = k
-        while padded[b + 1] > level:
+        while b < padded.size - 1 and padded[b + 1] > level:
             b += 1
         excess = padded[a:b + 1] - level
-        centres.append(float(np.dot(x[a - 1:b], excess) / excess.sum()))
+        centres.append(float(np.dot(x[a - off:b + 1 - off], excess) / excess.sum()))
     return np.array(centres)
 
 
@@ -121,6 +200,8 @@ def mean_spacing(positions) -> float:
     return float((positions[-1] - positions[0]) / (positions.size - 1))
 
 
+@observable("inner_spacing_ratio", "mean interval of the inner-layer pulses at the end over "
+            "the initial one (Fig. 1c; <1: the pulses drew together)", needs="snapshots")
 def inner_spacing_ratio(result: Result, time: float | None = None,
                         prominence: float = 0.05) -> float:
     """Mean pulse interval of the inner layer at ``time`` over that of the initial pulses.
@@ -164,6 +245,23 @@ def surface_contrast(result: Result) -> np.ndarray:
     return result.diagram.std(axis=1)
 
 
+@observable("surface_contrast_end", "std over x of phi at the wall in the last diagram row "
+            "(Fig. 1b)", needs="diagram")
+def surface_contrast_end(result: Result) -> float:
+    """The last value of :func:`surface_contrast` (dimensionless)."""
+    return float(surface_contrast(result)[-1])
+
+
+@observable("surface_mixing", "1 - surface contrast at the end / at t = 0: 0 unmixed, "
+            "1 uniform", needs="diagram")
+def surface_mixing(result: Result) -> float:
+    """1 - contrast at the end over contrast at t = 0; nan when the start is uniform."""
+    c = surface_contrast(result)
+    return float(1 - c[-1] / c[0]) if c[0] > 0 else float("nan")
+
+
+@observable("washout_half_time_h", "when the surface contrast first falls to half its start; "
+            "nan if not within the run", unit="h", needs="diagram")
 def washout_half_time(result: Result) -> float:
     """First time (h) at which :func:`surface_contrast` falls to half its value at t = 0.
 
@@ -180,6 +278,8 @@ def washout_half_time(result: Result) -> float:
     return float(t[k] - (t[k] - t[k - 1]) * (half - c[k]) / (c[k - 1] - c[k]))
 
 
+@observable("upwelling_share", "share of the wall's tracer above the upwelling zone "
+            "v_r^i(r_b) > 0 at the end (Figs. 1b, 3a)", needs="diagram")
 def upwelling_share(result: Result, time: float | None = None) -> float:
     """Share of the tracer at the wall that lies above the inner layer's upwelling zone.
 
@@ -212,3 +312,17 @@ def upwelling_share(result: Result, time: float | None = None) -> float:
     rb = result.scene.geometry.r_boundary
     up = result.scene.velocity.vr(np.full_like(result.x, rb), result.x) > 0
     return float(row[up].sum() / total)
+
+
+def _stat(key: str):
+    def read(result: Result) -> float:
+        return float(result.stats.get(key, float("nan")))
+    return read
+
+
+observable("wall_s", "wall time of the solve", unit="s", cost=True)(_stat("wall_s"))
+observable("cpu_s", "CPU time of the solve on its worker: its cost without the machine's "
+           "load", unit="s", cost=True)(_stat("cpu_s"))
+observable("tracer_drift", "max |M(t) - M(0)| / M(0), the conservation check",
+           cost=True)(lambda result: result.mass_drift)
+observable("steps", "integrator steps", cost=True)(_stat("steps"))

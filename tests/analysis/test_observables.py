@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mol_drum import Diffusion, Grid, Observe, Scene, SurfaceFlow, solve
-from mol_drum.run import observables as ob
+from mol_drum.analysis import observables as ob
 
 
 def _gauss(x, centres, sigma=3.0):
