@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io._figure import R_STRETCH, mesh_of, time_edges, tracer_norm
+from ..io.figures import R_STRETCH, time_edges, tracer_norm
 from ..model.differences import differences, format_value
 from ..run.result import Result
 from . import metrics
@@ -122,8 +122,8 @@ def compare(a: Result, b: Result, names: tuple = ("A", "B")) -> Comparison:
             raise ValueError(f"runs of different drums cannot be compared cell by cell: "
                              f"geometry.{part} is {getattr(ga, part):g} in A and "
                              f"{getattr(gb, part):g} in B (mm)")
-    ma, mb = mesh_of(a), mesh_of(b)
-    x_edges = (ma if ma.n_x <= mb.n_x else mb).x_faces
+    ma, mb = a, b                      # a Result carries its faces (x_faces, r_faces)
+    x_edges = (ma if ma.x.size <= mb.x.size else mb).x_faces
     r_edges = _common_r(ma, mb, ga, gb)
 
     times, rows_a, rows_b = _common(a.diagram_times, b.diagram_times)
@@ -226,12 +226,12 @@ def _panels(fig, axes, x, y, data, names, cmap, norm, label):
 def _common_r(ma, mb, ga, gb) -> np.ndarray:
     """Layer-aligned bins (the coarser layer of the two) when r_b agrees, else uniform."""
     if ga.r_boundary == gb.r_boundary:
-        ni = min(ma.n_inner, mb.n_inner)
-        ns = min(ma.n_r - ma.n_inner, mb.n_r - mb.n_inner)
-        inner = (ma if ma.n_inner == ni else mb).r_faces
-        surface = (ma if ma.n_r - ma.n_inner == ns else mb).r_faces
+        ni = min(ma.grid.n_inner, mb.grid.n_inner)
+        ns = min(ma.grid.n_surface, mb.grid.n_surface)
+        inner = (ma if ma.grid.n_inner == ni else mb).r_faces
+        surface = (ma if ma.grid.n_surface == ns else mb).r_faces
         return np.r_[inner[:ni + 1], surface[-ns:]]
-    return np.linspace(ga.r_inner, ga.r_outer, min(ma.n_r, mb.n_r) + 1)
+    return np.linspace(ga.r_inner, ga.r_outer, min(ma.r.size, mb.r.size) + 1)
 
 
 def _common(ta, tb, tol: float = 1e-9):

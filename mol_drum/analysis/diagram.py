@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from ..io.tables import write_array
+from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 
 __all__ = ["Diagram", "KINDS", "CHANNELS"]
@@ -106,11 +107,7 @@ class Diagram:
     @property
     def x_edges(self) -> np.ndarray:
         """Column edges (mm): midpoints inside, half a spacing beyond the outer centres."""
-        x = self.x
-        if x.size == 1:
-            return np.array([x[0] - 0.5, x[0] + 0.5])
-        mid = 0.5 * (x[1:] + x[:-1])
-        return np.r_[x[0] - (mid[0] - x[0]), mid, x[-1] + (x[-1] - mid[-1])]
+        return edges_from_centres(self.x, ends="half")
 
     @property
     def length(self) -> float:

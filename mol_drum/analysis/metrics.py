@@ -18,34 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["edges_from_centres", "overlap_matrix", "average_1d", "average_2d",
+__all__ = ["overlap_matrix", "average_1d", "average_2d",
            "observation_edges", "relative_l2", "diagram_error", "field_error"]
-
-
-def edges_from_centres(centres, lo: float, hi: float) -> np.ndarray:
-    """Cell edges (mm) of the cells (or dual cells of nodes) at ``centres``.
-
-    Interior edges are the midpoints between neighbouring centres; the outer edges are the
-    walls ``lo`` and ``hi``. For uniform finite-volume cells this returns their faces exactly;
-    for nodes it returns the dual cells (half cells at nodes on a wall).
-
-    Parameters
-    ----------
-    centres : array_like, shape (n,)
-        Increasing cell centres or node positions (mm), inside [lo, hi].
-    lo, hi : float
-        The walls (mm).
-
-    Returns
-    -------
-    ndarray, shape (n + 1,)
-    """
-    c = np.asarray(centres, dtype=float)
-    if c.ndim != 1 or c.size < 1 or np.any(np.diff(c) <= 0):
-        raise ValueError("centres must be a non-empty increasing 1-d array")
-    if c[0] < lo - 1e-9 * abs(hi - lo) or c[-1] > hi + 1e-9 * abs(hi - lo):
-        raise ValueError(f"centres must lie inside [{lo}, {hi}]")
-    return np.concatenate([[lo], 0.5 * (c[1:] + c[:-1]), [hi]])
 
 
 def overlap_matrix(src_edges, dst_edges, radial: bool = False) -> np.ndarray:
@@ -167,7 +141,7 @@ def diagram_error(diagram, x_edges, ref_diagram, ref_x_edges) -> float:
         The candidate's diagram.
     x_edges : array_like, shape (n_x + 1,)
         Its cell edges (mm): the faces of a finite-volume mesh, or
-        :func:`edges_from_centres` of the nodes of a node-based method.
+        :func:`~mol_drum.numerics.edges.edges_from_centres` of the nodes of a node-based method.
     ref_diagram : array_like, shape (n_t, n_ref)
         The reference diagram at the same times.
     ref_x_edges : array_like, shape (n_ref + 1,)

@@ -282,16 +282,12 @@ def _neighbour_limits(c, alive, edges):
 
 
 def _first_peaks(x, row, prominence):
-    from scipy.signal import find_peaks
-
     from scipy.ndimage import gaussian_filter1d
 
+    from .observables import pulse_positions
+
     smooth = gaussian_filter1d(row, 2.0, mode="nearest")    # 2 pixels: noise peaks go
-    span = float(np.max(smooth) - np.min(smooth))
-    if span <= 0:
-        return np.empty(0)
-    peaks, _ = find_peaks(smooth, prominence=prominence * span)
-    return x[peaks]
+    return pulse_positions(x, smooth, prominence, walls=False)
 
 
 def _start(x, row, centres, window_mm, background):

@@ -28,6 +28,7 @@ from ..io.runfolder import sibling
 from ..io.scenefile import read_scene_file, write_scene_file
 from ..numerics.method import Solver
 from ..model.scene import Scene
+from ..numerics.edges import edges_from_centres
 from ..numerics.grid import Grid
 from .photometry import Photometry
 
@@ -134,9 +135,7 @@ class FitResult:
         fig = Figure(figsize=(11.0, 4.2), layout="constrained")
         axes = fig.subplots(1, 3, sharey=True)
         e, t = self.data.x_edges, self.data.t
-        dt = np.diff(t)
-        te = np.r_[t[0] - (dt[0] if dt.size else 0.5) / 2, t[:-1] + dt / 2,
-                   t[-1] + (dt[-1] if dt.size else 0.5) / 2]
+        te = edges_from_centres(t, ends="half")
         lo, hi = np.nanpercentile(self.data.values, [0.5, 99.5])
         res = np.where(self.data.valid, self.residuals.values, np.nan)
         lim = 4 * self.noise_sigma if self.noise_sigma > 0 else np.nanmax(np.abs(res))

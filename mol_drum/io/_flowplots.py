@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._figure import (FLOW_PARTS, R_STRETCH, add_colorbar, boundary_line, canvas,
+from .figures import (FLOW_PARTS, R_STRETCH, add_colorbar, boundary_line, canvas,
                       scene_label, set_stretch, set_title, split, stretched)
 
 __all__ = ["velocity_profiles", "radial_velocity", "streamlines"]

@@ -37,21 +37,12 @@ from .scenefile import write_scene_file
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_run", "check_destination", "write_csv", "write_png", "save", "load",
-           "snapshot_filenames", "run_info", "FIGURES", "DEPENDENCIES"]
+__all__ = ["write_run", "check_destination", "write_csv", "write_png", "save",
+           "snapshot_filenames", "run_info", "DEPENDENCIES"]
 
 #: Distributions whose versions run.json records.
 DEPENDENCIES = ("mol_drum", "numpy", "scipy", "scikit-sundae", "sparse", "matplotlib")
 
-#: PNG file name -> (plot function name in mol_drum.plot, what the paper calls it).
-FIGURES = {
-    "velocity_profiles.png": ("velocity_profiles", "Fig. 2c: v_x^s and v_x^i against x"),
-    "radial_velocity.png": ("radial_velocity", "Fig. 3a: v_r^i at r = r_b against x"),
-    "streamlines.png": ("streamlines", "Fig. 3b: streamlines of psi over the speed"),
-    "diagram.png": ("diagram", "Figs. 1b/4a: spatio-temporal diagram of the surface"),
-    "cross_section.png": ("cross_section", "Figs. 1c/4b: cross-section at the end"),
-    "tracer_drift.png": ("tracer_drift", "total tracer drift against time"),
-}
 
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
               name: str | None = None, integrator: str | None = None,

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..run.result import Result
-from ._figure import (WIDTH_IN, boundary_line, mesh_of, scene_label, set_stretch, set_title,
+from .figures import (WIDTH_IN, boundary_line, scene_label, set_stretch, set_title,
                       time_edges, tracer_norm)
 
 __all__ = ["write_movie", "frame_times", "register", "main"]
@@ -103,7 +103,6 @@ def _frames(result, times, dpi, cmap, norm, name):
 
     scene = result.scene
     g = scene.geometry
-    mesh = mesh_of(result)
     norm = tracer_norm(norm)
     cmap = colormaps[cmap] if isinstance(cmap, str) else cmap
     has_diagram = bool(result.diagram.size)
@@ -112,7 +111,7 @@ def _frames(result, times, dpi, cmap, norm, name):
                  layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 1, height_ratios=(2.4, 1)) if has_diagram else [fig.add_subplot()]
-    xc = mesh.x_centres
+    xc = result.x
     if has_diagram:
         ax = axes[0]
         t_all = result.diagram_times
@@ -133,8 +132,8 @@ def _frames(result, times, dpi, cmap, norm, name):
     section = NonUniformImage(sec_ax, interpolation="nearest",
                               extent=(0.0, g.length, g.r_inner, g.r_outer))
     blank = np.broadcast_to(np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8),
-                            (mesh.n_r, mesh.n_x, 4))
-    section.set_data(xc, mesh.r_centres, blank)
+                            (result.r.size, result.x.size, 4))
+    section.set_data(xc, result.r, blank)
     sec_ax.add_image(section)
     boundary_line(sec_ax, g.r_boundary)
     set_stretch(sec_ax, g)
@@ -146,7 +145,7 @@ def _frames(result, times, dpi, cmap, norm, name):
 
     def render(shown):
         if shown not in states:
-            section.set_data(xc, mesh.r_centres, blank if shown is None else
+            section.set_data(xc, result.r, blank if shown is None else
                              cmap(norm(result.snapshots[shown]), bytes=True))
             label.set_text("cross-section at " + (f"t = {shown:g} h" if shown is not None
                                                   else "–: no snapshot kept yet"))

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..run.result import Result
-from ._figure import (DEFAULT_GAMMA, R_STRETCH, add_colorbar, boundary_line, canvas,
+from .figures import (DEFAULT_GAMMA, R_STRETCH, add_colorbar, boundary_line, canvas,
                       scene_label, set_stretch, set_title, split, stretched,
                       time_edges, tracer_norm)
 from ._flowplots import radial_velocity, streamlines, velocity_profiles

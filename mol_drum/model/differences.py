@@ -14,10 +14,7 @@ from . import paths
 if TYPE_CHECKING:
     from .scene import Scene
 
-__all__ = ["differences", "describe", "format_value", "PHYSICAL_PARTS"]
-
-#: The parts whose fields change the physics (``observe`` only changes what is kept).
-PHYSICAL_PARTS = ("geometry", "flow", "diffusion", "initial")
+__all__ = ["differences", "describe", "format_value"]
 
 
 def differences(a: "Scene", b: "Scene", physical_only: bool = False) -> dict[str, tuple]:

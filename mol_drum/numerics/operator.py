@@ -29,7 +29,7 @@ from .schemes import (DEFAULT_SCHEME, SCHEMES, AdvectionScheme, get_scheme, limi
 if TYPE_CHECKING:
     from ..model.scene import Scene
 
-__all__ = ["Operator", "assemble", "face_fluxes", "SCHEMES", "DEFAULT_SCHEME", "get_scheme"]
+__all__ = ["Operator", "assemble", "face_fluxes"]
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ class Operator:
             out += self.correction(y)
 
 
-def assemble(mesh: Mesh, scene: Scene, scheme: str = "upwind") -> Operator:
+def assemble(mesh: Mesh, scene: Scene, scheme: str = DEFAULT_SCHEME) -> Operator:
     """Assemble the operator of ``scene`` on ``mesh`` with the advection ``scheme``.
 
     Terms that are zero in the scene (no flow, no diffusion in a layer) produce no entries.

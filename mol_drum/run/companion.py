@@ -17,6 +17,7 @@ import numpy as np
 
 from ..model.params import Pulses
 from ..model.scene import Scene
+from ..numerics.edges import edges_from_centres
 from ..numerics.initial import pulses
 from .result import Result
 from .solve import solve
@@ -52,7 +53,7 @@ class InnerOnly:
         if x.size == x.shape[-1] and centres.size > 1 and np.all(np.diff(centres) > 0):
             # a row of cell centres (how the solver calls it): exact cell averages, the
             # same as the full run's Pulses, so full = from above + from below exactly
-            faces = np.r_[0.0, 0.5 * (centres[1:] + centres[:-1]), self.length]
+            faces = edges_from_centres(centres, 0.0, self.length)
             cells = SimpleNamespace(x_faces=faces, n_x=centres.size, n_r=1)
             row = pulses(cells, self.pulses, self.length)[0].reshape(x.shape)
         else:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mol_drum.analysis import metrics
+from mol_drum.numerics.edges import edges_from_centres
 
 
 def _random_edges(rng, lo, hi, n):
@@ -14,19 +15,19 @@ def _random_edges(rng, lo, hi, n):
 def test_edges_from_centres_recovers_uniform_faces():
     faces = np.linspace(0.0, 345.0, 70)
     centres = 0.5 * (faces[1:] + faces[:-1])
-    np.testing.assert_allclose(metrics.edges_from_centres(centres, 0.0, 345.0), faces,
+    np.testing.assert_allclose(edges_from_centres(centres, 0.0, 345.0), faces,
                                atol=1e-12)
 
 
 def test_edges_from_centres_gives_dual_cells_of_nodes():
     nodes = np.linspace(0.0, 10.0, 6)
-    e = metrics.edges_from_centres(nodes, 0.0, 10.0)
+    e = edges_from_centres(nodes, 0.0, 10.0)
     np.testing.assert_allclose(e, [0, 1, 3, 5, 7, 9, 10])
 
 
 def test_edges_from_centres_rejects_unsorted():
     with pytest.raises(ValueError):
-        metrics.edges_from_centres([1.0, 0.5], 0.0, 2.0)
+        edges_from_centres([1.0, 0.5], 0.0, 2.0)
 
 
 def test_average_1d_conserves_and_is_exact_on_unions():
@@ -97,3 +98,14 @@ def test_diagram_error_rejects_row_mismatch():
     with pytest.raises(ValueError):
         metrics.diagram_error(np.ones((3, 4)), np.linspace(0, 1, 5), np.ones((4, 4)),
                               np.linspace(0, 1, 5))
+
+
+def test_edges_from_centres_ends():
+    t = np.array([0.0, 1.0, 3.0])
+    np.testing.assert_array_equal(edges_from_centres(t, ends="centres"), [0.0, 0.5, 2.0, 3.0])
+    np.testing.assert_array_equal(edges_from_centres(t, ends="half"), [-0.5, 0.5, 2.0, 4.0])
+    np.testing.assert_array_equal(edges_from_centres([2.0]), [1.5, 2.5])
+    with pytest.raises(ValueError, match="ends"):
+        edges_from_centres(t, ends="wall")
+    with pytest.raises(ValueError, match="walls"):
+        edges_from_centres(t, 0.0, ends="walls")

@@ -7,12 +7,14 @@ from matplotlib.image import imread
 
 from mol_drum import Grid, Scene, load, plot, solve
 from mol_drum.io.cli import main
-from mol_drum.io.export import FIGURES
 from mol_drum.io.scenefile import read_scene_file
 from mol_drum.numerics.method import Solver
 
 COARSE = ["--grid", "23,3,2", "--quiet"]
 QUICK = [*COARSE, "--no-figures"]          # for the tests that do not look at figures
+#: The PNGs of a run folder, in mol_drum.plot.run_figures order.
+FIGURES = ["velocity_profiles.png", "radial_velocity.png", "streamlines.png", "diagram.png",
+           "cross_section.png", "tracer_drift.png"]
 CSVS = ["diagram.csv", "cross_section_5h.csv", "velocity.csv", "mass.csv"]
 SAVED = ["result.npz", "scene.toml", "run.json"]
 
@@ -63,9 +65,9 @@ def test_run_end_to_end(tmp_path, capsys):
     saved = load(out)           # the CSVs are exactly the saved arrays
     np.testing.assert_array_equal(read_csv(out / "diagram.csv")[1][:, 1:], saved.diagram)
 
-    for name, (function, _) in FIGURES.items():
+    for name in FIGURES:
         h, w = imread(out / name).shape[:2]
-        size = getattr(plot, function)(saved).get_size_inches() * 150
+        size = getattr(plot, name[:-4])(saved).get_size_inches() * 150
         assert (w, h) == tuple(np.round(size).astype(int)), name
 
     spec = read_scene_file(out / "scene.toml")

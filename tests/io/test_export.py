@@ -10,9 +10,14 @@ from matplotlib.figure import Figure
 
 import mol_drum
 from mol_drum import Grid, Observe, Scene, plot, solve
-from mol_drum.io.export import (DEPENDENCIES, FIGURES, check_destination, load, save,
-                             snapshot_filenames, write_png, write_run)
+from mol_drum.io.export import (DEPENDENCIES, check_destination, save, snapshot_filenames,
+                             write_png, write_run)
+from mol_drum.io.reading import load
 from mol_drum.model.velocity import velocity_profiles
+
+#: The PNGs of a run folder, in mol_drum.plot.run_figures order.
+FIGURES = ["velocity_profiles.png", "radial_velocity.png", "streamlines.png", "diagram.png",
+           "cross_section.png", "tracer_drift.png"]
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +107,7 @@ def test_snapshot_names_stay_unique():
     assert len(set(names.values())) == 2
 
 
-@pytest.mark.parametrize("function", [f for f, _ in FIGURES.values()])
+@pytest.mark.parametrize("function", [f[:-4] for f in FIGURES])
 def test_figures_are_figures_with_labels(result, function):
     fig = getattr(plot, function)(result, name="tiny")
     assert isinstance(fig, Figure)

@@ -8,6 +8,9 @@ from mol_drum import Grid, Observe, Scene, plot, solve
 from mol_drum.numerics.initial import pulses
 from mol_drum.run.companion import InnerOnly, from_below_scene, solve_from_below
 
+#: The PNGs of a run folder, in run_figures order.
+FIGURES = ["velocity_profiles.png", "radial_velocity.png", "streamlines.png", "diagram.png",
+           "cross_section.png", "tracer_drift.png"]
 RUN_FIGURES = ["diagram", "cross_section", "tracer_drift"]
 FLOW_FIGURES = ["velocity_profiles", "radial_velocity", "streamlines"]
 
@@ -188,8 +191,6 @@ def test_tracer_from_below_starts_only_below_r_b_and_is_drawn_beside_the_diagram
 
 
 def test_run_figures_are_the_export_files_with_every_requested_snapshot(result):
-    from mol_drum.io.export import FIGURES
-
     figs = plot.run_figures(result, name="tiny")
     assert list(figs) == list(FIGURES)
     panels = [ax for ax in figs["cross_section.png"].axes if ax.get_title(loc="left")]

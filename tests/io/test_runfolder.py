@@ -10,7 +10,8 @@ import pytest
 
 from mol_drum import Grid, Observe, Scene, solve
 from mol_drum.io.cli import main
-from mol_drum.io.export import load, write_run
+from mol_drum.io.export import write_run
+from mol_drum.io.reading import load
 from mol_drum.io.runfolder import check_destination, is_run_file, remove_stale
 
 QUICK = ["--grid", "11,2,1", "--quiet", "--no-figures"]

@@ -1,4 +1,5 @@
-"""Layout, norms and titles shared by the figure functions of :mod:`mol_drum.io.plot`.
+"""Layout, norms, edges and titles shared by the figures of every layer (:mod:`mol_drum.io.plot`,
+:mod:`mol_drum.io.movie`, :mod:`mol_drum.analysis.compare`, ...): the house style.
 
 Everything builds on :class:`matplotlib.figure.Figure` (no pyplot); matplotlib is imported
 inside the functions so that ``import mol_drum`` stays light.
@@ -11,6 +12,7 @@ import math
 import numpy as np
 
 from ..model.differences import describe
+from ..numerics.edges import edges_from_centres
 
 #: Vertical (r) stretch of the cross-section figures, as in the paper (Figs. 1c, 3b, 4b).
 R_STRETCH = 2.8
@@ -129,17 +131,9 @@ def scene_label(scene, name: str | None = None, parts: tuple | None = None) -> s
 FLOW_PARTS = ("geometry", "flow")
 
 
-def mesh_of(result):
-    """The mesh of ``result`` (its own when it carries one, else built from the grid)."""
-    mesh = getattr(result, "mesh", None)
-    return mesh if mesh is not None else result.grid.build(result.scene.geometry)
-
-
 def time_edges(t: np.ndarray) -> np.ndarray:
     """Row edges (h) of diagram rows sampled at ``t``: midpoints, the ends at t[0], t[-1]."""
-    if t.size > 1:
-        return np.r_[t[0], 0.5 * (t[1:] + t[:-1]), t[-1]]
-    return np.r_[t, t + 1]
+    return edges_from_centres(t, ends="centres")
 
 
 def _figure_of(ax):
