@@ -26,6 +26,7 @@ from . import cases
 from .cases import FULL, QUICK, Context, Row, Settings
 from ...io.tables import write_rows
 from ...numerics.schemes import SCHEMES
+from ...run.progress import as_progress
 
 __all__ = ["CHECKS", "run", "format_table", "summary", "write_csv", "main", "QUICK", "FULL",
            "Row", "Settings", "Context"]
@@ -75,8 +76,10 @@ def run(settings: Settings = QUICK, names=None, progress=None, *, context: Conte
         QUICK or FULL.
     names : list of str, optional
         Keys of :data:`CHECKS`.
-    progress : callable, optional
-        Called with each Row as it is done.
+    progress : Progress, optional
+        A :class:`~mol_drum.run.progress.Progress` over rows: ``update(done, total,
+        unit="rows", stage=<check name>, row=<the Row>, failed=<rows failed so far>)``
+        after each check; closed at the end.
     context : Context, optional
         Share the runs of an earlier call (its memo), or perturb the operator
         (``Context(QUICK, operator_hook=...)``); its settings must be ``settings``.
@@ -96,18 +99,22 @@ def run(settings: Settings = QUICK, names=None, progress=None, *, context: Conte
         raise ValueError(f"unknown check(s) {unknown}; available: {list(CHECKS)}")
     if context is not None and context.settings != settings:
         raise ValueError(f"context is for the {context.settings.name} mode, not {settings.name}")
+    progress = as_progress(progress, unit="rows")
     ctx = Context(settings) if context is None else context
     rows = []
-    for name in names:
-        start = time.perf_counter()
-        try:
-            row = CHECKS[name](ctx)
-        except Exception as exc:  # noqa: BLE001 - reported as a failing row
-            row = Row(name, float("nan"), "runs", False, f"{type(exc).__name__}: {exc}")
-        row.detail = f"{row.detail} [{time.perf_counter() - start:.1f} s]"
-        rows.append(row)
-        if progress is not None:
-            progress(row)
+    try:
+        for name in names:
+            start = time.perf_counter()
+            try:
+                row = CHECKS[name](ctx)
+            except Exception as exc:  # noqa: BLE001 - reported as a failing row
+                row = Row(name, float("nan"), "runs", False, f"{type(exc).__name__}: {exc}")
+            row.detail = f"{row.detail} [{time.perf_counter() - start:.1f} s]"
+            rows.append(row)
+            progress.update(len(rows), len(names), stage=name, row=row,
+                            failed=sum(not r.passed for r in rows))
+    finally:
+        progress.close()
     return rows, ctx
 
 
