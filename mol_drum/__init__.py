@@ -8,9 +8,18 @@ by SUNDIALS CVODE.
 >>> result = solve(Scene.paper(), Grid(nx=69, n_inner=4, n_surface=3))
 >>> result.diagram.shape
 (601, 69)
+
+Everything a user needs is one import away: the scene (:class:`Scene` and its parts), how
+to discretise and solve it (:class:`Grid`, :class:`Solver`, :func:`solve`), the run
+(:class:`Result`, :func:`load`, :func:`read_scene`, :mod:`mol_drum.plot`), data and
+analysis (:class:`Diagram`, :class:`CrossSection`, :func:`compare`), studies
+(:func:`sweep`, :func:`fit`) and progress reporters (:class:`Progress`,
+:class:`TextProgress`). The layers behind them introduce themselves: ``help(mol_drum.model)``,
+``mol_drum.numerics``, ``.run``, ``.io``, ``.analysis``, ``.batch``, ``.inverse``,
+``.verification`` (docs/architecture.md).
 """
 
-import importlib
+from ._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -20,25 +29,20 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "Scene": ".model.scene", "Geometry": ".model.params", "SurfaceFlow": ".model.params",
     "Diffusion": ".model.params", "Pulses": ".model.params", "Observe": ".model.params",
-    "Grid": ".numerics.grid", "Mesh": ".numerics.grid", "VelocityField": ".model.velocity",
-    "solve": ".run.solve", "Result": ".run.result", "assemble": ".numerics.operator",
+    "VelocityField": ".model.velocity",
+    "Grid": ".numerics.grid", "Mesh": ".numerics.grid", "DEFAULT_GRID": ".numerics.grid",
+    "Solver": ".numerics.method", "assemble": ".numerics.operator",
     "SCHEMES": ".numerics.schemes", "INTEGRATORS": ".numerics.integrators",
     "get_integrator": ".numerics.integrators", "IntegrationError": ".numerics.integrators",
-    "load": ".io.export", "plot": ".io.plot", "NoProgress": ".run.progress",
-    "TextProgress": ".run.progress", "sweep": ".batch.sweep", "Sweep": ".batch.sweep",
+    "solve": ".run.solve", "Result": ".run.result", "Progress": ".run.progress",
+    "NoProgress": ".run.progress", "TextProgress": ".run.progress",
+    "load": ".io.reading", "read_scene": ".io.scenefile", "plot": (".plot", None),
+    "Diagram": ".analysis.diagram", "CrossSection": ".analysis.cross_section",
+    "compare": ".analysis.compare",
+    "sweep": ".batch.sweep", "Sweep": ".batch.table",
+    "fit": ".inverse.fit",
 }
 
 __all__ = [*_EXPORTS, "__version__"]
 
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'mol_drum' has no attribute {name!r}")
-    module = importlib.import_module(_EXPORTS[name], __name__)
-    value = module if name == "plot" else getattr(module, name)    # plot is a module
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

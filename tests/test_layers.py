@@ -11,11 +11,12 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mol_drum"
 
-#: Layers, lowest first. ``_checks`` is the shared validation helper below everything.
-LAYERS = ["_checks", "model", "numerics", "run", "io", "analysis", "batch", "inverse",
+#: Layers, lowest first. ``_checks`` (number validation) and ``_lazy`` (the lazy public
+#: names of every package's front page) are shared helpers below everything.
+LAYERS = ["_checks", "_lazy", "model", "numerics", "run", "io", "analysis", "batch", "inverse",
           "verification"]
 #: The entry points and the package's front door may import anything.
-TOP = {"__init__", "__main__", "validate", "bench"}
+TOP = {"__init__", "__main__", "validate", "bench", "plot"}
 
 #: (importing module, imported module): the convenience methods allowed to reach up.
 ALLOWED_UPWARD = {

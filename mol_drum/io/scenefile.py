@@ -37,7 +37,7 @@ from ..model.params import (INTERFACE_RULES, Diffusion, Geometry, Observe, Pulse
                      _DictRoundTrip)
 from ..model.scene import Scene
 
-__all__ = ["SceneFile", "KEYS", "read_scene_file", "write_scene_file",
+__all__ = ["SceneFile", "KEYS", "read_scene", "read_scene_file", "write_scene_file",
            "parse_scene_text", "scene_file_text"]
 
 
@@ -313,3 +313,6 @@ def _toml_value(value):
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise ValueError(f"cannot write {value!r} ({type(value).__name__}) to a scene file")
+
+
+read_scene = read_scene_file      # the front door's name (mol_drum.read_scene)

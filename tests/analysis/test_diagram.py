@@ -6,7 +6,6 @@ from PIL import Image
 
 from mol_drum import Grid, Observe, Scene, solve
 from mol_drum.analysis.diagram import Diagram
-from mol_drum.inverse import Diagram as ReExported
 
 
 def _small():
@@ -15,8 +14,11 @@ def _small():
     return x, t, np.linspace(0, 1, 40).reshape(4, 10)
 
 
-def test_reexported():
-    assert ReExported is Diagram
+def test_one_home_front_door_and_no_copy_in_inverse():
+    import mol_drum
+    import mol_drum.inverse
+
+    assert mol_drum.Diagram is Diagram and not hasattr(mol_drum.inverse, "Diagram")
 
 
 @pytest.mark.parametrize("change, word", [

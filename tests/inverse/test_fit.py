@@ -18,7 +18,8 @@ import pytest
 
 from mol_drum import Grid, Scene, solve
 from mol_drum.model import paths
-from mol_drum.inverse import Diagram, FitResult, Photometry, camera_diagram, fit, load_fit
+from mol_drum.analysis.diagram import Diagram
+from mol_drum.inverse import FitResult, Photometry, camera_diagram, fit, load_fit
 
 from mol_drum.verification.inverse_recovery import CAMERA, TRUTH, tolerance as _tol
 
