@@ -1,7 +1,7 @@
 """What the drum *is*: the physical problem, with no discretisation in it.
 
 Layer 1 of the pipeline (model -> numerics -> run -> io -> analysis -> batch -> inverse ->
-verification). It imports nothing of mol_drum but ``_checks``; the two writer conveniences
+verification). It may import nothing of mol_drum but ``_checks``; the two writer conveniences
 ``Scene.from_toml``/``to_toml`` reach ``io.scenefile`` lazily (docs/architecture.md).
 Units are mm and h throughout; the equations are those of the paper (docs/model.md).
 

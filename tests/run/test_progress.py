@@ -72,3 +72,71 @@ def test_as_progress():
     assert isinstance(TextProgress(), Progress) and not isinstance(UpdateOnly(), Progress)
     with pytest.raises(ValueError, match="progress"):
         as_progress(object())
+
+
+class Keywords:
+    """A reporter of the protocol: update(done, total, **info)."""
+
+    def __init__(self):
+        self.calls, self.closed = [], 0
+
+    def update(self, done, total, **info):
+        self.calls.append((done, total, info))
+
+    def close(self):
+        self.closed += 1
+
+
+def test_solve_reports_hours_with_the_unit(tiny_grid):
+    p = Keywords()
+    solve(Scene(duration=0.1), tiny_grid, progress=p)
+    assert p.calls[-1] == (0.1, 0.1, {"unit": "h"}) and p.closed == 1
+
+
+@pytest.mark.parametrize("junk", [object(), print, "text", 3])
+def test_as_progress_refuses_junk_naming_progress(junk, tiny_grid):
+    from mol_drum import sweep
+
+    with pytest.raises(ValueError, match="progress must be"):
+        as_progress(junk)
+    with pytest.raises(ValueError, match="progress"):
+        sweep(Scene(duration=0.1), {"duration": [0.1]}, tiny_grid, progress=junk)
+
+
+def test_sweep_takes_text_progress_with_plain_lines(tiny_grid):
+    import io
+
+    from mol_drum import sweep
+
+    stream = io.StringIO()          # not a terminal
+    s = sweep(Scene(duration=0.1), {"diffusion.surface_axial": [20.0, 30.0]}, tiny_grid,
+              progress=TextProgress(stream))
+    text = stream.getvalue()
+    assert len(s) == 2 and not s.errors
+    assert "\r" not in text and text.endswith("\n")
+    assert "points: 2/2 done, 0 failed, 0 remaining" in text.splitlines()[-1]
+
+
+def test_sweep_progress_counts_points_and_failures(tiny_grid):
+    from mol_drum import sweep
+
+    p = Keywords()
+    sweep(Scene(duration=0.1), {"diffusion.surface_axial": [20.0, -1.0, 30.0]}, tiny_grid,
+          progress=p)
+    done, total, info = p.calls[-1]
+    assert (done, total, info["failed"], info["unit"]) == (3, 3, 1, "points") and p.closed == 1
+
+
+def test_validation_reports_rows(monkeypatch):
+    from mol_drum.verification import validate
+    from mol_drum.verification.validate.cases import Row
+
+    monkeypatch.setitem(validate.CHECKS, "fake-a", lambda ctx: Row("fake-a", 1.0, "<= 2", True))
+    monkeypatch.setitem(validate.CHECKS, "fake-b", lambda ctx: Row("fake-b", 3.0, "<= 2", False))
+    p = Keywords()
+    rows, _ = validate.run(names=["fake-a", "fake-b"], progress=p)
+    assert [c[:2] for c in p.calls] == [(1, 2), (2, 2)]
+    assert p.calls[-1][2]["unit"] == "rows" and p.calls[-1][2]["failed"] == 1
+    assert p.calls[0][2]["row"] is rows[0] and p.closed == 1
+    with pytest.raises(ValueError, match="progress"):
+        validate.run(names=["fake-a"], progress=lambda row: None)
