@@ -284,7 +284,7 @@ def register(subparsers):
 
 def handle(args, argv=None) -> int:
     """Run the ``compare`` command for parsed ``args``; returns the exit status."""
-    from ..io.export import load
+    from ..io.reading import load
 
     a, b = Path(args.run_a), Path(args.run_b)
     c = compare(load(a), load(b), names=(a.name or str(a), b.name or str(b)))

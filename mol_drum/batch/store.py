@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from ..io.export import load, save
+from ..io.export import save
+from ..io.reading import load
 
 __all__ = ["PointStore", "point_key"]
 

@@ -33,7 +33,7 @@ __all__ = ["sweep", "points_of"]
 
 
 class _Point:
-    """What a worker runs: solve one (scene, grid) and observe it (picklable)."""
+    """What a worker runs: solve one (scene, grid) and measure it (picklable)."""
 
     def __init__(self, measure: Callable | None, solve_options: dict):
         self.measure = measure

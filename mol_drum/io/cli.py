@@ -29,7 +29,8 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from .export import check_destination, load, write_png, write_run
+from .export import check_destination, write_png, write_run
+from .reading import load
 from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
@@ -173,9 +174,8 @@ def _run(args, argv) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = _one_line_warning
-            result = solve(spec.scene, grid, scheme=solver.scheme,
-                           integrator=solver.integrator, rtol=solver.rtol, atol=solver.atol,
-                           progress=progress, memory_limit=memory_limit)
+            result = solve(spec.scene, grid, solver=solver, progress=progress,
+                           memory_limit=memory_limit)
     finally:
         progress.close()
     command = ["python", "-m", "mol_drum", *argv]

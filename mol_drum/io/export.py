@@ -31,7 +31,7 @@ from ..model.velocity import velocity_profiles
 from ..run.result import Result
 from .runfolder import (check_destination, real_destination, remove_run_folder,
                         remove_stale, sibling, signals_deferred, swap_in)
-from .reading import ARRAYS, load
+from .reading import ARRAYS
 from .tables import write_array
 from .scenefile import write_scene_file
 
@@ -200,9 +200,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
-        e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
-        whose name is the default.
+        The registry name of the integrator used (:data:`mol_drum.INTEGRATORS`), e.g. the
+        alias the user typed; checked by ``result.solver.repeatable``
+        (:meth:`mol_drum.numerics.method.Solver.repeatable`), whose name is the default.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -214,7 +214,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     ------
     ValueError
         The scene has a callable initial condition, or the integrator cannot be named in
-        scene.toml (:meth:`Result.repeatable_integrator`); nothing is written.
+        scene.toml (:meth:`mol_drum.numerics.method.Solver.repeatable`); nothing is written.
     """
     from .scenefile import scene_file_text
 

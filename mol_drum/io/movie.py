@@ -225,7 +225,7 @@ def register(subparsers):
 
 def handle(args, argv=None) -> int:
     """Run the ``movie`` command for parsed ``args``; returns the exit status."""
-    from .export import load
+    from .reading import load
     from .scenefile import read_scene_file
 
     folder = Path(args.folder)

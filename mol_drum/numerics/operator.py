@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .grid import Mesh
-from .schemes import (DEFAULT_SCHEME, SCHEMES, AdvectionScheme, get_scheme, limited_increment,
+from .schemes import (DEFAULT_SCHEME, AdvectionScheme, get_scheme, limited_increment,
                       mirror_extend)
 
 if TYPE_CHECKING:

@@ -154,11 +154,6 @@ class Result:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
 
-    def repeatable_integrator(self, name: str | None = None) -> str:
-        """The registry name that repeats this run's integrator, all a scene file holds
-        (:meth:`Solver.repeatable <mol_drum.numerics.method.Solver.repeatable>`)."""
-        return self.solver.repeatable(name).integrator
-
     def to_csv(self, folder) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
         from ..io.export import write_csv

@@ -7,8 +7,6 @@ import logging
 import time
 import warnings
 
-import numpy as np
-
 from .._checks import require_number
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
