@@ -309,7 +309,7 @@ def _write(out, args, spec, name, vary, grid, solver, engine, result, timing):
         info = {
             "command": getattr(args, "command_line", None)
             or ["python", "-m", "mol_drum", *sys.argv[1:]],
-            "scene": args.scene, "name": name, "vary": vary, "zip": args.zip,
+            "scene": args.scene, "name": name, "vary": vary, "zip": args.zip, "tie": result.tie,
             "grid": grid.to_dict() if isinstance(grid, Grid) else {"spacing_mm": list(grid)},
             "solver": dataclasses.asdict(solver), "engine": engine, "store": args.store,
             "stats": result.stats, "timing": timing,

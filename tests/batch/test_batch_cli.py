@@ -124,3 +124,21 @@ def test_cli_store_resumes(tmp_path, scene_file):
     assert stats["solved"] == 0 and stats["reused"] == 3
     assert (tmp_path / "a" / "sweep.csv").read_text().splitlines()[1].split(",")[:4] == \
         (tmp_path / "b" / "sweep.csv").read_text().splitlines()[1].split(",")[:4]
+
+
+def test_cli_tie_keeps_a_path_equal_to_the_varied_one(tmp_path, scene_file):
+    from mol_drum.io.scenefile import read_scene_file
+
+    out = tmp_path / "tied"
+    status = main([str(scene_file), "--vary", "diffusion.surface_axial=20,30", "--tie",
+                   "diffusion.surface_radial=diffusion.surface_axial", "--grid", "11,2,1",
+                   "--out", str(out), "--runs", "--quiet"])
+    assert status == 0
+    radial = [read_scene_file(out / "runs" / k / "scene.toml").scene.diffusion.surface_radial
+              for k in ("0000", "0001")]
+    assert radial == [20.0, 30.0]
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["tie"] == {"diffusion.surface_radial": "diffusion.surface_axial"}
+    assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--tie",
+                 "diffusion.surface_axial=diffusion.surface_radial", "--out",
+                 str(tmp_path / "bad"), "--quiet"]) == 2
