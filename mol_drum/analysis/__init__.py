@@ -4,8 +4,8 @@ Layer 5 of the pipeline (model -> numerics -> run -> io -> **analysis** -> batch
 -> verification): it may import every layer to its left. Nothing here solves many runs or
 fits the model (that is ``batch`` and ``inverse``).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -29,8 +29,8 @@ runs side by side; also ``python -m mol_drum compare``). The function ``compare`
 reached as ``mol_drum.compare`` or ``mol_drum.analysis.compare.compare`` (its module has the
 same name).
 
-How to extend
--------------
+How to extend:
+
 - **An observable of a run** (a scalar every sweep records): one function
   ``Result -> float`` in ``observables.py`` decorated with ``@observable(name, doc,
   unit=..., needs=...)``: the sweep table, its figure and docs read the registry.

@@ -5,8 +5,8 @@ Layer 6 of the pipeline (model -> numerics -> run -> io -> analysis -> **batch**
 ``verification``. mol_drum does not schedule work; it hands picklable tasks to any
 ``concurrent.futures.Executor`` (serial, processes, dask).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -18,8 +18,8 @@ Main names
    ~mol_drum.batch.executor.open_executor
    ~mol_drum.batch.executor.PointProgress
 
-How to extend
--------------
+How to extend:
+
 - a new quantity recorded for every sweep point: one function registered in
   :data:`mol_drum.analysis.observables.OBSERVABLES` (nothing to change here);
 - a new engine: anything with the ``Executor.submit`` interface works as is; its setup

@@ -8,12 +8,12 @@ analysis it starts from (:class:`~mol_drum.analysis.diagram.Diagram`,
 
 >>> from mol_drum import Diagram, fit                      # doctest: +SKIP
 >>> from mol_drum.inverse import Photometry                # doctest: +SKIP
->>> d = Diagram.from_image("st.png", x_mm=(0, 345), t_h=(0, 5), invert=True)
->>> res = fit(d, photometry=Photometry(blur_mm=1.5))
->>> print(res.summary()); res.save("fit_out")
+>>> d = Diagram.from_image("st.png", x_mm=(0, 345), t_h=(0, 5), invert=True)  # doctest: +SKIP
+>>> res = fit(d, photometry=Photometry(blur_mm=1.5))      # doctest: +SKIP
+>>> print(res.summary()); res.save("fit_out")             # doctest: +SKIP
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -30,8 +30,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 
-How to extend
--------------
+How to extend:
+
 A new kind of free parameter is any numeric dotted path of the scene (``fit(free=...)``);
 its default bounds and finite-difference step are looked up in ``parameters.py``. A new
 camera effect is a field of :class:`Photometry` applied in ``Camera``.

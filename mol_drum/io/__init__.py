@@ -5,8 +5,8 @@ Layer 4 of the pipeline (model -> numerics -> run -> **io** -> analysis -> batch
 layers that analyse or batch runs (their commands register themselves in
 ``mol_drum.__main__``).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -27,8 +27,8 @@ trusts nothing), :mod:`~mol_drum.io.tables` (the one CSV writer and reader),
 :mod:`~mol_drum.io.figures` (the house style every layer's figures share),
 :mod:`~mol_drum.io.movie` (the animation), :mod:`~mol_drum.io.cli` (``python -m mol_drum``).
 
-How to extend
--------------
+How to extend:
+
 - A file a run writes: ``export.write_run`` writes it and ``runfolder.RUN_FILES`` lists it
   (or ``--force`` refuses to replace it); ``reading.load`` reads and checks it.
 - A figure of a run: a function of a Result in ``plot.py`` built on ``figures.py``, listed

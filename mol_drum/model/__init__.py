@@ -5,8 +5,8 @@ verification). It may import nothing of mol_drum but ``_checks``; the two writer
 ``Scene.from_toml``/``to_toml`` reach ``io.scenefile`` lazily (docs/architecture.md).
 Units are mm and h throughout; the equations are those of the paper (docs/model.md).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -25,8 +25,8 @@ Modules: :mod:`~mol_drum.model.params` (the frozen, validated parameter classes)
 as ``"flow.A[1]"``, shared by scene files, sweeps and fits),
 :mod:`~mol_drum.model.differences` (what differs from the paper scene, for titles).
 
-How to extend
--------------
+How to extend:
+
 A new physical parameter is a field of the dataclass it belongs to in ``params.py``,
 validated in its ``__post_init__`` with ``_checks.require_number`` (bad input: a
 ``ValueError`` naming the parameter and its range); scene files, sweeps and fits reach it

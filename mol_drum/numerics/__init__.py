@@ -4,8 +4,8 @@ Layer 2 of the pipeline (model -> **numerics** -> run -> io -> analysis -> batch
 -> verification): it may import ``model`` and ``_checks`` only. Nothing here knows about
 files, figures or many runs.
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -30,8 +30,8 @@ grid (:class:`Grid`, cell counts) is the other half of a run's numerics. Geometr
 the mesh's face areas and volumes; face fluxes come from the stream function, so the
 operator is divergence-free by construction.
 
-How to extend
--------------
+How to extend:
+
 - **An advection scheme**: one ``AdvectionScheme(...)`` entry in ``schemes.SCHEMES``
   fulfilling that class's contract (weights, optional limiter, declared ``order``,
   ``bounded``, ``reach``). Tests and the validation suite iterate ``SCHEMES``: nothing

@@ -4,8 +4,8 @@ Layer 3 of the pipeline (model -> numerics -> **run** -> io -> analysis -> batch
 -> verification): it may import ``model``, ``numerics`` and ``_checks``. The only upward
 edge is the writer convenience ``Result.save``/``to_csv`` (lazily, to ``io.export``).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -23,8 +23,8 @@ the mesh and operator, lets the integrator step through the sample times, and ha
 state to the observers (:mod:`~mol_drum.run.observers`), which keep only what the scene's
 ``Observe`` asks; :class:`Result` holds the arrays, the faces and the ``Solver`` used.
 
-How to extend
--------------
+How to extend:
+
 - A quantity that must be recorded *during* a run (not computable from kept arrays): a
   field of ``model.params.Observe`` and a branch in ``observers.Observers.record``.
 - A read-out of a finished run belongs in ``analysis.observables``, not here.

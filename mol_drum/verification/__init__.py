@@ -4,8 +4,8 @@ Layer 8, the last of the pipeline (model -> numerics -> run -> io -> analysis ->
 inverse -> **verification**): it may import every layer, and nothing imports it (the entry
 shims ``mol_drum.validate`` and ``mol_drum.bench`` sit above all layers).
 
-Main names
-----------
+Main names:
+
 .. autosummary::
    :nosignatures:
 
@@ -22,8 +22,8 @@ family in ``validate/cases/``), :mod:`~mol_drum.verification.bench` (``python -m
 mol_drum.bench``: one module per concern), :mod:`~mol_drum.verification.inverse_recovery`
 (the fit recovers known parameters) and :mod:`~mol_drum.verification.paper_gap`.
 
-How to extend
--------------
+How to extend:
+
 A validation check is a function ``check(ctx) -> Row`` in the family module of
 ``validate/cases/``, registered in ``validate.CHECKS``, with a test in
 ``tests/verification/test_validate.py`` that perturbs the operator and shows the check
