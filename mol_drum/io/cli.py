@@ -29,7 +29,8 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from .export import check_destination, load, write_png, write_run
+from .export import check_destination, write_png, write_run
+from .reading import load
 from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
@@ -37,7 +38,8 @@ from ..numerics.schemes import DEFAULT_SCHEME, SCHEMES
 from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
-from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
+from ..numerics.method import Solver
+from .scenefile import SceneFile, read_scene_file, scene_file_text
 from ..run.solve import solve
 
 #: Default output folder of ``run``.
@@ -172,9 +174,8 @@ def _run(args, argv) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", UserWarning)
             warnings.showwarning = _one_line_warning
-            result = solve(spec.scene, grid, scheme=solver.scheme,
-                           integrator=solver.integrator, rtol=solver.rtol, atol=solver.atol,
-                           progress=progress, memory_limit=memory_limit)
+            result = solve(spec.scene, grid, solver=solver, progress=progress,
+                           memory_limit=memory_limit)
     finally:
         progress.close()
     command = ["python", "-m", "mol_drum", *argv]

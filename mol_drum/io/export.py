@@ -31,27 +31,18 @@ from ..model.velocity import velocity_profiles
 from ..run.result import Result
 from .runfolder import (check_destination, real_destination, remove_run_folder,
                         remove_stale, sibling, signals_deferred, swap_in)
-from .reading import ARRAYS, load
+from .reading import ARRAYS
 from .tables import write_array
-from .scenefile import Solver, write_scene_file
+from .scenefile import write_scene_file
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_run", "check_destination", "write_csv", "write_png", "save", "load",
-           "snapshot_filenames", "run_info", "FIGURES", "DEPENDENCIES"]
+__all__ = ["write_run", "check_destination", "write_csv", "write_png", "save",
+           "snapshot_filenames", "run_info", "DEPENDENCIES"]
 
 #: Distributions whose versions run.json records.
 DEPENDENCIES = ("mol_drum", "numpy", "scipy", "scikit-sundae", "sparse", "matplotlib")
 
-#: PNG file name -> (plot function name in mol_drum.plot, what the paper calls it).
-FIGURES = {
-    "velocity_profiles.png": ("velocity_profiles", "Fig. 2c: v_x^s and v_x^i against x"),
-    "radial_velocity.png": ("radial_velocity", "Fig. 3a: v_r^i at r = r_b against x"),
-    "streamlines.png": ("streamlines", "Fig. 3b: streamlines of psi over the speed"),
-    "diagram.png": ("diagram", "Figs. 1b/4a: spatio-temporal diagram of the surface"),
-    "cross_section.png": ("cross_section", "Figs. 1c/4b: cross-section at the end"),
-    "tracer_drift.png": ("tracer_drift", "total tracer drift against time"),
-}
 
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
               name: str | None = None, integrator: str | None = None,
@@ -209,9 +200,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
-        e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
-        whose name is the default.
+        The registry name of the integrator used (:data:`mol_drum.INTEGRATORS`), e.g. the
+        alias the user typed; checked by ``result.solver.repeatable``
+        (:meth:`mol_drum.numerics.method.Solver.repeatable`), whose name is the default.
     command : list of str, optional
         The command line that made the run, recorded in run.json.
 
@@ -223,13 +214,12 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     ------
     ValueError
         The scene has a callable initial condition, or the integrator cannot be named in
-        scene.toml (:meth:`Result.repeatable_integrator`); nothing is written.
+        scene.toml (:meth:`mol_drum.numerics.method.Solver.repeatable`); nothing is written.
     """
     from .scenefile import scene_file_text
 
-    integrator = result.repeatable_integrator(integrator)
-    solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
-                    integrator=integrator)
+    solver = result.solver.repeatable(integrator)
+    integrator = solver.integrator
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -42,7 +42,7 @@ from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..numerics.method import Solver
 
-__all__ = ["Solver", "SceneFile", "KEYS", "read_scene", "read_scene_file", "write_scene_file",
+__all__ = ["SceneFile", "KEYS", "read_scene", "read_scene_file", "write_scene_file",
            "parse_scene_text", "scene_file_text", "scene_keys_markdown"]
 
 
