@@ -19,7 +19,6 @@ both runs must share the drum (r_i, r_s, L).
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io._figure import R_STRETCH, mesh_of, time_edges, tracer_norm
+from ..io.provenance import Provenance, jsonable, write_json
+from ..io.runfolder import OutputFolder
 from ..model.differences import differences, format_value
 from ..run.result import Result
 from . import metrics
@@ -262,11 +263,10 @@ def _setting(result, path):
 
 
 def _jsonable(value):
-    if isinstance(value, tuple):
-        return list(value)
-    if isinstance(value, (str, int, float, bool)) or value is None:
-        return value
-    return repr(value)
+    try:
+        return jsonable(value)
+    except TypeError:           # e.g. a callable initial condition: named by its repr
+        return repr(value)
 
 
 # ---------------------------------------------------------------------------- command line
@@ -286,19 +286,26 @@ def handle(args, argv=None) -> int:
     from ..io.export import load
 
     a, b = Path(args.run_a), Path(args.run_b)
+    out = None
+    if args.out:                # checked before the work; never over a user's files
+        out = OutputFolder(args.out, force=args.force, what="comparison", rescue=True,
+                           label="--out folder", provenance=Provenance(
+                               "compare", ["python", "-m", "mol_drum",
+                                           *getattr(args, "argv", [])],
+                               inputs=[p / "result.npz" for p in (a, b)
+                                       if (p / "result.npz").is_file()]))
     c = compare(load(a), load(b), names=(a.name or str(a), b.name or str(b)))
     print(c.summary())
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        written = []
-        for filename, fig in compare_figures(c).items():
-            fig.savefig(out / filename, dpi=args.dpi)
-            written.append(filename)
-        (out / "comparison.json").write_text(json.dumps(c.to_dict(), indent=2) + "\n",
-                                             encoding="utf-8")
-        written.append("comparison.json")
-        print(f"  output    {', '.join(written)} in {out.resolve()}")
+    if out is not None:
+        figures = compare_figures(c)
+
+        def write(folder):
+            for filename, fig in figures.items():
+                fig.savefig(folder / filename, dpi=args.dpi)
+            write_json(folder / "comparison.json", c.to_dict())
+
+        out.write(write)
+        print(f"  output    {', '.join([*figures, 'comparison.json'])} in {out.shown}")
     return 0
 
 
@@ -316,6 +323,8 @@ def _arguments(p):
     p.add_argument("--out", default=None, metavar="DIR",
                    help="also write compare_*.png and comparison.json into DIR")
     p.add_argument("--dpi", type=int, default=120, help="resolution of the PNGs")
+    p.add_argument("--force", action="store_true",
+                   help="replace a folder mol_drum wrote in DIR (only its own files)")
 
 
 if __name__ == "__main__":

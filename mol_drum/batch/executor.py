@@ -179,16 +179,26 @@ def _submit_all(executor, fn, items, indices, record) -> list:
             futures[executor.submit(_guarded, fn, items[i])] = i
         except BrokenProcessPool as exc:
             lost.append((i, exc))
-    for future in cf.as_completed(futures):
-        i = futures[future]
-        try:
-            ok, value = future.result()
-        except BrokenProcessPool as exc:
-            lost.append((i, exc))
-            continue
-        except Exception as exc:  # noqa: BLE001 -- e.g. dask's KilledWorker, a pickling error
-            ok, value = False, _failure(exc)
-        record(i, ok, value)
+    seen = set()
+    try:
+        for future in cf.as_completed(futures):
+            seen.add(future)
+            i = futures[future]
+            try:
+                ok, value = future.result()
+            except BrokenProcessPool as exc:
+                lost.append((i, exc))
+                continue
+            except Exception as exc:  # noqa: BLE001 -- e.g. dask's KilledWorker, pickling
+                ok, value = False, _failure(exc)
+            record(i, ok, value)
+    except BaseException:
+        # interrupted (Ctrl-C, SIGTERM): keep the answers that have already arrived
+        for future, i in futures.items():
+            if future not in seen and future.done() and not future.cancelled() \
+                    and future.exception() is None:
+                record(i, *future.result())
+        raise
     return sorted(lost)
 
 
@@ -228,8 +238,13 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         if workers is None or workers == 1:
             yield None
             return
-        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        pool = cf.ProcessPoolExecutor(max_workers=workers)
+        try:
             yield pool
+        except BaseException:
+            _stop(pool)         # interrupted: do not wait for the running tasks
+            raise
+        pool.shutdown(wait=True)
         return
     try:
         from distributed import Client, LocalCluster
@@ -247,6 +262,19 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         # pure=False: every task runs, even one equal to a task whose result dask still
         # holds (a repeated sweep would otherwise return stale wall times)
         yield client.get_executor(pure=False)
+
+
+def _stop(pool: cf.ProcessPoolExecutor, grace_s: float = 1.0) -> None:
+    """Cancel the pending tasks of ``pool`` and end its workers within ``grace_s``."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        p.terminate()
+    deadline = time.monotonic() + grace_s
+    for p in processes:
+        p.join(max(deadline - time.monotonic(), 0.0))
+        if p.is_alive():
+            p.kill()
 
 
 class PointProgress(StatusLine):

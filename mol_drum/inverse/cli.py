@@ -11,17 +11,18 @@ DIAGRAM is a ``diagram.csv`` (mol_drum's format), a run folder holding one, or a
 (PNG/TIFF/JPEG, or ``--image``) with its calibration ``--x-mm`` and ``--t-h`` (outer pixel
 edges). ``track`` writes tracks.csv, velocity_fit.json, diffusivity.json and tracks.png;
 ``fit`` writes fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv and fit.png.
-Both write into a new (or empty) folder, all or nothing.
+Both check DIR before any work and write it as ``run`` writes its folder
+(:mod:`mol_drum.io.runfolder`: new, empty or with ``--force`` a folder mol_drum wrote; all or
+nothing; a finished result that cannot be written is rescued), with provenance.json.
 
 :func:`register` adds both commands to an ``argparse`` sub-parser set (handlers return an exit
-status: 0 done, 1 failed, 2 bad input); :func:`main` runs them on their own.
+status; errors are mapped by :func:`mol_drum.io.cli.main`: 0 done, 1 failed, 2 bad input,
+130 interrupted, 143 terminated); :func:`main` runs them on their own.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import shutil
+import functools
 import sys
 from pathlib import Path
 
@@ -29,15 +30,17 @@ import numpy as np
 
 from ..analysis.diagram import CHANNELS, Diagram
 from ..analysis.diffusivity import paper_estimates
-from ..io.scenefile import read_scene_file
-from ..numerics.grid import Grid
 from ..batch.cli import add_engine_options, engine_from_args
-from ..batch.executor import BatchError
-from ..numerics.integrators import IntegrationError
+from ..io.options import add_grid_options, add_method_options, grid_from_args, parse_grid, \
+    parse_numbers, solver_from_args
+from ..io.provenance import Provenance, write_json
+from ..io.runfolder import OutputFolder
+from ..io.scenefile import read_scene_file
+from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, fit
 from .photometry import AFFINE_MODES, Photometry
-from .result import commit_folder, prepare_folder
+from .result import write_fit_files
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
 
@@ -69,9 +72,8 @@ def register(subparsers) -> None:
                    help="offset and gain: fitted, projected out (varpro) or fixed 0 and 1")
     p.add_argument("--sigma", type=float, default=None,
                    help="noise sd of the values (default: estimated from the data)")
-    p.add_argument("--grid", default=None, metavar="NX,NI,NS",
-                   help=f"fit grid (default {FIT_GRID.nx},{FIT_GRID.n_inner},{FIT_GRID.n_surface})")
-    p.add_argument("--scheme", default=FIT_SCHEME, choices=sorted(SCHEMES))
+    add_grid_options(p, default=FIT_GRID, what="")
+    add_method_options(p, default=Solver(scheme=FIT_SCHEME), what="")
     p.add_argument("--polish", default=None, metavar="NX,NI,NS|none",
                    help=f"finer-grid check and polish (default {POLISH_GRID.nx},"
                         f"{POLISH_GRID.n_inner},{POLISH_GRID.n_surface} {POLISH_SCHEME})")
@@ -83,18 +85,20 @@ def register(subparsers) -> None:
 
 
 def main(argv=None) -> int:
-    """Run ``track`` or ``fit`` as a program of its own; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.handler(args)
+    """Run ``track`` or ``fit`` as a program of its own (``argv`` starts with the command);
+    returns the exit status."""
+    from ..io.cli import main as cli_main
+
+    return cli_main(sys.argv[1:] if argv is None else list(argv), extra=(register,))
 
 
 def _input_options(p):
     p.add_argument("diagram", metavar="DIAGRAM",
                    help="diagram.csv, a run folder, or an image (PNG/TIFF/JPEG)")
-    p.add_argument("--out", required=True, metavar="DIR", help="new output folder")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder: new, empty, or with --force a previous output")
+    p.add_argument("--force", action="store_true",
+                   help="replace a folder mol_drum wrote (only its own files)")
     p.add_argument("--image", action="store_true", help="DIAGRAM is an image")
     p.add_argument("--x-mm", metavar="LEFT,RIGHT", help="image: x of the outer pixel edges")
     p.add_argument("--t-h", metavar="TOP,BOTTOM", help="image: t of the outer pixel edges")
@@ -117,61 +121,52 @@ def read_diagram(args) -> Diagram:
         if args.x_mm is None or args.t_h is None:
             raise ValueError("an image needs its calibration: --x-mm LEFT,RIGHT and "
                              "--t-h TOP,BOTTOM (positions of the outer pixel edges)")
-        return Diagram.from_image(path, x_mm=_numbers("--x-mm", args.x_mm, 2),
-                                  t_h=_numbers("--t-h", args.t_h, 2), channel=args.channel,
-                                  invert=args.invert,
-                                  crop=_numbers("--crop", args.crop, 4, int) if args.crop
+        return Diagram.from_image(path, x_mm=parse_numbers("--x-mm", args.x_mm, 2),
+                                  t_h=parse_numbers("--t-h", args.t_h, 2),
+                                  channel=args.channel, invert=args.invert,
+                                  crop=parse_numbers("--crop", args.crop, 4, int) if args.crop
                                   else None, sigma=sigma)
     return Diagram.from_csv(path, kind=args.kind or "phi", sigma=sigma)
 
 
-def _guarded(run):
-    """Exit statuses: 0 done, 1 failed solve or file error, 2 bad input."""
-    def handler(args):
-        try:
-            return run(args)
-        except ValueError as exc:
-            print(f"mol_drum: error: {exc}", file=sys.stderr)
-            return 2
-        except (IntegrationError, BatchError, OSError) as exc:
-            print(f"mol_drum: error: {exc}", file=sys.stderr)
-            return 1
-        except KeyboardInterrupt:
-            print("mol_drum: interrupted; nothing written", file=sys.stderr)
-            return 130
-    return handler
+def _output(args, what: str) -> OutputFolder:
+    """The --out folder, checked before any work (:mod:`mol_drum.io.runfolder`)."""
+    inputs = [args.diagram, getattr(args, "scene", None)]
+    return OutputFolder(args.out, force=args.force, what=what, rescue=True,
+                        label="--out folder",
+                        provenance=Provenance(args.command, ["python", "-m", "mol_drum",
+                                                             *getattr(args, "argv", [])],
+                                              inputs=[p for p in inputs if p and
+                                                      Path(p).is_file()]))
 
 
-@_guarded
 def _track(args) -> int:
     diagram = read_diagram(args)
-    out, partial = prepare_folder(args.out)
-    try:
-        est = paper_estimates(diagram, background=diagram.kind == "intensity")
-        est.tracks.to_csv(partial / "tracks.csv")
+    out = _output(args, "track")
+    est = paper_estimates(diagram, background=diagram.kind == "intensity")
+
+    def write(folder: Path) -> None:
+        est.tracks.to_csv(folder / "tracks.csv")
         v, d = est.velocity, est.diffusivity
-        _write_json(partial / "velocity_fit.json", {
+        write_json(folder / "velocity_fit.json", {
             "A": v.A, "B": v.B, "stderr_A": v.stderr_A, "stderr_B": v.stderr_B,
             "covariance": v.covariance, "n_samples": int(v.v.size),
             "residual_rms_mm_per_h": v.residual_rms, "length_mm": v.length})
-        _write_json(partial / "diffusivity.json", {
+        write_json(folder / "diffusivity.json", {
             "naive": d.naive, "naive_stderr": d.naive_stderr,
             "naive_per_pulse": d.naive_per_pulse, "corrected": d.corrected,
             "corrected_stderr": d.corrected_stderr, "corrected_per_pulse": d.corrected_per_pulse,
             "window_h": list(d.window_h), "units": "mm^2/h",
             "lost_at_h": est.tracks.lost_at, "lost_reason": list(est.tracks.reason)})
-        _tracks_figure(diagram, est).savefig(partial / "tracks.png", dpi=120)
-        commit_folder(partial, out)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
+        _tracks_figure(diagram, est).savefig(folder / "tracks.png", dpi=120)
+
+    out.write(write)
     print(est.summary())
     print(f"  output    tracks.csv, velocity_fit.json, diffusivity.json, tracks.png in "
-          f"{out.resolve()}")
+          f"{out.shown}")
     return 0
 
 
-@_guarded
 def _fit(args) -> int:
     diagram = read_diagram(args)
     scene = read_scene_file(args.scene).scene if args.scene else None
@@ -179,24 +174,29 @@ def _fit(args) -> int:
     kwargs = {}
     if args.tie is not None:
         kwargs["tie"] = {} if args.tie == ["none"] else dict(_tie(t) for t in args.tie)
-    grid = _grid("--grid", args.grid) if args.grid else None
+    grid = grid_from_args(args)
+    solver = solver_from_args(args, Solver(scheme=FIT_SCHEME))
+    for option in ("integrator", "atol"):       # at merge: fit(..., solver=solver)
+        if getattr(args, option) is not None:
+            raise ValueError(f"--{option} is not an option of fit yet (its solves use cvode "
+                             "with atol 1e-6)")
     polish = None if (args.polish or "").lower() == "none" else (
-        _grid("--polish", args.polish) if args.polish else POLISH_GRID)
+        parse_grid(args.polish, "--polish") if args.polish else POLISH_GRID)
     engine, _ = engine_from_args(args)
-    if Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
-        raise ValueError(f"output {args.out} exists and is not an empty folder: choose a new one")
+    out = _output(args, "fit")
     progress = None if args.quiet else _progress
     photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine)
     with engine as pool:
         res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
-                  scheme=args.scheme, polish=polish, polish_scheme=args.polish_scheme,
-                  executor=pool, max_nfev=args.max_nfev, progress=progress, **kwargs)
+                  scheme=solver.scheme, rtol=solver.rtol, polish=polish,
+                  polish_scheme=args.polish_scheme, executor=pool, max_nfev=args.max_nfev,
+                  progress=progress, **kwargs)
     if progress:
         print(file=sys.stderr)
-    res.save(args.out)
+    out.write(functools.partial(write_fit_files, res))
     print(res.summary())
     print(f"  output    fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv, fit.png"
-          f" in {Path(args.out).resolve()}")
+          f" in {out.shown}")
     return 0
 
 
@@ -224,36 +224,6 @@ def _tracks_figure(diagram, est):
                  f"{est.diffusivity.naive:.1f}, corrected {est.diffusivity.value:.1f} mm^2/h",
                  fontsize=9)
     return fig
-
-
-def _write_json(path, data):
-    path.write_text(json.dumps(data, indent=2, default=_plain) + "\n", encoding="utf-8")
-
-
-def _plain(v):
-    if isinstance(v, np.ndarray):
-        return [None if not np.isfinite(x) else float(x) for x in v.ravel()] \
-            if v.ndim == 1 else v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    raise TypeError(f"{type(v).__name__} is not JSON serialisable")
-
-
-def _numbers(option, text, n, kind=float):
-    try:
-        values = tuple(kind(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}") from None
-    if len(values) != n:
-        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}")
-    return values
-
-
-def _grid(option, text):
-    try:
-        return Grid(*_numbers(option, text, 3, int))
-    except ValueError as exc:
-        raise ValueError(f"{option}: {exc}") from None
 
 
 def _tie(text):

@@ -15,23 +15,22 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 
 from __future__ import annotations
 
+import functools
 import json
-import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis.diagram import Diagram
-from ..io.runfolder import sibling
+from ..io.provenance import jsonable, write_json
+from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file, write_scene_file
 from ..numerics.method import Solver
 from ..model.scene import Scene
 from ..numerics.grid import Grid
-from .photometry import Photometry
 
-__all__ = ["FitResult", "load_fit", "FILES", "prepare_folder", "commit_folder"]
+__all__ = ["FitResult", "load_fit", "FILES"]
 
 FILES = ("fit.json", "scene_fitted.toml", "model_diagram.csv", "residuals.csv", "fit.png")
 
@@ -125,7 +124,7 @@ class FitResult:
                 "n_solves": self.n_solves, "wall_s": self.wall_s, "timings": self.timings,
                 "converged": self.converged, "message": self.message,
                 "warnings": self.warnings, "settings": self.settings,
-                "data": {"kind": self.data.kind, "sigma": _jsonable(self.data.sigma)}}
+                "data": {"kind": self.data.kind, "sigma": jsonable(self.data.sigma)}}
 
     def figure(self):
         """matplotlib Figure: data | model | residual (x across, time downward)."""
@@ -156,57 +155,33 @@ class FitResult:
             fontsize=9)
         return fig
 
-    def save(self, folder) -> list[Path]:
-        """Write :data:`FILES` into the new folder ``folder``, all or nothing.
+    def save(self, folder, *, overwrite: bool = False, provenance=None) -> list[Path]:
+        """Write :data:`FILES` (and provenance.json) into ``folder``, all or nothing
+        (:class:`mol_drum.io.runfolder.OutputFolder`: new, empty, or with ``overwrite`` a
+        folder mol_drum wrote).
 
         Raises
         ------
         ValueError
-            ``folder`` exists and is not an empty folder; the scene cannot be written as
-            TOML (a callable initial condition). Nothing is written then.
+            ``folder`` is refused; the scene cannot be written as TOML (a callable initial
+            condition). Nothing is written then.
         """
-        folder, partial = prepare_folder(folder)
-        try:
-            write_fit_files(self, partial)
-            commit_folder(partial, folder)
-        except BaseException:
-            shutil.rmtree(partial, ignore_errors=True)
-            raise
-        return [folder / f for f in FILES]
+        return OutputFolder(folder, force=overwrite, what="fit", provenance=provenance
+                            ).write(functools.partial(write_fit_files, self))
 
 
 def write_fit_files(res: FitResult, folder: Path) -> None:
+    """Write :data:`FILES` into the existing ``folder`` (what :meth:`FitResult.save` writes)."""
+    folder = Path(folder)
     s = res.settings
     grid = Grid(**s["polish"]) if s.get("polish") else Grid(**s["grid"])
     scheme = s.get("polish_scheme") or s["scheme"]
     write_scene_file(folder / "scene_fitted.toml", res.scene, grid, Solver(scheme=scheme),
                      name="fitted")
-    (folder / "fit.json").write_text(json.dumps(res.to_json(), indent=2, default=_jsonable)
-                                     + "\n", encoding="utf-8")
+    write_json(folder / "fit.json", res.to_json())
     res.model.to_csv(folder / "model_diagram.csv")
     res.residuals.to_csv(folder / "residuals.csv")
     res.figure().savefig(folder / "fit.png", dpi=120)
-
-
-def prepare_folder(folder) -> tuple[Path, Path]:
-    """(folder, a new hidden sibling to write into); ValueError unless ``folder`` is new or
-    an empty folder."""
-    folder = Path(folder)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise ValueError(f"output {folder} exists and is not an empty folder: choose a new one")
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    partial = sibling(folder, "partial")
-    partial.mkdir()
-    return folder, partial
-
-
-def commit_folder(partial: Path, folder: Path) -> None:
-    """Rename the finished ``partial`` to ``folder`` (removing an empty ``folder`` first)."""
-    if folder.exists():
-        if any(folder.iterdir()):
-            raise ValueError(f"output {folder} was filled while writing: choose a new one")
-        folder.rmdir()
-    os.rename(partial, folder)
 
 
 def load_fit(folder) -> FitResult:
@@ -239,17 +214,3 @@ def load_fit(folder) -> FitResult:
                      wall_s=info["wall_s"], timings=info["timings"],
                      converged=info["converged"], message=info["message"],
                      warnings=info["warnings"], settings=info["settings"])
-
-
-def _jsonable(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Photometry):
-        return value.to_dict()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    if value is None or isinstance(value, (int, float, str)):
-        return value
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")

@@ -17,23 +17,23 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
+import functools
 import math
-import os
 import signal
 import sys
-import tempfile
 import threading
-import time
 import warnings
 from pathlib import Path
 
 from .. import __version__
-from .export import check_destination, load, write_png, write_run
-from .runfolder import remove_stale
-from ..numerics.grid import DEFAULT_GRID, Grid
-from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
-from ..numerics.schemes import DEFAULT_SCHEME, SCHEMES
+from .export import load, write_run_files
+from .options import add_grid_options, add_method_options, grid_from_args, scene_name, \
+    solver_from_args
+from .provenance import Provenance, clean_text
+from .runfolder import OutputFolder, add_files
+from ..numerics.grid import DEFAULT_GRID
+from ..numerics.integrators import IntegrationError, get_integrator
+from ..numerics.schemes import DEFAULT_SCHEME
 from ..run.budget import estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
@@ -50,12 +50,16 @@ def main(argv=None, extra=()) -> int:
 
     ``extra``: ``register(subparsers)`` functions of commands from higher layers (sweep,
     fit, compare, ...; wired by ``mol_drum.__main__``); each sets ``handler`` on its
-    arguments, ``handler(args) -> exit status``, and shares this function's error handling.
+    arguments, ``handler(args) -> exit status`` (``args.argv`` is the command line), and
+    shares this function's error handling: ValueError -> 2, IntegrationError, BatchError,
+    OSError, MemoryError -> 1, SIGINT -> 130 "interrupted", SIGTERM -> 143 "terminated"
+    (a ``"mol_drum: ..."`` note on the interruption says what was kept).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     with _sigterm_as_interrupt():
         try:
             args = _parser(extra).parse_args(_glue_negative_grid(argv))
+            args.argv = list(argv)
             if getattr(args, "handler", None) is not None:
                 return args.handler(args)
             return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
@@ -65,15 +69,20 @@ def main(argv=None, extra=()) -> int:
         except (IntegrationError, OSError) as exc:
             print(f"mol_drum: error: {exc}", file=sys.stderr)
             return 1
+        except RuntimeError as exc:
+            if not type(exc).__module__.startswith("mol_drum."):
+                raise
+            print(f"mol_drum: error: {exc}", file=sys.stderr)     # a batch's BatchError
+            return 1
         except MemoryError as exc:
             print(f"mol_drum: error: out of memory ({exc or 'MemoryError'}); use a coarser "
                   "grid, fewer diagram rows or snapshots; nothing written", file=sys.stderr)
             return 1
         except KeyboardInterrupt as exc:
-            written = [n for n in getattr(exc, "__notes__", ()) if "written to" in n]
+            notes = [n.split(": ", 1)[1] for n in getattr(exc, "__notes__", ())
+                     if n.startswith("mol_drum: ")]
             what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-            print(f"mol_drum: {what}; "
-                  f"{written[0].split(': ', 1)[1] if written else 'nothing written'}",
+            print(f"mol_drum: {what}; {notes[0] if notes else 'nothing written'}",
                   file=sys.stderr)
             return 143 if isinstance(exc, Terminated) else 130
 
@@ -119,16 +128,8 @@ def _parser(extra=()):
                      help="scene file (default: the paper scene, Scene.paper())")
     run.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                      help=f"output folder (default ./{DEFAULT_OUT})")
-    run.add_argument("--grid", default=None, metavar="NX,NI,NS",
-                     help="axial cells, inner-layer cells, surface-layer cells "
-                          f"(default: the file's [grid], else {DEFAULT_GRID.nx},"
-                          f"{DEFAULT_GRID.n_inner},{DEFAULT_GRID.n_surface})")
-    run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
-                     help=f"advection scheme (default: the file's, else {DEFAULT_SCHEME})")
-    run.add_argument("--integrator", default=None, choices=sorted(INTEGRATORS),
-                     help="time integrator (default: the file's, else cvode)")
-    run.add_argument("--rtol", type=float, default=None, help="relative tolerance")
-    run.add_argument("--atol", type=float, default=None, help="absolute tolerance")
+    add_grid_options(run)
+    add_method_options(run)
     run.add_argument("--memory-limit", default=None, metavar="SIZE",
                      help="memory the run may use, e.g. 8G or 500M; 'none' turns the "
                           "check off (default: the memory available now)")
@@ -152,14 +153,14 @@ def _parser(extra=()):
 
 def _run(args, argv) -> int:
     spec = read_scene_file(args.scene) if args.scene else SceneFile(Scene.paper())
-    name = spec.name or (Path(args.scene).stem if args.scene else "paper")
-    grid = _parse_grid(args.grid) or spec.grid or DEFAULT_GRID
-    solver = _override(spec.solver or Solver(), scheme=args.scheme,
-                       integrator=args.integrator, rtol=args.rtol, atol=args.atol)
+    name = scene_name(spec, args.scene)
+    grid = grid_from_args(args, spec.grid or DEFAULT_GRID)
+    solver = solver_from_args(args, spec.solver)
     memory_limit = _parse_size(args.memory_limit)
-    out = Path(args.out)
-    check_destination(args.out, overwrite=args.force)
-    for note in remove_stale(out):
+    out = OutputFolder(args.out, force=args.force, what="run", rescue=True,
+                       provenance=Provenance("run", ["python", "-m", "mol_drum", *argv],
+                                             inputs=[args.scene]))
+    for note in out.notes:
         print(f"mol_drum: {note}", file=sys.stderr)
     for warning in _method_warnings(solver):
         print(f"mol_drum: warning: {warning}", file=sys.stderr)
@@ -177,22 +178,21 @@ def _run(args, argv) -> int:
                            progress=progress, memory_limit=memory_limit)
     finally:
         progress.close()
-    command = ["python", "-m", "mol_drum", *argv]
-    options = dict(name=name, integrator=solver.integrator, command=command)
-    try:
-        files = write_run(result, out, overwrite=args.force, figures=not args.no_figures,
-                          **options)
-    except (OSError, ValueError, MemoryError) as exc:
-        raise OSError(f"{exc or type(exc).__name__}; {_rescue(result, name, options)}") \
-            from exc
+    options = dict(name=name, integrator=solver.integrator)
+    files = out.write(functools.partial(write_run_files, result, figures=not args.no_figures,
+                                        **options),
+                      rescue_write=functools.partial(write_run_files, result, figures=False,
+                                                     **options))
+    for note in out.notes:
+        print(f"mol_drum: {note}", file=sys.stderr)
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
     estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
         solver.integrator), half=str(result.stats.get("domain", "")).startswith("half"))
     print(f"  memory    estimated {format_bytes(estimate.total)} before the run "
           f"(limit: {format_bytes(memory_limit) if memory_limit else 'the memory available'})")
-    print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"
-          f"{'' if args.no_figures else ', figures *.png'}")
+    print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in "
+          f"{clean_text(str(out.real))}{'' if args.no_figures else ', figures *.png'}")
     return 0
 
 
@@ -214,20 +214,6 @@ def _method_warnings(solver: Solver) -> list[str]:
     return notes
 
 
-def _rescue(result, name, options) -> str:
-    """Save a finished result that could not be written where asked; say where it went."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for base in (Path.cwd(), Path(tempfile.gettempdir()), Path.home()):
-        folder = base / f"mol_drum_rescued_{stamp}_{os.getpid()}"
-        try:
-            write_run(result, folder, figures=False, **options)
-        except (OSError, ValueError, MemoryError):
-            continue
-        return (f"the finished result was saved instead in {folder} (mol_drum.load or "
-                f"`python -m mol_drum plot {folder}` read it)")
-    return "the result could not be saved anywhere else either"
-
-
 def _scene(args, argv) -> int:
     # no name: a run of the written file is titled by the file's name, not "paper"
     text = scene_file_text(Scene.paper(), DEFAULT_GRID, Solver(), name=None)
@@ -244,17 +230,23 @@ def _scene(args, argv) -> int:
 
 
 def _plot(args, argv) -> int:
+    from . import plot
+
     folder = Path(args.folder)
     result = load(folder)
     name = read_scene_file(folder / "scene.toml").name
-    files = write_png(result, folder, name=name, times=args.t)
-    print(f"mol_drum: redrew {len(files)} figures in {folder.resolve()}")
+    figures = plot.run_figures(result, name=name, times=args.t,
+                               per_snapshot=len(result.snapshots if args.t is None
+                                                else args.t) > 1)
+    files = add_files(folder, {f: functools.partial(_savefig, fig) for f, fig in
+                               figures.items()},
+                      provenance=Provenance("plot", ["python", "-m", "mol_drum", *argv]))
+    print(f"mol_drum: redrew {len(files)} figures in {clean_text(str(folder.resolve()))}")
     return 0
 
 
-def _override(solver: Solver, **options) -> Solver:
-    """``solver`` with the options given on the command line (None = not given)."""
-    return dataclasses.replace(solver, **{k: v for k, v in options.items() if v is not None})
+def _savefig(fig, path, dpi=150):
+    fig.savefig(path, dpi=dpi, format=Path(path).suffix[1:])
 
 
 def _parse_size(text):
@@ -272,19 +264,6 @@ def _parse_size(text):
         raise ValueError(f"--memory-limit must be a size such as 8G or 500M (or 'none'), "
                          f"got {text!r}")
     return value
-
-
-def _parse_grid(text) -> Grid | None:
-    if text is None:
-        return None
-    try:
-        nx, ni, ns = (int(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"--grid must be three integers NX,NI,NS, got {text!r}") from None
-    try:
-        return Grid(nx, ni, ns)
-    except ValueError as exc:
-        raise ValueError(f"--grid: {exc}") from None
 
 
 if __name__ == "__main__":

@@ -10,38 +10,34 @@ Files written into a run folder (all floats with ``repr``, so they re-read exact
 ``result.npz``            every array of the Result (:func:`save`)
 ``scene.toml``            the scene, grid and solver of the run: ``python -m mol_drum run
                           scene.toml`` repeats it
-``run.json``              grid, scheme, integrator, tolerances, solver statistics, wall
-                          time, package and dependency versions
+``run.json``              grid, scheme, integrator, tolerances, solver statistics, wall time
 ``*.png``                 the paper's figures (:func:`write_png`, :mod:`mol_drum.plot`)
+``provenance.json``       command, versions, inputs, timing, and the manifest of the files
+                          written (:mod:`mol_drum.io.provenance`), which decides what
+                          ``--force`` may replace
 ========================  ==========================================================
 """
 
 from __future__ import annotations
 
-import datetime
-import json
+import functools
 import logging
-import platform
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from ..model.velocity import velocity_profiles
 from ..run.result import Result
-from .runfolder import (check_destination, real_destination, remove_run_folder,
-                        remove_stale, sibling, signals_deferred, swap_in)
+from .provenance import Provenance, clean_text, write_json
+from .runfolder import OutputFolder
 from .reading import ARRAYS, load
 from .tables import write_array
 from .scenefile import Solver, write_scene_file
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_run", "check_destination", "write_csv", "write_png", "save", "load",
-           "snapshot_filenames", "run_info", "FIGURES", "DEPENDENCIES"]
-
-#: Distributions whose versions run.json records.
-DEPENDENCIES = ("mol_drum", "numpy", "scipy", "scikit-sundae", "sparse", "matplotlib")
+__all__ = ["write_run", "write_run_files", "write_csv", "write_png", "save", "load",
+           "snapshot_filenames", "run_info", "FIGURES"]
 
 #: PNG file name -> (plot function name in mol_drum.plot, what the paper calls it).
 FIGURES = {
@@ -55,14 +51,14 @@ FIGURES = {
 
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
               name: str | None = None, integrator: str | None = None,
-              command: list | None = None) -> list[Path]:
+              provenance: Provenance | None = None) -> list[Path]:
     """Write everything about a run into ``folder``, all or nothing.
 
-    The files (:func:`save`, :func:`write_csv`, :func:`write_png`) are written into a hidden
-    sibling folder that is renamed to ``folder`` at the end, so a failure or an interruption
-    leaves no partial output; a previous run in ``folder`` is replaced only then, and only
-    when it holds nothing but a run's own files (:mod:`mol_drum.io.runfolder`). A link to a
-    run folder is kept and its target receives the new run.
+    :func:`write_run_files` through :func:`mol_drum.io.runfolder.write_folder`: a hidden
+    sibling folder is renamed to ``folder`` at the end, so a failure or an interruption
+    leaves no partial output; a previous run is replaced only then, and only what mol_drum
+    wrote there (its ``provenance.json`` lists it). A link to a run folder is kept and its
+    target receives the new run.
 
     Parameters
     ----------
@@ -70,11 +66,13 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     folder : str or path-like
         The run folder; its parent folders are created.
     overwrite : bool
-        Replace a previous run (a folder holding run.json); see :func:`check_destination`.
+        Replace a previous mol_drum folder (``--force``).
     figures : bool
         Also draw the PNG figures (default True).
-    name, integrator, command
+    name, integrator
         As for :func:`save`.
+    provenance : Provenance, optional
+        The record for provenance.json (default: the Python API's).
 
     Returns
     -------
@@ -84,40 +82,28 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     Raises
     ------
     ValueError
-        The destination is refused (:func:`check_destination`).
+        The destination is refused (:class:`~mol_drum.io.runfolder.OutputFolder`).
     OSError
         Writing failed; the message names ``folder`` and the reason. Nothing is left.
     """
-    shown = Path(folder)
-    check_destination(shown, overwrite)
-    target = real_destination(shown)
-    for note in remove_stale(shown):
+    out = OutputFolder(folder, force=overwrite, what="run", provenance=provenance)
+    files = out.write(functools.partial(write_run_files, result, figures=figures, name=name,
+                                        integrator=integrator))
+    for note in out.notes:
         log.warning("%s", note)
-    partial = sibling(target, "partial")
-    swapped = False
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial.mkdir()       # not mkdtemp: the folder keeps the user's umask permissions
-        files = save(result, partial, name=name, integrator=integrator, command=command)
-        files += write_csv(result, partial)
-        if figures:
-            files += write_png(result, partial, name=name)
-        check_destination(shown, overwrite)
-        with signals_deferred():
-            kept = swap_in(partial, target)
-            swapped = True
-        for path in kept:
-            log.warning("kept %s, which appeared in %s while the run was written", path, shown)
-    except BaseException as exc:
-        if not swapped:
-            remove_run_folder(partial)
-            if isinstance(exc, OSError):
-                raise OSError(f"could not write the run into {shown}: "
-                              f"{exc.strerror or exc}") from exc
-        else:
-            exc.add_note(f"mol_drum: the run was written to {shown}")
-        raise
-    return [shown / f.name for f in files]
+    return files
+
+
+def write_run_files(result: Result, folder, *, figures: bool = True, name: str | None = None,
+                    integrator: str | None = None) -> list[Path]:
+    """Write the files of a run (:func:`save`, :func:`write_csv`, :func:`write_png`) into
+    the existing ``folder``; the files written. :func:`write_run` is the safe way to make a
+    run folder; this is what it (and the ``run`` command) writes inside it."""
+    files = save(result, folder, name=name, integrator=integrator)
+    files += write_csv(result, folder)
+    if figures:
+        files += write_png(result, folder, name=name)
+    return files
 
 
 def write_csv(result: Result, folder) -> list[Path]:
@@ -194,8 +180,8 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150,
     return written
 
 
-def save(result: Result, folder, *, name: str | None = None, integrator: str | None = None,
-         command: list | None = None) -> list[Path]:
+def save(result: Result, folder, *, name: str | None = None, integrator: str | None = None
+         ) -> list[Path]:
     """Save ``result`` to ``folder`` so that :func:`load` gives it back.
 
     Writes result.npz (all arrays), scene.toml (scene, grid, solver: a scene file that
@@ -212,9 +198,6 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
         The registry name of the integrator used (:data:`mol_drum.integrators.INTEGRATORS`),
         e.g. the alias the user typed; checked by :meth:`Result.repeatable_integrator`,
         whose name is the default.
-    command : list of str, optional
-        The command line that made the run, recorded in run.json.
-
     Returns
     -------
     list of pathlib.Path
@@ -230,6 +213,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     integrator = result.repeatable_integrator(integrator)
     solver = Solver(scheme=result.scheme, rtol=result.rtol, atol=result.atol,
                     integrator=integrator)
+    name = None if name is None else clean_text(name)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -239,9 +223,7 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     np.savez_compressed(folder / "result.npz", snapshot_times=times, snapshots=stack,
                         **{k: getattr(result, k) for k in ARRAYS})
     write_scene_file(folder / "scene.toml", result.scene, result.grid, solver, name)
-    info = run_info(result, integrator=integrator, command=command)
-    (folder / "run.json").write_text(json.dumps(info, indent=2, default=_jsonable) + "\n",
-                                     encoding="utf-8")
+    write_json(folder / "run.json", run_info(result, integrator=integrator))
     return [folder / "result.npz", folder / "scene.toml", folder / "run.json"]
 
 
@@ -258,17 +240,16 @@ def snapshot_filenames(times) -> dict:
     return {t: f"cross_section_{t!r}h.csv" for t in times}
 
 
-def run_info(result: Result, integrator: str | None = None, command: list | None = None
-             ) -> dict:
-    """What run.json records: how the run was made and what it cost.
+def run_info(result: Result, integrator: str | None = None) -> dict:
+    """What run.json records: how the run was made and what it cost (the versions and the
+    command are in provenance.json, :mod:`mol_drum.io.provenance`).
 
     Returns
     -------
     dict
         ``grid``, ``unknowns``, ``scheme``, ``integrator`` (registry name), ``method`` (the
         integrator and its options), ``rtol``, ``atol``, ``duration_h``, ``wall_s``,
-        ``stats``, ``tracer_drift``, ``success``, ``message``, ``versions``, ``python``,
-        ``platform``, ``created`` (UTC) and ``command``.
+        ``stats``, ``tracer_drift``, ``success`` and ``message``.
     """
     return {
         "grid": result.grid.to_dict(),
@@ -284,27 +265,4 @@ def run_info(result: Result, integrator: str | None = None, command: list | None
         "tracer_drift": result.mass_drift,
         "success": result.success,
         "message": result.message,
-        "versions": _versions(),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "command": command,
     }
-
-
-def _versions() -> dict:
-    out = {}
-    for dist in DEPENDENCIES:
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = None
-    return out
-
-
-def _jsonable(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")

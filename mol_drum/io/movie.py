@@ -1,7 +1,8 @@
 """An animation of a run: the surface diagram filling in over time above the cross-section.
 
 ``python -m mol_drum movie DIR [--out FILE]`` (or ``python -m mol_drum.io.movie DIR``) writes
-DIR/movie.gif from a saved run; :func:`write_movie` does the same from Python. Only what the
+DIR/movie.gif from a saved run (never over a file mol_drum did not write:
+:func:`mol_drum.io.runfolder.add_files`); :func:`write_movie` does the same from Python. Only what the
 run kept is shown (no re-solve): one frame per kept diagram row (thinned to at most
 ``max_frames``), the diagram drawn down to the frame's time, and below it the latest kept
 cross-section at or before that time. Keep more snapshots to animate the cross-section,
@@ -13,6 +14,7 @@ GIF through Pillow (installed with matplotlib); MP4 when the path ends in ``.mp4
 
 from __future__ import annotations
 
+import functools
 import math
 import shutil
 import subprocess
@@ -227,15 +229,20 @@ def register(subparsers):
 def handle(args, argv=None) -> int:
     """Run the ``movie`` command for parsed ``args``; returns the exit status."""
     from .export import load
+    from .provenance import Provenance, clean_text
+    from .runfolder import add_files
     from .scenefile import read_scene_file
 
     folder = Path(args.folder)
     result = load(folder)
     name = read_scene_file(folder / "scene.toml").name
     out = Path(args.out) if args.out else folder / "movie.gif"
-    write_movie(result, out, fps=args.fps, max_frames=args.max_frames, name=name)
-    print(f"mol_drum: wrote {out.resolve()} ({len(frame_times(result, args.max_frames))} "
-          "frames)", file=sys.stderr)
+    add_files(out.parent, {out.name: functools.partial(
+        write_movie, result, fps=args.fps, max_frames=args.max_frames, name=name)},
+        provenance=Provenance("movie", ["python", "-m", "mol_drum",
+                                        *getattr(args, "argv", [])]))
+    print(f"mol_drum: wrote {clean_text(str(out.resolve()))} "
+          f"({len(frame_times(result, args.max_frames))} frames)", file=sys.stderr)
     return 0
 
 

@@ -1,48 +1,81 @@
-"""Run folders on disk: what may be replaced, where the hidden work folders go, and the swap.
+"""Output folders: the one routine every writing command uses (run, sweep, fit, track,
+analyse, compare, the validation's ``--out``), and single files added to a folder (movie,
+plot).
 
-A run is written into a hidden sibling ``.<name>.partial-<pid>-<hex>`` of its folder and
-renamed into place at the end. The rules that keep a user's files safe:
+Use
+---
+Create the :class:`OutputFolder` before any work, so a folder that cannot be written is
+refused at once; do the work; then hand it a function that writes everything into a folder::
 
-* a destination is new, empty, or (with ``overwrite``) a previous run whose every entry is a
-  file that a run writes (:func:`is_run_file`); any other entry makes the run refuse, naming
-  it, so ``--force`` never deletes a user's file;
-* nothing is ever removed recursively: a folder is emptied of run files and then removed with
-  ``rmdir``, which fails (and keeps everything) if anything else is inside;
-* the destination is checked before any work (:func:`check_destination`), including that
-  its parent can be created and written, by creating and removing a probe folder there;
-* the swap (previous run renamed away, new one renamed in) runs with SIGINT and SIGTERM
-  deferred (:func:`signals_deferred`), so an interruption leaves the previous run or the
-  new one, never neither;
-* hidden siblings left by a process that no longer exists (SIGKILL, power cut) are cleaned
-  up by the next run into the same folder (:func:`remove_stale`).
+    from mol_drum.io.provenance import Provenance
+    from mol_drum.io.runfolder import OutputFolder
+
+    out = OutputFolder(args.out, force=args.force, what="analysis",
+                       provenance=Provenance("analyse", argv, inputs=[args.frames]))
+    for note in out.notes:          # stale hidden folders of dead processes, removed
+        print(f"mol_drum: {note}", file=sys.stderr)
+    answer = expensive_work()
+    files = out.write(lambda folder: write_my_files(answer, folder))
+
+``write(folder)`` writes into a hidden folder (any files and sub-folders); ``out.write``
+returns the files as paths under the user's folder. :func:`write_folder` does both steps at
+once, and :func:`add_files` writes single files into an existing folder (a movie into a
+run folder).
+
+Guarantees
+----------
+* **Checked first** (:meth:`OutputFolder.check`, run by the constructor and again just before
+  the swap): the folder is not empty text, not the current folder or one holding it, not a
+  file or a broken link; it is new, empty, or (with ``force``) a folder mol_drum wrote; its
+  parent can be created and written (a probe folder is made and removed there).
+* **A manifest decides what ``force`` may replace**: every folder holds
+  ``provenance.json`` (:mod:`mol_drum.io.provenance`) whose ``outputs`` list each file
+  written, with its size and SHA-256. ``force`` replaces a folder only if every entry in it
+  is such a file, unchanged; anything else (a user's file, a changed file, a link, a folder
+  without a manifest) is named and the command refuses. Nothing is removed recursively.
+* **All or nothing**: everything is written into a hidden sibling, renamed into place with
+  SIGINT and SIGTERM deferred (:func:`signals_deferred`), so an interruption leaves the
+  previous folder or the new one, never a mixture. A link stays a link; its target receives
+  the new folder.
+* **Short hidden names**: ``.md-<kind>-<hash of the folder name>-<owner>-<pid>-<start>-<rand>``
+  (at most about 60 characters), so any name the file system accepts for the folder works.
+* **Rescue**: a finished result that cannot be written (disk full, folder taken meanwhile)
+  is written into ``./mol_drum_rescued_<what>_<time>_<pid>`` (else the temporary folder,
+  else home) and the error says where.
+* **Stale hidden folders** are removed only when their owner is provably dead on this host:
+  the name records a hash of the host name, boot id and PID namespace, the PID and the
+  process start time (``/proc/<pid>/stat``). A hidden folder of another host, container or
+  boot, or of a live process, is never touched.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
-import re
-import secrets
-import signal
-import threading
+import shutil
+import tempfile
+import time
 from pathlib import Path
 
-__all__ = ["RUN_FILES", "is_run_file", "check_destination", "real_destination",
-           "remove_stale", "remove_run_folder", "swap_in", "sibling", "signals_deferred"]
+from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden, signals_deferred
+from .provenance import Provenance, clean_text, dumps, file_digest
 
-#: Files a run writes, besides ``cross_section_<t>h.csv`` and ``cross_section_<t>h.png``.
-RUN_FILES = frozenset({"diagram.csv", "velocity.csv", "mass.csv", "result.npz", "scene.toml",
-                       "run.json", "velocity_profiles.png", "radial_velocity.png",
-                       "streamlines.png", "diagram.png", "cross_section.png",
-                       "tracer_drift.png",
-                       "movie.gif", "movie.mp4"})        # `python -m mol_drum movie DIR`
-_SNAPSHOT = re.compile(r"cross_section_[^/]+h\.(csv|png)")
-_HIDDEN = re.compile(r"\.(?P<kind>partial|old|probe)-(?P<pid>\d+)-[0-9a-f]{8}")
+__all__ = [
+    "MANIFEST",
+    "OutputFolder",
+    "add_files",
+    "hidden_path",
+    "read_manifest",
+    "real_destination",
+    "remove_stale",
+    "signals_deferred",
+    "write_folder",
+]
 
-
-def is_run_file(name: str) -> bool:
-    """Whether ``name`` is a file name that a run writes into its folder."""
-    return name in RUN_FILES or bool(_SNAPSHOT.fullmatch(name))
+#: The record in every output folder; its ``outputs`` are the manifest of written files.
+MANIFEST = "provenance.json"
+_RESCUE_ERRORS = (OSError, ValueError, MemoryError)
 
 
 def real_destination(folder) -> Path:
@@ -51,113 +84,340 @@ def real_destination(folder) -> Path:
     return folder.resolve() if folder.is_symlink() else Path(os.path.abspath(folder))
 
 
-def check_destination(folder, overwrite: bool = False) -> None:
-    """Refuse a destination a run cannot or may not be written to, before any work.
+class OutputFolder:
+    """An output folder, checked now and written all or nothing later.
 
     Parameters
     ----------
-    folder : str or path-like
-        The run folder as the user gave it (messages name it so).
-    overwrite : bool
-        Allow replacing a previous run (a folder holding run.json and only run files).
+    target : str or path-like
+        The folder as the user named it (messages name it so); parents are created.
+    force : bool
+        Replace a folder that mol_drum wrote (its manifest lists every entry, unchanged).
+    what : str
+        What is written ("run", "sweep", "fit", ...), for messages and the record.
+    provenance : Provenance, optional
+        Written as ``provenance.json`` with the manifest (default: the Python API's).
+    rescue : bool
+        Save a finished result that cannot be written into a rescue folder (the CLI's
+        choice; default False: raise).
+    label : str
+        How messages name the option ("output folder", "--out folder").
 
     Raises
     ------
     ValueError
-        ``folder`` is empty text, the current folder or one holding it, a file, a broken
-        link, a non-empty folder that is no run, a run without ``overwrite``, or a run that
-        also holds files a run does not write (named); or its parent cannot be created or
-        written.
+        The folder cannot or may not be written (see :meth:`check`); nothing is touched.
+
+    Attributes
+    ----------
+    notes : list of str
+        One line per stale hidden folder handled (removed or restored).
     """
-    if str(folder) == "":
-        raise ValueError("output folder is empty text: name a folder, e.g. --out run1")
-    shown = str(folder)
+
+    def __init__(self, target, *, force: bool = False, what: str = "run",
+                 provenance: Provenance | None = None, rescue: bool = False,
+                 label: str = "output folder"):
+        if str(target) == "":
+            raise ValueError(f"{label} is empty text: name a folder, e.g. --out {what}1")
+        self.shown = clean_text(str(target))
+        self.path = Path(target)
+        self.force = bool(force)
+        self.what = what
+        self.label = label
+        self.provenance = provenance or Provenance("python")
+        self.rescue = rescue
+        self.check()
+        self.notes = remove_stale(self.path)
+
+    @property
+    def real(self) -> Path:
+        return real_destination(self.path)
+
+    def check(self) -> None:
+        """Refuse a folder that cannot or may not be written; ValueError naming why."""
+        shown, folder = self.shown, self.path
+        if folder.is_symlink() and not folder.exists():
+            raise ValueError(f"{self.label} {shown} is a broken symbolic link: remove it or "
+                             "choose another folder")
+        target = self.real
+        cwd = Path.cwd().resolve()
+        real = Path(os.path.realpath(target))
+        if real == cwd or real in cwd.parents:
+            raise ValueError(f"{self.label} {shown} is the current folder (or holds it); the "
+                             f"{self.what} replaces its folder as a whole: give a new folder, "
+                             f"e.g. --out {self.what}1")
+        if target.exists():
+            if not target.is_dir():
+                raise ValueError(f"{self.label} {shown} exists and is not a folder")
+            if any(target.iterdir()):
+                self._check_replaceable(target)
+        _probe(target, shown, self.label)
+
+    def _check_replaceable(self, target: Path) -> None:
+        shown = self.shown
+        manifest = read_manifest(target)
+        if manifest is None:
+            raise ValueError(
+                f"{self.label} {shown} is not empty and holds no mol_drum output (no valid "
+                f"{MANIFEST} listing its files): choose another folder")
+        kind = manifest.get("what", "output")
+        if not self.force:
+            raise ValueError(f"{self.label} {shown} already holds a mol_drum {kind}: use "
+                             "--force to replace it, or choose another folder")
+        foreign = foreign_entries(target, manifest)
+        if foreign:
+            raise ValueError(
+                f"{self.label} {shown} holds files that mol_drum did not write (or that "
+                f"changed since): {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}"
+                "; --force replaces only what mol_drum wrote: move them away or choose "
+                "another folder")
+
+    def write(self, write, rescue_write=None) -> list[Path]:
+        """Write the folder: ``write(folder)`` fills a hidden sibling, which replaces the
+        folder once complete.
+
+        Parameters
+        ----------
+        write : callable ``(pathlib.Path) -> object``
+            Writes every file into the given (existing, empty) folder.
+        rescue_write : callable, optional
+            What to write into a rescue folder instead (default ``write``), e.g. without
+            figures.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written (the manifest included), under the folder as named.
+
+        Raises
+        ------
+        OSError
+            Writing failed; nothing is left. With ``rescue``, the message also says where
+            the result was saved instead.
+        """
+        try:
+            return self._write(write)
+        except _RESCUE_ERRORS as exc:
+            why = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+            reason = f"could not write the {self.what} into {self.shown}: {clean_text(why)}"
+            if not self.rescue:
+                if isinstance(exc, OSError):
+                    raise OSError(reason) from exc
+                raise
+            raise OSError(f"{reason}; {self._rescue(rescue_write or write)}") from exc
+
+    def _write(self, write) -> list[Path]:
+        target = self.real
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = hidden_path(target, "partial")
+        swapped = False
+        try:
+            partial.mkdir()     # not mkdtemp: the folder keeps the user's umask permissions
+            write(partial)
+            outputs = _write_manifest(partial, self.provenance, self.what)
+            self.check()
+            with signals_deferred():
+                kept = _swap_in(partial, target)
+                swapped = True
+        except BaseException as exc:
+            if not swapped:
+                shutil.rmtree(partial, ignore_errors=True)    # our own hidden folder
+            else:
+                exc.add_note(f"mol_drum: the {self.what} was written to {self.shown}")
+            raise
+        for path in kept:
+            self.notes.append(f"kept {path}, which appeared in {self.shown} while the "
+                              f"{self.what} was written")
+        return [self.path / name for name in (*outputs, MANIFEST)]
+
+    def _rescue(self, write) -> str:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        for base in (Path.cwd(), Path(tempfile.gettempdir()), Path.home()):
+            folder = base / f"mol_drum_rescued_{self.what}_{stamp}_{os.getpid()}"
+            try:
+                OutputFolder(folder, what=self.what, provenance=self.provenance)._write(write)
+            except _RESCUE_ERRORS:
+                continue
+            return f"the finished {self.what} was saved instead in {clean_text(str(folder))}"
+        return f"the {self.what} could not be saved anywhere else either"
+
+
+def write_folder(target, write, *, force: bool = False, what: str = "run",
+                 provenance: Provenance | None = None, rescue: bool = False) -> list[Path]:
+    """:class:`OutputFolder` and :meth:`OutputFolder.write` in one call (nothing to do in
+    between): the files written, under ``target``."""
+    return OutputFolder(target, force=force, what=what, provenance=provenance,
+                        rescue=rescue).write(write)
+
+
+def add_files(folder, writers: dict, *, provenance: Provenance | None = None) -> list[Path]:
+    """Write single files into ``folder`` (created if missing), never over a user's file.
+
+    Each file is written to a hidden temporary file (with the same suffix) and renamed over
+    its name. An existing file is replaced only when the folder's manifest lists it
+    unchanged; the manifest, if the folder has one, then lists the new files. Used by
+    ``movie`` and ``plot``.
+
+    Parameters
+    ----------
+    folder : str or path-like
+    writers : dict of str -> callable ``(pathlib.Path) -> object``
+        File name -> function writing that file at the path it is given.
+    provenance : Provenance, optional
+        Recorded in the manifest's ``updates``.
+
+    Raises
+    ------
+    ValueError
+        A file exists that mol_drum did not write (nothing is written then).
+    """
     folder = Path(folder)
-    if folder.is_symlink() and not folder.exists():
-        raise ValueError(f"output {shown} is a broken symbolic link: remove it or choose "
-                         "another folder")
-    target = real_destination(folder)
-    cwd = Path.cwd().resolve()
-    real = Path(os.path.realpath(target))
-    if real == cwd or real in cwd.parents:
-        raise ValueError(f"output folder {shown} is the current folder (or holds it); a run "
-                         "replaces its folder as a whole: give a new folder, e.g. --out run1")
-    if target.exists():
-        if not target.is_dir():
-            raise ValueError(f"output {shown} exists and is not a folder")
-        entries = sorted(p.name for p in target.iterdir())
-        if entries:
-            if not (target / "run.json").is_file():
-                raise ValueError(f"output folder {shown} is not empty and holds no mol_drum "
-                                 "run (no run.json): choose another folder")
-            if not overwrite:
-                raise ValueError(f"output folder {shown} already holds a run (run.json): "
-                                 "use --force to replace it, or choose another folder")
-            foreign = [n for n in entries
-                       if not (is_run_file(n) and (target / n).is_file()
-                               and not (target / n).is_symlink())]
-            if foreign:
-                raise ValueError(
-                    f"output folder {shown} holds files that a run does not write: "
-                    f"{', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}; --force "
-                    "replaces only a run's own files: move them away or choose another folder")
-    _probe(target, shown)
+    manifest = read_manifest(folder) if folder.is_dir() else None
+    listed = (manifest or {}).get("outputs", {})
+    for name in writers:
+        path = folder / name
+        if os.path.lexists(path) and not _unchanged(path, listed.get(name)):
+            raise ValueError(f"{clean_text(str(path))} exists and was not written by mol_drum "
+                             "(or changed since): choose another file name, or move it away")
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, write in writers.items():
+        path = folder / name
+        remove_stale(path)          # temporary files of a killed earlier write
+        tmp = hidden_path(path, "partial", suffix=Path(name).suffix)
+        try:
+            write(tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        written.append(path)
+    if manifest is not None:
+        for path in written:
+            listed[path.name] = file_digest(path)
+        record = (provenance or Provenance("python")).to_dict("update")
+        manifest.setdefault("updates", []).append(
+            {k: record[k] for k in ("command", "argv", "created")}
+            | {"files": [p.name for p in written]})
+        manifest["outputs"] = listed
+        tmp = hidden_path(folder / MANIFEST, "partial")
+        tmp.write_text(dumps(manifest), encoding="utf-8")
+        os.replace(tmp, folder / MANIFEST)
+    return written
 
 
-def _probe(target: Path, shown: str) -> None:
-    """Create and remove a hidden folder where the run's work folder will be made."""
-    parent = target.parent
-    while not parent.exists():
-        if parent.is_symlink():
-            raise ValueError(f"cannot create output folder {shown}: {parent} is a broken "
-                             "symbolic link")
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ValueError(f"cannot create output folder {shown}: {parent} is a file, "
-                         "not a folder")
-    probe = sibling(parent / target.name, "probe")
+# ------------------------------------------------------------------- the manifest
+
+def read_manifest(folder) -> dict | None:
+    """The parsed ``provenance.json`` of ``folder`` if it is a valid manifest, else None."""
+    path = Path(folder) / MANIFEST
     try:
-        probe.mkdir()     # what write_run does first; empty, so a stale one is just rmdir'd
-    except OSError as exc:
-        raise ValueError(f"cannot write output folder {shown}: {parent} is not writable "
-                         f"({exc.strerror or exc})") from None
-    with contextlib.suppress(OSError):
-        probe.rmdir()
+        if path.is_symlink() or not path.is_file():
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    if not (isinstance(data, dict) and isinstance(data.get("outputs"), dict)
+            and all(isinstance(v, dict) for v in data["outputs"].values())):
+        return None
+    return data
 
 
-def sibling(folder: Path, kind: str) -> Path:
-    """A new hidden path beside ``folder``: ``.<name>.<kind>-<pid>-<random>``."""
-    return folder.parent / f".{folder.name}.{kind}-{os.getpid()}-{secrets.token_hex(4)}"
+def _write_manifest(folder: Path, provenance: Provenance, what: str) -> list[str]:
+    outputs = {}
+    for path in sorted(_files(folder)):
+        rel = path.relative_to(folder).as_posix()
+        if rel != MANIFEST:
+            outputs[rel] = file_digest(path)
+    (folder / MANIFEST).write_text(dumps(provenance.to_dict(what, outputs)),
+                                   encoding="utf-8")
+    return list(outputs)
 
 
-def remove_run_folder(path: Path) -> list[str]:
-    """Delete the run files in ``path``, then ``path`` if that left it empty.
+def _files(folder: Path):
+    for root, dirs, files in os.walk(folder):
+        for name in files:
+            yield Path(root) / name
 
-    Returns
-    -------
-    list of str
-        The entries that were kept (not run files); empty when ``path`` is gone.
-    """
-    path = Path(path)
-    if not path.is_dir() or path.is_symlink():
-        return []
-    kept = []
-    for entry in path.iterdir():
-        if is_run_file(entry.name) and (entry.is_file() or entry.is_symlink()):
-            entry.unlink()
-        else:
-            kept.append(entry.name)
-    if not kept:
-        path.rmdir()
+
+def _unchanged(path: Path, entry) -> bool:
+    """Whether ``path`` is a regular file matching its manifest ``entry``."""
+    if not isinstance(entry, dict) or path.is_symlink() or not path.is_file():
+        return False
+    try:
+        now = file_digest(path)
+    except OSError:
+        return False
+    return now["bytes"] == entry.get("bytes") and (
+        entry.get("sha256") is None or now["sha256"] == entry.get("sha256"))
+
+
+def foreign_entries(folder: Path, manifest: dict) -> list[str]:
+    """Entries of ``folder`` (relative paths) that its manifest does not account for."""
+    listed = manifest["outputs"]
+    dirs = {p for rel in listed for p in Path(rel).parents if str(p) != "."}
+    out = []
+
+    def walk(d: Path, rel: Path):
+        for entry in sorted(d.iterdir()):
+            name = (rel / entry.name).as_posix()
+            if name == MANIFEST:
+                continue
+            if entry.is_dir() and not entry.is_symlink() and Path(name) in dirs:
+                walk(entry, rel / entry.name)
+            elif not _unchanged(entry, listed.get(name)):
+                out.append(clean_text(name))
+    walk(folder, Path())
+    return out
+
+
+def remove_written(folder: Path) -> list[str]:
+    """Delete the files of ``folder`` that its manifest lists unchanged, then every folder
+    left empty; returns the entries kept (relative paths). Never recursive otherwise."""
+    manifest = read_manifest(folder)
+    if manifest is None:                # an empty folder (the check refused anything else)
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+        return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+    kept = set(foreign_entries(folder, manifest))
+    for rel in manifest["outputs"]:
+        path = folder / rel
+        if rel not in kept and _unchanged(path, manifest["outputs"][rel]):
+            path.unlink()
+    (folder / MANIFEST).unlink()
+    for root, _, _ in sorted(os.walk(folder), key=lambda w: -len(w[0])):
+        with contextlib.suppress(OSError):
+            os.rmdir(root)              # only succeeds on an empty folder
     return sorted(kept)
 
 
-def remove_stale(folder) -> list[str]:
-    """Clean up the hidden siblings of ``folder`` left by processes that no longer exist.
+def _swap_in(new: Path, target: Path) -> list[str]:
+    """Rename ``new`` to ``target``; a previous ``target`` is renamed away first and its
+    written files removed once ``new`` is in place. Returns what was kept of it."""
+    if not os.path.lexists(target):
+        os.rename(new, target)
+        return []
+    old = hidden_path(target, "old")
+    os.rename(target, old)
+    try:
+        os.rename(new, target)
+    except OSError:
+        os.rename(old, target)
+        raise
+    kept = remove_written(old)
+    return [clean_text(f"{old}/{name}") for name in kept]
 
-    A stale ``.partial`` folder (a run killed while writing) is emptied of run files and
-    removed; a stale ``.old`` folder (a run killed in the middle of replacing a previous one)
-    is renamed back to ``folder`` when ``folder`` is missing, else removed the same way.
+
+# ------------------------------------------------------------------- stale siblings
+
+def remove_stale(folder) -> list[str]:
+    """Clean up the hidden siblings of ``folder`` whose owner is provably dead.
+
+    A stale ``partial`` or ``probe`` (a process killed while writing) is removed; a stale
+    ``old`` (killed in the middle of replacing a previous folder) is renamed back to
+    ``folder`` when ``folder`` is missing, else its written files are removed. Siblings of
+    live processes, other hosts, containers or boots are never touched.
 
     Returns
     -------
@@ -169,84 +429,57 @@ def remove_stale(folder) -> list[str]:
     if not parent.is_dir():
         return []
     notes = []
-    prefix = f".{target.name}."
+    key = name_hash(target.name)
     for entry in sorted(parent.iterdir()):
-        if not entry.name.startswith(prefix):
+        m = parse_hidden(entry.name)
+        if m is None or m["target"] != key or entry.is_symlink():
             continue
-        m = _HIDDEN.fullmatch(entry.name[len(prefix) - 1:])
-        if m is None or not entry.is_dir() or entry.is_symlink():
+        pid = m["pid"]
+        if not owner_dead(m["owner"], pid, m["start"]):
             continue
-        pid = int(m["pid"])
-        if pid == os.getpid() or _alive(pid):
-            continue
-        if m["kind"] == "old" and not os.path.lexists(target):
+        if m["kind"] == "old" and entry.is_dir() and not os.path.lexists(target):
             os.rename(entry, target)
-            notes.append(f"restored the previous run {target.name} from {entry.name} "
+            notes.append(f"restored the previous {target.name} from {entry.name} "
                          f"(left by process {pid}, which no longer runs)")
             continue
-        kept = remove_run_folder(entry)
-        what = {"partial": "unfinished output", "old": "replaced run",
+        kept = []
+        if m["kind"] == "old":
+            kept = remove_written(entry)
+        elif entry.is_dir():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+        what = {"partial": "unfinished output", "old": "replaced output",
                 "probe": "probe folder"}[m["kind"]]
         notes.append(f"removed the {what} {entry.name} left by process {pid}, which no "
                      "longer runs" + (f" (kept {entry.name}/{', '.join(kept)})" if kept else ""))
     return notes
 
 
-def swap_in(new: Path, target: Path, remove=None) -> list[str]:
-    """Rename ``new`` to ``target``, replacing a previous run only once ``new`` is in place.
-
-    ``remove(old) -> kept`` empties the previous folder of what the program wrote (default
-    :func:`remove_run_folder`; a sweep passes its own). Returns the entries kept from the
-    previous folder (files it did not write that appeared after the up-front check; they
-    stay in a hidden ``.old`` folder, which is named).
-    """
-    if not os.path.lexists(target):
-        os.rename(new, target)
-        return []
-    old = sibling(target, "old")
-    os.rename(target, old)
+def _probe(target: Path, shown: str, label: str) -> None:
+    """Create and remove a hidden folder where the work folder will be made."""
+    parent = target.parent
+    while not parent.exists():
+        if parent.is_symlink():
+            raise ValueError(f"cannot create {label} {shown}: {parent} is a broken "
+                             "symbolic link")
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"cannot create {label} {shown}: {clean_text(str(parent))} is a "
+                         "file, not a folder")
     try:
-        os.rename(new, target)
-    except OSError:
-        os.rename(old, target)
-        raise
-    kept = (remove or remove_run_folder)(old)
-    return [f"{old}/{name}" for name in kept]
-
-
-@contextlib.contextmanager
-def signals_deferred():
-    """Hold SIGINT and SIGTERM until the block ends, then act on them as usual.
-
-    A signal that arrives inside the block only is noted; on leaving, the previous handlers
-    are restored and each noted signal is raised again, so it takes its usual effect (a
-    KeyboardInterrupt, the CLI's SIGTERM handler, or the default action) at that point, after
-    the block, not in the middle of it. Main thread only; elsewhere a no-op.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught = []
-
-    def hold(signum, frame):
-        caught.append(signum)
-
-    previous = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+        limit = os.pathconf(parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    size = len(os.fsencode(target.name))
+    if size > limit:
+        raise ValueError(f"cannot create {label} {shown}: its name is {size} bytes long, "
+                         f"more than the {limit} the file system allows")
+    probe = hidden_path(parent / target.name, "probe")
     try:
-        yield
-    finally:
-        # signal.signal first runs the handlers of signals already pending (with `hold`).
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        for s in dict.fromkeys(caught):
-            signal.raise_signal(s)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        probe.mkdir()
+    except OSError as exc:
+        raise ValueError(f"cannot write {label} {shown}: {clean_text(str(parent))} is not "
+                         f"writable ({exc.strerror or exc})") from None
+    with contextlib.suppress(OSError):
+        probe.rmdir()

@@ -29,7 +29,7 @@ def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys):
     captured = capsys.readouterr()
     assert "6/6 done, 3 failed, 0 remaining" in captured.err
     assert sorted(p.name for p in out.iterdir()) == [
-        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+        "provenance.json", "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
     assert sorted(p.name for p in (out / "runs").iterdir()) == ["0000", "0002", "0004"]
     with open(out / "sweep.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -52,7 +52,7 @@ def test_cli_refuses_foreign_folder_and_keeps_it(tmp_path, scene_file, capsys):
     (out / "notes.txt").write_text("keep me")
     assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--out",
                  str(out), "--quiet", "--force"]) == 2
-    assert "holds no sweep" in capsys.readouterr().err
+    assert "holds no mol_drum output" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "keep me"
 
 
@@ -86,7 +86,7 @@ def test_cli_force_keeps_a_users_file_in_a_previous_sweep(tmp_path, scene_file, 
     (out / "runs" / "0000" / "my_fit.txt").unlink()
     assert main([*args, "--force"]) == 0                  # a sweep's own files: replaced
     assert sorted(p.name for p in out.iterdir()) == [
-        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+        "provenance.json", "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no leftovers
 
 

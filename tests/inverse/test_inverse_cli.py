@@ -20,8 +20,9 @@ def run_folder(tmp_path_factory):
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
     assert main(["track", str(run_folder), "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "tracks.csv",
-                                                     "tracks.png", "velocity_fit.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "provenance.json",
+                                                     "tracks.csv", "tracks.png",
+                                                     "velocity_fit.json"]
     vel = json.loads((out / "velocity_fit.json").read_text())
     assert vel["A"][0] == pytest.approx(20, rel=0.05)
     assert "D naive" in capsys.readouterr().out
@@ -32,9 +33,9 @@ def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys)
     out.mkdir()
     (out / "keep.txt").write_text("mine")
     assert main(["track", str(run_folder), "--out", str(out)]) == 2
-    assert "not an empty folder" in capsys.readouterr().err
+    assert "holds no mol_drum output" in capsys.readouterr().err
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
-    assert not list(tmp_path.glob(".busy.*"))
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_fit_with_workers(tmp_path, run_folder, capsys):

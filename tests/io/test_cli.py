@@ -13,7 +13,7 @@ from mol_drum.io.scenefile import Solver, read_scene_file
 COARSE = ["--grid", "23,3,2", "--quiet"]
 QUICK = [*COARSE, "--no-figures"]          # for the tests that do not look at figures
 CSVS = ["diagram.csv", "cross_section_5h.csv", "velocity.csv", "mass.csv"]
-SAVED = ["result.npz", "scene.toml", "run.json"]
+SAVED = ["result.npz", "scene.toml", "run.json", "provenance.json"]
 
 
 @pytest.fixture(autouse=True)

@@ -10,8 +10,10 @@ from matplotlib.figure import Figure
 
 import mol_drum
 from mol_drum import Grid, Observe, Scene, plot, solve
-from mol_drum.io.export import (DEPENDENCIES, FIGURES, check_destination, load, save,
-                             snapshot_filenames, write_png, write_run)
+from mol_drum.io.export import (FIGURES, load, save, snapshot_filenames, write_png,
+                                write_run)
+from mol_drum.io.provenance import DEPENDENCIES
+from mol_drum.io.runfolder import OutputFolder
 from mol_drum.model.velocity import velocity_profiles
 
 
@@ -68,17 +70,20 @@ def test_save_load_round_trip(tmp_path, result):
         assert getattr(back, name) == getattr(result, name), name
 
 
-def test_run_json_records_method_versions_and_cost(tmp_path, result):
-    save(result, tmp_path, command=["python", "-m", "mol_drum", "run"])
-    info = json.loads((tmp_path / "run.json").read_text())
+def test_run_json_records_method_and_cost_and_provenance_the_versions(tmp_path, result):
+    write_run(result, tmp_path / "r", figures=False)
+    info = json.loads((tmp_path / "r" / "run.json").read_text())
     assert info["grid"] == {"nx": 23, "n_inner": 3, "n_surface": 2}
     assert info["integrator"] == "cvode" and info["scheme"] == result.scheme == "rational3"
     assert (info["rtol"], info["atol"]) == (result.rtol, result.atol)
     assert info["stats"]["steps"] == result.stats["steps"] > 0
     assert info["wall_s"] == result.stats["wall_s"]
-    assert set(info["versions"]) == set(DEPENDENCIES)
-    assert info["versions"]["numpy"] == np.__version__
-    assert info["command"][:3] == ["python", "-m", "mol_drum"]
+    record = json.loads((tmp_path / "r" / "provenance.json").read_text())
+    assert set(record["versions"]) == {*DEPENDENCIES, "python", "platform"}
+    assert record["versions"]["numpy"] == np.__version__
+    assert record["what"] == "run" and record["command"] == "python"
+    assert set(record["outputs"]) == {p.name for p in (tmp_path / "r").iterdir()} - {
+        "provenance.json"}
 
 
 def test_load_names_what_is_missing(tmp_path):
@@ -166,10 +171,11 @@ def test_write_run_is_all_or_nothing(tmp_path, result, monkeypatch):
 
 
 def test_destination_that_is_not_a_run_is_never_replaced(tmp_path):
-    (tmp_path / "notes.txt").write_text("mine")
-    with pytest.raises(ValueError, match="holds no mol_drum run"):
-        check_destination(tmp_path, overwrite=True)
-    check_destination(tmp_path / "empty-or-new")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="holds no mol_drum output"):
+        OutputFolder(tmp_path / "mine", force=True)
+    OutputFolder(tmp_path / "empty-or-new")
 
 
 def test_import_is_light_and_plots_avoid_pyplot():

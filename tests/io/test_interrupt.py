@@ -48,11 +48,11 @@ elif moment == "writing":
         return out
     export.write_csv = write_csv
 elif moment == "swap":
-    real_swap = export.swap_in
+    real_swap = rf._swap_in
     def swap_in(*a, **k):
         kill()
         return real_swap(*a, **k)
-    export.swap_in = swap_in
+    rf._swap_in = swap_in
 sys.exit(cli.main(args))
 """
 
@@ -138,13 +138,12 @@ runpy.run_module("mol_drum", run_name="__main__", alter_sys=True)
 """
 
 
-@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", -signal.SIGTERM)])
-def test_a_signal_during_the_imports_at_start_up(scene, sig, code):
+@pytest.mark.parametrize("sig, code, word", [("SIGINT", 130, "interrupted"),
+                                             ("SIGTERM", 143, "terminated")])
+def test_a_signal_during_the_imports_at_start_up(scene, sig, code, word):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.run([sys.executable, "-c", STARTUP, sig, *ARGS], cwd=scene, env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == code, proc.stderr
-    assert "Traceback" not in proc.stderr
-    if sig == "SIGINT":
-        assert proc.stderr == "mol_drum: interrupted; nothing written\n"
+    assert proc.stderr == f"mol_drum: {word}; nothing written\n"
     assert listing(scene) == ["s.toml"]

@@ -147,7 +147,10 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids (about a minute); default: finer grids")
     parser.add_argument("--out", type=Path, default=None,
-                        help="write report.csv and PNG figures to this folder")
+                        help="write report.csv and PNG figures to this folder (new, empty, "
+                             "or with --force a folder mol_drum wrote)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace a previous --out folder (only the files mol_drum wrote)")
     parser.add_argument("--only", nargs="+", metavar="CHECK", default=None,
                         help="run only these checks (names as in the table)")
     parser.add_argument("--list", action="store_true", help="list the checks and exit")
@@ -156,8 +159,16 @@ def main(argv=None) -> int:
         print("\n".join(CHECKS))
         return 0
     settings = QUICK if args.quick else FULL
-    start = time.perf_counter()
+    out = None
     try:
+        if args.out is not None:        # checked before the checks run (minutes)
+            from ...io.provenance import Provenance
+            from ...io.runfolder import OutputFolder
+            out = OutputFolder(args.out, force=args.force, what="validation", rescue=True,
+                               label="--out folder", provenance=Provenance(
+                                   "validate", ["python", "-m", "mol_drum.validate",
+                                                *(sys.argv[1:] if argv is None else argv)]))
+        start = time.perf_counter()
         rows, ctx = run(settings, args.only)
     except ValueError as exc:
         parser.error(str(exc))
@@ -165,11 +176,14 @@ def main(argv=None) -> int:
     print(format_table(rows))
     n_fail = sum(not r.passed for r in rows)
     print(f"\n{summary(rows)} ({settings.name} mode, {elapsed:.1f} s)")
-    if args.out is not None:
+    if out is not None:
         from .figures import write_figures
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_csv(rows, args.out / "report.csv")
-        for path in write_figures(ctx, args.out):
+
+        def write(folder):
+            write_csv(rows, folder / "report.csv")
+            write_figures(ctx, folder)
+
+        for path in out.write(write):
             print(f"wrote {path}")
     return 0 if n_fail == 0 else 1
 
