@@ -136,6 +136,7 @@ class OutputFolder:
     def check(self) -> None:
         """Refuse a folder that cannot or may not be written; ValueError naming why."""
         shown, folder = self.shown, self.path
+        _check_name(Path(os.path.abspath(folder)), shown, self.label)
         if folder.is_symlink() and not folder.exists():
             raise ValueError(f"{self.label} {shown} is a broken symbolic link: remove it or "
                              "choose another folder")
@@ -456,6 +457,22 @@ def remove_stale(folder) -> list[str]:
     return notes
 
 
+def _check_name(folder: Path, shown: str, label: str) -> None:
+    """Refuse a name longer than the file system allows (else a raw "[Errno 36]")."""
+    parent = folder.parent
+    while not os.path.isdir(parent) and parent != parent.parent:
+        parent = parent.parent
+    try:
+        limit = os.pathconf(parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    for part in folder.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            raise ValueError(f"cannot create {label} {shown}: a name in it is {size} bytes "
+                             f"long, more than the {limit} the file system allows")
+
+
 def _probe(target: Path, shown: str, label: str) -> None:
     """Create and remove a hidden folder where the work folder will be made."""
     parent = target.parent
@@ -467,14 +484,6 @@ def _probe(target: Path, shown: str, label: str) -> None:
     if not parent.is_dir():
         raise ValueError(f"cannot create {label} {shown}: {clean_text(str(parent))} is a "
                          "file, not a folder")
-    try:
-        limit = os.pathconf(parent, "PC_NAME_MAX")
-    except (OSError, ValueError):
-        limit = 255
-    size = len(os.fsencode(target.name))
-    if size > limit:
-        raise ValueError(f"cannot create {label} {shown}: its name is {size} bytes long, "
-                         f"more than the {limit} the file system allows")
     probe = hidden_path(parent / target.name, "probe")
     try:
         probe.mkdir()
