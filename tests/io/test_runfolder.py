@@ -1,5 +1,6 @@
-"""Run folders keep a user's files: --force replaces only a run's own files, links are
-followed, destinations are checked before any work, stale hidden folders are cleaned up."""
+"""Output folders keep a user's files: --force replaces only the files the manifest lists,
+links are followed, destinations are checked before any work, only provably stale hidden
+folders are cleaned up (io.runfolder; the same for every command: test_output_commands)."""
 
 import json
 import os
@@ -11,7 +12,7 @@ import pytest
 from mol_drum import Grid, Observe, Scene, solve
 from mol_drum.io.cli import main
 from mol_drum.io.export import load, write_run
-from mol_drum.io.runfolder import check_destination, is_run_file, remove_stale
+from mol_drum.io.runfolder import OutputFolder, hidden_path, read_manifest, remove_stale
 
 QUICK = ["--grid", "11,2,1", "--quiet", "--no-figures"]
 
@@ -29,11 +30,6 @@ def _in_tmp(tmp_path, monkeypatch):
 
 def hidden(folder):
     return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
-
-
-def test_run_file_names():
-    assert is_run_file("cross_section_0.25h.csv") and is_run_file("run.json")
-    assert not is_run_file("my_notes.txt") and not is_run_file("cross_section.csv")
 
 
 def test_force_never_deletes_a_user_file(tmp_path, result):
@@ -60,22 +56,20 @@ def test_force_from_the_command_line_keeps_user_files_and_folders(tmp_path, caps
 
 def test_force_replaces_a_run_that_holds_only_run_files(tmp_path, result):
     write_run(result, tmp_path / "r1", figures=False)
-    first = json.loads((tmp_path / "r1" / "run.json").read_text())["created"]
+    first = json.loads((tmp_path / "r1" / "provenance.json").read_text())["created"]
     write_run(result, tmp_path / "r1", overwrite=True, figures=False)
     assert load(tmp_path / "r1").diagram.shape == result.diagram.shape
-    assert json.loads((tmp_path / "r1" / "run.json").read_text())["created"] >= first
+    assert json.loads((tmp_path / "r1" / "provenance.json").read_text())["created"] >= first
     assert hidden(tmp_path) == []
 
 
 def test_force_onto_a_link_replaces_the_target_and_keeps_the_link(tmp_path, result):
     write_run(result, tmp_path / "real", figures=False)
     os.symlink(tmp_path / "real", tmp_path / "link")
-    (tmp_path / "real" / "run.json").write_text(
-        (tmp_path / "real" / "run.json").read_text().replace('"success": true',
-                                                            '"success": true, "old": 1'))
+    before = read_manifest(tmp_path / "real")["created"]
     write_run(result, tmp_path / "link", overwrite=True, figures=False)
     assert (tmp_path / "link").is_symlink()
-    assert "old" not in json.loads((tmp_path / "real" / "run.json").read_text())
+    assert read_manifest(tmp_path / "real")["created"] >= before
     assert hidden(tmp_path) == []
 
 
@@ -135,21 +129,22 @@ def test_unwritable_parent_is_refused_before_solving_naming_the_users_folder(
 def test_a_result_that_cannot_be_written_is_rescued(tmp_path, capsys, monkeypatch):
     import mol_drum.io.cli as cli
 
-    real = cli.write_run
+    real = cli.write_run_files
     calls = []
 
     def failing_once(result, folder, **kwargs):
         calls.append(folder)
         if len(calls) == 1:
-            raise OSError("could not write the run into r1: No space left on device")
+            raise OSError(28, "No space left on device")
         return real(result, folder, **kwargs)
 
-    monkeypatch.setattr(cli, "write_run", failing_once)
+    monkeypatch.setattr(cli, "write_run_files", failing_once)
     assert main(["run", *QUICK, "--out", "r1"]) == 1
     err = capsys.readouterr().err
-    rescued = calls[1]
-    assert str(rescued) in err and "No space left" in err
-    assert load(rescued).diagram.size > 0 and not (tmp_path / "r1").exists()
+    rescued = [p for p in tmp_path.iterdir() if p.name.startswith("mol_drum_rescued_run_")]
+    assert len(rescued) == 1 and str(rescued[0]) in err and "No space left" in err
+    assert load(rescued[0]).diagram.size > 0 and not (tmp_path / "r1").exists()
+    assert hidden(tmp_path) == []
 
 
 def test_grid_with_a_leading_minus_is_checked_not_taken_for_an_option(capsys):
@@ -157,29 +152,111 @@ def test_grid_with_a_leading_minus_is_checked_not_taken_for_an_option(capsys):
     assert "nx" in capsys.readouterr().err
 
 
+def dead_pid():
+    return int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                              capture_output=True, text=True, check=True).stdout)
+
+
+def hidden_of(folder, kind, pid=None, owner=None, start=None):
+    """The name a hidden sibling of ``folder`` would have if process ``pid`` made it."""
+    fields = hidden_path(folder, kind).name.split("-")    # .md kind target owner pid start rand
+    if owner is not None:
+        fields[3] = owner
+    if pid is not None:
+        fields[4] = str(pid)
+    if start is not None:
+        fields[5] = str(start)
+    return folder.parent / "-".join(fields)
+
+
 def test_stale_hidden_folders_of_dead_processes_are_removed(tmp_path, result, capsys):
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True).stdout.strip()
     write_run(result, tmp_path / "r1", figures=False)
-    stale = tmp_path / f".r1.partial-{dead}-0123abcd"
+    stale = hidden_of(tmp_path / "r1", "partial", pid=dead_pid())
     stale.mkdir()
     (stale / "result.npz").write_bytes(b"half")
-    alive = tmp_path / f".r1.partial-{os.getppid()}-0123abcd"   # a live process: kept
-    alive.mkdir()
+    ppid = os.getppid()
+    with open(f"/proc/{ppid}/stat") as f:
+        started = f.read().rsplit(")", 1)[1].split()[19]
+    parent = hidden_of(tmp_path / "r1", "partial", pid=ppid, start=started)   # alive: kept
+    parent.mkdir()
     assert main(["run", *QUICK, "--out", "r1", "--force"]) == 0
     err = capsys.readouterr().err
-    assert stale.name in err and not stale.exists() and alive.exists()
-    alive.rmdir()
+    assert stale.name in err and not stale.exists() and parent.exists()
+
+
+def test_a_reused_pid_does_not_keep_a_stale_folder(tmp_path):
+    """A live process with the recorded PID but another start time is not the owner."""
+    stale = hidden_of(tmp_path / "r1", "partial", pid=os.getppid(), start=1)
+    stale.mkdir()
+    assert stale.name in remove_stale(tmp_path / "r1")[0] and not stale.exists()
+
+
+@pytest.mark.parametrize("owner", ["0123abcd", "xxxxxxxx"])
+def test_hidden_folders_of_another_host_or_namespace_are_never_removed(tmp_path, owner):
+    """N12: a run in another PID namespace (or on another node of shared storage) was taken
+    for dead, by its PID alone, and its output deleted while it wrote."""
+    other = hidden_of(tmp_path / "x", "partial", pid=dead_pid(), owner=owner)
+    other.mkdir()
+    assert remove_stale(tmp_path / "x") == [] and other.exists()
+
+
+#: Makes a hidden folder of argv[1] the way the package does, prints its name and this PID,
+#: and keeps running (a writer in the middle of its work).
+WRITER = """
+import os, sys, time
+from pathlib import Path
+import mol_drum.io.runfolder as rf
+folder = Path(sys.argv[1])
+path = rf.hidden_path(folder, "partial") if hasattr(rf, "hidden_path") else \\
+    rf.sibling(folder, "partial")
+path.mkdir()
+print(path.name, os.getpid(), flush=True)
+time.sleep(60)
+"""
+#: In a new PID namespace, fork until the PIDs reach $1, then start the writer.
+FORKS = 'while [ "$(sh -c \'echo $$\')" -lt "$1" ]; do :; done; "$2" -c "$3" "$4"'
+
+
+def test_a_writer_in_another_pid_namespace_is_left_alone(tmp_path):
+    """N12's reproducer: a process in its own PID namespace (``unshare -p``, as in another
+    container) makes its hidden folder; its PID is free here. The folder is kept."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("needs unshare(1)")
+    free = next(p for p in range(300, 5000)
+                if not any(os.path.exists(f"/proc/{q}") for q in range(p, p + 40)))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen(["unshare", "-p", "-f", "--kill-child", "--mount-proc", "sh", "-c", FORKS, "sh",
+                             str(free), sys.executable, WRITER, str(tmp_path / "x")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    try:
+        line = proc.stdout.readline().split()
+        if not line:
+            pytest.skip(f"unshare -p is not permitted here: {proc.stderr.read()[:200]}")
+        name, pid = line[0], int(line[1])
+        if os.path.exists(f"/proc/{pid}"):
+            pytest.skip(f"PID {pid} happens to exist here too")
+        remove_stale(tmp_path / "x")
+        assert (tmp_path / name).is_dir()
+    finally:
+        proc.kill()
+        proc.wait()
 
 
 def test_stale_old_folder_is_restored_when_the_run_folder_is_missing(tmp_path, result):
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True).stdout.strip()
     write_run(result, tmp_path / "r1", figures=False)
-    os.rename(tmp_path / "r1", tmp_path / f".r1.old-{dead}-0123abcd")  # killed mid-swap
+    old = hidden_of(tmp_path / "r1", "old", pid=dead_pid())
+    os.rename(tmp_path / "r1", old)     # killed mid-swap
     notes = remove_stale(tmp_path / "r1")
     assert "restored" in notes[0] and (tmp_path / "r1" / "run.json").is_file()
     assert hidden(tmp_path) == []
+
+
+def test_hidden_names_are_short_whatever_the_folder_name(tmp_path):
+    """N15: the hidden sibling was the name plus about 23 characters."""
+    assert len(hidden_path(tmp_path / ("b" * 255), "partial").name) <= 64
 
 
 def test_expm_with_a_nonlinear_scheme_is_refused_before_solving(capsys, no_solve):
@@ -202,9 +279,36 @@ def test_the_conserving_band_path_runs_without_a_warning(capsys):
     assert "warning" not in capsys.readouterr().err
 
 
-def test_every_file_a_run_writes_is_a_run_file(tmp_path, result):
-    """--force may replace exactly what write_run writes: the two lists must agree."""
+@pytest.mark.slow
+def test_the_manifest_lists_every_file_a_run_writes(tmp_path, result):
+    """--force may replace exactly what write_run wrote: the manifest and the folder agree."""
     files = write_run(result, tmp_path / "r1", figures=True)
     assert {f.name for f in files} == {p.name for p in (tmp_path / "r1").iterdir()}
-    assert all(is_run_file(f.name) for f in files)
+    assert set(read_manifest(tmp_path / "r1")["outputs"]) == {f.name for f in files} - {
+        "provenance.json"}
     write_run(result, tmp_path / "r1", overwrite=True, figures=True)
+
+
+def test_a_folder_without_a_manifest_is_never_replaced(tmp_path, result):
+    """A run folder of an older mol_drum (no provenance.json) is not provably mol_drum's."""
+    write_run(result, tmp_path / "r1", figures=False)
+    (tmp_path / "r1" / "provenance.json").unlink()
+    with pytest.raises(ValueError, match="no valid provenance.json"):
+        OutputFolder(tmp_path / "r1", force=True)
+    assert (tmp_path / "r1" / "run.json").is_file()
+
+
+def test_a_failing_write_leaves_nothing_and_without_rescue_raises(tmp_path):
+    out = OutputFolder(tmp_path / "o", what="thing")
+
+    def write(folder):
+        (folder / "a.txt").write_text("a")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="could not write the thing into .*o: No space left"):
+        out.write(write)
+    assert listing(tmp_path) == []
+
+
+def listing(folder):
+    return sorted(p.name for p in folder.iterdir())
