@@ -124,3 +124,65 @@ def test_cli_store_resumes(tmp_path, scene_file):
     assert stats["solved"] == 0 and stats["reused"] == 3
     assert (tmp_path / "a" / "sweep.csv").read_text().splitlines()[1].split(",")[:4] == \
         (tmp_path / "b" / "sweep.csv").read_text().splitlines()[1].split(",")[:4]
+
+
+#: ``python -m mol_drum ARGS``, sending itself SIGTERM once the store holds two points.
+TERM_AFTER_TWO = """
+import os, signal, sys
+import mol_drum.batch.store as store
+real_put = store.PointStore.put
+count = [0]
+def put(self, *a, **k):
+    real_put(self, *a, **k)
+    count[0] += 1
+    if count[0] == 2:
+        os.kill(os.getpid(), signal.SIGTERM)
+store.PointStore.put = put
+from mol_drum.__main__ import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+def test_sigterm_during_a_pool_sweep_stores_the_finished_points(tmp_path, scene_file):
+    """N11: SIGTERM was reported as "interrupted", exit 130, after the pool had drained; the
+    points that had finished in the meantime were dropped."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    args = ["sweep", str(scene_file), "--vary", "diffusion.surface_axial=10:60:8",
+            "--workers", "2", "--quiet", "--store", "st", "--out", "o"]
+    proc = subprocess.run([sys.executable, "-c", TERM_AFTER_TWO, *args], cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": os.environ.get("PYTHONPATH",
+                                                                          str(root))},
+                          capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 143, proc.stderr
+    assert proc.stderr.startswith("mol_drum: terminated; nothing written to --out")
+    assert "--store st" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(list((tmp_path / "st").glob("point-*.json"))) >= 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["st", "tiny.toml"]
+
+
+@pytest.mark.slow
+def test_a_killed_sweeps_hidden_folder_is_removed_by_the_next(tmp_path, scene_file, capsys):
+    """N11: a SIGKILLed sweep's hidden folder (with runs/) stayed; sweeps never cleaned up."""
+    import subprocess
+    import sys
+
+    from mol_drum.io.runfolder import hidden_path
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    fields = hidden_path(tmp_path / "skw", "partial").name.split("-")
+    fields[4] = dead
+    stale = tmp_path / "-".join(fields)
+    (stale / "runs" / "0000").mkdir(parents=True)
+    (stale / "sweep.csv").write_text("half")
+    assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--quiet",
+                 "--out", str(tmp_path / "skw")]) == 0
+    assert stale.name in capsys.readouterr().err and not stale.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["skw", "tiny.toml"]

@@ -85,3 +85,21 @@ def test_track_an_image(tmp_path, run_folder):
     assert main(argv) == 0
     vel = json.loads((out / "velocity_fit.json").read_text())
     assert vel["A"][0] == pytest.approx(20, rel=0.05)
+
+
+@pytest.mark.parametrize("command", ["track", "fit"])
+@pytest.mark.parametrize("signal_, code, word", [("SIGTERM", 143, "terminated"),
+                                                 ("SIGINT", 130, "interrupted")])
+def test_a_signal_is_reported_as_for_run(tmp_path, run_folder, monkeypatch, capsys, command,
+                                         signal_, code, word):
+    """N11: SIGTERM during track or fit was reported as "interrupted", exit 130."""
+    from mol_drum.io.cli import Terminated
+
+    def interrupted(*args, **kwargs):
+        raise Terminated() if signal_ == "SIGTERM" else KeyboardInterrupt()
+
+    monkeypatch.setattr("mol_drum.inverse.cli.paper_estimates", interrupted)
+    monkeypatch.setattr("mol_drum.inverse.cli.fit", interrupted)
+    assert main([command, str(run_folder), "--out", str(tmp_path / "o")]) == code
+    assert capsys.readouterr().err == f"mol_drum: {word}; nothing written\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
