@@ -71,7 +71,9 @@ def test_run_end_to_end(tmp_path, capsys):
     assert spec.scene == Scene.paper() and spec.grid == Grid(23, 3, 2)
     assert spec.solver == Solver() and spec.name == "paper"
     info = json.loads((out / "run.json").read_text())
-    assert info["unknowns"] == 115 and info["versions"]["scikit-sundae"]
+    record = json.loads((out / "provenance.json").read_text())
+    assert info["unknowns"] == 115 and record["versions"]["scikit-sundae"]
+    assert record["command"] == "run" and record["argv"][3:5] == ["run", *COARSE[:1]]
 
 
 def test_rerun_from_its_own_scene_file_reproduces_the_diagram(tmp_path):
