@@ -264,17 +264,15 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         yield client.get_executor(pure=False)
 
 
-def _stop(pool: cf.ProcessPoolExecutor, grace_s: float = 1.0) -> None:
-    """Cancel the pending tasks of ``pool`` and end its workers within ``grace_s``."""
+def _stop(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel the pending tasks of ``pool`` and end its workers now (their running tasks
+    are lost anyway; answers that had arrived were recorded)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
-        p.terminate()
-    deadline = time.monotonic() + grace_s
+        p.kill()
     for p in processes:
-        p.join(max(deadline - time.monotonic(), 0.0))
-        if p.is_alive():
-            p.kill()
+        p.join(1.0)
 
 
 class PointProgress(StatusLine):
