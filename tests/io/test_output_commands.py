@@ -235,3 +235,20 @@ def test_compare_never_overwrites_a_users_file(tmp_path, inputs, capsys):
     assert main([*argv("compare", inputs), "--out", "c2"]) == 0
     text = (tmp_path / "c2" / "comparison.json").read_text()
     json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} is not strict JSON"))
+
+
+@pytest.mark.parametrize("out, words", [("afile/sub", "is a file"), (".", "current folder"),
+                                        ("mine", "holds no mol_drum output")])
+def test_the_validations_out_is_checked_before_the_checks(tmp_path, monkeypatch, capsys, out,
+                                                          words):
+    """``python -m mol_drum.validate --out`` wrote into any folder after minutes of checks."""
+    from mol_drum.verification import validate
+
+    (tmp_path / "afile").write_text("x")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x")
+    monkeypatch.setattr(validate, "run", lambda *a, **k: pytest.fail("checks ran first"))
+    with pytest.raises(SystemExit) as exit_:
+        validate.main(["--quick", "--out", out])
+    assert exit_.value.code == 2 and words in capsys.readouterr().err
+    assert listing(tmp_path / "mine") == ["notes.txt"]
