@@ -20,7 +20,9 @@ refused at once; do the work; then hand it a function that writes everything int
 ``write(folder)`` writes into a hidden folder (any files and sub-folders); ``out.write``
 returns the files as paths under the user's folder. :func:`write_folder` does both steps at
 once, and :func:`add_files` writes single files into an existing folder (a movie into a
-run folder).
+run folder). The manifest lives in :mod:`mol_drum.io.manifest`, the hidden names and the
+signal deferral in :mod:`mol_drum.io._hidden`; the shared ``--grid`` and method options in
+:mod:`mol_drum.io.options`.
 
 Guarantees
 ----------
@@ -51,7 +53,6 @@ Guarantees
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
 import tempfile
@@ -59,7 +60,9 @@ import time
 from pathlib import Path
 
 from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden, signals_deferred
-from .provenance import Provenance, clean_text, dumps, file_digest
+from .manifest import (MANIFEST, add_files, foreign_entries, read_manifest, remove_written,
+                       write_manifest)
+from .provenance import Provenance, clean_text
 
 __all__ = [
     "MANIFEST",
@@ -73,8 +76,6 @@ __all__ = [
     "write_folder",
 ]
 
-#: The record in every output folder; its ``outputs`` are the manifest of written files.
-MANIFEST = "provenance.json"
 _RESCUE_ERRORS = (OSError, ValueError, MemoryError)
 
 
@@ -215,7 +216,7 @@ class OutputFolder:
         try:
             partial.mkdir()     # not mkdtemp: the folder keeps the user's umask permissions
             write(partial)
-            outputs = _write_manifest(partial, self.provenance, self.what)
+            outputs = write_manifest(partial, self.provenance, self.what)
             self.check()
             with signals_deferred():
                 kept = _swap_in(partial, target)
@@ -249,148 +250,6 @@ def write_folder(target, write, *, force: bool = False, what: str = "run",
     between): the files written, under ``target``."""
     return OutputFolder(target, force=force, what=what, provenance=provenance,
                         rescue=rescue).write(write)
-
-
-def add_files(folder, writers: dict, *, provenance: Provenance | None = None) -> list[Path]:
-    """Write single files into ``folder`` (created if missing), never over a user's file.
-
-    Each file is written to a hidden temporary file (with the same suffix) and renamed over
-    its name. An existing file is replaced only when the folder's manifest lists it
-    unchanged; the manifest, if the folder has one, then lists the new files. Used by
-    ``movie`` and ``plot``.
-
-    Parameters
-    ----------
-    folder : str or path-like
-    writers : dict of str -> callable ``(pathlib.Path) -> object``
-        File name -> function writing that file at the path it is given.
-    provenance : Provenance, optional
-        Recorded in the manifest's ``updates``.
-
-    Raises
-    ------
-    ValueError
-        A file exists that mol_drum did not write (nothing is written then).
-    """
-    folder = Path(folder)
-    manifest = read_manifest(folder) if folder.is_dir() else None
-    listed = (manifest or {}).get("outputs", {})
-    for name in writers:
-        path = folder / name
-        if os.path.lexists(path) and not _unchanged(path, listed.get(name)):
-            raise ValueError(f"{clean_text(str(path))} exists and was not written by mol_drum "
-                             "(or changed since): choose another file name, or move it away")
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, write in writers.items():
-        path = folder / name
-        remove_stale(path)          # temporary files of a killed earlier write
-        tmp = hidden_path(path, "partial", suffix=Path(name).suffix)
-        try:
-            write(tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-            raise
-        written.append(path)
-    if manifest is not None:
-        for path in written:
-            listed[path.name] = file_digest(path)
-        record = (provenance or Provenance("python")).to_dict("update")
-        manifest.setdefault("updates", []).append(
-            {k: record[k] for k in ("command", "argv", "created")}
-            | {"files": [p.name for p in written]})
-        manifest["outputs"] = listed
-        tmp = hidden_path(folder / MANIFEST, "partial")
-        tmp.write_text(dumps(manifest), encoding="utf-8")
-        os.replace(tmp, folder / MANIFEST)
-    return written
-
-
-# ------------------------------------------------------------------- the manifest
-
-def read_manifest(folder) -> dict | None:
-    """The parsed ``provenance.json`` of ``folder`` if it is a valid manifest, else None."""
-    path = Path(folder) / MANIFEST
-    try:
-        if path.is_symlink() or not path.is_file():
-            return None
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError):
-        return None
-    if not (isinstance(data, dict) and isinstance(data.get("outputs"), dict)
-            and all(isinstance(v, dict) for v in data["outputs"].values())):
-        return None
-    return data
-
-
-def _write_manifest(folder: Path, provenance: Provenance, what: str) -> list[str]:
-    outputs = {}
-    for path in sorted(_files(folder)):
-        rel = path.relative_to(folder).as_posix()
-        if rel != MANIFEST:
-            outputs[rel] = file_digest(path)
-    (folder / MANIFEST).write_text(dumps(provenance.to_dict(what, outputs)),
-                                   encoding="utf-8")
-    return list(outputs)
-
-
-def _files(folder: Path):
-    for root, dirs, files in os.walk(folder):
-        for name in files:
-            yield Path(root) / name
-
-
-def _unchanged(path: Path, entry) -> bool:
-    """Whether ``path`` is a regular file matching its manifest ``entry``."""
-    if not isinstance(entry, dict) or path.is_symlink() or not path.is_file():
-        return False
-    try:
-        now = file_digest(path)
-    except OSError:
-        return False
-    return now["bytes"] == entry.get("bytes") and (
-        entry.get("sha256") is None or now["sha256"] == entry.get("sha256"))
-
-
-def foreign_entries(folder: Path, manifest: dict) -> list[str]:
-    """Entries of ``folder`` (relative paths) that its manifest does not account for."""
-    listed = manifest["outputs"]
-    dirs = {p for rel in listed for p in Path(rel).parents if str(p) != "."}
-    out = []
-
-    def walk(d: Path, rel: Path):
-        for entry in sorted(d.iterdir()):
-            name = (rel / entry.name).as_posix()
-            if name == MANIFEST:
-                continue
-            if entry.is_dir() and not entry.is_symlink() and Path(name) in dirs:
-                walk(entry, rel / entry.name)
-            elif not _unchanged(entry, listed.get(name)):
-                out.append(clean_text(name))
-    walk(folder, Path())
-    return out
-
-
-def remove_written(folder: Path) -> list[str]:
-    """Delete the files of ``folder`` that its manifest lists unchanged, then every folder
-    left empty; returns the entries kept (relative paths). Never recursive otherwise."""
-    manifest = read_manifest(folder)
-    if manifest is None:                # an empty folder (the check refused anything else)
-        with contextlib.suppress(OSError):
-            folder.rmdir()
-        return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
-    kept = set(foreign_entries(folder, manifest))
-    for rel in manifest["outputs"]:
-        path = folder / rel
-        if rel not in kept and _unchanged(path, manifest["outputs"][rel]):
-            path.unlink()
-    (folder / MANIFEST).unlink()
-    for root, _, _ in sorted(os.walk(folder), key=lambda w: -len(w[0])):
-        with contextlib.suppress(OSError):
-            os.rmdir(root)              # only succeeds on an empty folder
-    return sorted(kept)
 
 
 def _swap_in(new: Path, target: Path) -> list[str]:

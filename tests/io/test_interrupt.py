@@ -7,7 +7,6 @@ the process to itself from a wrapper around the step in question, so the moment 
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 from pathlib import Path

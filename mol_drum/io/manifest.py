@@ -1,0 +1,173 @@
+"""The manifest of an output folder, and single files added to a folder.
+
+Every output folder holds ``provenance.json`` (:mod:`mol_drum.io.provenance`); its
+``outputs`` list each file written (relative path -> size in bytes and SHA-256). A file is
+mol_drum's when it is listed and unchanged: that alone decides what ``--force`` may replace
+(:class:`mol_drum.io.runfolder.OutputFolder`) and what :func:`add_files` may overwrite.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+
+from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden
+from .provenance import Provenance, clean_text, dumps, file_digest
+
+__all__ = ["MANIFEST", "add_files", "foreign_entries", "read_manifest", "remove_written",
+           "write_manifest"]
+
+#: The record in every output folder; its ``outputs`` are the manifest of written files.
+MANIFEST = "provenance.json"
+
+
+def add_files(folder, writers: dict, *, provenance: Provenance | None = None) -> list[Path]:
+    """Write single files into ``folder`` (created if missing), never over a user's file.
+
+    Each file is written to a hidden temporary file (with the same suffix) and renamed over
+    its name. An existing file is replaced only when the folder's manifest lists it
+    unchanged; the manifest, if the folder has one, then lists the new files. Used by
+    ``movie`` and ``plot``.
+
+    Parameters
+    ----------
+    folder : str or path-like
+    writers : dict of str -> callable ``(pathlib.Path) -> object``
+        File name -> function writing that file at the path it is given.
+    provenance : Provenance, optional
+        Recorded in the manifest's ``updates``.
+
+    Raises
+    ------
+    ValueError
+        A file exists that mol_drum did not write (nothing is written then).
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder) if folder.is_dir() else None
+    listed = (manifest or {}).get("outputs", {})
+    for name in writers:
+        path = folder / name
+        if os.path.lexists(path) and not unchanged(path, listed.get(name)):
+            raise ValueError(f"{clean_text(str(path))} exists and was not written by mol_drum "
+                             "(or changed since): choose another file name, or move it away")
+    folder.mkdir(parents=True, exist_ok=True)
+    _remove_stale_files(folder, list(writers))
+    written = []
+    for name, write in writers.items():
+        path = folder / name
+        tmp = hidden_path(path, "partial", suffix=Path(name).suffix)
+        try:
+            write(tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        written.append(path)
+    if manifest is not None:
+        for path in written:
+            listed[path.name] = file_digest(path)
+        record = (provenance or Provenance("python")).to_dict("update")
+        manifest.setdefault("updates", []).append(
+            {k: record[k] for k in ("command", "argv", "created")}
+            | {"files": [p.name for p in written]})
+        manifest["outputs"] = listed
+        tmp = hidden_path(folder / MANIFEST, "partial")
+        tmp.write_text(dumps(manifest), encoding="utf-8")
+        os.replace(tmp, folder / MANIFEST)
+    return written
+
+
+def read_manifest(folder) -> dict | None:
+    """The parsed ``provenance.json`` of ``folder`` if it is a valid manifest, else None."""
+    path = Path(folder) / MANIFEST
+    try:
+        if path.is_symlink() or not path.is_file():
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    if not (isinstance(data, dict) and isinstance(data.get("outputs"), dict)
+            and all(isinstance(v, dict) for v in data["outputs"].values())):
+        return None
+    return data
+
+
+def write_manifest(folder: Path, provenance: Provenance, what: str) -> list[str]:
+    outputs = {}
+    for path in sorted(_files(folder)):
+        rel = path.relative_to(folder).as_posix()
+        if rel != MANIFEST:
+            outputs[rel] = file_digest(path)
+    (folder / MANIFEST).write_text(dumps(provenance.to_dict(what, outputs)),
+                                   encoding="utf-8")
+    return list(outputs)
+
+
+def _files(folder: Path):
+    for root, dirs, files in os.walk(folder):
+        for name in files:
+            yield Path(root) / name
+
+
+def unchanged(path: Path, entry) -> bool:
+    """Whether ``path`` is a regular file matching its manifest ``entry``."""
+    if not isinstance(entry, dict) or path.is_symlink() or not path.is_file():
+        return False
+    try:
+        now = file_digest(path)
+    except OSError:
+        return False
+    return now["bytes"] == entry.get("bytes") and (
+        entry.get("sha256") is None or now["sha256"] == entry.get("sha256"))
+
+
+def foreign_entries(folder: Path, manifest: dict) -> list[str]:
+    """Entries of ``folder`` (relative paths) that its manifest does not account for."""
+    listed = manifest["outputs"]
+    dirs = {p for rel in listed for p in Path(rel).parents if str(p) != "."}
+    out = []
+
+    def walk(d: Path, rel: Path):
+        for entry in sorted(d.iterdir()):
+            name = (rel / entry.name).as_posix()
+            if name == MANIFEST:
+                continue
+            if entry.is_dir() and not entry.is_symlink() and Path(name) in dirs:
+                walk(entry, rel / entry.name)
+            elif not unchanged(entry, listed.get(name)):
+                out.append(clean_text(name))
+    walk(folder, Path())
+    return out
+
+
+def remove_written(folder: Path) -> list[str]:
+    """Delete the files of ``folder`` that its manifest lists unchanged, then every folder
+    left empty; returns the entries kept (relative paths). Never recursive otherwise."""
+    manifest = read_manifest(folder)
+    if manifest is None:                # an empty folder (the check refused anything else)
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+        return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+    kept = set(foreign_entries(folder, manifest))
+    for rel in manifest["outputs"]:
+        path = folder / rel
+        if rel not in kept and unchanged(path, manifest["outputs"][rel]):
+            path.unlink()
+    (folder / MANIFEST).unlink()
+    for root, _, _ in sorted(os.walk(folder), key=lambda w: -len(w[0])):
+        with contextlib.suppress(OSError):
+            os.rmdir(root)              # only succeeds on an empty folder
+    return sorted(kept)
+
+
+def _remove_stale_files(folder: Path, names) -> None:
+    """Delete the temporary files of ``names`` left in ``folder`` by dead processes."""
+    keys = {name_hash(n) for n in names}
+    for entry in folder.iterdir():
+        m = parse_hidden(entry.name)
+        if m is not None and m["target"] in keys and entry.is_file() \
+                and not entry.is_symlink() and owner_dead(m["owner"], m["pid"], m["start"]):
+            entry.unlink(missing_ok=True)
