@@ -312,3 +312,18 @@ def test_a_failing_write_leaves_nothing_and_without_rescue_raises(tmp_path):
 
 def listing(folder):
     return sorted(p.name for p in folder.iterdir())
+
+
+def test_a_link_to_an_empty_folder_receives_the_output(tmp_path):
+    """N6: fit --out onto a link to an empty folder failed after the fit ("Not a directory":
+    the link was rmdir'd)."""
+    from mol_drum.io.runfolder import write_folder
+
+    (tmp_path / "empty").mkdir()
+    os.symlink("empty", tmp_path / "linkdir")
+    files = write_folder(tmp_path / "linkdir", lambda f: (f / "fit.json").write_text("{}"),
+                         what="fit")
+    assert [f.name for f in files] == ["fit.json", "provenance.json"]
+    assert (tmp_path / "linkdir").is_symlink()
+    assert listing(tmp_path / "empty") == ["fit.json", "provenance.json"]
+    assert listing(tmp_path) == ["empty", "linkdir"]
