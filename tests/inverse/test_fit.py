@@ -152,13 +152,13 @@ def test_pickling_and_saving(tmp_path, data, truth_run):
     res.save(tmp_path / "fit")
     names = sorted(p.name for p in (tmp_path / "fit").iterdir())
     assert names == sorted(["fit.json", "scene_fitted.toml", "residuals.csv",
-                            "model_diagram.csv", "fit.png"])
+                            "model_diagram.csv", "fit.png", "provenance.json"])
     loaded = load_fit(tmp_path / "fit")
     assert isinstance(loaded, FitResult)
     assert loaded.values == res.values and loaded.stderr == res.stderr
     assert loaded.model == res.model and loaded.scene == res.scene
     assert np.allclose(loaded.data.values, res.data.values, atol=1e-12)
-    with pytest.raises(ValueError, match="not an empty folder"):
+    with pytest.raises(ValueError, match="already holds a mol_drum fit"):
         res.save(tmp_path / "fit")
     # the fitted scene runs
     assert solve(loaded.scene, Grid(23, 2, 2)).diagram.shape[0] > 1
