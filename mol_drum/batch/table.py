@@ -216,8 +216,8 @@ def _is_cost(name: str) -> bool:
 def path_label(path: str) -> str:
     """An axis label for a dotted scene path with its unit: ``geometry.surface_thickness
     (mm)``; indexed entries (``flow.A[1]``) take the unit of their field."""
-    unit = KEYS.get(path.split("[")[0], ("",))[0]
-    return f"{path} ({unit})" if unit else path
+    info = KEYS.get(path.split("[")[0])
+    return f"{path} ({info.pretty_unit})" if info is not None and info.unit else path
 
 
 def observation_label(name: str) -> str:

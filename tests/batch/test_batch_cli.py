@@ -29,7 +29,7 @@ def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys):
     captured = capsys.readouterr()
     assert "6/6 done, 3 failed, 0 remaining" in captured.err
     assert sorted(p.name for p in out.iterdir()) == [
-        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+        "provenance.json", "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
     assert sorted(p.name for p in (out / "runs").iterdir()) == ["0000", "0002", "0004"]
     with open(out / "sweep.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -52,7 +52,7 @@ def test_cli_refuses_foreign_folder_and_keeps_it(tmp_path, scene_file, capsys):
     (out / "notes.txt").write_text("keep me")
     assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--out",
                  str(out), "--quiet", "--force"]) == 2
-    assert "holds no sweep" in capsys.readouterr().err
+    assert "holds no mol_drum output" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "keep me"
 
 
@@ -86,7 +86,7 @@ def test_cli_force_keeps_a_users_file_in_a_previous_sweep(tmp_path, scene_file, 
     (out / "runs" / "0000" / "my_fit.txt").unlink()
     assert main([*args, "--force"]) == 0                  # a sweep's own files: replaced
     assert sorted(p.name for p in out.iterdir()) == [
-        "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
+        "provenance.json", "runs", "scene.toml", "sweep.csv", "sweep.json", "sweep.png"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no leftovers
 
 
@@ -142,3 +142,65 @@ def test_cli_tie_keeps_a_path_equal_to_the_varied_one(tmp_path, scene_file):
     assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--tie",
                  "diffusion.surface_axial=diffusion.surface_radial", "--out",
                  str(tmp_path / "bad"), "--quiet"]) == 2
+
+
+#: ``python -m mol_drum ARGS``, sending itself SIGTERM once the store holds two points.
+TERM_AFTER_TWO = """
+import os, signal, sys
+import mol_drum.batch.store as store
+real_put = store.PointStore.put
+count = [0]
+def put(self, *a, **k):
+    real_put(self, *a, **k)
+    count[0] += 1
+    if count[0] == 2:
+        os.kill(os.getpid(), signal.SIGTERM)
+store.PointStore.put = put
+from mol_drum.__main__ import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+def test_sigterm_during_a_pool_sweep_stores_the_finished_points(tmp_path, scene_file):
+    """N11: SIGTERM was reported as "interrupted", exit 130, after the pool had drained; the
+    points that had finished in the meantime were dropped."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    args = ["sweep", str(scene_file), "--vary", "diffusion.surface_axial=10:60:8",
+            "--workers", "2", "--quiet", "--store", "st", "--out", "o"]
+    proc = subprocess.run([sys.executable, "-c", TERM_AFTER_TWO, *args], cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": os.environ.get("PYTHONPATH",
+                                                                          str(root))},
+                          capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 143, proc.stderr
+    assert proc.stderr.startswith("mol_drum: terminated; nothing written to --out")
+    assert "--store st" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(list((tmp_path / "st").glob("point-*.json"))) >= 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["st", "tiny.toml"]
+
+
+@pytest.mark.slow
+def test_a_killed_sweeps_hidden_folder_is_removed_by_the_next(tmp_path, scene_file, capsys):
+    """N11: a SIGKILLed sweep's hidden folder (with runs/) stayed; sweeps never cleaned up."""
+    import subprocess
+    import sys
+
+    from mol_drum.io.runfolder import hidden_path
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    fields = hidden_path(tmp_path / "skw", "partial").name.split("-")
+    fields[4] = dead
+    stale = tmp_path / "-".join(fields)
+    (stale / "runs" / "0000").mkdir(parents=True)
+    (stale / "sweep.csv").write_text("half")
+    assert main([str(scene_file), "--vary", "diffusion.surface_axial=20", "--quiet",
+                 "--out", str(tmp_path / "skw")]) == 0
+    assert stale.name in capsys.readouterr().err and not stale.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["skw", "tiny.toml"]

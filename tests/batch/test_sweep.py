@@ -74,7 +74,7 @@ def test_invalid_point_is_recorded_and_the_rest_complete(scene):
     bad = {i for i, p in enumerate(s.points_list)
            if p["geometry.surface_thickness"] == 25.0 or p["diffusion.surface_axial"] == 40.0}
     assert set(s.errors) == bad
-    assert all(e.type == "ValueError" for e in s.errors.values())
+    assert all(e.type in ("ValueError", "ParameterError") for e in s.errors.values())
     assert "surface_thickness" in s.errors[1].message
     assert "refuses" in s.errors[4].message                 # raised on a worker
     done = [i for i in range(len(s)) if i not in bad]

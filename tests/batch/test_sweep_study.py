@@ -88,4 +88,4 @@ def test_heat_map_ticks_are_rounded_and_labelled():
                       "geometry.surface_thickness": [3.0, 3.6]}, GRID)
     ax = s.plot(["surface_mixing"]).axes[0]
     assert [t.get_text() for t in ax.get_yticklabels()] == ["21.19", "30"]
-    assert ax.get_ylabel() == "diffusion.surface_axial (mm^2/h)"
+    assert ax.get_ylabel() == "diffusion.surface_axial (mm²/h)"

@@ -20,8 +20,9 @@ def run_folder(tmp_path_factory):
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
     assert main(["track", str(run_folder), "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "tracks.csv",
-                                                     "tracks.png", "velocity_fit.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "provenance.json",
+                                                     "tracks.csv", "tracks.png",
+                                                     "velocity_fit.json"]
     vel = json.loads((out / "velocity_fit.json").read_text())
     assert vel["A"][0] == pytest.approx(20, rel=0.05)
     assert "D naive" in capsys.readouterr().out
@@ -32,9 +33,9 @@ def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys)
     out.mkdir()
     (out / "keep.txt").write_text("mine")
     assert main(["track", str(run_folder), "--out", str(out)]) == 2
-    assert "not an empty folder" in capsys.readouterr().err
+    assert "holds no mol_drum output" in capsys.readouterr().err
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
-    assert not list(tmp_path.glob(".busy.*"))
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_fit_with_workers(tmp_path, run_folder, capsys):
@@ -84,3 +85,21 @@ def test_track_an_image(tmp_path, run_folder):
     assert main(argv) == 0
     vel = json.loads((out / "velocity_fit.json").read_text())
     assert vel["A"][0] == pytest.approx(20, rel=0.05)
+
+
+@pytest.mark.parametrize("command", ["track", "fit"])
+@pytest.mark.parametrize("signal_, code, word", [("SIGTERM", 143, "terminated"),
+                                                 ("SIGINT", 130, "interrupted")])
+def test_a_signal_is_reported_as_for_run(tmp_path, run_folder, monkeypatch, capsys, command,
+                                         signal_, code, word):
+    """N11: SIGTERM during track or fit was reported as "interrupted", exit 130."""
+    from mol_drum.io.cli import Terminated
+
+    def interrupted(*args, **kwargs):
+        raise Terminated() if signal_ == "SIGTERM" else KeyboardInterrupt()
+
+    monkeypatch.setattr("mol_drum.inverse.cli.paper_estimates", interrupted)
+    monkeypatch.setattr("mol_drum.inverse.cli.fit", interrupted)
+    assert main([command, str(run_folder), "--out", str(tmp_path / "o")]) == code
+    assert capsys.readouterr().err == f"mol_drum: {word}; nothing written\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -16,7 +16,7 @@ QUICK = [*COARSE, "--no-figures"]          # for the tests that do not look at f
 FIGURES = ["velocity_profiles.png", "radial_velocity.png", "streamlines.png", "diagram.png",
            "cross_section.png", "tracer_drift.png"]
 CSVS = ["diagram.csv", "cross_section_5h.csv", "velocity.csv", "mass.csv"]
-SAVED = ["result.npz", "scene.toml", "run.json"]
+SAVED = ["result.npz", "scene.toml", "run.json", "provenance.json"]
 
 
 @pytest.fixture(autouse=True)
@@ -74,7 +74,9 @@ def test_run_end_to_end(tmp_path, capsys):
     assert spec.scene == Scene.paper() and spec.grid == Grid(23, 3, 2)
     assert spec.solver == Solver() and spec.name == "paper"
     info = json.loads((out / "run.json").read_text())
-    assert info["unknowns"] == 115 and info["versions"]["scikit-sundae"]
+    record = json.loads((out / "provenance.json").read_text())
+    assert info["unknowns"] == 115 and record["versions"]["scikit-sundae"]
+    assert record["command"] == "run" and record["argv"][3:5] == ["run", *COARSE[:1]]
 
 
 def test_rerun_from_its_own_scene_file_reproduces_the_diagram(tmp_path):
