@@ -1,9 +1,15 @@
-"""The one check of a number given by a user (the lowest layer: imports nothing of mol_drum).
+"""The checks of a value given by a user (the lowest layer: imports nothing of mol_drum).
 
-Every parameter class, :func:`mol_drum.solve` and every integrator option goes through
-:func:`require_number`, so the same value is accepted or refused everywhere: real numbers
-(Python or numpy) are accepted, bools and strings never (``True`` is not 1 h, ``"5"`` is not
-5 mm), and each refusal is a ``ValueError`` that names the parameter and its range.
+Every parameter class, :func:`mol_drum.solve`, every integrator option and the public
+functions of ``analysis``, ``batch`` and ``inverse`` go through these, so the same value is
+accepted or refused everywhere:
+
+- :func:`require_number`: real numbers (Python or numpy) are accepted, bools and strings
+  never (``True`` is not 1 h, ``"5"`` is not 5 mm);
+- :func:`require_choice`: one of a fixed set of names (``"must be one of"`` lives here only);
+- :func:`require_flag`: ``True`` or ``False`` (or a numpy bool), never ``"no"`` (truthy) or 1.
+
+Each refusal is a ``ValueError`` that names the parameter and what is allowed.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["require_number"]
+__all__ = ["require_number", "require_choice", "require_flag"]
 
 
 def require_number(name: str, value, lo=None, hi=None, *, integer: bool = False,
@@ -70,3 +76,38 @@ def _range(name, lo, hi, lo_open, hi_open, integer):
     if lo is not None:
         return f"{what} {'>' if lo_open else '>='} {lo:g}"
     return f"{what} {'<' if hi_open else '<='} {hi:g}"
+
+
+def require_choice(name: str, value, choices):
+    """``value`` if it is one of ``choices``, else ValueError naming ``name`` and the choices.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user spells it.
+    value
+        Compared by equality and type: ``True`` is not the choice ``1``, ``1.0`` not ``"1"``.
+    choices : iterable
+        The allowed values (a dict's keys, a tuple of names, ...).
+
+    Returns
+    -------
+    The value, unchanged.
+    """
+    allowed = list(choices)
+    for choice in allowed:
+        if type(choice) is type(value) and choice == value:
+            return value
+    shown = ", ".join(repr(c) for c in allowed)
+    raise ValueError(f"{name} must be one of {shown}; got {value!r}")
+
+
+def require_flag(name: str, value) -> bool:
+    """``value`` as a bool if it is ``True``/``False`` (or a numpy bool), else ValueError.
+
+    ``"no"``, ``1``, ``None`` and other truthy or falsy stand-ins are refused: a flag given as
+    the string ``"no"`` would otherwise switch the option on.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name} must be True or False, got {value!r} ({type(value).__name__})")

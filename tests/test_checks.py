@@ -78,3 +78,27 @@ def test_numpy_scalars_are_accepted_everywhere():
     assert Grid(np.int64(11), 2, 1).nx == 11
     assert SurfaceFlow(A=np.array([1.0, 2.0])).A == (1.0, 2.0)
     assert Scene(duration=np.float64(0.5)).duration == 0.5
+
+
+def test_require_choice_by_value_and_type():
+    from mol_drum._checks import require_choice
+    assert require_choice("scheme", "upwind", ("upwind", "vanleer")) == "upwind"
+    assert require_choice("preconditioner", None, (None, "radial")) is None
+    for bad in ("bogus", 1, True, b"upwind", None):
+        with pytest.raises(ValueError, match=r"^scheme must be one of 'upwind', 'vanleer'"):
+            require_choice("scheme", bad, ("upwind", "vanleer"))
+    with pytest.raises(ValueError, match="must be one of 1, 2"):
+        require_choice("order", True, (1, 2))         # True == 1, but it is not the choice 1
+
+
+@pytest.mark.parametrize("value", ["no", "yes", 1, 0, None, 1.0, [True]])
+def test_require_flag_refuses_stand_ins(value):
+    from mol_drum._checks import require_flag
+    with pytest.raises(ValueError, match="^invert must be True or False"):
+        require_flag("invert", value)
+
+
+def test_require_flag_accepts_bools():
+    from mol_drum._checks import require_flag
+    assert require_flag("zip", True) is True
+    assert require_flag("zip", np.bool_(False)) is False
