@@ -2,44 +2,142 @@
 
 ``point-<key>.json`` holds the point's parameters and what was observed; with full Results
 kept, the Result is saved beside it in ``point-<key>/`` (:func:`mol_drum.io.export.save`).
-The key hashes everything that makes the point's answer: the scene after the point's
-changes, the grid, the solve options and the observer's name. So a changed base scene, grid
-or option never reuses an old answer, and re-running a sweep skips exactly the points already
-stored. Each file is written to a temporary name and renamed, so an interrupted write leaves
-no half file; a file that does not parse, or whose key does not match its name, is ignored
-and its point recomputed.
+
+The key (:func:`point_key`) hashes everything that decides the point's answer, so the store
+never hands back an answer computed under other conditions:
+
+- the scene after the point's changes and the grid (``repr`` of the frozen dataclasses
+  writes every float exactly);
+- the solve options *after defaults are applied* (:func:`resolve_options`): scheme,
+  integrator with its whole configuration, tolerances, symmetry; so a default that changes
+  between releases, or an option spelled out that equals the default, is handled;
+- the package: ``mol_drum.__version__`` and a hash of the package's source, so edited code
+  never reuses answers of the old code;
+- the observer (:func:`observer_identity`): its qualified name, a hash of its code, its
+  defaults, closure cells, the globals it reads and, for ``functools.partial`` and bound
+  methods, the bound arguments; helpers it calls from the user's own files are followed.
+  An observer that cannot be identified is refused with a ValueError, not stored under a
+  guess.
+
+Each file is written to a temporary name and renamed, so an interrupted write leaves no half
+file. A file that does not parse, holds values of the wrong type, or whose key or format
+does not match its name is *reported* (a ``UserWarning`` naming the file, and
+:attr:`PointStore.problems`) and its point recomputed: it is never trusted.
 
 Only successful points are stored: re-running retries the failed ones.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import inspect
 import json
 import os
 import secrets
 import shutil
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._checks import require_choice, require_flag, require_number
 from ..io.export import load, save
+from .identity import observer_identity
 
-__all__ = ["PointStore", "point_key"]
+__all__ = ["PointStore", "observer_identity", "point_key", "resolve_options"]
 
-_FORMAT = 1
+_FORMAT = 2
 
 
-def point_key(scene, grid, solve_options: dict, observer: str) -> str:
-    """A 16-hex-digit hash of what determines a point's answer.
+def point_key(scene, grid, solve_options: dict, observe) -> str:
+    """A 16-hex-digit hash of everything that decides a point's answer.
 
-    ``repr`` of the frozen dataclasses writes every float with ``repr`` (exact); a callable
-    initial condition makes the key differ between sessions (its repr holds an address), so
-    such points are recomputed rather than wrongly reused.
+    Parameters
+    ----------
+    scene : Scene
+        The point's scene (after its changes).
+    grid : Grid
+        The point's grid.
+    solve_options : dict
+        Keyword options of :func:`mol_drum.solve`, as passed (defaults are applied here).
+    observe : callable
+        The function run on each Result (see :func:`observer_identity`).
+
+    Raises
+    ------
+    ValueError
+        A bad solve option, or an observer that cannot be identified.
     """
-    text = repr((_FORMAT, scene, grid, sorted(solve_options.items()), observer))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    text = repr((_FORMAT, _package_identity(), scene, grid,
+                 sorted(resolve_options(solve_options).items()), observer_identity(observe)))
+    return hashlib.sha256(text.encode("utf-8", "surrogateescape")).hexdigest()[:16]
+
+
+def resolve_options(solve_options: dict) -> dict:
+    """The solve options that decide an answer, with :func:`mol_drum.solve`'s defaults applied.
+
+    Also the up-front check of a sweep's options: every bad option is a ValueError naming it
+    (an unknown scheme or integrator, an option the integrator does not take, a tolerance
+    that is not a number in (0, 1), a symmetry that is not None/True/False). ``progress``
+    and ``memory_limit`` do not change an answer and are left out.
+    """
+    from ..numerics.integrators import get_integrator, integrator_spec
+    from ..numerics.schemes import SCHEMES
+    from ..run.solve import solve
+
+    if not isinstance(solve_options, dict):
+        raise ValueError(f"solve options must be a dict, got {type(solve_options).__name__}")
+    signature = inspect.signature(solve)
+    extra_name = next((n for n, p in signature.parameters.items()
+                       if p.kind is p.VAR_KEYWORD), None)
+    fixed = [n for n, p in signature.parameters.items() if p.kind is p.POSITIONAL_OR_KEYWORD]
+    clash = sorted(set(solve_options) & set(fixed))
+    if clash:
+        raise ValueError(f"{clash[0]} is not a solve option of a sweep (it is set per point)")
+    bound = signature.bind_partial(**solve_options)
+    bound.apply_defaults()
+    args = dict(bound.arguments)
+    extra = args.pop(extra_name, {}) if extra_name else {}
+    solver = args.pop("solver", None)
+    if solver is not None:
+        for field in ("scheme", "integrator", "rtol", "atol"):
+            if args.get(field) is None:
+                args[field] = getattr(solver, field)
+    else:
+        from ..numerics.method import Solver
+
+        for field, default in vars(Solver()).items():
+            if args.get(field) is None:
+                args[field] = default
+    if args.get("memory_limit") not in (None, float("inf")):
+        require_number("memory_limit", args["memory_limit"], 0, lo_open=True, unit="bytes")
+    scheme = require_choice("scheme", args["scheme"], SCHEMES)
+    rtol, atol = (require_number(k, args[k], 0, 1, lo_open=True, hi_open=True)
+                  for k in ("rtol", "atol"))
+    symmetry = args.get("symmetry")
+    if symmetry is not None:
+        symmetry = require_flag("symmetry", symmetry)
+    method = get_integrator(args["integrator"], **extra)
+    spec = integrator_spec(method)
+    identity = (type(method).__module__, type(method).__qualname__,
+                sorted(method.config().items()) if spec is None else spec)
+    return {"scheme": scheme, "integrator": repr(identity), "rtol": rtol, "atol": atol,
+            "symmetry": symmetry}
+
+
+@functools.lru_cache(maxsize=1)
+def _package_identity() -> tuple[str, str]:
+    """(``mol_drum.__version__``, sha256 of the package's Python source)."""
+    package = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode())
+        digest.update(path.read_bytes())
+    version = getattr(sys.modules[__name__.split(".")[0]], "__version__", "?")
+    return version, digest.hexdigest()
 
 
 class PointStore:
@@ -55,36 +153,73 @@ class PointStore:
         if self.folder.exists() and not self.folder.is_dir():
             raise ValueError(f"out = {str(self.folder)!r} is a file, not a folder")
         self.folder.mkdir(parents=True, exist_ok=True)
+        #: Entries found damaged or foreign (file: why), each recomputed.
+        self.problems: list[str] = []
 
     def _json(self, key: str) -> Path:
         return self.folder / f"point-{key}.json"
 
     def get(self, key: str, with_result: bool = False):
-        """``(observed, result)`` stored under ``key``, or None when missing or unreadable."""
+        """``(observed, result)`` stored under ``key``, or None when missing or not trusted.
+
+        A file that cannot be read, does not parse, holds values of the wrong types, was
+        written by another store format or holds another key is reported (a UserWarning
+        naming it; :attr:`problems`) and treated as missing, so its point is recomputed.
+        """
+        path = self._json(key)
+        if not path.exists():
+            return None
         try:
-            data = json.loads(self._json(key).read_text(encoding="utf-8"))
-            if data.get("key") != key or data.get("format") != _FORMAT:
-                return None
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(data, dict):
+                raise ValueError(f"it holds a JSON {type(data).__name__}, not a stored point")
+            if data.get("format") != _FORMAT:
+                raise ValueError(f"its format {data.get('format')!r} is not {_FORMAT} "
+                                 "(written by another mol_drum version)")
+            if data.get("key") != key:
+                raise ValueError(f"it holds the point {data.get('key')!r}, not {key!r} "
+                                 "(a file copied or renamed from elsewhere)")
+            for part in ("params", "observed"):
+                if part not in data:
+                    raise ValueError(f"it has no {part!r}")
+            _decode(data["params"])
             observed = _decode(data["observed"])
             result = load(self.folder / f"point-{key}") if with_result else None
-        except (OSError, ValueError, KeyError, TypeError):
+        except (OSError, ValueError, TypeError, KeyError, AttributeError,
+                RecursionError) as exc:
+            self._report(path, exc)
             return None
         return observed, result
 
+    def _report(self, path: Path, exc: BaseException) -> None:
+        why = str(exc) or type(exc).__name__
+        self.problems.append(f"{path}: {why}")
+        warnings.warn(f"sweep store: {path} is not trusted ({why}); its point is recomputed",
+                      UserWarning, stacklevel=3)
+
     def put(self, key: str, params: dict, observed: Any, result=None) -> None:
-        """Store one finished point (its Result too when given)."""
+        """Store one finished point (its Result too when given); nothing half-written is
+        left when it fails (a full disk, an observation that cannot be stored)."""
         text = json.dumps({"format": _FORMAT, "key": key, "params": _encode(params),
                            "observed": _encode(observed)}, indent=1)
         if result is not None:
             folder = self.folder / f"point-{key}"
             tmp = self._tmp(folder.name)
-            save(result, tmp)
-            if folder.exists():
-                shutil.rmtree(folder)       # an unreadable leftover of our own (point-<key>)
-            os.rename(tmp, folder)
+            try:
+                save(result, tmp)
+                if folder.exists():
+                    shutil.rmtree(folder)   # an unreadable leftover of our own (point-<key>)
+                os.rename(tmp, folder)
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
         tmp = self._tmp(self._json(key).name)
-        tmp.write_text(text + "\n", encoding="utf-8")
-        os.replace(tmp, self._json(key))
+        try:
+            tmp.write_text(text + "\n", encoding="utf-8")
+            os.replace(tmp, self._json(key))
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
 
     def _tmp(self, name: str) -> Path:
         return self.folder / f".{name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
@@ -106,15 +241,29 @@ def _encode(value):
                     "must return numbers, strings, arrays, lists or dicts of them")
 
 
+_DTYPE_KINDS = "biufcU"
+
+
 def _decode(value):
-    if isinstance(value, dict):
-        if "dict" in value:
-            return {k: _decode(v) for k, v in value["dict"].items()}
-        if "array" in value:
-            return np.array(value["array"], dtype=value["dtype"])
-        if "list" in value:
-            return [_decode(v) for v in value["list"]]
-        if "tuple" in value:
-            return tuple(_decode(v) for v in value["tuple"])
-        raise ValueError(f"unknown stored value {value!r}")
-    return value
+    """The observation :func:`_encode` wrote; ValueError for anything it cannot have written."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if not isinstance(value, dict) or len(value) not in (1, 2):
+        raise ValueError(f"unexpected stored value {_short(value)}")
+    if set(value) == {"dict"} and isinstance(value["dict"], dict):
+        return {k: _decode(v) for k, v in value["dict"].items()}
+    if set(value) == {"array", "dtype"} and isinstance(value["array"], (list, int, float)) \
+            and isinstance(value["dtype"], str):
+        dtype = np.dtype(value["dtype"])
+        if dtype.kind not in _DTYPE_KINDS:
+            raise ValueError(f"unexpected stored dtype {value['dtype']!r}")
+        return np.array(value["array"], dtype=dtype)
+    for tag, kind in (("list", list), ("tuple", tuple)):
+        if set(value) == {tag} and isinstance(value[tag], list):
+            return kind(_decode(v) for v in value[tag])
+    raise ValueError(f"unexpected stored value {_short(value)}")
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

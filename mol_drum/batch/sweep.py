@@ -194,7 +194,7 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
     """
     start = time.perf_counter()
     names, points = points_of(scene, vary, zip)
-    fn, observer, keep = _observer(observe)
+    fn, _, keep = _observer(observe)
     store = None if out is None else PointStore(out)
     values: list[Any] = [None] * len(points)
     results: list[Result | None] = [None] * len(points)
@@ -207,7 +207,7 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
         except ValueError as exc:
             errors[i] = Failure(type(exc).__name__, str(exc))
             continue
-        keys[i] = point_key(point_scene, point_grid, solve_options, observer)
+        keys[i] = point_key(point_scene, point_grid, solve_options, fn) if store else None
         stored = store.get(keys[i], with_result=keep) if store is not None else None
         if stored is not None:
             values[i], results[i] = stored
