@@ -34,7 +34,7 @@ from .runfolder import remove_stale
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS, IntegrationError, get_integrator
 from ..numerics.schemes import DEFAULT_SCHEME, SCHEMES
-from ..run.budget import estimate_memory, format_bytes
+from ..run.budget import check_memory, estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
 from .scenefile import SceneFile, Solver, read_scene_file, scene_file_text
@@ -159,6 +159,10 @@ def _run(args, argv) -> int:
     memory_limit = _parse_size(args.memory_limit)
     out = Path(args.out)
     check_destination(args.out, overwrite=args.force)
+    estimate = estimate_memory(spec.scene, grid, half=None, outputs=True,
+                               integrator=get_integrator(solver.integrator),
+                               figures=not args.no_figures)
+    check_memory(estimate, memory_limit)
     for note in remove_stale(out):
         print(f"mol_drum: {note}", file=sys.stderr)
     for warning in _method_warnings(solver):
@@ -187,8 +191,6 @@ def _run(args, argv) -> int:
             from exc
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
-    estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
-        solver.integrator), half=str(result.stats.get("domain", "")).startswith("half"))
     print(f"  memory    estimated {format_bytes(estimate.total)} before the run "
           f"(limit: {format_bytes(memory_limit) if memory_limit else 'the memory available'})")
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in {out.resolve()}"

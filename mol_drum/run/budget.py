@@ -15,92 +15,178 @@ validation/memory_per_unknown.csv)::
 The estimate rounds up (800 bytes per unknown, a 150 MiB interpreter with numpy, scipy and
 scikit-sundae, a band or sparse LU by its full band) so that a refused run would really
 not have fitted; it is a guard against the absurd, not a prediction to the megabyte.
+
+A command holds more than its solve: ``run`` writes CSV copies, computes the summary's
+observables and draws figures whose pcolormesh quads cost about 140 bytes each, all alive
+at once (a 50,001-row diagram of 600 cells: 4 GB). :func:`estimate_memory` counts them with
+``outputs=True, figures=True``; they replace the solver's memory, which is freed when the
+solve returns. Whole ``run`` commands, peak RSS of a child process against the estimate
+(prints and writes validation/memory_run_peak.csv)::
+
+    python validation/memory_run_peak.py
+
+gave estimate / peak between 1.16 and 1.41 (rows, rows without figures, 40 snapshots,
+210,000 unknowns).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ["MemoryEstimate", "estimate_memory", "check_memory", "available_memory",
-           "BYTES_PER_UNKNOWN", "BASE_BYTES"]
+from ..numerics.integrators import get_integrator
+
+__all__ = ["MemoryEstimate", "estimate_memory", "estimate_figures", "check_memory",
+           "available_memory", "BYTES_PER_UNKNOWN", "BASE_BYTES", "BYTES_PER_QUAD"]
 
 #: Solver work per unknown (state, CVODE's BDF and GMRES vectors, operator, assembly).
 BYTES_PER_UNKNOWN = 800
 #: The interpreter with numpy, scipy, scikit-sundae and matplotlib loaded.
 BASE_BYTES = 150 * 2**20
+#: A drawn quadrilateral of a pcolormesh while its figure is alive and saved (the QuadMesh's
+#: coordinates and colours, Agg's paths): 138 bytes fitted to two whole runs (module
+#: docstring), rounded up.
+BYTES_PER_QUAD = 140
+#: One figure's canvas and cached renderer at 150 dpi: 0.7 MiB fitted, rounded up.
+BYTES_PER_FIGURE = 2 * 2**20
 
 
 @dataclass(frozen=True)
 class MemoryEstimate:
-    """Bytes a run needs, by part; ``parts`` maps a description to (bytes, the parameter
-    that sets it)."""
+    """Bytes a command needs, by part; each part maps a description to (bytes, the
+    parameter that sets it).
 
-    parts: dict
+    Parameters
+    ----------
+    solver : dict
+        The solve's working memory (unknowns, the integrator's linear algebra), freed when
+        the solve returns.
+    records : dict
+        What the run keeps (diagram rows, snapshots), held to the end.
+    output : dict
+        What the command builds after the solve, while the records are held (CSV copies,
+        observables, figures and their rasters). It replaces the solver's memory, so the
+        peak is ``BASE_BYTES + records + max(solver, output)``.
+    """
+
+    solver: dict = field(default_factory=dict)
+    records: dict = field(default_factory=dict)
+    output: dict = field(default_factory=dict)
+
+    @property
+    def parts(self) -> dict:
+        """Every part, solver, records and output together."""
+        return {**self.solver, **self.records, **self.output}
 
     @property
     def total(self) -> int:
-        return BASE_BYTES + sum(b for b, _ in self.parts.values())
+        held = sum(b for b, _ in self.records.values())
+        return BASE_BYTES + held + max(sum(b for b, _ in self.solver.values()),
+                                       sum(b for b, _ in self.output.values()))
 
     @property
     def largest(self) -> tuple[str, int, str]:
         """(part, bytes, parameter) of the largest part."""
-        name = max(self.parts, key=lambda k: self.parts[k][0])
-        return name, *self.parts[name]
+        parts = self.parts
+        name = max(parts, key=lambda k: parts[k][0])
+        return name, *parts[name]
 
     def __str__(self):
         return f"about {format_bytes(self.total)}"
 
 
-def estimate_memory(scene, grid, *, half: bool = False, integrator=None) -> MemoryEstimate:
+def estimate_memory(scene, grid, *, half: bool | None = False, integrator=None,
+                    figures: bool = False, outputs: bool = False) -> MemoryEstimate:
     """Estimate the memory of solving ``scene`` on ``grid``, from counts only.
 
     Parameters
     ----------
     scene : Scene
     grid : Grid
-    half : bool
-        The half drum is solved (mirror-symmetric scene): half the unknowns.
+    half : bool or None
+        The half drum is solved (mirror-symmetric scene): half the unknowns. None: as
+        :func:`mol_drum.solve` decides by default (a symmetric scene on an even ``nx``).
     integrator : Integrator, optional
-        Its linear algebra sets the extra memory: CVODE band (2 ml + mu + 1 diagonals, kept
-        twice), a sparse LU (cvode-sparse, scipy-bdf: filled within the band), GMRES (the
-        radial preconditioner). Default: the default cvode (GMRES, radial).
+        Its :meth:`~mol_drum.numerics.integrators.base.Integrator.memory_bytes` gives the
+        extra memory of its linear algebra. Default: the default integrator.
+    outputs : bool
+        Also count what ``run`` builds after the solve: the CSV tables' copies and the
+        summary's observables (one float copy of the diagram).
+    figures : bool
+        Also count the figures of the run folder (:func:`estimate_figures`).
 
     Returns
     -------
     MemoryEstimate
     """
-    linsolver = "gmres" if integrator is None else getattr(integrator, "linsolver", None)
-    if getattr(integrator, "name", "") == "scipy-bdf":
-        linsolver = "lu"
-    preconditioned = integrator is None or getattr(integrator, "preconditioner", None)
+    method = get_integrator() if integrator is None else integrator
+    if half is None:
+        half = scene.is_mirror_symmetric and grid.nx % 2 == 0
     n_r, nx = grid.n_r, grid.nx
     n = (nx // 2 if half else nx) * n_r
-    parts = {"unknowns": (BYTES_PER_UNKNOWN * n,
-                          f"grid = {nx} x ({grid.n_inner} + {grid.n_surface}) cells "
-                          f"({n:,} unknowns)")}
-    if linsolver == "band":
-        parts["band Jacobian"] = (2 * 8 * (3 * n_r + 1) * n,
-                                  f"integrator cvode-band (bandwidth {n_r} over {n:,} "
-                                  "unknowns)")
-    elif linsolver in ("sparse", "lu"):
-        parts["sparse LU"] = (2 * 12 * n_r * n, f"a sparse direct solver (fill within the "
-                                                f"band {n_r} over {n:,} unknowns)")
-    if preconditioned and linsolver == "gmres":
-        parts["preconditioner"] = (5 * 8 * n, f"the radial preconditioner ({n:,} unknowns)")
+    solver = {"unknowns": (BYTES_PER_UNKNOWN * n,
+                           f"grid = {nx} x ({grid.n_inner} + {grid.n_surface}) cells "
+                           f"({n:,} unknowns)")}
+    solver.update(method.memory_bytes(n, n_r))
+    rows, snaps = _records(scene)
+    observe, T = scene.observe, scene.duration
+    records = {}
+    if rows:
+        # The row buffer, the sample times and the mass record, 8 bytes each.
+        records["diagram rows"] = (8 * rows * (nx + 3),
+                                   f"observe.diagram_every = {observe.diagram_every:g} h "
+                                   f"over duration = {T:g} h ({rows:,} rows of {nx} values)")
+    if snaps:
+        records["snapshots"] = (8 * snaps * (n_r * nx + 2),
+                                f"observe.snapshots ({snaps:,} times x {n_r * nx:,} values)")
+    output = {}
+    if outputs and rows:
+        output["tables and observables"] = (
+            2 * 8 * rows * (nx + 1), f"the diagram's CSV copy and its observables ({rows:,} "
+            f"rows, observe.diagram_every = {observe.diagram_every:g} h)")
+    if figures:
+        output.update(estimate_figures(rows, nx, n_r, snaps))
+    return MemoryEstimate(solver, records, output)
+
+
+def _records(scene) -> tuple[int, int]:
+    """(diagram rows, snapshots) the run keeps."""
     observe, T = scene.observe, scene.duration
     rows = 0
     if observe.diagram_every is not None:
         rows = math.floor(T / observe.diagram_every * (1 + 1e-12)) + 1
-        # The row buffer, the sample times and the mass record, 8 bytes each.
-        parts["diagram rows"] = (8 * rows * (nx + 3),
-                                 f"observe.diagram_every = {observe.diagram_every:g} h over "
-                                 f"duration = {T:g} h ({rows:,} rows of {nx} values)")
     snaps = 1 if observe.snapshots is None else len(observe.snapshots)
-    if snaps:
-        parts["snapshots"] = (8 * snaps * (n_r * nx + 2),
-                              f"observe.snapshots ({snaps:,} times x {n_r * nx:,} values)")
-    return MemoryEstimate(parts)
+    return rows, snaps
+
+
+def estimate_figures(rows: int, nx: int, n_r: int, snapshots: int, *,
+                     per_snapshot: bool | None = None) -> dict:
+    """The parts of a run folder's figures (:func:`mol_drum.io.plot.run_figures`), all alive
+    at once: the diagram's ``rows x nx`` quads, the cross-section panels (``n_r x nx`` quads
+    each, twice when every snapshot also gets its own file) and each figure's raster.
+
+    Returns
+    -------
+    dict
+        Part -> (bytes, the parameter that sets it), as :attr:`MemoryEstimate.parts`.
+    """
+    if per_snapshot is None:
+        per_snapshot = snapshots > 1
+    parts = {}
+    if rows:
+        parts["diagram figure"] = (BYTES_PER_QUAD * rows * nx,
+                                   f"diagram.png ({rows:,} rows x {nx} cells drawn; "
+                                   "observe.diagram_every, or run --no-figures)")
+    panels = snapshots * (2 if per_snapshot else 1)
+    if panels:
+        parts["cross-section figures"] = (
+            BYTES_PER_QUAD * panels * n_r * nx,
+            f"cross_section*.png ({panels:,} panels of {n_r} x {nx} cells; "
+            "observe.snapshots, or run --no-figures)")
+    count = 4 + (snapshots if per_snapshot else 0) + (1 if snapshots else 0)
+    parts["figure rasters"] = (BYTES_PER_FIGURE * count,
+                               f"{count} figures (observe.snapshots, or run --no-figures)")
+    return parts
 
 
 def available_memory() -> int | None:
@@ -115,9 +201,12 @@ def available_memory() -> int | None:
     return None
 
 
-def check_memory(estimate: MemoryEstimate, memory_limit=None) -> None:
-    """Refuse a run whose estimate exceeds ``memory_limit`` (bytes; default: the memory
+def check_memory(estimate: MemoryEstimate, memory_limit=None, *, what: str = "this run"
+                 ) -> None:
+    """Refuse a command whose estimate exceeds ``memory_limit`` (bytes; default: the memory
     available now, :func:`available_memory`; ``math.inf`` disables the check).
+
+    ``what`` names the command in the message ("this run", "this sweep", "these figures").
 
     Raises
     ------
@@ -131,13 +220,14 @@ def check_memory(estimate: MemoryEstimate, memory_limit=None) -> None:
     if limit < BASE_BYTES:
         raise ValueError(f"memory_limit = {format_bytes(limit)} is below the "
                          f"{format_bytes(BASE_BYTES)} that Python and its libraries take: "
-                         f"this run needs {estimate}")
+                         f"{what} needs {estimate}")
     source = "the memory available now (MemAvailable)" if memory_limit is None \
         else "memory_limit"
     raise ValueError(
-        f"this run needs {estimate} but {source} is {format_bytes(limit)}; the largest part "
-        f"is the {part}, {format_bytes(size)}, set by {parameter}: reduce it, or pass a "
-        "larger memory_limit (CLI --memory-limit) if you know better")
+        f"{what} needs {estimate} but {source} is {format_bytes(limit)}; the largest part "
+        f"is the {part}, {format_bytes(size)}, set by {parameter}: reduce it"
+        + (", or pass a larger memory_limit (CLI --memory-limit) if you know better"
+           if what == "this run" else ""))
 
 
 def format_bytes(n) -> str:

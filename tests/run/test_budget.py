@@ -62,7 +62,7 @@ def test_cli_prints_the_estimate_and_takes_a_limit(tmp_path, monkeypatch, capsys
     args = ["run", "--grid", "11,2,1", "--quiet", "--no-figures"]
     assert main([*args, "--out", "a", "--memory-limit", "4G"]) == 0
     assert "memory    estimated" in capsys.readouterr().out
-    assert main(["run", "--grid", "2000,40,30", "--quiet", "--out", "b",
+    assert main(["run", "--grid", "2000,40,30", "--quiet", "--no-figures", "--out", "b",
                  "--memory-limit", "200M"]) == 2
     err = capsys.readouterr().err
     assert "memory_limit is 200.0 MiB" in err and "grid = 2000 x (40 + 30)" in err

@@ -48,7 +48,11 @@ class Integrator(abc.ABC):
       :class:`IntegrationError` with the method's message and the time reached on failure
       (never return a partial run);
     - ``_stats(state) -> dict``: the work counters ``{"steps", "nfev", "njev", ...}`` (ints;
-      add what else the method has, e.g. ``"nli"`` linear iterations, ``"npsolve"``).
+      add what else the method has, e.g. ``"nli"`` linear iterations, ``"npsolve"``);
+    - ``memory_bytes(n, bandwidth) -> dict``: the memory of the method's own linear algebra
+      beyond the per-unknown work that :mod:`mol_drum.run.budget` counts for every backend
+      (state, operator, a few BDF vectors); the default charges a band direct solver, the
+      most a typical implicit method needs.
     """
 
     name: str = ""
@@ -97,6 +101,27 @@ class Integrator(abc.ABC):
     @abc.abstractmethod
     def _stats(self, state) -> dict:
         """The work counters of the run."""
+
+    def memory_bytes(self, n: int, bandwidth: int) -> dict:
+        """Bytes of this method's own linear algebra for ``n`` unknowns, by part.
+
+        Parameters
+        ----------
+        n : int
+            Unknowns of the run.
+        bandwidth : int
+            Half bandwidth of the Jacobian (cells of one radial line, ``grid.n_r``).
+
+        Returns
+        -------
+        dict
+            ``{part: (bytes, what sets it)}``; :func:`mol_drum.run.budget.estimate_memory`
+            adds them to its estimate. This default: a band LU of ``2 bandwidth + 1``
+            diagonals and its factor (a backend that needs less says so by overriding).
+        """
+        return {"band Jacobian": (2 * 8 * (3 * bandwidth + 1) * n,
+                                  f"integrator {self.name or type(self).__name__} (a band "
+                                  f"solver assumed: bandwidth {bandwidth} over {n:,} unknowns)")}
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"

@@ -186,6 +186,23 @@ class CVODEIntegrator(Integrator):
             stats.update(s.band.finish())
         return stats
 
+    def memory_bytes(self, n: int, bandwidth: int) -> dict:
+        """The linear solver's memory (see :meth:`Integrator.memory_bytes`): the band
+        (2 ml + mu + 1 diagonals, kept twice), the sparse LU (fill within the band) or the
+        radial preconditioner's factors; GMRES' Krylov vectors are in the per-unknown work."""
+        if self.linsolver == "band":
+            return {"band Jacobian": (2 * 8 * (3 * bandwidth + 1) * n,
+                                      f"integrator cvode-band (bandwidth {bandwidth} over "
+                                      f"{n:,} unknowns)")}
+        if self.linsolver == "sparse":
+            return {"sparse LU": (2 * 12 * bandwidth * n, f"a sparse direct solver (fill "
+                                                          f"within the band {bandwidth} "
+                                                          f"over {n:,} unknowns)")}
+        if self.preconditioner:
+            return {"preconditioner": (5 * 8 * n, f"the radial preconditioner ({n:,} "
+                                                  "unknowns)")}
+        return {}
+
     @staticmethod
     def _failure(res) -> str:
         return f"CVODE failed with status {res.status}: {res.message}"

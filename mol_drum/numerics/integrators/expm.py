@@ -20,6 +20,11 @@ class ExpmIntegrator(Integrator):
 
     name = "expm"
 
+    def memory_bytes(self, n: int, bandwidth: int) -> dict:
+        """``expm_multiply`` keeps a handful of vectors and A's norm estimates, within the
+        per-unknown work (see :meth:`Integrator.memory_bytes`): nothing more."""
+        return {}
+
     def _start(self, op, times, y0, rtol, atol):
         if not op.is_linear:
             raise ValueError("the expm integrator needs a linear scheme (dphi/dt = A phi)")

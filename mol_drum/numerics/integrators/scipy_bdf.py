@@ -27,6 +27,13 @@ class ScipyBDFIntegrator(Integrator):
     def __init__(self, max_steps: int = 200_000):
         self.max_steps = require_number("max_steps", max_steps, 1, integer=True)
 
+    def memory_bytes(self, n: int, bandwidth: int) -> dict:
+        """scipy's BDF factorises I - c J with SuperLU: fill within the band, kept twice
+        (see :meth:`Integrator.memory_bytes`)."""
+        return {"sparse LU": (2 * 12 * bandwidth * n, f"integrator scipy-bdf's sparse LU (fill "
+                                                      f"within the band {bandwidth} over "
+                                                      f"{n:,} unknowns)")}
+
     def _start(self, op, times, y0, rtol, atol):
         s = SimpleNamespace(nfev=0, steps=0, dense=None)
 

@@ -1,0 +1,71 @@
+"""Peak memory of whole `run` commands against mol_drum/run/budget.py's estimate.
+
+Each case runs ``python -m mol_drum run`` in a fresh child; its peak RSS comes from
+``resource.getrusage(RUSAGE_CHILDREN)`` of a small wrapper process that ran only that
+child. The estimate is what ``run`` prints (``memory    estimated``). Prints a table and
+writes validation/memory_run_peak.csv. Usage: python validation/memory_run_peak.py
+"""
+
+import csv
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+WRAPPER = """
+import resource, subprocess, sys
+p = subprocess.run(sys.argv[1:], capture_output=True, text=True)
+sys.stdout.write(p.stdout); sys.stderr.write(p.stderr)
+print("PEAK", resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
+sys.exit(p.returncode)
+"""
+
+#: name -> (scene file text, grid, extra flags)
+CASES = {
+    "rows": ("duration = 1.0\n[observe]\ndiagram_every = 0.0001\n", "300,4,3", []),
+    "rows, no figures": ("duration = 1.0\n[observe]\ndiagram_every = 0.0001\n", "300,4,3",
+                         ["--no-figures"]),
+    "snapshots": ("duration = 0.2\n[observe]\ndiagram_every = 0.01\nsnapshots = ["
+                  + ", ".join(f"{0.004 * i:.3f}" for i in range(1, 41)) + "]\n",
+                  "600,28,21", []),
+    "unknowns": ("duration = 0.02\n[observe]\ndiagram_every = 0.01\n", "3000,40,30", []),
+}
+
+
+def measure(name, root, work):
+    text, grid, flags = CASES[name]
+    scene = work / f"{re.sub(r'[^a-z]+', '_', name)}.toml"
+    scene.write_text(text, encoding="utf-8")
+    out = work / scene.stem
+    cmd = [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "run", str(scene),
+           "--grid", grid, "--quiet", "--memory-limit", "none", "--out", str(out), *flags]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=root,
+                       env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
+    if p.returncode:
+        raise SystemExit(f"{name}: {p.stderr.strip()}")
+    peak = int(re.search(r"PEAK (\d+)", p.stdout).group(1))
+    est = re.search(r"memory\s+estimated ([\d.]+) (MiB|GiB)", p.stdout)
+    estimate = float(est.group(1)) * (2**30 if est.group(2) == "GiB" else 2**20)
+    return {"case": name, "grid": grid, "peak_MiB": round(peak / 2**20, 1),
+            "estimate_MiB": round(estimate / 2**20, 1),
+            "estimate_over_peak": round(estimate / peak, 3)}
+
+
+def main(names=None):
+    root = Path(__file__).resolve().parents[1]
+    rows = []
+    with tempfile.TemporaryDirectory() as work:
+        for name in names or CASES:
+            rows.append(measure(name, root, Path(work)))
+            r = rows[-1]
+            print(f"{r['case']:>18}  grid {r['grid']:>10}  peak {r['peak_MiB']:8.1f} MiB  "
+                  f"estimate {r['estimate_MiB']:8.1f} MiB  ratio {r['estimate_over_peak']:.2f}")
+    with open(root / "validation" / "memory_run_peak.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or None)
