@@ -24,6 +24,7 @@ from ..run.result import Result
 from ..run.solve import solve
 from .executor import Failure, Outcome, map_ordered
 from .table import Sweep
+from .spec import check_sweep
 from .store import PointStore, point_key
 
 __all__ = ["sweep", "summaries", "SUMMARIES", "points_of"]
@@ -193,6 +194,8 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, observe=None, exec
         in ``Sweep.errors`` with their exception's type and message; the others complete.
     """
     start = time.perf_counter()
+    check_sweep(scene, vary, grid, zip=zip, observe=observe, executor=executor,
+                progress=progress, out=out, solve_options=solve_options)
     names, points = points_of(scene, vary, zip)
     fn, _, keep = _observer(observe)
     store = None if out is None else PointStore(out)
