@@ -34,8 +34,6 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-import numpy as np
-
 from ..io.export import DEPENDENCIES, write_run
 from ..io.runfolder import (is_run_file, remove_run_folder, sibling, signals_deferred,
                             swap_in)
@@ -45,6 +43,7 @@ from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import INTEGRATORS
 from ..numerics.schemes import SCHEMES
 from .executor import PointProgress, open_executor
+from .spec import value_range
 from .sweep import sweep
 
 __all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
@@ -164,7 +163,7 @@ def parse_vary(specs) -> dict:
             except (ValueError, IndexError):
                 raise ValueError(f"--vary {spec!r}: a:b:n needs two numbers and a count "
                                  "n >= 1 (e.g. 20:60:9)") from None
-            vary[path] = [float(v) for v in np.linspace(a, b, n)]
+            vary[path] = value_range(a, b, n, f"--vary {spec!r}")
         else:
             vary[path] = [_value(v.strip()) for v in values.split(",")]
     return vary

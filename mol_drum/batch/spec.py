@@ -30,7 +30,8 @@ from ..numerics.integrators import DEFAULT_INTEGRATOR, get_integrator
 from ..run.budget import BASE_BYTES, MemoryEstimate, check_memory, estimate_memory
 from .store import resolve_options
 
-__all__ = ["check_sweep", "MAX_POINTS", "TABLE_BYTES_PER_POINT", "sweep_memory"]
+__all__ = ["MAX_POINTS", "TABLE_BYTES_PER_POINT", "check_sweep", "sweep_memory",
+           "value_range"]
 
 #: Points of one sweep: above this, split it (the executor holds a future per point).
 MAX_POINTS = 10**6
@@ -81,6 +82,27 @@ def check_sweep(scene, vary, grid=None, *, zip=False, observe=None, executor=Non
     _check_values(scene, points)
     check_memory(sweep_memory(scene, points, grid, _grid_for, options, solve_options or {},
                               observe=observe, executor=executor), what="this sweep")
+
+
+def value_range(a, b, n, name: str = "vary") -> list[float]:
+    """``n`` values evenly from ``a`` to ``b`` (the CLI's ``PATH=a:b:n``), checked first:
+    finite ends, ``1 <= n <=`` :data:`MAX_POINTS` (no 745 GiB ``linspace``).
+
+    Raises
+    ------
+    ValueError
+        Starting with ``name`` (e.g. ``--vary 'flow.A[0]=1:inf:3'``).
+    """
+    for end, value in (("a", a), ("b", b)):
+        try:
+            require_number(end, value)
+        except ValueError as exc:
+            raise ValueError(f"{name}: a:b:n needs finite numbers a and b: {exc}") from None
+    try:
+        n = require_number("n", n, 1, MAX_POINTS, integer=True)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc} (values per path)") from None
+    return [float(v) for v in np.linspace(a, b, n)]
 
 
 def _check_grid(grid) -> None:
