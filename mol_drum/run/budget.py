@@ -25,8 +25,8 @@ solve returns. Whole ``run`` commands, peak RSS of a child process against the e
 
     python validation/memory_run_peak.py
 
-gave estimate / peak between 1.16 and 1.41 (rows, rows without figures, 40 snapshots,
-210,000 unknowns).
+gave estimate / peak between 1.13 and 1.20 (10,001 diagram rows with and without figures,
+40 snapshots, 210,000 unknowns).
 """
 
 from __future__ import annotations

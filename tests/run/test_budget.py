@@ -80,3 +80,73 @@ def test_cli_reports_a_memory_error_in_one_line(tmp_path, monkeypatch, capsys):
     assert main(["run", "--grid", "11,2,1", "--quiet", "--no-figures"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "out of memory" in err and "763" in err
+
+
+ROWS = "duration = 5.0\n[observe]\ndiagram_every = 0.0001\n"
+
+
+def test_run_counts_its_figures_before_solving(tmp_path, monkeypatch, capsys):
+    """The review's N4 case: 50,001 rows x 600 cells was accepted under 600M and peaked at
+    3.4 GB in the figures; it is refused at once, naming the figure and --no-figures."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rows.toml").write_text(ROWS, encoding="utf-8")
+    start = time.perf_counter()
+    assert main(["run", "rows.toml", "--grid", "600,4,3", "--memory-limit", "600M",
+                 "--quiet", "--out", "b3"]) == 2
+    err = capsys.readouterr().err
+    assert time.perf_counter() - start < 5 and "diagram figure" in err and "--no-figures" in err
+    assert not (tmp_path / "b3").exists()
+
+
+@pytest.mark.parametrize("figures", [True, False])
+def test_figures_and_tables_are_counted(figures):
+    scene = Scene(duration=1.0, observe=Observe(diagram_every=1e-4, snapshots=(0.5, 1.0)))
+    est = estimate_memory(scene, Grid(300, 4, 3), outputs=True, figures=figures)
+    assert ("diagram figure" in est.output) is figures
+    assert est.output["tables and observables"][0] >= 2 * 8 * 10_001 * 300
+    if figures:
+        assert est.output["diagram figure"][0] >= 100 * 10_001 * 300
+        assert est.output["cross-section figures"][0] >= 100 * 4 * 7 * 300
+
+
+def test_each_integrator_states_its_memory():
+    n, bw = 100_000, 50
+    parts = {name: get_integrator(name).memory_bytes(n, bw)
+             for name in ("cvode", "cvode-gmres", "cvode-band", "scipy-bdf", "expm")}
+    assert parts["cvode"]["preconditioner"][0] == 40 * n
+    assert parts["cvode-gmres"] == {} and parts["expm"] == {}
+    assert parts["cvode-band"]["band Jacobian"][0] == 2 * 8 * (3 * bw + 1) * n
+    assert "scipy-bdf" in parts["scipy-bdf"]["sparse LU"][1]
+
+
+WRAPPER = """
+import resource, subprocess, sys
+p = subprocess.run(sys.argv[1:], capture_output=True, text=True)
+print(p.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
+print(p.stdout)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("flags", [[], ["--no-figures"]])
+def test_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, flags):
+    """Peak RSS of a whole `run` in a child process (getrusage(RUSAGE_CHILDREN) of a wrapper
+    that ran only it) <= the estimate <= 1.5 x the peak."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    scene = tmp_path / "rows.toml"
+    scene.write_text("duration = 0.5\n[observe]\ndiagram_every = 0.0001\n", encoding="utf-8")
+    out = subprocess.run(
+        [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "run", str(scene),
+         "--grid", "300,4,3", "--quiet", "--memory-limit", "none", "--out",
+         str(tmp_path / "o"), *flags], capture_output=True, text=True, cwd=root,
+        env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}, check=True).stdout
+    rc, peak = map(int, out.split()[:2])
+    value, unit = re.search(r"memory\s+estimated ([\d.]+) (MiB|GiB)", out).groups()
+    estimate = float(value) * (2**30 if unit == "GiB" else 2**20)
+    assert rc == 0
+    assert peak <= estimate <= 1.5 * peak
