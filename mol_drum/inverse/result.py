@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from ..analysis.diagram import Diagram
 from ..io.runfolder import sibling
 from ..io.scenefile import read_scene_file, write_scene_file
@@ -212,33 +213,129 @@ def commit_folder(partial: Path, folder: Path) -> None:
 def load_fit(folder) -> FitResult:
     """The FitResult saved in ``folder``; ``data`` is rebuilt as model + residuals.
 
+    Nothing in the folder is trusted, as :func:`mol_drum.load` trusts nothing of a run
+    folder: every field of ``fit.json`` is type-checked, both diagrams must parse and lie on
+    one grid of x and t, and the scene must read.
+
     Raises
     ------
     ValueError
-        A file of :data:`FILES` (other than fit.png) is missing.
+        One message naming the folder and the file: a file of :data:`FILES` (other than
+        fit.png) missing, not UTF-8, not parsing, a field missing or of the wrong type, or
+        residuals on another grid than the model.
     """
     folder = Path(folder)
     for f in FILES[:-1]:
         if not (folder / f).is_file():
             raise ValueError(f"{folder} does not hold a mol_drum fit: {f} is missing")
-    info = json.loads((folder / "fit.json").read_text(encoding="utf-8"))
-    kind = info["data"]["kind"]
-    sigma = info["data"]["sigma"]
+    try:
+        return _read_fit(folder)
+    except _Damaged as exc:
+        raise ValueError(f"{folder} is not a readable mol_drum fit: {exc}") from None
+
+
+class _Damaged(Exception):
+    pass
+
+
+def _read_fit(folder: Path) -> FitResult:
+    info = _fit_json(folder / "fit.json")
+    kind, sigma = info["data"]["kind"], info["data"]["sigma"]
     sigma = None if sigma is None else np.asarray(sigma, float)
-    model = Diagram.from_csv(folder / "model_diagram.csv", kind=kind, sigma=sigma)
-    residuals = Diagram.from_csv(folder / "residuals.csv", kind=kind, sigma=sigma)
-    model = Diagram(model.x, model.t, model.values, kind=kind, sigma=sigma,
-                    mask=residuals.mask)
-    data = Diagram(model.x, model.t, model.values + np.nan_to_num(residuals.values), kind=kind,
-                   sigma=sigma, mask=residuals.mask)
-    return FitResult(scene=read_scene_file(folder / "scene_fitted.toml").scene,
-                     values=info["values"], stderr=info["stderr"],
-                     covariance=info["covariance"], correlation=info["correlation"],
-                     chi2_dof=info["chi2_dof"], noise_sigma=info["noise_sigma"], data=data,
-                     model=model, residuals=residuals, n_solves=info["n_solves"],
-                     wall_s=info["wall_s"], timings=info["timings"],
-                     converged=info["converged"], message=info["message"],
-                     warnings=info["warnings"], settings=info["settings"])
+    diagrams = {}
+    for name in ("model_diagram.csv", "residuals.csv"):
+        try:
+            diagrams[name] = Diagram.from_csv(folder / name, kind=kind, sigma=sigma)
+        except (OSError, ValueError) as exc:
+            raise _Damaged(f"{name}: {exc}") from None
+    model, residuals = diagrams["model_diagram.csv"], diagrams["residuals.csv"]
+    if model.values.shape != residuals.values.shape or not (
+            np.array_equal(model.x, residuals.x) and np.array_equal(model.t, residuals.t)):
+        raise _Damaged(f"residuals.csv ({residuals.values.shape[0]} rows x "
+                       f"{residuals.values.shape[1]}) is not on the x and t of "
+                       f"model_diagram.csv ({model.values.shape[0]} x {model.values.shape[1]})")
+    try:
+        model = Diagram(model.x, model.t, model.values, kind=kind, sigma=sigma,
+                        mask=residuals.mask)
+        data = Diagram(model.x, model.t, model.values + np.nan_to_num(residuals.values),
+                       kind=kind, sigma=sigma, mask=residuals.mask)
+    except ValueError as exc:
+        raise _Damaged(f"fit.json data.sigma: {exc}") from None
+    try:
+        scene = read_scene_file(folder / "scene_fitted.toml").scene
+    except (OSError, ValueError) as exc:
+        raise _Damaged(f"scene_fitted.toml: {exc}") from None
+    fields = {k: info[k] for k in ("values", "stderr", "covariance", "correlation",
+                                   "chi2_dof", "noise_sigma", "n_solves", "wall_s",
+                                   "timings", "converged", "message", "warnings", "settings")}
+    return FitResult(scene=scene, data=data, model=model, residuals=residuals, **fields)
+
+
+def _fit_json(path: Path) -> dict:
+    """fit.json, every field checked (numbers written as null when not finite)."""
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise _Damaged(f"{path.name} is not UTF-8 text ({exc.reason} at byte {exc.start})") \
+            from None
+    except (OSError, ValueError) as exc:
+        raise _Damaged(f"{path.name} does not parse: {exc}") from None
+    if not isinstance(info, dict):
+        raise _Damaged(f"{path.name} holds a JSON {type(info).__name__}, not an object")
+    try:
+        names = list(_table(info, "values", ()))
+        info["values"] = _table(info, "values", names)
+        info["stderr"] = _table(info, "stderr", names)
+        for key in ("covariance", "correlation"):
+            matrix = _field(info, key, dict)
+            if set(matrix) != set(names):
+                raise _Damaged(f"{key} is not over the parameters {names}")
+            info[key] = {n: _table(matrix, n, names, f"{key}.{n}") for n in names}
+        for key in ("chi2_dof", "noise_sigma", "wall_s"):
+            info[key] = _number(info, key)
+        info["n_solves"] = _number(info, "n_solves", integer=True)
+        for key, kind in (("timings", dict), ("converged", bool), ("message", str),
+                          ("warnings", list), ("settings", dict), ("data", dict)):
+            _field(info, key, kind)
+        if not all(isinstance(w, str) for w in info["warnings"]):
+            raise _Damaged("warnings must be a list of strings")
+        _field(info["data"], "kind", str, "data.kind")
+        sigma = info["data"].get("sigma")
+        if sigma is not None and not isinstance(sigma, (int, float, list)) or \
+                isinstance(sigma, bool):
+            raise _Damaged(f"data.sigma must be null, a number or a list, got {sigma!r}")
+        info["data"]["sigma"] = sigma
+    except _Damaged as exc:
+        raise _Damaged(f"{path.name}: {exc}") from None
+    return info
+
+
+def _field(table: dict, key: str, kind, where: str | None = None):
+    if key not in table:
+        raise _Damaged(f"{where or key} is missing")
+    if not isinstance(table[key], kind) or kind is not bool and isinstance(table[key], bool):
+        raise _Damaged(f"{where or key} must be a {kind.__name__}, got {table[key]!r}")
+    return table[key]
+
+
+def _number(table: dict, key: str, where: str | None = None, *, integer: bool = False):
+    """A number of fit.json; null stands for a non-finite value (nan)."""
+    if key not in table:
+        raise _Damaged(f"{where or key} is missing")
+    if table[key] is None and not integer:
+        return float("nan")
+    try:
+        return require_number(where or key, table[key], integer=integer)
+    except ValueError as exc:
+        raise _Damaged(str(exc)) from None
+
+
+def _table(info: dict, key: str, names, where: str | None = None) -> dict:
+    """``{parameter: number}``, over exactly ``names`` when they are given."""
+    table = _field(info, key, dict, where)
+    if names and set(table) != set(names):
+        raise _Damaged(f"{where or key} is not over the parameters {list(names)}")
+    return {n: _number(table, n, f"{where or key}.{n}") for n in table}
 
 
 def _jsonable(value):

@@ -1,0 +1,107 @@
+"""load_fit trusts nothing (reliability-2 N10): every damage of a fit folder is one
+ValueError naming the folder and the file, never a traceback or a silent load."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from mol_drum import Scene
+from mol_drum.inverse import Diagram, FitResult, load_fit
+
+NAMES = ("diffusion.surface_axial", "flow.A[0]")
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    x, t = np.linspace(0.5, 344.5, 12), np.linspace(0.0, 1.0, 5)
+    rng = np.random.default_rng(3)
+    model = Diagram(x, t, rng.uniform(0, 1, (5, 12)))
+    residuals = Diagram(x, t, rng.normal(0, 0.01, (5, 12)))
+    data = Diagram(x, t, model.values + residuals.values)
+    cov = {a: {b: (1e-2 if a == b else 1e-3) for b in NAMES} for a in NAMES}
+    res = FitResult(scene=Scene.paper(), values={NAMES[0]: 31.0, NAMES[1]: 20.5},
+                    stderr={NAMES[0]: 0.1, NAMES[1]: 0.1}, covariance=cov, correlation=cov,
+                    chi2_dof=1.02, noise_sigma=0.01, data=data, model=model,
+                    residuals=residuals, n_solves=12, wall_s=3.5,
+                    timings={"residual_s": 1.0}, converged=True, message="ok",
+                    warnings=["a note"],
+                    settings={"grid": {"nx": 40, "n_inner": 3, "n_surface": 2},
+                              "scheme": "kappa"})
+    folder = tmp_path_factory.mktemp("fits") / "fit"
+    res.save(folder)
+    return folder, res
+
+
+def test_a_saved_fit_reads_back(saved):
+    folder, res = saved
+    back = load_fit(folder)
+    assert back.values == res.values and back.chi2_dof == res.chi2_dof
+    assert back.model == res.model and back.warnings == res.warnings
+
+
+def _edit_json(change):
+    def edit(folder):
+        info = json.loads((folder / "fit.json").read_text())
+        change(info)
+        (folder / "fit.json").write_text(json.dumps(info))
+    return edit
+
+
+def _write(name, text):
+    def edit(folder):
+        (folder / name).write_text(text, encoding="utf-8")
+    return edit
+
+
+def _drop_row(folder):
+    lines = (folder / "residuals.csv").read_text().splitlines()
+    (folder / "residuals.csv").write_text("\n".join(lines[:-1]) + "\n")
+
+
+def _shift_x(folder):
+    lines = (folder / "residuals.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    head[1:] = [repr(float(v) + 1.0) for v in head[1:]]
+    (folder / "residuals.csv").write_text("\n".join([",".join(head), *lines[1:]]) + "\n")
+
+
+DAMAGES = {
+    "fit.json a list": (_write("fit.json", "[]"), "fit.json"),
+    "fit.json truncated": (_write("fit.json", '{"values": {"a": 1'), "fit.json does not parse"),
+    "fit.json not utf-8": (lambda f: (f / "fit.json").write_bytes(b'{"values": "\xff"}'),
+                           "fit.json is not UTF-8"),
+    "no data": (_edit_json(lambda i: i.pop("data")), "data is missing"),
+    "no values": (_edit_json(lambda i: i.pop("values")), "values is missing"),
+    "chi2_dof a word": (_edit_json(lambda i: i.update(chi2_dof="abc")), "chi2_dof"),
+    "a value a word": (_edit_json(lambda i: i["values"].update({NAMES[0]: "31"})),
+                       "values.diffusion.surface_axial"),
+    "a value a bool": (_edit_json(lambda i: i["values"].update({NAMES[0]: True})),
+                       "values.diffusion.surface_axial"),
+    "stderr of other names": (_edit_json(lambda i: i.update(stderr={"x": 1.0})), "stderr"),
+    "covariance a list": (_edit_json(lambda i: i.update(covariance=[1])), "covariance"),
+    "n_solves a float": (_edit_json(lambda i: i.update(n_solves=2.5)), "n_solves"),
+    "converged a word": (_edit_json(lambda i: i.update(converged="yes")), "converged"),
+    "warnings not strings": (_edit_json(lambda i: i.update(warnings=[1])), "warnings"),
+    "sigma a word": (_edit_json(lambda i: i["data"].update(sigma="x")), "sigma"),
+    "kind unknown": (_edit_json(lambda i: i["data"].update(kind="bogus")), "kind"),
+    "residuals one row short": (_drop_row, "residuals.csv"),
+    "residuals on another x": (_shift_x, "residuals.csv"),
+    "model not a table": (_write("model_diagram.csv", "hello\n"), "model_diagram.csv"),
+    "model header only": (_write("model_diagram.csv", "time_h,1.0,2.0\n"),
+                          "model_diagram.csv"),
+    "scene damaged": (_write("scene_fitted.toml", "duration = 'x'\n"), "scene_fitted.toml"),
+    "a file missing": (lambda f: (f / "residuals.csv").unlink(), "residuals.csv is missing"),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
+def test_damaged_fit_folder_is_one_value_error_naming_the_file(saved, tmp_path, damage):
+    folder = tmp_path / "fit"
+    shutil.copytree(saved[0], folder)
+    edit, words = DAMAGES[damage]
+    edit(folder)
+    with pytest.raises(ValueError, match=str(folder)) as info:
+        load_fit(folder)
+    assert words in str(info.value)
