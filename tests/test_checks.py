@@ -102,3 +102,79 @@ def test_require_flag_accepts_bools():
     from mol_drum._checks import require_flag
     assert require_flag("zip", True) is True
     assert require_flag("zip", np.bool_(False)) is False
+
+
+# The public functions of analysis, batch and inverse check like solve (reliability-2 N18).
+
+@pytest.fixture(scope="module")
+def image(tmp_path_factory):
+    from PIL import Image
+    path = tmp_path_factory.mktemp("img") / "d.png"
+    Image.fromarray((np.arange(200).reshape(10, 20) % 256).astype("uint8")).save(path)
+    return path
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(x_mm=("0", "345")), r"x_mm\[0\]"), (dict(x_mm=(True, 2)), r"x_mm\[0\]"),
+    (dict(x_mm=(0, "345")), r"x_mm\[1\]"), (dict(x_mm="0,345"), "x_mm"),
+    (dict(t_h=(0, None)), r"t_h\[1\]"),
+    (dict(crop=(True, 10, 0, 5)), r"crop\[0\]"), (dict(crop=(0.7, 10.2, 0, 5)), r"crop\[0\]"),
+    (dict(crop=(0, 5, 0, "5")), r"crop\[3\]"), (dict(crop=(0, 5, 0)), "crop"),
+    (dict(invert="no"), "invert"), (dict(invert=1), "invert"),
+])
+def test_from_image_checks_numbers_and_flags(image, kw, name):
+    from mol_drum.analysis.diagram import Diagram
+    args = {"x_mm": (0, 345), "t_h": (0, 1), **kw}
+    with pytest.raises(ValueError, match=f"^{name}"):
+        Diagram.from_image(image, **args)
+
+
+def test_from_image_still_takes_numpy_numbers(image):
+    from mol_drum.analysis.diagram import Diagram
+    d = Diagram.from_image(image, x_mm=(np.float32(0), np.int64(345)), t_h=(0, 1),
+                           crop=(np.int64(0), 5, 0, 5), invert=np.bool_(True))
+    assert d.values.shape == (5, 5)
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(steps="a"), "steps"), (dict(steps={"diffusion.surface_axial": "0.1"}), "steps"),
+    (dict(executor=5), "executor"), (dict(progress=object()), "progress"),
+    (dict(rtol="1e-3"), "rtol"), (dict(max_nfev=True), "max_nfev"),
+    (dict(max_nfev=2.0), "max_nfev"), (dict(polish_steps="2"), "polish_steps"),
+    (dict(scheme=1), "scheme"),
+    (dict(free=("observe.diagram_every",)), "not a physical parameter"),
+    (dict(free="duration"), "not a physical parameter"),
+    (dict(free=("initial.count",)), "not a physical parameter"),
+])
+def test_fit_checks_its_options_before_solving(kw, name, monkeypatch):
+    from mol_drum.analysis.diagram import Diagram
+    from mol_drum.inverse import fit
+    monkeypatch.setattr("mol_drum.inverse.forward.Forward.__init__",
+                        lambda *a, **k: pytest.fail("solved"))
+    d = Diagram(np.linspace(1, 344, 8), np.linspace(0, 0.2, 3), np.full((3, 8), 0.5),
+                sigma=0.01)
+    with pytest.raises(ValueError, match=name):
+        fit(d, Scene(duration=0.2), **kw)
+
+
+def test_solve_symmetry_is_a_flag():
+    for bad in (1, 0, "yes"):
+        with pytest.raises(ValueError, match="^symmetry must be True or False"):
+            solve(Scene(**S), Grid(10, 2, 1), symmetry=bad)
+
+
+@pytest.mark.parametrize("content, words", [
+    ("\ufefftime_h,1.0,2.0\n0.0,0.1,0.2\n".encode("utf-8"), None),     # Excel's BOM: reads
+    ("time_h,1.0,2.0\n0.0,0.1,\xe9\n".encode("latin-1"), "not UTF-8"),
+    (b"time_h,1.0,2.0\n", "no data rows"),
+])
+def test_diagram_csv_messages_name_the_file(tmp_path, content, words):
+    from mol_drum.analysis.diagram import Diagram
+    path = tmp_path / "d.csv"
+    path.write_bytes(content)
+    if words is None:
+        assert Diagram.from_csv(path).values.shape == (1, 2)
+        return
+    with pytest.raises(ValueError, match=words) as info:
+        Diagram.from_csv(path)
+    assert str(path) in str(info.value)

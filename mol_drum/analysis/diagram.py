@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from .._checks import require_flag, require_number
 from ..io.tables import write_array
 from ..run.result import Result
 
@@ -196,7 +197,11 @@ class Diagram:
             Naming the file: no ``time_h`` first column, unreadable numbers, ragged rows.
         """
         path = Path(path)
-        lines = path.read_text(encoding="utf-8").splitlines()
+        try:        # utf-8-sig: a byte-order mark (as Excel writes one) is not the header
+            lines = path.read_text(encoding="utf-8-sig").splitlines()
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
+                             "save it as UTF-8 CSV") from None
         if not lines or lines[0].split(",")[0].strip() != "time_h":
             raise ValueError(f"{path}: not a diagram table: the first column must be "
                              "'time_h' (mol_drum's diagram.csv)")
@@ -206,6 +211,8 @@ class Diagram:
                     for line in lines[1:] if line.strip()]
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
+        if not rows:
+            raise ValueError(f"{path}: no data rows below the header")
         if any(len(r) != len(x) + 1 for r in rows):
             raise ValueError(f"{path}: every row must hold a time and {len(x)} values")
         table = np.array(rows, dtype=float).reshape(len(rows), len(x) + 1)
@@ -254,6 +261,7 @@ class Diagram:
         """
         from PIL import Image
 
+        invert = require_flag("invert", invert)
         x0, x1 = _calibration("x_mm", x_mm)
         t0, t1 = _calibration("t_h", t_h)
         with Image.open(path) as img:
@@ -312,11 +320,10 @@ def _select(axis, bounds, name):
 
 
 def _calibration(name, pair):
-    try:
-        a, b = (float(v) for v in pair)
-    except (TypeError, ValueError):
+    if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
         raise ValueError(f"{name} must be two numbers (first edge, last edge), "
-                         f"got {pair!r}") from None
+                         f"got {pair!r}")
+    a, b = (require_number(f"{name}[{k}]", v) for k, v in enumerate(pair))
     if not (np.isfinite(a) and np.isfinite(b) and b > a):
         raise ValueError(f"{name} = {pair!r} is out of range: need finite edges with "
                          "last > first (a calibration of non-zero width)")
@@ -324,10 +331,10 @@ def _calibration(name, pair):
 
 
 def _crop(crop, shape):
-    try:
-        r0, r1, c0, c1 = (int(v) for v in crop)
-    except (TypeError, ValueError):
-        raise ValueError(f"crop must be (row0, row1, col0, col1), got {crop!r}") from None
+    if isinstance(crop, (str, bytes)) or not hasattr(crop, "__len__") or len(crop) != 4:
+        raise ValueError(f"crop must be (row0, row1, col0, col1), got {crop!r}")
+    r0, r1, c0, c1 = (require_number(f"crop[{k}]", v, integer=True)
+                      for k, v in enumerate(crop))
     if not (0 <= r0 < r1 <= shape[0] and 0 <= c0 < c1 <= shape[1]):
         raise ValueError(f"crop = {crop!r} is out of range: need 0 <= row0 < row1 <= "
                          f"{shape[0]} and 0 <= col0 < col1 <= {shape[1]}")

@@ -21,6 +21,7 @@ import time
 import numpy as np
 from scipy.optimize import least_squares
 
+from .._checks import require_choice, require_number
 from ..analysis.diagram import Diagram
 from ..analysis.diffusivity import paper_estimates
 from ..model import paths
@@ -112,7 +113,9 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
     grid, scheme = grid or FIT_GRID, scheme or FIT_SCHEME
-    _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev)
+    _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev, free=free,
+                   steps=steps, rtol=rtol, polish_steps=polish_steps, executor=executor,
+                   progress=progress)
     warnings: list[str] = []
     scene = _default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
@@ -171,18 +174,37 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     return res
 
 
-def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev):
+def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev, *,
+                   free=(), steps=None, rtol=1e-3, polish_steps=2, executor=None,
+                   progress=None):
+    """The fit's options, before any solve: each refusal a ValueError naming the option."""
     if not isinstance(diagram, Diagram):
         raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
     if not isinstance(photometry, Photometry):
         raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
     for name, s in (("scheme", scheme), ("polish_scheme", polish_scheme)):
-        if s not in SCHEMES:
-            raise ValueError(f"{name} must be one of {sorted(SCHEMES)}, got {s!r}")
+        require_choice(name, s, SCHEMES)
     if polish is not None and not isinstance(polish, Grid):
         raise ValueError(f"polish must be a Grid or None, got {type(polish).__name__}")
-    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
-        raise ValueError(f"max_nfev = {max_nfev!r} is out of range: need an integer >= 1")
+    require_number("max_nfev", max_nfev, 1, integer=True)
+    require_number("rtol", rtol, 0, 1, lo_open=True, hi_open=True)
+    require_number("polish_steps", polish_steps, 0, integer=True)
+    if steps is not None and not isinstance(steps, dict):
+        raise ValueError(f"steps must be a dict {{path: absolute step}}, got {steps!r}")
+    for path, h in (steps or {}).items():
+        require_number(f"steps[{path!r}]", h, 0, lo_open=True)
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor must be None or a concurrent.futures.Executor (with "
+                         f"submit), got {type(executor).__name__}")
+    if progress is not None and not callable(getattr(progress, "update", None)):
+        raise ValueError(f"progress must be None or have a callable update, got "
+                         f"{type(progress).__name__}")
+    for path in (free,) if isinstance(free, str) else (free or ()):
+        if isinstance(path, str) and (path.split(".")[0] == "observe"
+                                      or path in ("duration", "initial.count")):
+            raise ValueError(f"free = {path!r} is not a physical parameter of the drum: a fit "
+                             "frees geometry, flow, diffusion or the initial pulses' "
+                             "positions and widths, not what is observed or for how long")
 
 
 def _build_result(fwd, diagram, names, theta, J, r, s, sigma, settings) -> FitResult:

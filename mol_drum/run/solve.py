@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_flag, require_number
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.initial import initial_field
 from ..numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
@@ -129,8 +129,8 @@ def scene_and_grid(scene: Scene | None, grid: Grid | None) -> tuple[Scene, Grid]
 
 
 def _use_half_domain(scene: Scene, grid: Grid, symmetry) -> bool:
-    if symmetry not in (None, True, False):
-        raise ValueError(f"symmetry must be None, True or False, got {symmetry!r}")
+    if symmetry is not None:
+        symmetry = require_flag("symmetry", symmetry)      # 1 is not True
     possible = scene.is_mirror_symmetric and grid.nx % 2 == 0
     if symmetry and not possible:
         raise ValueError("symmetry=True needs a mirror-symmetric scene (all B_k = 0, pulses "
