@@ -196,9 +196,10 @@ def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev,
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor must be None or a concurrent.futures.Executor (with "
                          f"submit), got {type(executor).__name__}")
-    if progress is not None and not callable(getattr(progress, "update", None)):
-        raise ValueError(f"progress must be None or have a callable update, got "
-                         f"{type(progress).__name__}")
+    if not (progress is None or callable(progress)
+            or callable(getattr(progress, "update", None))):
+        raise ValueError(f"progress must be None, a callable or have a callable update, "
+                         f"got {type(progress).__name__}")
     for path in (free,) if isinstance(free, str) else (free or ()):
         if isinstance(path, str) and (path.split(".")[0] == "observe"
                                       or path in ("duration", "initial.count")):

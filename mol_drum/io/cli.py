@@ -237,6 +237,8 @@ def _scene(args, argv) -> int:
         sys.stdout.write(text)
         return 0
     path = Path(args.file)
+    if path.is_dir() or not path.name:
+        raise ValueError(f"FILE {args.file!r} is a folder: name the scene file to write")
     if path.exists() and not args.force:
         raise ValueError(f"{path} exists: use --force to replace it")
     path.write_text(text, encoding="utf-8")
