@@ -178,3 +178,31 @@ def test_diagram_csv_messages_name_the_file(tmp_path, content, words):
     with pytest.raises(ValueError, match=words) as info:
         Diagram.from_csv(path)
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, window_mm=True), "window_mm"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, window_mm="20"), "window_mm"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, min_snr=-1.0), "min_snr"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, wall_mm="0"), "wall_mm"),
+])
+def test_pulse_tracking_checks_its_numbers(call, name):
+    from mol_drum.analysis.diagram import Diagram
+    d = Diagram(np.linspace(1, 344, 8), np.linspace(0, 0.2, 3), np.full((3, 8), 0.5))
+    with pytest.raises(ValueError, match=f"^{name}"):
+        call(d)
+
+
+def test_workers_and_dpi_are_checked(capsys):
+    from mol_drum.__main__ import main
+    from mol_drum.batch.executor import open_executor
+    for bad in (2.0, True, "2", 0):
+        with pytest.raises(ValueError, match="^workers"):
+            with open_executor(workers=bad):
+                pass
+    assert main(["compare", "a", "b", "--dpi", "100000"]) == 2      # was std::bad_alloc
+    assert "--dpi = 100000 is out of range" in capsys.readouterr().err

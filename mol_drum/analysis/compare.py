@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from ..io._figure import R_STRETCH, mesh_of, time_edges, tracer_norm
 from ..model.differences import differences, format_value
 from ..run.result import Result
@@ -285,6 +286,7 @@ def handle(args, argv=None) -> int:
     """Run the ``compare`` command for parsed ``args``; returns the exit status."""
     from ..io.export import load
 
+    require_number("--dpi", args.dpi, 10, 1200, integer=True)   # 100000: bad_alloc
     a, b = Path(args.run_a), Path(args.run_b)
     c = compare(load(a), load(b), names=(a.name or str(a), b.name or str(b)))
     print(c.summary())

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from .diagram import Diagram
 
 __all__ = ["PulseTracks", "track_pulses", "fit_gaussians", "LOST_REASONS"]
@@ -128,10 +129,9 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
         raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
     for name, v in (("window_mm", window_mm), ("max_jump_mm", max_jump_mm),
                     ("merge_sd", merge_sd), ("prominence", prominence)):
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r} is out of range: need > 0")
-    if not (np.isfinite(min_snr) and min_snr >= 0) or not (np.isfinite(wall_mm) and wall_mm >= 0):
-        raise ValueError("min_snr and wall_mm must be finite and >= 0")
+        require_number(name, v, 0, lo_open=True)
+    for name, v in (("min_snr", min_snr), ("wall_mm", wall_mm)):
+        require_number(name, v, 0)
     x, v, ok = diagram.x, diagram.values, diagram.valid
     edges = diagram.x_edges
     dx = diagram.length / x.size

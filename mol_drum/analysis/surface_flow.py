@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model.params import SurfaceFlow
 from .pulses import PulseTracks
 
@@ -129,8 +130,7 @@ def fit_velocity(tracks: PulseTracks, n_A: int = 4, n_B: int = 4,
         Bad counts, or fewer samples than coefficients.
     """
     for name, n in (("n_A", n_A), ("n_B", n_B)):
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"{name} = {n!r} is out of range: need an integer >= 0")
+        require_number(name, n, 0, integer=True)
     if n_A + n_B < 1:
         raise ValueError("n_A + n_B must be >= 1")
     x, v = velocity_samples(tracks, window_rows)
@@ -150,6 +150,4 @@ def fit_velocity(tracks: PulseTracks, n_A: int = 4, n_B: int = 4,
 
 
 def _check_rows(window_rows):
-    if isinstance(window_rows, bool) or not isinstance(window_rows, (int, np.integer)) \
-            or window_rows < 3:
-        raise ValueError(f"window_rows = {window_rows!r} is out of range: need an integer >= 3")
+    require_number("window_rows", window_rows, 3, integer=True)

@@ -34,6 +34,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+from .._checks import require_number
 from ..io.export import DEPENDENCIES, write_run
 from ..io.runfolder import (is_run_file, remove_run_folder, sibling, signals_deferred,
                             swap_in)
@@ -111,8 +112,8 @@ def engine_from_args(args):
     if args.dask_workers is not None and args.dask != "local":
         raise ValueError("--dask-workers applies only to --dask local")
     for option, value in (("--workers", args.workers), ("--dask-workers", args.dask_workers)):
-        if value is not None and value < 1:
-            raise ValueError(f"{option} = {value} is out of range: need an integer >= 1")
+        if value is not None:
+            require_number(option, value, 1, integer=True)
     workers = args.dask_workers if args.dask else args.workers
     engine = (f"dask {args.dask}" if args.dask else
               f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")

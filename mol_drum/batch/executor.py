@@ -37,6 +37,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
+from .._checks import require_number
 from ..run.progress import StatusLine
 
 __all__ = ["Failure", "Outcome", "BatchError", "map_ordered", "map_values", "open_executor",
@@ -221,9 +222,8 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         (``tcp://host:8786``), whose workers you started (docs/sweeps.md). Needs the
         ``dask`` extra; without it, a ``ValueError`` says what to install.
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ValueError(f"workers = {workers!r} is out of range: need an integer >= 1")
+    if workers is not None:
+        require_number("workers", workers, 1, integer=True)
     if dask is None:
         if workers is None or workers == 1:
             yield None

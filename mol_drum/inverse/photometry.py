@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
+from .._checks import require_choice
+
 __all__ = ["Photometry", "Camera", "AFFINE_MODES"]
 
 #: How offset and gain are determined.
@@ -58,8 +60,7 @@ class Photometry:
             object.__setattr__(self, name, float(v))
         if self.blur_mm < 0:
             raise ValueError(f"blur_mm = {self.blur_mm!r} is out of range: need >= 0 mm")
-        if self.affine not in AFFINE_MODES:
-            raise ValueError(f"affine must be one of {AFFINE_MODES}, got {self.affine!r}")
+        require_choice("affine", self.affine, AFFINE_MODES)
         if self.gain == 0:
             raise ValueError("gain must be non-zero")
 
