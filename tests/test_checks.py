@@ -206,3 +206,13 @@ def test_workers_and_dpi_are_checked(capsys):
                 pass
     assert main(["compare", "a", "b", "--dpi", "100000"]) == 2      # was std::bad_alloc
     assert "--dpi = 100000 is out of range" in capsys.readouterr().err
+
+
+def test_fit_names_uneven_rows_not_memory_limit():
+    """N14: rows at 0, 1e-9 h, ... were refused with advice about memory_limit, an option
+    fit does not have."""
+    from mol_drum.inverse.forward import model_times
+    with pytest.raises(ValueError, match="rows are uneven") as info:
+        model_times([0.0, 1e-9, 0.5, 1.0])
+    assert "memory_limit" not in str(info.value)
+    assert model_times([0.0, 0.5, 1.0]) == (0.5, 1.0)

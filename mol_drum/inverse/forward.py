@@ -54,12 +54,18 @@ def model_times(t) -> tuple[float, float]:
         return (t[0], t[0]) if t[0] > 0 else (1.0 / 120, 1.0 / 120)
     dt = float(np.min(np.diff(t)))
     every = dt
-    if np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
+    uniform = np.allclose(np.diff(t), dt, rtol=1e-6, atol=0)
+    if uniform:
         for m in (1, 2):
             q = t[0] / (dt / m)
             if abs(q - round(q)) < 1e-6:
                 every = dt / m
                 break
+    if t[-1] / every > 1e6:     # the cause is the data's rows, not a solve option
+        raise ValueError(f"the diagram's rows are {'dense' if uniform else 'uneven'}: "
+                         f"its smallest row interval, {dt:.3g} h over {t[-1]:.3g} h, needs "
+                         f"{t[-1] / every:.3g} model rows (at most 1e6): resample the "
+                         "diagram to fewer, evenly spaced rows")
     n = int(np.ceil(t[-1] / every - 1e-6))
     return every, max(n, 1) * every
 
