@@ -40,7 +40,9 @@ MAX_POINTS = 10**6
 #: rounded up.
 TABLE_BYTES_PER_POINT = 2000
 #: Points whose memory is estimated one by one; a larger sweep is sampled evenly.
-_SAMPLED = 2000
+_SAMPLED = 200
+#: Distinct values of one path checked up front (the rest fail, if they do, per point).
+_CHECKED_VALUES = 1000
 
 
 def check_sweep(scene, vary, grid=None, *, zip=False, observe=None, executor=None,
@@ -144,20 +146,26 @@ def _check_values(scene, points) -> None:
         return
     bad = []
     for path in points[0]:
-        tried = []
+        tried: set = set()
         current = _paths.get(scene, path)
         for point in points:
             value = point[path]
-            if any(_same(value, t) for t in tried):
+            try:
+                key = (type(value).__name__, value)
+                if key in tried:
+                    continue
+                tried.add(key)
+            except TypeError:        # unhashable: checked each time it appears
+                pass
+            if len(tried) > _CHECKED_VALUES:
+                break
+            if _number_like(current, value):
                 continue
-            tried.append(value)
             try:
                 scene.replace(**{path: value})
                 continue
             except ValueError as exc:
                 why = str(exc)
-            if _number_like(current, value):
-                continue
             if not any(_valid(scene, p) for p in points if _same(p[path], value)):
                 bad.append(f"{path} = {value!r}: {why}")
     if bad:
