@@ -78,3 +78,141 @@ def test_numpy_scalars_are_accepted_everywhere():
     assert Grid(np.int64(11), 2, 1).nx == 11
     assert SurfaceFlow(A=np.array([1.0, 2.0])).A == (1.0, 2.0)
     assert Scene(duration=np.float64(0.5)).duration == 0.5
+
+
+def test_require_choice_by_value_and_type():
+    from mol_drum._checks import require_choice
+    assert require_choice("scheme", "upwind", ("upwind", "vanleer")) == "upwind"
+    assert require_choice("preconditioner", None, (None, "radial")) is None
+    for bad in ("bogus", 1, True, b"upwind", None):
+        with pytest.raises(ValueError, match=r"^scheme must be one of 'upwind', 'vanleer'"):
+            require_choice("scheme", bad, ("upwind", "vanleer"))
+    with pytest.raises(ValueError, match="must be one of 1, 2"):
+        require_choice("order", True, (1, 2))         # True == 1, but it is not the choice 1
+
+
+@pytest.mark.parametrize("value", ["no", "yes", 1, 0, None, 1.0, [True]])
+def test_require_flag_refuses_stand_ins(value):
+    from mol_drum._checks import require_flag
+    with pytest.raises(ValueError, match="^invert must be True or False"):
+        require_flag("invert", value)
+
+
+def test_require_flag_accepts_bools():
+    from mol_drum._checks import require_flag
+    assert require_flag("zip", True) is True
+    assert require_flag("zip", np.bool_(False)) is False
+
+
+# The public functions of analysis, batch and inverse check like solve (reliability-2 N18).
+
+@pytest.fixture(scope="module")
+def image(tmp_path_factory):
+    from PIL import Image
+    path = tmp_path_factory.mktemp("img") / "d.png"
+    Image.fromarray((np.arange(200).reshape(10, 20) % 256).astype("uint8")).save(path)
+    return path
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(x_mm=("0", "345")), r"x_mm\[0\]"), (dict(x_mm=(True, 2)), r"x_mm\[0\]"),
+    (dict(x_mm=(0, "345")), r"x_mm\[1\]"), (dict(x_mm="0,345"), "x_mm"),
+    (dict(t_h=(0, None)), r"t_h\[1\]"),
+    (dict(crop=(True, 10, 0, 5)), r"crop\[0\]"), (dict(crop=(0.7, 10.2, 0, 5)), r"crop\[0\]"),
+    (dict(crop=(0, 5, 0, "5")), r"crop\[3\]"), (dict(crop=(0, 5, 0)), "crop"),
+    (dict(invert="no"), "invert"), (dict(invert=1), "invert"),
+])
+def test_from_image_checks_numbers_and_flags(image, kw, name):
+    from mol_drum.analysis.diagram import Diagram
+    args = {"x_mm": (0, 345), "t_h": (0, 1), **kw}
+    with pytest.raises(ValueError, match=f"^{name}"):
+        Diagram.from_image(image, **args)
+
+
+def test_from_image_still_takes_numpy_numbers(image):
+    from mol_drum.analysis.diagram import Diagram
+    d = Diagram.from_image(image, x_mm=(np.float32(0), np.int64(345)), t_h=(0, 1),
+                           crop=(np.int64(0), 5, 0, 5), invert=np.bool_(True))
+    assert d.values.shape == (5, 5)
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(steps="a"), "steps"), (dict(steps={"diffusion.surface_axial": "0.1"}), "steps"),
+    (dict(executor=5), "executor"), (dict(progress=object()), "progress"),
+    (dict(rtol="1e-3"), "rtol"), (dict(max_nfev=True), "max_nfev"),
+    (dict(max_nfev=2.0), "max_nfev"), (dict(polish_steps="2"), "polish_steps"),
+    (dict(scheme=1), "scheme"),
+    (dict(free=("observe.diagram_every",)), "not a physical parameter"),
+    (dict(free="duration"), "not a physical parameter"),
+    (dict(free=("initial.count",)), "not a physical parameter"),
+])
+def test_fit_checks_its_options_before_solving(kw, name, monkeypatch):
+    from mol_drum.analysis.diagram import Diagram
+    from mol_drum.inverse import fit
+    monkeypatch.setattr("mol_drum.inverse.forward.Forward.__init__",
+                        lambda *a, **k: pytest.fail("solved"))
+    d = Diagram(np.linspace(1, 344, 8), np.linspace(0, 0.2, 3), np.full((3, 8), 0.5),
+                sigma=0.01)
+    with pytest.raises(ValueError, match=name):
+        fit(d, Scene(duration=0.2), **kw)
+
+
+def test_solve_symmetry_is_a_flag():
+    for bad in (1, 0, "yes"):
+        with pytest.raises(ValueError, match="^symmetry must be True or False"):
+            solve(Scene(**S), Grid(10, 2, 1), symmetry=bad)
+
+
+@pytest.mark.parametrize("content, words", [
+    ("\ufefftime_h,1.0,2.0\n0.0,0.1,0.2\n".encode("utf-8"), None),     # Excel's BOM: reads
+    ("time_h,1.0,2.0\n0.0,0.1,\xe9\n".encode("latin-1"), "not UTF-8"),
+    (b"time_h,1.0,2.0\n", "no data rows"),
+])
+def test_diagram_csv_messages_name_the_file(tmp_path, content, words):
+    from mol_drum.analysis.diagram import Diagram
+    path = tmp_path / "d.csv"
+    path.write_bytes(content)
+    if words is None:
+        assert Diagram.from_csv(path).values.shape == (1, 2)
+        return
+    with pytest.raises(ValueError, match=words) as info:
+        Diagram.from_csv(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, window_mm=True), "window_mm"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, window_mm="20"), "window_mm"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, min_snr=-1.0), "min_snr"),
+    (lambda d: __import__("mol_drum.analysis.pulses", fromlist=["x"]).track_pulses(
+        d, wall_mm="0"), "wall_mm"),
+])
+def test_pulse_tracking_checks_its_numbers(call, name):
+    from mol_drum.analysis.diagram import Diagram
+    d = Diagram(np.linspace(1, 344, 8), np.linspace(0, 0.2, 3), np.full((3, 8), 0.5))
+    with pytest.raises(ValueError, match=f"^{name}"):
+        call(d)
+
+
+def test_workers_and_dpi_are_checked(capsys):
+    from mol_drum.__main__ import main
+    from mol_drum.batch.executor import open_executor
+    for bad in (2.0, True, "2", 0):
+        with pytest.raises(ValueError, match="^workers"):
+            with open_executor(workers=bad):
+                pass
+    assert main(["compare", "a", "b", "--dpi", "100000"]) == 2      # was std::bad_alloc
+    assert "--dpi = 100000 is out of range" in capsys.readouterr().err
+
+
+def test_fit_names_uneven_rows_not_memory_limit():
+    """N14: rows at 0, 1e-9 h, ... were refused with advice about memory_limit, an option
+    fit does not have."""
+    from mol_drum.inverse.forward import model_times
+    with pytest.raises(ValueError, match="rows are uneven") as info:
+        model_times([0.0, 1e-9, 0.5, 1.0])
+    assert "memory_limit" not in str(info.value)
+    assert model_times([0.0, 0.5, 1.0]) == (0.5, 1.0)

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from mol_drum import (Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve)
 from mol_drum.numerics.integrators import get_integrator
+from mol_drum.numerics.method import Solver
 
 #: Deterministic (the same examples on every machine, no example database), no deadline.
 FAST = settings(deadline=None, derandomize=True, database=None,
@@ -88,7 +89,12 @@ CASES = [
                                                         st.just(0.0))),
     *[(n, lambda v, n=n: Grid(**{n: v}), not_an_integer) for n in ("nx", "n_inner",
                                                                    "n_surface")],
+    # solve's shorthands: None means "the Solver's", so it is not an invalid value there
     *[(n, lambda v, n=n: solve(Scene(duration=0.1), Grid(4, 1, 1), **{n: v}),
+       st.one_of(not_a_number.filter(lambda v: v is not None), negative,
+                 st.floats(1, 1e300), st.just(0.0)))
+      for n in ("rtol", "atol")],
+    *[(n, lambda v, n=n: Solver(**{n: v}),
        st.one_of(not_a_number, negative, st.floats(1, 1e300), st.just(0.0)))
       for n in ("rtol", "atol")],
     ("max_steps", lambda v: get_integrator("cvode", max_steps=v), not_an_integer),

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from ..io.figures import R_STRETCH, time_edges, tracer_norm
 from ..io.provenance import Provenance, jsonable, write_json
 from ..io.runfolder import OutputFolder
@@ -286,6 +287,7 @@ def handle(args, argv=None) -> int:
     """Run the ``compare`` command for parsed ``args``; returns the exit status."""
     from ..io.reading import load
 
+    require_number("--dpi", args.dpi, 10, 1200, integer=True)   # 100000: bad_alloc
     a, b = Path(args.run_a), Path(args.run_b)
     out = None
     if args.out:                # checked before the work; never over a user's files

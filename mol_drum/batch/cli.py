@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from ..io.export import write_run_files
 from ..io.options import add_grid_options, add_method_options, grid_from_args, scene_name, \
     solver_from_args
@@ -42,6 +43,7 @@ from ..io.scenefile import SceneFile, read_scene_file, write_scene_file
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
 from .executor import PointProgress, open_executor
+from .spec import value_range
 from .sweep import sweep
 
 __all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
@@ -101,8 +103,8 @@ def engine_from_args(args):
     if args.dask_workers is not None and args.dask != "local":
         raise ValueError("--dask-workers applies only to --dask local")
     for option, value in (("--workers", args.workers), ("--dask-workers", args.dask_workers)):
-        if value is not None and value < 1:
-            raise ValueError(f"{option} = {value} is out of range: need an integer >= 1")
+        if value is not None:
+            require_number(option, value, 1, integer=True)
     workers = args.dask_workers if args.dask else args.workers
     engine = (f"dask {args.dask}" if args.dask else
               f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")
@@ -136,7 +138,7 @@ def parse_vary(specs) -> dict:
             except (ValueError, IndexError):
                 raise ValueError(f"--vary {spec!r}: a:b:n needs two numbers and a count "
                                  "n >= 1 (e.g. 20:60:9)") from None
-            vary[path] = [float(v) for v in np.linspace(a, b, n)]
+            vary[path] = value_range(a, b, n, f"--vary {spec!r}")
         else:
             vary[path] = [_value(v.strip()) for v in values.split(",")]
     return vary

@@ -27,6 +27,7 @@ from ..run.result import Result
 from ..run.solve import solve, solver_of
 from .executor import Failure, Outcome, map_ordered
 from .table import Sweep
+from .spec import check_sweep
 from .store import PointStore, point_key
 
 __all__ = ["sweep", "points_of"]
@@ -189,6 +190,8 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
     shorthands = {k: solve_options.pop(k) for k in ("scheme", "integrator", "rtol", "atol")
                   if k in solve_options}
     solve_options["solver"] = solver_of(solver, **shorthands)
+    check_sweep(scene, vary, grid, zip=zip, observe=measure, executor=executor,
+                progress=progress, out=out, solve_options=solve_options)
     names, points = points_of(scene, vary, zip)
     tie = _paths.check_ties(scene, tie, varied=names)
     fn, observer, keep = _measurer(measure)
@@ -204,7 +207,7 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         except ValueError as exc:
             errors[i] = Failure(type(exc).__name__, str(exc))
             continue
-        keys[i] = point_key(point_scene, point_grid, _key_options(solve_options), observer)
+        keys[i] = point_key(point_scene, point_grid, solve_options, fn) if store else None
         stored = store.get(keys[i], with_result=keep) if store is not None else None
         if stored is not None:
             values[i], results[i] = stored

@@ -35,7 +35,7 @@ from .runfolder import OutputFolder, add_files
 from ..numerics.grid import DEFAULT_GRID
 from ..numerics.integrators import IntegrationError, get_integrator
 from ..numerics.schemes import DEFAULT_SCHEME
-from ..run.budget import estimate_memory, format_bytes
+from ..run.budget import check_memory, estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..model.scene import Scene
 from ..numerics.method import Solver
@@ -162,6 +162,10 @@ def _run(args, argv) -> int:
     out = OutputFolder(args.out, force=args.force, what="run", rescue=True,
                        provenance=Provenance("run", ["python", "-m", "mol_drum", *argv],
                                              inputs=[args.scene]))
+    estimate = estimate_memory(spec.scene, grid, half=None, outputs=True,
+                               integrator=get_integrator(solver.integrator),
+                               figures=not args.no_figures)
+    check_memory(estimate, memory_limit)
     for note in out.notes:
         print(f"mol_drum: {note}", file=sys.stderr)
     for warning in _method_warnings(solver):
@@ -188,8 +192,6 @@ def _run(args, argv) -> int:
         print(f"mol_drum: {note}", file=sys.stderr)
     size = sum(f.stat().st_size for f in files)
     print(result.summary())
-    estimate = estimate_memory(result.scene, result.grid, integrator=get_integrator(
-        solver.integrator), half=str(result.stats.get("domain", "")).startswith("half"))
     print(f"  memory    estimated {format_bytes(estimate.total)} before the run "
           f"(limit: {format_bytes(memory_limit) if memory_limit else 'the memory available'})")
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in "
@@ -222,6 +224,8 @@ def _scene(args, argv) -> int:
         sys.stdout.write(text)
         return 0
     path = Path(args.file)
+    if path.is_dir() or not path.name:
+        raise ValueError(f"FILE {args.file!r} is a folder: name the scene file to write")
     if path.exists() and not args.force:
         raise ValueError(f"{path} exists: use --force to replace it")
     path.write_text(text, encoding="utf-8")
