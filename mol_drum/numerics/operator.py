@@ -22,6 +22,11 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 import scipy.sparse as sp
 
+try:        # scipy's own CSR kernel, the one ``A @ v`` calls, without its per-call checks
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:     # pragma: no cover - a scipy that moved it: fall back to ``A @ v``
+    _csr_matvec = None
+
 from .grid import Mesh
 from .schemes import (DEFAULT_SCHEME, SCHEMES, AdvectionScheme, get_scheme, limited_increment,
                       mirror_extend)
@@ -89,9 +94,23 @@ class Operator:
         m = self.mesh
         return sparse.COO.from_scipy_sparse(self.A).reshape((m.n_x, m.n_r, m.n_x, m.n_r))
 
+    def matvec(self, v: np.ndarray, out: np.ndarray) -> None:
+        """Fill ``out`` with ``A @ v`` (in place), bit for bit what ``A @ v`` gives.
+
+        The integrators call this hundreds of times per run; at fit-grade sizes (860
+        unknowns) scipy's checks and the new array of ``A @ v`` cost more than the product,
+        so scipy's kernel is called directly on a zeroed ``out`` (float64, contiguous).
+        """
+        A = self.A
+        if _csr_matvec is None or v.dtype != np.float64 or out.dtype != np.float64:
+            out[:] = A @ v
+            return
+        out.fill(0.0)
+        _csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, v, out)
+
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
         """Fill ``out`` with dphi/dt at state ``y`` (in place)."""
-        out[:] = self.A @ y
+        self.matvec(y, out)
         if self.correction is not None:
             out += self.correction(y)
 

@@ -54,18 +54,47 @@ class Observers:
         self._mass_index = _lookup(self.mass_times)
         self._snapshot_set = set(self.snapshot_times.tolist())
         self.n_recorded = 0
+        #: ``record(t, y)``: keep what is asked for at time ``t`` (h) from the state ``y``;
+        #: ``record.block(times, ys)`` the same for many samples at once (rows of ``ys``).
+        self.record = _Recorder(self._record_one, self._record_block)
 
-    def record(self, t: float, y: np.ndarray) -> None:
-        """Keep what is asked for at time ``t`` (h) from the state ``y``."""
+    def _record_one(self, t: float, y: np.ndarray) -> None:
+        # called at every sample (601 times in a 5 h paper run): slice assignments into the
+        # preallocated rows, no temporaries
         self.n_recorded += 1
         i = self._diagram_index.get(t)
         if i is not None:
-            self.diagram[i] = self._whole(surface_row(self.mesh, y))
+            row = surface_row(self.mesh, y)
+            n_x = self.mesh.n_x
+            self.diagram[i, :n_x] = row
+            if self.mirror:
+                self.diagram[i, n_x:] = row[::-1]
         i = self._mass_index.get(t)
         if i is not None:
             self.mass[i] = total_tracer(self.volumes, y) * (2 if self.mirror else 1)
         if t in self._snapshot_set:
             self.snapshots[t] = self._whole(cross_section(self.mesh, y))
+
+    def _record_block(self, times, ys: np.ndarray) -> None:
+        times = np.asarray(times, dtype=float).tolist()
+        self.n_recorded += len(times)
+        pairs = [(k, i) for k, t in enumerate(times)
+                 if (i := self._diagram_index.get(t)) is not None]
+        if pairs:
+            rows, index = np.array(pairs).T
+            surface = ys[rows, self.mesh.n_r - 1::self.mesh.n_r]
+            n_x = self.mesh.n_x
+            self.diagram[index, :n_x] = surface
+            if self.mirror:
+                self.diagram[index, n_x:] = surface[:, ::-1]
+        pairs = [(k, i) for k, t in enumerate(times)
+                 if (i := self._mass_index.get(t)) is not None]
+        if pairs:
+            rows, index = np.array(pairs).T
+            self.mass[index] = total_tracers(self.volumes, ys[rows]) * (2 if self.mirror else 1)
+        for k, t in enumerate(times):
+            if t in self._snapshot_set:
+                self.snapshots[t] = self._whole(cross_section(self.mesh, ys[k]))
 
     def _whole(self, a: np.ndarray) -> np.ndarray:
         """Complete a half-drum array (last axis x) with its mirror image."""
@@ -109,8 +138,21 @@ class Observers:
                 and len(self.snapshots) == self.snapshot_times.size)
 
 
+class _Recorder:
+    """A callable ``record(t, y)`` that also offers ``record.block(times, ys)``."""
+
+    __slots__ = ("one", "block")
+
+    def __init__(self, one, block):
+        self.one = one
+        self.block = block
+
+    def __call__(self, t: float, y: np.ndarray) -> None:
+        self.one(t, y)
+
+
 def _lookup(times: np.ndarray) -> dict:
-    return {float(t): i for i, t in enumerate(times)}
+    return dict(zip(np.asarray(times, dtype=float).tolist(), range(len(times))))
 
 
 def surface_row(mesh: Mesh, y: np.ndarray) -> np.ndarray:
@@ -132,3 +174,15 @@ def total_tracer(volumes: np.ndarray, y: np.ndarray) -> float:
     validation/benchmark/README.md, section of 2026-12-16).
     """
     return float(np.einsum("i,i->", volumes, y))
+
+
+#: numpy's einsum sums a row in one pass up to its iterator's buffer (8192 values); longer
+#: rows of a 2-d einsum are summed in buffer-sized pieces, which rounds differently.
+_ONE_PASS = 8192
+
+
+def total_tracers(volumes: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """:func:`total_tracer` of every row of ``ys`` (k, n), bit for bit the same sums."""
+    if ys.shape[1] <= _ONE_PASS:
+        return np.einsum("ij,j->i", ys, volumes)
+    return np.array([total_tracer(volumes, y) for y in ys])

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mol_drum import SCHEMES, Diffusion, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
+from mol_drum.numerics.integrators import cvode
 
 
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
@@ -50,7 +51,12 @@ def _peak_bytes(observe):
     return peak, res
 
 
-def test_memory_grows_only_by_the_diagram_rows():
+def test_memory_grows_only_by_the_diagram_rows(monkeypatch):
+    # Runs whose samples fit in cvode.BLOCK_BYTES (16 MiB) are integrated in one CVODE call
+    # that returns every sampled state (bounded, tests/numerics/test_block_sampling.py);
+    # above that bound the states are not kept: here the bound is set below this run's
+    # 6.6 MB of states.
+    monkeypatch.setattr(cvode, "BLOCK_BYTES", 2**20)
     few_peak, few = _peak_bytes(Observe(diagram_every=0.1))
     many_peak, many = _peak_bytes(Observe(diagram_every=1 / 120))
     extra_rows = many.diagram.shape[0] - few.diagram.shape[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import functools
 import inspect
 from typing import Callable, final
 
@@ -55,9 +56,7 @@ class Integrator(abc.ABC):
 
     def config(self) -> dict:
         """Every option of ``__init__`` with its value: what makes two instances the same."""
-        params = inspect.signature(type(self).__init__).parameters
-        return {k: getattr(self, k) for k, p in params.items()
-                if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        return {k: getattr(self, k) for k in _options_of(type(self))}
 
     @final
     def integrate(self, op, y0: np.ndarray, times: np.ndarray, record: Callable,
@@ -72,7 +71,9 @@ class Integrator(abc.ABC):
             Sample times (h), increasing; ``times[0]`` is the initial time.
         record : callable
             ``record(t, y)``, called once at every entry of ``times`` (the observers decide
-            what is kept; ``y`` may change after it returns).
+            what is kept; ``y`` may change after it returns). If it has an attribute
+            ``block``, a backend that returns all samples at once (:meth:`_advance_all`)
+            hands them over as ``record.block(times[1:], ys)`` after ``record(times[0], y0)``.
         progress : object with ``update(t, t_end)``
         rtol, atol : float
 
@@ -83,7 +84,11 @@ class Integrator(abc.ABC):
         """
         y0 = np.asarray(y0, dtype=float)
         state = self._start(op, times, y0, rtol, atol)
-        sample(times, y0, lambda t: self._advance(state, t), record, progress, self.name)
+        block = self._advance_all(state, times, y0)
+        if block is None:
+            sample(times, y0, lambda t: self._advance(state, t), record, progress, self.name)
+        else:
+            sample_block(times, y0, block, record, progress, self.name)
         return self._stats(state)
 
     @abc.abstractmethod
@@ -94,12 +99,30 @@ class Integrator(abc.ABC):
     def _advance(self, state, t: float) -> np.ndarray:
         """The solution at the next sample time ``t`` (h)."""
 
+    def _advance_all(self, state, times: np.ndarray, y0: np.ndarray) -> np.ndarray | None:
+        """The solution at every sample time at once, shape (len(times), n), or None.
+
+        Optional: a backend that can run the whole sampling loop in compiled code (one call
+        instead of one per sample) returns the block, whose row 0 is ``y0``; the samples are
+        then recorded from it in order, as :meth:`_advance` would have handed them over.
+        The default, None, means sample by sample.
+        """
+        return None
+
     @abc.abstractmethod
     def _stats(self, state) -> dict:
         """The work counters of the run."""
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"
+
+
+@functools.lru_cache(maxsize=None)
+def _options_of(cls) -> tuple[str, ...]:
+    """The keyword options of ``cls.__init__`` (read once per class: every solve asks)."""
+    params = inspect.signature(cls.__init__).parameters
+    return tuple(k for k, p in params.items()
+                 if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
 
 
 def sample(times, y0, advance: Callable, record: Callable, progress, label: str) -> None:
@@ -118,9 +141,36 @@ def sample(times, y0, advance: Callable, record: Callable, progress, label: str)
     t0 = float(times[0])
     record(t0, y0)
     progress.update(t0, t_end)
-    for t in map(float, times[1:]):
+    for t in np.asarray(times, dtype=float)[1:].tolist():
         y = advance(t)
-        if not np.all(np.isfinite(y)):
+        if not np.isfinite(y).all():
             raise IntegrationError(f"{label} returned non-finite values", t)
         record(t, y)
+        progress.update(t, t_end)
+
+
+def sample_block(times, y0, ys: np.ndarray, record: Callable, progress, label: str) -> None:
+    """:func:`sample` for a backend that returned every sample at once: ``ys`` (len(times),
+    n), row 0 the initial state. The rows are checked finite first, then recorded in order
+    (by ``record.block`` where the recorder has it) and reported to ``progress``.
+
+    Raises
+    ------
+    IntegrationError
+        A row is not finite (at the first such sample time).
+    """
+    times = np.asarray(times, dtype=float)
+    finite = np.isfinite(ys[1:]).all(axis=1)
+    if not finite.all():
+        raise IntegrationError(f"{label} returned non-finite values",
+                               float(times[1:][~finite][0]))
+    t_end = float(times[-1])
+    record(float(times[0]), y0)
+    block = getattr(record, "block", None)
+    if block is not None:
+        block(times[1:], ys[1:])
+    else:
+        for t, y in zip(times[1:].tolist(), ys[1:]):
+            record(t, y)
+    for t in times.tolist():
         progress.update(t, t_end)

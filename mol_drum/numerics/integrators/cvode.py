@@ -33,6 +33,12 @@ from .preconditioners import radial_preconditioner, worth_preconditioning
 __all__ = ["CVODEIntegrator", "LINEAR_SOLVERS", "superlu_available"]
 
 LINEAR_SOLVERS = ("band", "sparse", "gmres")
+
+#: A run whose samples (len(times) x n x 8 bytes) fit in this block is integrated in one
+#: CVODE call that returns them all (:class:`_StepClock`); larger runs go sample by sample.
+#: 16 MiB: the 601 rows of a 5 h run up to about 3,500 unknowns (fit-grade solves, coarse
+#: sweeps), where the Python calls per sample were most of the cost of a solve.
+BLOCK_BYTES = 16 * 2**20
 PRECONDITIONERS = (None, "radial")
 
 
@@ -118,11 +124,11 @@ class CVODEIntegrator(Integrator):
 
             options.update(sparsity=Acsc, jacfn=jacfn)
         else:
-            A = op.A
+            matvec = op.matvec
 
             def jvfn(t, y, yp, v, Jv):
                 counts["njtimes"] += 1
-                Jv[:] = A @ v
+                matvec(v, Jv)
 
             options.update(krylov_dim=self.krylov_dim)
             if self.jtimes == "operator":
@@ -134,25 +140,55 @@ class CVODEIntegrator(Integrator):
     def _start(self, op, times, y0, rtol, atol):
         counts = {"nfev": 0, "njev_user": 0, "njtimes": 0, "npsetup": 0, "npsolve": 0}
 
+        rhs = op.rhs
+
         def rhsfn(t, y, yp):
             counts["nfev"] += 1
-            op.rhs(y, yp)
+            rhs(y, yp)
 
         options, band = self._options(op, counts, rtol, atol)
+        clock = None
+        if len(times) >= 2 and len(times) * op.n * 8 <= BLOCK_BYTES:
+            clock = _StepClock(times, self.max_steps)
+            options.update(eventsfn=clock, num_events=1)
         with warnings.catch_warnings():
             # sksundae warns that its own sparse difference quotients give way to jacfn.
             warnings.filterwarnings("ignore", "Custom sparse Jacobian", UserWarning)
             solver = sksundae.cvode.CVODE(rhsfn, **options)
         t0 = float(times[0])
-        res = solver.init_step(t0, y0)
-        if not res.success:
-            raise IntegrationError(f"CVODE could not start: {res.message}", t0)
+        res = None
+        if clock is None:          # a one-call run starts inside CVODE.solve
+            res = solver.init_step(t0, y0)
+            if not res.success:
+                raise IntegrationError(f"CVODE could not start: {res.message}", t0)
         # the band path follows the tracer when it had to fall back to difference quotients
         watch = None if band is None else band.watch(lambda t, y: None)
         if watch is not None:
             watch(t0, y0)
         return SimpleNamespace(solver=solver, res=res, counts=counts, steps=0, t_now=t0,
-                               preconditioned="precond" in options, band=band, watch=watch)
+                               preconditioned="precond" in options, band=band, watch=watch,
+                               clock=clock)
+
+    def _advance_all(self, s, times, y0):
+        if s.clock is None:
+            return None
+        # One more output time far beyond the end: sksundae's solve() sets its last entry
+        # as CVODE's stop time, which would shorten the last step; the root of the clock
+        # ends the run at times[-1] instead, with the state interpolated there exactly as
+        # a sample-by-sample run interpolates it (bit for bit, tests/numerics).
+        tspan = np.append(np.asarray(times, dtype=float), float(times[-1]) + 1e30)
+        s.res = res = s.solver.solve(tspan, y0)
+        reached = len(res.t) == len(times) and res.t[-1] == times[-1]
+        if not res.success or not reached:
+            raise IntegrationError(self._failure(res), float(res.t[-1]) if len(res.t) else
+                                   float(times[0]))
+        s.steps = s.clock.steps + 1            # the step past the end never shows as t_n
+        if s.steps >= self.max_steps:
+            raise IntegrationError(_budget_message(self.max_steps), float(times[-1]))
+        if s.watch is not None:
+            for t, y in zip(times[1:].tolist(), res.y[1:]):
+                s.watch(t, y)
+        return res.y
 
     def _advance(self, s, t):
         # One internal step at a time, so steps are counted (sksundae does not report
@@ -165,9 +201,7 @@ class CVODEIntegrator(Integrator):
                 raise IntegrationError(self._failure(res), float(res.t))
             s.steps += float(res.t) > s.t_now
             if s.steps >= self.max_steps:
-                raise IntegrationError(
-                    f"CVODE used its whole budget of max_steps = {self.max_steps} steps; "
-                    "raise max_steps, loosen rtol/atol or use a coarser grid", float(res.t))
+                raise IntegrationError(_budget_message(self.max_steps), float(res.t))
             s.t_now = float(res.t)
         s.res = s.solver.step(t)
         if not s.res.success:
@@ -189,3 +223,42 @@ class CVODEIntegrator(Integrator):
     @staticmethod
     def _failure(res) -> str:
         return f"CVODE failed with status {res.status}: {res.message}"
+
+
+def _budget_message(max_steps: int) -> str:
+    return (f"CVODE used its whole budget of max_steps = {max_steps} steps; "
+            "raise max_steps, loosen rtol/atol or use a coarser grid")
+
+
+class _StepClock:
+    """CVODE's root function g(t) = t - t_end for a run in one call; it counts the steps.
+
+    The only zero of g is the last sample time, where CVODE evaluates it exactly (g = 0 at
+    the requested output time), so the run stops there with the state interpolated inside
+    the last step, as a sample-by-sample run does. CVODE evaluates g after every internal
+    step at min(t_n, next output time), and at the start of each output call at min(t_n,
+    that output time); so every step time t_n except that of the last step (which passes
+    the end) turns up among the arguments that are not sample times, in increasing order.
+    A step ending exactly on a sample time would go uncounted; the counts agree with the
+    one-step-at-a-time loop of :meth:`CVODEIntegrator._advance` in tests/numerics.
+    Raises :class:`IntegrationError` when the steps reach ``max_steps``.
+    """
+
+    terminal = [True]
+    direction = [0]
+
+    def __init__(self, times, max_steps: int):
+        times = np.asarray(times, dtype=float)
+        self.t_end = float(times[-1])
+        self.samples = frozenset(times.tolist())
+        self.max_steps = max_steps
+        self.steps = 0
+        self.last = float(times[0])
+
+    def __call__(self, t, y, g):
+        g[0] = t - self.t_end
+        if t > self.last and t not in self.samples:
+            self.last = t
+            self.steps += 1
+            if self.steps >= self.max_steps:
+                raise IntegrationError(_budget_message(self.max_steps), t)

@@ -86,7 +86,9 @@ def radial_preconditioner(op, counts: dict):
         counts["npsolve"] += 1
         if gamma != state["gamma"]:
             setupfn(t, y, yp, 0, [0], gamma)
-        z, info = lapack.dgttrs(*state["lu"], rvec)
-        zvec[:] = z
+        zvec[:] = rvec              # solved in place where f2py can: no new array per call
+        z, info = lapack.dgttrs(*state["lu"], zvec, overwrite_b=True)
+        if z is not zvec:
+            zvec[:] = z
 
     return sksundae.cvode.CVODEPrecond(setupfn, solvefn, side="left")
