@@ -232,18 +232,19 @@ def open_executor(workers: int | None = None, dask: str | None = None):
             yield pool
         return
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
+
+        from .dask import local_cluster, tune_workers
     except ImportError:
         raise ValueError(f"--dask needs dask.distributed, which is not installed: "
                          f"{DASK_EXTRA}") from None
     with contextlib.ExitStack() as stack:
         if dask == "local":
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                processes=True, dashboard_address=None))
+            cluster = stack.enter_context(local_cluster(workers or os.cpu_count() or 1))
             client = stack.enter_context(Client(cluster))
         else:
             client = stack.enter_context(Client(dask))
+        tune_workers(client)      # the workers' profiler and tick off the solves (batch/dask.py)
         # pure=False: every task runs, even one equal to a task whose result dask still
         # holds (a repeated sweep would otherwise return stale wall times)
         yield client.get_executor(pure=False)

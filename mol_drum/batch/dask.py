@@ -1,0 +1,89 @@
+"""dask workers set up for solves: the worker's own bookkeeping off the solve's CPU.
+
+A dask worker runs a task in a thread while its event loop keeps running in the main thread
+of the same process. scikit-sundae holds the GIL for the whole solve, so whatever the loop
+does in between is paid by the solve: measured in a 16-point sweep on 2 LocalCluster
+workers (validation/benchmark/dask_parity.py, results in validation/benchmark/README.md),
+the loop's main thread used 0.4x the CPU of the solves themselves with dask's defaults,
+most of it in two periodic callbacks:
+
+- the statistical profiler (``distributed.worker.profile``: every 10 ms it takes the GIL
+  and walks the stack of the running task; 1 s cycles aggregate it), which for a solve is
+  a sample of the same few scikit-sundae frames;
+- the event-loop health tick (``distributed.admin.tick.interval``, 20 ms), which wakes the
+  loop, and so takes the GIL from the solve, 50 times a second.
+
+Both cost per second of *wall* time, so the share grows with the machine's load (a solve
+that waits for a core keeps paying them). mol_drum turns the profiler off and ticks once a
+second (the warning about a blocked loop, after ``distributed.admin.tick.limit`` = 3 s,
+still works). Heartbeats, the memory monitor and the scheduler connection stay as they are.
+BLAS threads are not a cause: dask's nanny already starts workers with
+``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``
+(``distributed.nanny.pre-spawn-environ``), and a sweep returns a few numbers per point
+(the default summaries), so serialising results is not one either.
+
+Where the settings are applied:
+
+- :func:`local_cluster` (``open_executor(dask="local")``, the CLI's ``--dask local``) starts
+  its workers with :data:`WORKER_CONFIG`;
+- :func:`tune_workers` registers :class:`SolverWorkerPlugin` with a client, which applies
+  them to every worker the scheduler has and will have, including workers started by hand
+  (``dask worker ADDRESS``); ``open_executor(dask=ADDRESS)`` calls it. With a client of
+  your own, call ``tune_workers(client)``; or start the workers with the environment
+  variables ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` and
+  ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s`` (docs/sweeps.md).
+
+This module needs the ``dask`` extra (``pip install "mol_drum[dask]"``).
+"""
+
+from __future__ import annotations
+
+import dask
+from distributed import Client, LocalCluster
+from distributed.diagnostics.plugin import WorkerPlugin
+
+__all__ = ["WORKER_CONFIG", "SolverWorkerPlugin", "local_cluster", "tune_workers"]
+
+#: dask configuration of a worker that runs mol_drum's solves (see the module docstring).
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
+
+#: The tick interval of :data:`WORKER_CONFIG` in seconds, as the plugin applies it.
+TICK_S = 1.0
+
+
+class SolverWorkerPlugin(WorkerPlugin):
+    """Applies :data:`WORKER_CONFIG` to a running worker: stops its statistical profiler
+    and slows its event-loop tick to :data:`TICK_S`. Idempotent; registered under one name,
+    so registering it again replaces it."""
+
+    name = "mol_drum-solver-worker"
+
+    def setup(self, worker):
+        for key in ("profile", "profile-cycle"):
+            pc = worker.periodic_callbacks.pop(key, None)
+            if pc is not None:
+                pc.stop()
+        tick = worker.periodic_callbacks.get("tick")
+        if tick is not None and tick.callback_time < 1e3 * TICK_S:
+            tick.stop()
+            tick.callback_time = 1e3 * TICK_S
+            worker._tick_interval = TICK_S          # what the tick's own bookkeeping expects
+            tick.start()
+
+
+def tune_workers(client: Client) -> Client:
+    """Register :class:`SolverWorkerPlugin` with ``client``'s cluster; returns ``client``."""
+    client.register_plugin(SolverWorkerPlugin())
+    return client
+
+
+def local_cluster(n_workers: int, **options) -> LocalCluster:
+    """A LocalCluster of ``n_workers`` single-threaded worker processes with
+    :data:`WORKER_CONFIG` (``options`` go to ``LocalCluster``)."""
+    options = {"threads_per_worker": 1, "processes": True, "dashboard_address": None,
+               **options}
+    with dask.config.set(WORKER_CONFIG):
+        return LocalCluster(n_workers=n_workers, **options)
