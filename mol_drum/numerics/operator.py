@@ -22,17 +22,17 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 import scipy.sparse as sp
 
-try:        # scipy's own CSR kernel, the one ``A @ v`` calls, without its per-call checks
-    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
-except ImportError:     # pragma: no cover - a scipy that moved it: fall back to ``A @ v``
-    _csr_matvec = None
-
 from .grid import Mesh
 from .schemes import (DEFAULT_SCHEME, SCHEMES, AdvectionScheme, get_scheme, limited_increment,
                       mirror_extend)
 
 if TYPE_CHECKING:
     from ..model.scene import Scene
+
+try:        # scipy's own CSR kernel, the one ``A @ v`` calls, without its per-call checks
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:     # pragma: no cover - a scipy that moved it: fall back to ``A @ v``
+    _csr_matvec = None
 
 __all__ = ["Operator", "assemble", "face_fluxes", "SCHEMES", "DEFAULT_SCHEME", "get_scheme"]
 

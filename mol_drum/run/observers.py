@@ -141,7 +141,7 @@ class Observers:
 class _Recorder:
     """A callable ``record(t, y)`` that also offers ``record.block(times, ys)``."""
 
-    __slots__ = ("one", "block")
+    __slots__ = ("block", "one")
 
     def __init__(self, one, block):
         self.one = one

@@ -22,7 +22,8 @@ CASES = [
 ]
 
 
-def _both(monkeypatch, grid=Grid(46, 4, 3), scene=SCENE, **kw):
+def _both(monkeypatch, grid=None, scene=SCENE, **kw):
+    grid = Grid(46, 4, 3) if grid is None else grid
     used = []
     original = cvode.CVODEIntegrator._advance_all
 

@@ -117,7 +117,7 @@ class Integrator(abc.ABC):
         return f"{type(self).__name__}({self.name!r})"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _options_of(cls) -> tuple[str, ...]:
     """The keyword options of ``cls.__init__`` (read once per class: every solve asks)."""
     params = inspect.signature(cls.__init__).parameters

@@ -244,8 +244,8 @@ class _StepClock:
     Raises :class:`IntegrationError` when the steps reach ``max_steps``.
     """
 
-    terminal = [True]
-    direction = [0]
+    terminal = (True,)
+    direction = (0,)
 
     def __init__(self, times, max_steps: int):
         times = np.asarray(times, dtype=float)
