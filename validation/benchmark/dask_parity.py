@@ -172,7 +172,8 @@ def summarise(rows):
 def throughput(summary, cores=100):
     """Points per hour on ``cores`` single-threaded dask workers, from the measured medians."""
     n = len(VARY["diffusion.surface_axial"]) * len(VARY["geometry.surface_thickness"])
-    best = "dask-tuned" if "dask-tuned" in summary else next(iter(summary))
+    best = next((k for k in ("dask-tuned", "dask-processes", "dask-defaults") if k in summary),
+                next(iter(summary)))
     per_point = summary[best]["sum_cpu_s"] / n
     task_s = summary[best]["trivial_task_ms"] / 1e3
     # the scheduler hands out tasks one after another; the workers solve in parallel
@@ -221,8 +222,9 @@ def main(argv=None) -> int:
               f"thread {s['loop_thread_cpu_s']:.2f} s, trivial task "
               f"{s['trivial_task_ms']:.2f} ms, load {s['load1']:.1f}")
     per_point, task_s, per_hour = throughput(summary)
-    print(f"100 cores: {per_point:.2f} CPU s per point, {1e3 * task_s:.1f} ms per task -> "
-          f"about {per_hour:,.0f} points per hour")
+    print(f"100 cores: {per_point:.3f} CPU s per point, {1e3 * task_s:.1f} ms per dask task "
+          f"-> about {per_hour:,.0f} points per hour "
+          f"({'compute' if per_point / 100 > task_s else 'scheduler'}-bound)")
     plot(summary, out / "dask_parity.png",
          f"16 points, {grid.nx}x({grid.n_inner}+{grid.n_surface}), 5 h, 2 workers; median "
          f"load {np.median([r['load1'] for r in rows]):.1f}")
