@@ -7,8 +7,11 @@ axial position ``x[j]`` (mm, pixel or cell centres), either the tracer fraction 
 * :meth:`Diagram.from_csv` reads mol_drum's own run-folder ``diagram.csv`` exactly (first
   column ``time_h``, header of x in mm; :mod:`mol_drum.io.export`); :meth:`Diagram.to_csv`
   writes the same format;
-* :meth:`Diagram.from_image` reads a PNG/TIFF/JPEG diagram with Pillow (8- and 16-bit), the
-  calibration being the positions of the outer pixel edges;
+* :meth:`Diagram.from_image` reads a PNG/TIFF/JPEG diagram (:mod:`mol_drum.analysis.images`),
+  the calibration being the positions of the outer pixel edges;
+* :meth:`Diagram.from_frames` stacks camera frames or a video (:mod:`mol_drum.analysis.frames`);
+* :meth:`Diagram.from_figure` reads the diagram inside a published figure's axes
+  (:mod:`mol_drum.analysis.figure`); :meth:`Diagram.rebin` averages it back to its lattice;
 * :meth:`Diagram.from_result` takes the diagram of a :class:`~mol_drum.run.result.Result`.
 """
 
@@ -21,16 +24,13 @@ import numpy as np
 
 from ..io.tables import write_array
 from ..run.result import Result
+from .images import CHANNELS, read_image
+from .metrics import overlap_matrix
 
 __all__ = ["Diagram", "KINDS", "CHANNELS"]
 
 #: What the values of a diagram are.
 KINDS = ("phi", "intensity")
-
-#: Named image channels of :meth:`Diagram.from_image` ("luma": Rec. 601 weights).
-CHANNELS = ("luma", "r", "g", "b")
-
-_LUMA = np.array([0.299, 0.587, 0.114])
 
 
 class Diagram:
@@ -224,66 +224,109 @@ class Diagram:
     @classmethod
     def from_image(cls, path, *, x_mm, t_h, channel: str | Callable = "luma",
                    invert: bool = False, crop=None, sigma=None, mask=None) -> "Diagram":
-        """Read a spatio-temporal diagram image (time downward, x to the right) with Pillow.
+        """Read a spatio-temporal diagram image (time downward, x to the right).
 
         Parameters
         ----------
         path : str or path-like
-            PNG, TIFF or JPEG; 8-bit (scaled by 1/255) or 16-bit (1/65535) grey or RGB(A).
+            PNG, TIFF or JPEG, read by :func:`mol_drum.analysis.images.read_image` (8- and
+            16-bit grey, RGB, palette; pixels that are not fully opaque are masked).
         x_mm : (float, float)
             Axial positions (mm) of the left edge of the first kept pixel column and of the
             right edge of the last one; column j's centre is x_left + (j + 1/2) dx.
         t_h : (float, float)
             Times (h) of the top edge of the first kept row and the bottom edge of the last.
-        channel : {"luma", "r", "g", "b"} or callable
-            What intensity to read from a colour image: Rec. 601 luma (default) or one
-            channel, or a function of the float RGB array (n_t, n_x, 3) in [0, 1] returning
-            (n_t, n_x). Grey images ignore it.
+        channel : str or callable
+            One of :data:`CHANNELS` (see :mod:`mol_drum.analysis.images`) or a function of
+            the float RGB array (n_t, n_x, 3) in [0, 1] returning (n_t, n_x).
         invert : bool
             Use 1 - value: when the tracer is dark on a light background.
         crop : (row0, row1, col0, col1), optional
             Keep pixel rows row0..row1-1 and columns col0..col1-1 (the diagram inside a
             figure's axes); the calibration refers to the kept pixels.
         sigma, mask
-            As for :class:`Diagram` (of the kept pixels).
+            As for :class:`Diagram` (of the kept pixels); ``mask`` adds to the pixels the
+            image's alpha channel masks.
 
         Returns
         -------
         Diagram
             ``kind="intensity"``, values in [0, 1].
         """
-        from PIL import Image
-
         x0, x1 = _calibration("x_mm", x_mm)
         t0, t1 = _calibration("t_h", t_h)
-        with Image.open(path) as img:
-            img.load()
-            data, scale = _pixels(img)
-        if data.ndim == 3:
-            rgb = data[..., :3] / scale
-            if callable(channel):
-                gray = np.asarray(channel(rgb), dtype=float)
-            elif channel == "luma":
-                gray = rgb @ _LUMA
-            elif channel in ("r", "g", "b"):
-                gray = rgb[..., "rgb".index(channel)]
-            else:
-                raise ValueError(f"channel must be one of {CHANNELS} or a callable, "
-                                 f"got {channel!r}")
-        else:
-            if not (callable(channel) or channel in CHANNELS):
-                raise ValueError(f"channel must be one of {CHANNELS} or a callable, "
-                                 f"got {channel!r}")
-            gray = data / scale
-        if crop is not None:
-            r0, r1, c0, c1 = _crop(crop, gray.shape)
-            gray = gray[r0:r1, c0:c1]
-        if invert:
-            gray = 1.0 - gray
-        n_t, n_x = gray.shape
+        values, valid = read_image(path, channel=channel, invert=invert, crop=crop)
+        return cls.on_pixels(values, valid, x_mm=(x0, x1), t_h=(t0, t1), sigma=sigma,
+                             mask=mask)
+
+    @classmethod
+    def on_pixels(cls, values, valid=None, *, x_mm, t_h, sigma=None, mask=None) -> "Diagram":
+        """A ``kind="intensity"`` Diagram of a pixel array (n_t, n_x) whose outer edges are at
+        ``x_mm`` (mm) and ``t_h`` (h); ``valid`` False and ``mask`` True are masked."""
+        x0, x1 = _calibration("x_mm", x_mm)
+        t0, t1 = _calibration("t_h", t_h)
+        n_t, n_x = values.shape
+        bad = None if valid is None else ~valid
+        if mask is not None:
+            m = np.asarray(mask)
+            if m.shape != values.shape or m.dtype != bool:
+                raise ValueError(f"mask must be a bool array of shape {values.shape}, got "
+                                 f"{m.dtype} {m.shape}")
+            bad = m if bad is None else (bad | m)
         x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
         t = t0 + (np.arange(n_t) + 0.5) * (t1 - t0) / n_t
-        return cls(x, t, gray, kind="intensity", sigma=sigma, mask=mask)
+        return cls(x, t, values, kind="intensity", sigma=sigma, mask=bad)
+
+    @classmethod
+    def from_frames(cls, frames, **options) -> "Diagram":
+        """A diagram stacked from camera frames or a video, one row per frame (Fig. 1b);
+        see :func:`mol_drum.analysis.frames.diagram_from_frames` for the options."""
+        from .frames import diagram_from_frames
+
+        return diagram_from_frames(frames, **options)
+
+    @classmethod
+    def from_figure(cls, path, **options) -> "Diagram":
+        """The diagram inside the axes frame of a published figure; see
+        :func:`mol_drum.analysis.figure.diagram_from_figure` for the options."""
+        from .figure import diagram_from_figure
+
+        return diagram_from_figure(path, **options)
+
+    def rebin(self, t_edges=None, x_edges=None) -> "Diagram":
+        """The diagram averaged conservatively onto coarser cells (an up-sampled figure back to
+        its native lattice).
+
+        Parameters
+        ----------
+        t_edges : int or array_like, optional
+            New row edges (h), increasing, inside the rows' span, or a number of equal rows
+            over it; None keeps the rows.
+        x_edges : int or array_like, optional
+            New column edges (mm) or a number of equal columns; None keeps the columns.
+
+        Returns
+        -------
+        Diagram
+            Each new value the overlap-weighted mean of the valid old ones
+            (:func:`mol_drum.analysis.metrics.overlap_matrix`); a new cell without a valid
+            pixel is masked. A scalar sigma is kept (not divided: pixels of a resampled figure
+            are correlated); an array sigma is dropped.
+        """
+        t_src = _time_edges(self.t)
+        te = _new_edges("t_edges", t_edges, t_src)
+        xe = _new_edges("x_edges", x_edges, self.x_edges)
+        Wt = overlap_matrix(t_src, te)
+        Wx = overlap_matrix(self.x_edges, xe)
+        ok = self.valid.astype(float)
+        v = np.where(self.valid, self.values, 0.0)
+        num = Wt @ v @ Wx.T
+        den = Wt @ ok @ Wx.T
+        empty = den <= 1e-12 * Wt.sum(axis=1)[:, None] * Wx.sum(axis=1)[None, :]
+        out = np.where(empty, np.nan, num / np.where(empty, 1.0, den))
+        sigma = self.sigma if self.sigma is None or np.ndim(self.sigma) == 0 else None
+        return Diagram(0.5 * (xe[1:] + xe[:-1]), 0.5 * (te[1:] + te[:-1]), out, kind=self.kind,
+                       sigma=sigma, mask=empty if empty.any() else None)
 
 
 def _vector(name, v) -> np.ndarray:
@@ -323,29 +366,23 @@ def _calibration(name, pair):
     return a, b
 
 
-def _crop(crop, shape):
-    try:
-        r0, r1, c0, c1 = (int(v) for v in crop)
-    except (TypeError, ValueError):
-        raise ValueError(f"crop must be (row0, row1, col0, col1), got {crop!r}") from None
-    if not (0 <= r0 < r1 <= shape[0] and 0 <= c0 < c1 <= shape[1]):
-        raise ValueError(f"crop = {crop!r} is out of range: need 0 <= row0 < row1 <= "
-                         f"{shape[0]} and 0 <= col0 < col1 <= {shape[1]}")
-    return r0, r1, c0, c1
+def _time_edges(t):
+    """Row edges (h) of row times ``t``: midpoints, half a spacing beyond the ends (>= 0)."""
+    if t.size == 1:
+        return np.array([max(t[0] - 0.5, 0.0), t[0] + 0.5])
+    mid = 0.5 * (t[1:] + t[:-1])
+    return np.r_[max(t[0] - (mid[0] - t[0]), 0.0), mid, t[-1] + (t[-1] - mid[-1])]
 
 
-def _pixels(img):
-    """(array, full scale) of a Pillow image: grey (h, w) or colour (h, w, 3|4)."""
-    mode = img.mode
-    if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
-        return np.asarray(img, dtype=float), 65535.0
-    if mode == "I":
-        a = np.asarray(img, dtype=float)
-        if a.min() < 0 or a.max() > 65535:
-            raise ValueError("32-bit integer images are not supported: need 8- or 16-bit")
-        return a, 65535.0
-    if mode == "F":
-        return np.asarray(img, dtype=float), 1.0
-    if mode in ("1", "L", "P", "LA", "PA"):
-        return np.asarray(img.convert("L"), dtype=float), 255.0
-    return np.asarray(img.convert("RGB"), dtype=float), 255.0
+def _new_edges(name, edges, src):
+    if edges is None:
+        return src
+    if isinstance(edges, (int, np.integer)) and not isinstance(edges, bool):
+        if edges < 1:
+            raise ValueError(f"{name} = {edges} is out of range: need a number of cells >= 1")
+        return np.linspace(src[0], src[-1], int(edges) + 1)
+    e = _vector(name, edges)
+    if e.size < 2 or e[0] < src[0] - 1e-9 or e[-1] > src[-1] + 1e-9:
+        raise ValueError(f"{name} must be at least 2 increasing edges inside "
+                         f"{src[0]:g}..{src[-1]:g}")
+    return e

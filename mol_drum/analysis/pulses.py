@@ -299,7 +299,7 @@ def _start(x, row, centres, window_mm, background):
     out = []
     base = float(np.nanmin(row)) if background else 0.0
     for c in centres:
-        w = np.abs(x - c) < window_mm
+        w = (np.abs(x - c) < window_mm) & np.isfinite(row)      # masked pixels are NaN
         y = np.clip(row[w] - base, 0, None)
         if y.sum() > 0:
             var = float(np.sum(y * (x[w] - c) ** 2) / y.sum())

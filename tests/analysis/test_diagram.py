@@ -143,3 +143,21 @@ def test_window():
     assert np.array_equal(w.x, x[2:6]) and np.array_equal(w.t, t[1:])
     with pytest.raises(ValueError, match="x window"):
         Diagram(x, t, v).window(x=(100, 200))
+
+
+def test_rebin_undoes_an_upsampling_and_skips_masked_pixels():
+    rng = np.random.default_rng(3)
+    native = rng.uniform(0, 1, (6, 5))
+    up = np.repeat(np.repeat(native, 3, axis=0), 2, axis=1)        # a figure's resampling
+    d = Diagram.on_pixels(up, x_mm=(0, 50), t_h=(0, 1.2))
+    back = d.rebin(6, 5)
+    assert np.allclose(back.values, native, rtol=0, atol=1e-12)
+    assert np.allclose(back.x, (np.arange(5) + 0.5) * 10) and back.t[0] == pytest.approx(0.1)
+    mask = np.zeros(up.shape, bool)
+    mask[0, 0] = True
+    bad = up.copy()
+    bad[0, 0] = 99.0
+    b = Diagram.on_pixels(bad, x_mm=(0, 50), t_h=(0, 1.2), mask=mask).rebin(6, 5)
+    assert np.allclose(b.values, native, rtol=0, atol=1e-12)     # the masked pixel unused
+    with pytest.raises(ValueError, match="x_edges"):
+        d.rebin(x_edges=[10, 5])
