@@ -43,7 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_image", "image_size", "CHANNELS", "MAX_PIXELS", "channel_of"]
+__all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop", "CHANNELS",
+           "MAX_PIXELS"]
 
 #: Named channels (see the module docstring); "r", "g", "b" are short for red, green, blue.
 CHANNELS = ("luma", "red", "green", "blue", "redness", "saturation", "r", "g", "b")
@@ -131,15 +132,9 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         channel or crop.
     """
     _check_channel(channel)
-    path, img = _open(path)
-    with img:
-        shape = _check_size(path, img, max_pixels)
-        if crop is not None:
-            crop = check_crop(crop, shape)
-        try:
-            data, alpha, scale = _decode(path, img)
-        except OSError as exc:
-            raise ValueError(f"{path}: the image data cannot be decoded ({exc})") from None
+    data, alpha, scale = load_pixels(path, max_pixels)
+    if crop is not None:
+        crop = check_crop(crop, data.shape[:2])
     if crop is not None:
         r0, r1, c0, c1 = crop
         data = data[r0:r1, c0:c1]
@@ -155,6 +150,18 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         else:
             values[~valid] = np.nan
     return values, valid
+
+
+def load_pixels(path, max_pixels: int = MAX_PIXELS):
+    """(raw pixels (h, w) or (h, w, 3), alpha (h, w) or None, full scale) of an image file,
+    its size checked before decoding (see :func:`read_image` for the errors)."""
+    path, img = _open(path)
+    with img:
+        _check_size(path, img, max_pixels)
+        try:
+            return _decode(path, img)
+        except OSError as exc:
+            raise ValueError(f"{path}: the image data cannot be decoded ({exc})") from None
 
 
 def channel_of(data, scale, channel, path="image") -> np.ndarray:
