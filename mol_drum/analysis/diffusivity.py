@@ -18,7 +18,8 @@ standard error of a median, 1.2533 sd / sqrt(n) (so the pulse-to-pulse scatter c
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -79,19 +80,69 @@ class DiffusivityEstimate:
 
 @dataclass
 class PaperEstimates:
-    """The paper's model-free analysis: tracks, Eq. (3) and D."""
+    """The paper's whole analysis: the surface tracks, Eq. (3), D, the inner layer and the
+    thickness by each route available.
+
+    Attributes
+    ----------
+    tracks : PulseTracks
+    velocity : VelocityFit
+        Eq. (3) from the surface pulses.
+    diffusivity : DiffusivityEstimate
+        D naive and strain-corrected.
+    inner : InnerTracks or None
+        The blurred inner trajectories and their v_x^i samples (None when not asked for).
+    thickness_velocity : VelocityThickness or None
+        The thickness from the velocity ratio, Eq. (5) (None when there are no samples).
+    cross_section : CrossSection or None
+    thickness_section : ThicknessEstimate or None
+        The thickness from the cross-section's mixed/unmixed boundary.
+    inner_pulses : InnerPulses or None
+        The pulses standing in the cross-section's inner layer.
+    notes : list of str
+        Why a route gave nothing.
+    """
 
     tracks: PulseTracks
     velocity: VelocityFit
     diffusivity: DiffusivityEstimate
+    inner: object = None
+    thickness_velocity: object = None
+    cross_section: object = None
+    thickness_section: object = None
+    inner_pulses: object = None
+    notes: list = field(default_factory=list)
 
     @property
     def flow(self) -> SurfaceFlow:
         return self.velocity.flow
 
     def summary(self) -> str:
-        return "\n".join([self.tracks.summary(), self.velocity.summary(),
-                          self.diffusivity.summary()])
+        """The routes side by side: flow, D, inner velocities, thickness."""
+        d = self.diffusivity
+        out = [self.tracks.summary(), self.velocity.summary(),
+               "D (mm^2/h)        value    stderr   route",
+               f"  naive           {d.naive:7.2f}  {d.naive_stderr:7.2f}   (1/2) ds^2/dt, "
+               "the paper's 82"]
+        if d.corrected is not None:
+            out.append(f"  strain-corrected{d.corrected:8.2f}  {d.corrected_stderr:7.2f}   "
+                       "minus 2 v' s^2 with v' from Eq. (3)")
+        if self.inner is not None:
+            out.append(self.inner.summary())
+        out.append("thickness (mm)    value    stderr   route")
+        if self.thickness_section is not None:
+            t = self.thickness_section
+            out.append(f"  cross-section   {t.thickness:7.2f}  {t.stderr:7.2f}   boundary "
+                       f"near the centre ({t.stripes_x.size} stripes)"
+                       + ("" if t.level else ", NOT level"))
+        if self.thickness_velocity is not None:
+            t = self.thickness_velocity
+            out.append(f"  velocity ratio  {t.thickness:7.2f}  {t.stderr:7.2f}   Eq. (5), "
+                       f"rho {t.rho:.3f} from {t.n_samples} inner samples")
+        if self.inner_pulses is not None:
+            out.append(self.inner_pulses.summary())
+        out += [f"  note: {n}" for n in self.notes]
+        return "\n".join(out)
 
 
 def estimate_diffusivity(tracks: PulseTracks, flow=None, *, window_h=DEFAULT_WINDOW_H,
@@ -152,22 +203,60 @@ def estimate_diffusivity(tracks: PulseTracks, flow=None, *, window_h=DEFAULT_WIN
                                window_h=(t0, t1))
 
 
-def paper_estimates(diagram: Diagram, *, n_A: int = 4, n_B: int = 4,
-                    window_h=DEFAULT_WINDOW_H, window_rows: int = 13,
-                    **track_options) -> PaperEstimates:
-    """The paper's analysis of ``diagram``: :func:`track_pulses`, :func:`fit_velocity`,
-    then :func:`estimate_diffusivity` with the fitted flow.
+def paper_estimates(diagram: Diagram, cross_section=None, *, n_A: int = 4, n_B: int = 4,
+                    window_h=DEFAULT_WINDOW_H, window_rows: int = 13, inner: bool = True,
+                    geometry=None, **track_options) -> PaperEstimates:
+    """The paper's whole analysis of ``diagram`` (and of ``cross_section`` when given).
+
+    :func:`track_pulses`, :func:`fit_velocity` and :func:`estimate_diffusivity` with the
+    fitted flow; then (``inner=True``) the blurred inner trajectories
+    (:func:`~mol_drum.analysis.inner.track_inner`) and the thickness from their velocity
+    ratio (:func:`~mol_drum.analysis.inner.thickness_from_velocities`, Eq. 5); with a
+    cross-section, the thickness from its boundary
+    (:func:`~mol_drum.analysis.layers.estimate_thickness`) and its inner pulses. A route
+    that gives nothing adds a note saying why instead of failing the analysis.
 
     ``window_rows`` (rows per velocity sample and variance-rate block) goes to both; with
     noisy data longer blocks help: with 5 % noise a pulse centre scatters by ~0.4 mm per row
     (the Cramer-Rao bound), so a 13-row (6 min) velocity sample scatters by ~4 mm/h.
-    ``track_options`` go to :func:`~mol_drum.analysis.pulses.track_pulses`.
+    ``geometry`` (a :class:`~mol_drum.model.params.Geometry`) gives r_i and r_s for Eq. (5)
+    (default the paper's 20 and 40 mm); ``track_options`` go to
+    :func:`~mol_drum.analysis.pulses.track_pulses`.
     """
+    from .cross_section import CrossSection
+    from .inner import thickness_from_velocities, track_inner
+    from .layers import estimate_thickness, inner_pulses
+
+    if cross_section is not None and not isinstance(cross_section, CrossSection):
+        raise ValueError(f"cross_section must be a CrossSection or None, got "
+                         f"{type(cross_section).__name__}")
+    if not isinstance(inner, bool):
+        raise ValueError(f"inner must be True or False, got {inner!r}")
     tracks = track_pulses(diagram, **track_options)
     velocity = fit_velocity(tracks, n_A=n_A, n_B=n_B, window_rows=window_rows)
-    return PaperEstimates(tracks, velocity,
-                          estimate_diffusivity(tracks, velocity, window_h=window_h,
-                                               window_rows=window_rows))
+    est = PaperEstimates(tracks, velocity,
+                         estimate_diffusivity(tracks, velocity, window_h=window_h,
+                                              window_rows=window_rows))
+    radii = {} if geometry is None else {"r_inner": geometry.r_inner,
+                                         "r_outer": geometry.r_outer}
+    if inner:
+        est.inner = track_inner(diagram, tracks)
+        try:
+            est.thickness_velocity = thickness_from_velocities(est.inner, velocity, **radii)
+        except ValueError as exc:
+            est.notes.append(f"no thickness from the velocity ratio: {exc}")
+    if cross_section is not None:
+        est.cross_section = cross_section
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                est.thickness_section = estimate_thickness(cross_section)
+            est.inner_pulses = inner_pulses(cross_section, r_b=est.thickness_section.r_b)
+            for w in caught:
+                warnings.warn(str(w.message), stacklevel=2)
+        except ValueError as exc:
+            est.notes.append(f"no thickness from the cross-section: {exc}")
+    return est
 
 
 def _half_slope(t, y):
