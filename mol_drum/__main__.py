@@ -10,7 +10,7 @@ import sys
 def main(argv=None) -> int:
     """The command line; a Ctrl-C while scipy and scikit-sundae load ends in one line."""
     try:
-        from .analysis import compare
+        from .analysis import cli as analysis_cli, compare
         from .batch import cli as batch_cli
         from .inverse import cli as inverse_cli
         from .io import movie
@@ -19,7 +19,7 @@ def main(argv=None) -> int:
         sys.stderr.write("mol_drum: interrupted; nothing written\n")
         return 130
     return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
-                                    inverse_cli.register))
+                                    inverse_cli.register, analysis_cli.register))
 
 
 if __name__ == "__main__":

@@ -300,8 +300,10 @@ class Diagram:
         Parameters
         ----------
         t_edges : int or array_like, optional
-            New row edges (h), increasing, inside the rows' span, or a number of equal rows
-            over it; None keeps the rows.
+            New row edges (h), increasing, or a number of equal rows over the rows' span;
+            None keeps the rows. Edges may reach beyond the span (a figure's pixels inside
+            its spines do not reach the axis limits): a cell is averaged over the part the
+            data cover.
         x_edges : int or array_like, optional
             New column edges (mm) or a number of equal columns; None keeps the columns.
 
@@ -382,7 +384,7 @@ def _new_edges(name, edges, src):
             raise ValueError(f"{name} = {edges} is out of range: need a number of cells >= 1")
         return np.linspace(src[0], src[-1], int(edges) + 1)
     e = _vector(name, edges)
-    if e.size < 2 or e[0] < src[0] - 1e-9 or e[-1] > src[-1] + 1e-9:
-        raise ValueError(f"{name} must be at least 2 increasing edges inside "
+    if e.size < 2 or e[0] >= src[-1] or e[-1] <= src[0]:
+        raise ValueError(f"{name} must be at least 2 increasing edges overlapping "
                          f"{src[0]:g}..{src[-1]:g}")
     return e

@@ -86,7 +86,8 @@ def frame_paths(frames) -> list[Path]:
 
 def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
                         t0_h: float = 0.0, channel="luma", invert: bool = False,
-                        exposure=None, skip_bad: bool = False, progress=None) -> Diagram:
+                        exposure=None, flat=None, skip_bad: bool = False,
+                        progress=None) -> Diagram:
     """Stack a band of pixel rows of each frame into a spatio-temporal diagram.
 
     Parameters
@@ -111,6 +112,11 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
         As for :func:`mol_drum.analysis.images.read_image`.
     exposure : None, "median", "bright" or (row0, row1, col0, col1)
         Per-frame exposure normalisation (see the module docstring).
+    flat : str or path-like, optional
+        A flat-field frame: the same view with a uniform white target over the drum, the same
+        lamp and camera settings. Each frame's band is divided by the flat's band column by
+        column (a lamp brighter in the middle than at the ends then reads flat), and an
+        exposure box by the flat's box.
     skip_bad : bool
         Skip an unreadable, missing or differently sized frame (its row is left out, the
         other rows keep their times) and report the skipped frames in one warning; default
@@ -135,6 +141,7 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     if not isinstance(skip_bad, bool) or not isinstance(invert, bool):
         raise ValueError("skip_bad and invert must be True or False")
     box = _exposure(exposure)
+    flat_px = None if flat is None else load_pixels(flat)
     report = None if progress is None else as_progress(progress)
     video = isinstance(frames, (str, Path)) and Path(frames).suffix.lower() in VIDEO_SUFFIXES
     source = _video_frames(Path(frames)) if video else _file_frames(frame_paths(frames))
@@ -151,11 +158,17 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
                 _inside(name, data.shape[:2], rows=(r0, r1), cols=(c0, c1),
                         exposure=box if box is not None and not isinstance(box, str) else None)
                 shape = data.shape[:2]
+                if flat_px is not None:
+                    if flat_px[0].shape[:2] != shape:
+                        raise _OptionError(f"flat: {Path(flat).name} is "
+                                           f"{flat_px[0].shape[1]} x {flat_px[0].shape[0]} "
+                                           f"pixels, the frames {shape[1]} x {shape[0]}")
+                    flat_ref = _flat(flat_px, (r0, r1, c0, c1), channel, box, Path(flat).name)
             elif data.shape[:2] != shape:
                 raise ValueError(f"{name}: frame of {data.shape[1]} x {data.shape[0]} pixels, "
                                  f"the first was {shape[1]} x {shape[0]}")
             out_rows.append(_row(data, alpha, scale, (r0, r1, c0, c1), channel, invert, box,
-                                 name))
+                                 name, None if flat_px is None else flat_ref))
             kept.append(i)
         except ValueError as exc:
             if not skip_bad or isinstance(exc, _OptionError):
@@ -183,9 +196,26 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     return Diagram(x, times[kept], values, kind="intensity", mask=nan if nan.any() else None)
 
 
-def _row(data, alpha, scale, crop, channel, invert, box, name):
+def _flat(pixels, crop, channel, box, name):
+    """(band profile per column, box mean or None) of the flat-field frame."""
+    data, _, scale = pixels
+    r0, r1, c0, c1 = crop
+    profile = channel_of(data[r0:r1, c0:c1], scale, channel, name).mean(axis=0)
+    if not np.all(profile > 0):
+        raise _OptionError(f"flat: {name} is black in some columns of the band: not a "
+                           "flat-field frame")
+    card = None
+    if box is not None and not isinstance(box, str):
+        b0, b1, b2, b3 = box
+        card = float(channel_of(data[b0:b1, b2:b3], scale, channel, name).mean())
+    return profile, card
+
+
+def _row(data, alpha, scale, crop, channel, invert, box, name, flat=None):
     r0, r1, c0, c1 = crop
     band = channel_of(data[r0:r1, c0:c1], scale, channel, name)
+    if flat is not None:
+        band = band / flat[0][None, :]
     if alpha is not None:
         band = np.where(alpha[r0:r1, c0:c1] == 255, band, np.nan)
     with warnings.catch_warnings():
@@ -197,6 +227,8 @@ def _row(data, alpha, scale, crop, channel, invert, box, name):
             else:
                 b0, b1, b2, b3 = box
                 ref = np.nanmean(channel_of(data[b0:b1, b2:b3], scale, channel, name))
+                if flat is not None and flat[1]:
+                    ref = ref / flat[1]
             if not (np.isfinite(ref) and ref > 0):
                 raise ValueError(f"{name}: the exposure reference ({box!r}) is {ref:g}: it "
                                  "must be a lit, non-black region")

@@ -203,6 +203,13 @@ def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
                 break
             centre[i, p], height[i, p] = pos, c
         lost[p] = diagram.t[i] if why[p] else np.nan
+    seen = np.isfinite(centre).any(axis=0)          # a candidate that faded at once is none
+    centre, height, lost = centre[:, seen], height[:, seen], lost[seen]
+    why = [w for w, k in zip(why, seen) if k]
+    if not seen.any():
+        return InnerTracks(None, np.empty(0), np.empty(0),
+                           "the faint peaks at the end are below the noise (too faint or too "
+                           "blurred to follow: a high D, strong noise)")
     tracks = PulseTracks(t=diagram.t.copy(), centre=centre, variance=np.full_like(centre, np.nan),
                          amplitude=height, background=np.zeros_like(centre), lost_at=lost,
                          reason=tuple(why), x_left=float(edges[0]), length=diagram.length,

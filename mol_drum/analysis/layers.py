@@ -18,12 +18,13 @@ stripes). :func:`estimate_thickness` reads it the same way, column by column:
   their heights: exact for a step cut by a pixel and for symmetric blur); only
   columns whose two levels differ by at least a quarter of the largest difference and four
   noise sd count (the stripes of the inner pulses and the gaps between them);
-* **error**: adjacent counted columns form one stripe; the thickness is the mean over stripes
-  of their median column, its standard error the stripes' sd / sqrt(n) (neighbouring columns
-  are not independent: blur, JPEG);
+* **error**: adjacent counted columns form one stripe (at least ``min_stripe_mm`` wide); the
+  thickness is the median over stripes of their median column, its standard error that of a
+  median, 1.2533 sd / sqrt(n) (stripes, not columns, are the independent samples:
+  neighbouring columns share blur and JPEG blocks);
 * **level**: a straight line r_b(x) through the stripes; when it changes by more than
-  ``level_mm`` across the window, or the stripes scatter by more, the boundary is reported as
-  not level (a warning, and ``level`` False).
+  ``level_mm`` across the window, or the stripes scatter (1.4826 MAD) by more, the boundary
+  is reported as not level (a warning, and ``level`` False).
 
 :func:`inner_pulses` finds the pulses standing in the inner layer: the profile along x of the
 inner layer (rows from the inner wall + 10 % of the depth up to 0.5 mm below the boundary) and
@@ -117,7 +118,7 @@ class InnerPulses:
 
 
 def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
-                       level_mm: float = 0.5) -> ThicknessEstimate:
+                       level_mm: float = 0.5, min_stripe_mm: float = 1.0) -> ThicknessEstimate:
     """The surface-layer thickness from the mixed/unmixed boundary near the centre.
 
     Parameters
@@ -128,7 +129,9 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
         Half-width of the window around the section's centre (mm); default 15 % of its length.
     level_mm : float
         The boundary counts as level while its straight-line change across the window and
-        the stripes' scatter stay below this (mm).
+        the stripes' scatter (1.4826 MAD) stay below this (mm).
+    min_stripe_mm : float
+        Stripes narrower than this (mm) are left out (noise crossing the contrast threshold).
 
     Returns
     -------
@@ -169,22 +172,25 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
                          f"{centre - half:.0f}..{centre + half:.0f} mm: the largest contrast "
                          f"between the top rows and the inner rows is {big:.3g} (noise "
                          f"{noise:.3g}); is the tracer bright (invert=) and the crop right?")
-    xs, rs = _stripes(cs.x[cols], r_b, ok)
+    dx = float(np.median(np.diff(cs.x)))
+    xs, rs = _stripes(cs.x[cols], r_b, ok, min_columns=max(1, int(np.ceil(min_stripe_mm / dx))))
+    if xs.size == 0:
+        xs, rs = _stripes(cs.x[cols], r_b, ok, min_columns=1)
     thickness = r_hi - rs
-    value = float(np.mean(thickness))
+    value = float(np.median(thickness))
     notes = []
     if xs.size >= 2:
-        se = float(np.std(thickness, ddof=1) / np.sqrt(xs.size))
+        se = float(1.2533 * np.std(thickness, ddof=1) / np.sqrt(xs.size))
     else:
         se = float(np.nanstd(r_b[ok], ddof=1) / np.sqrt(ok.sum())) if ok.sum() > 1 else np.nan
         notes.append("one stripe only: the error is the scatter of its columns, an "
                      "underestimate (neighbouring columns are correlated)")
     slope = float(np.polyfit(xs, rs, 1)[0] * 2 * half) if xs.size >= 3 else 0.0
-    scatter = float(np.ptp(rs)) if xs.size >= 2 else 0.0
-    level = abs(slope) <= level_mm and scatter <= 2 * level_mm
+    scatter = float(1.4826 * np.median(np.abs(rs - np.median(rs)))) if xs.size >= 2 else 0.0
+    level = abs(slope) <= level_mm and scatter <= level_mm
     if not level:
         notes.append(f"the boundary is not level: r_b changes by {slope:+.2f} mm across the "
-                     f"window and its stripes span {scatter:.2f} mm (level_mm {level_mm:g}); "
+                     f"window and its stripes scatter by {scatter:.2f} mm (level_mm {level_mm:g}); "
                      "the thickness may vary along x")
     for n in notes:
         warnings.warn(n, stacklevel=2)
@@ -286,12 +292,13 @@ def _crossing(r_edges, profile, mixed, unmixed, reach=2):
     return np.nan
 
 
-def _stripes(x, r_b, ok):
-    """(centre mm, median r_b mm) of each run of adjacent counted columns."""
+def _stripes(x, r_b, ok, min_columns=1):
+    """(centre mm, median r_b mm) of each run of at least ``min_columns`` adjacent counted
+    columns."""
     xs, rs = [], []
     idx = np.flatnonzero(ok)
     for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
-        if run.size:
+        if run.size >= min_columns:
             xs.append(float(np.mean(x[run])))
             rs.append(float(np.median(r_b[run])))
     return np.array(xs), np.array(rs)

@@ -1,0 +1,312 @@
+"""``python -m mol_drum analyse``: the paper's whole analysis of an experiment, one command.
+
+  python -m mol_drum analyse INPUT --x-mm LEFT,RIGHT [source options] [--section PHOTO|CSV
+                             --section-x-mm A,B --section-r-mm TOP,BOTTOM --section-t-h T]
+                             --out DIR
+
+INPUT is a folder of camera frames, a glob pattern (quote it), a video, a diagram image
+(``--figure`` for a published figure with axes), a ``diagram.csv`` or a run folder. Frames
+need ``--cols C0,C1 --rows R0,R1 --every-h H``; an image or a figure ``--t-h TOP,BOTTOM``.
+The report folder holds the diagram as built (diagram.csv, diagram.png), the tracks
+(tracks.csv, inner_tracks.csv), the estimates (estimates.json, summary.txt) and the paper's
+analysis figures (fig2a.png, fig2b.png, fig2c.png, cross_section.png); it is written into a
+hidden sibling and renamed into place at the end, all or nothing, after the destination was
+checked before any work.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..io.runfolder import (check_destination, real_destination, remove_stale, sibling,
+                            signals_deferred, swap_in)
+from .cross_section import CrossSection
+from .diagram import Diagram
+from .diffusivity import paper_estimates
+from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
+from .images import CHANNELS
+
+__all__ = ["register", "read_input", "write_report", "REPORT_FILES"]
+
+#: The files of a report folder (cross_section.* only with a section).
+REPORT_FILES = ("diagram.csv", "diagram.png", "tracks.csv", "inner_tracks.csv",
+                "estimates.json", "summary.txt", "fig2a.png", "fig2b.png", "fig2c.png",
+                "cross_section.csv", "cross_section.png")
+
+
+def register(subparsers) -> None:
+    """Add ``analyse`` to ``subparsers``; its handler returns an exit status."""
+    p = subparsers.add_parser("analyse", help="the paper's analysis of frames, a diagram image "
+                              "or figure, and a cross-section photo")
+    p.add_argument("input", metavar="INPUT", help="frames folder, glob, video, image, "
+                   "figure, diagram.csv or run folder")
+    p.add_argument("--out", required=True, metavar="DIR", help="new report folder")
+    p.add_argument("--figure", action="store_true", help="INPUT is a published figure: "
+                   "find its axes frame")
+    p.add_argument("--x-mm", metavar="LEFT,RIGHT", help="x of the outer pixel edges (frames, "
+                   "image) or the axis limits (figure), mm")
+    p.add_argument("--t-h", metavar="TOP,BOTTOM", help="image/figure: times of the top and "
+                   "bottom edges (h)")
+    p.add_argument("--cols", metavar="C0,C1", help="frames: pixel columns spanning the drum")
+    p.add_argument("--rows", metavar="R0,R1", help="frames: the band of rows averaged")
+    p.add_argument("--every-h", type=float, help="frames: time between frames (h)")
+    p.add_argument("--t0-h", type=float, default=0.0, help="frames: time of the first (h)")
+    p.add_argument("--exposure", metavar="median|bright|R0,R1,C0,C1",
+                   help="frames: per-frame exposure normalisation")
+    p.add_argument("--flat", metavar="IMAGE", help="frames: a flat-field frame (a white "
+                   "target over the drum, same lamp)")
+    p.add_argument("--skip-bad", action="store_true", help="frames: skip unreadable frames")
+    p.add_argument("--channel", default="luma", choices=CHANNELS)
+    p.add_argument("--invert", action="store_true", help="the tracer is dark on light")
+    p.add_argument("--crop", metavar="R0,R1,C0,C1", help="image: keep these pixels; figure: "
+                   "search the axes here")
+    p.add_argument("--rebin", metavar="NT,NX", help="average the diagram onto NT x NX cells "
+                   "(a figure's native lattice)")
+    p.add_argument("--section", metavar="PHOTO|CSV", help="the cut cross-section")
+    p.add_argument("--section-x-mm", metavar="LEFT,RIGHT", help="photo: x of the outer edges")
+    p.add_argument("--section-r-mm", metavar="TOP,BOTTOM", default="40,20",
+                   help="photo: radii of the top and bottom edges (default 40,20)")
+    p.add_argument("--section-t-h", type=float, help="time of the section (h; default the "
+                   "diagram's last)")
+    p.add_argument("--section-crop", metavar="R0,R1,C0,C1")
+    p.add_argument("--section-channel", default="luma", choices=CHANNELS)
+    p.add_argument("--section-invert", action="store_true", help="photo: tracer dark")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(handler=_handler)
+
+
+def _handler(args) -> int:
+    try:
+        return _analyse(args)
+    except ValueError as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"mol_drum: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("mol_drum: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+def _analyse(args) -> int:
+    check_destination(args.out)          # before any work; an existing report is refused
+    progress = None if args.quiet else _FrameProgress()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        diagram = read_input(args, progress)
+        section = _read_section(args, diagram)
+        est = paper_estimates(diagram, section,
+                              background=diagram.kind == "intensity")
+    notes = [str(w.message) for w in caught]
+    files = write_report(args.out, diagram, est, notes=notes, command=sys.argv)
+    print(est.summary())
+    for n in notes:
+        print(f"  warning: {n}")
+    print(f"  output    {', '.join(f.name for f in files)} in {Path(args.out).resolve()}")
+    return 0
+
+
+class _FrameProgress:
+    """Plain progress lines over frames on stderr, at most every 5 s and at the end."""
+
+    def __init__(self):
+        from ..run.progress import StatusLine
+        self.line, self.last = StatusLine(), -float("inf")
+
+    def update(self, done, total, **info):
+        import time
+        now = time.perf_counter()
+        if now - self.last >= 5.0 or done >= total:
+            self.last = now
+            self.line.write_status(f"mol_drum analyse: {int(done)} / {int(total)} "
+                                   f"{info.get('unit', '')}, skipped {info.get('skipped', 0)}",
+                                   finished=done >= total)
+
+    def close(self):
+        self.line.close()
+
+
+def read_input(args, progress=None) -> Diagram:
+    """The Diagram named by the command line's INPUT and options (ValueError naming them)."""
+    src = args.input
+    p = Path(src)
+    if args.x_mm is None and not (p.suffix.lower() == ".csv" or (p.is_dir() and (
+            p / "diagram.csv").is_file())):
+        raise ValueError("--x-mm LEFT,RIGHT is needed: the axial positions (mm) of the outer "
+                         "pixel edges (frames, image) or the x axis limits (figure)")
+    if p.is_dir() and (p / "diagram.csv").is_file():
+        return Diagram.from_csv(p / "diagram.csv")
+    if p.suffix.lower() == ".csv":
+        return Diagram.from_csv(p)
+    frames = p.is_dir() or any(ch in src for ch in "*?[") \
+        or p.suffix.lower() in VIDEO_SUFFIXES
+    if frames:
+        if args.cols is None or args.rows is None or args.every_h is None:
+            raise ValueError("frames need --cols C0,C1 (the drum's pixel columns), --rows R0,R1"
+                             " (the band averaged) and --every-h H (time between frames)")
+        exposure = args.exposure
+        if exposure is not None and exposure not in EXPOSURES:
+            exposure = _numbers("--exposure", exposure, 4, int)
+        d = Diagram.from_frames(src, x_mm=_numbers("--x-mm", args.x_mm, 2),
+                                cols=_numbers("--cols", args.cols, 2, int),
+                                rows=_numbers("--rows", args.rows, 2, int),
+                                every_h=args.every_h, t0_h=args.t0_h, channel=args.channel,
+                                invert=args.invert, exposure=exposure, flat=args.flat,
+                                skip_bad=args.skip_bad, progress=progress)
+    else:
+        if p.suffix.lower() not in IMAGE_SUFFIXES and not p.is_file():
+            raise ValueError(f"INPUT {src} does not exist")
+        if args.t_h is None:
+            raise ValueError("an image or figure needs --t-h TOP,BOTTOM (h)")
+        crop = _numbers("--crop", args.crop, 4, int) if args.crop else None
+        common = dict(x_mm=_numbers("--x-mm", args.x_mm, 2), t_h=_numbers("--t-h", args.t_h, 2),
+                      channel=args.channel, invert=args.invert, crop=crop)
+        d = Diagram.from_figure(src, **common) if args.figure else Diagram.from_image(src,
+                                                                                     **common)
+    if args.rebin:
+        nt, nx = _numbers("--rebin", args.rebin, 2, int)
+        if args.figure:          # onto the axis limits: the kept pixels stop short of them
+            (t0, t1), (x0, x1) = _numbers("--t-h", args.t_h, 2), _numbers("--x-mm", args.x_mm, 2)
+            d = d.rebin(np.linspace(t0, t1, nt + 1), np.linspace(x0, x1, nx + 1))
+            # rows the spines hid entirely are left out; masked columns stay, so that the
+            # diagram keeps the drum's length for Eq. (3)
+            rows = np.flatnonzero(d.valid.any(axis=1))
+            d = d.window(t=(d.t[rows[0]], d.t[rows[-1]]))
+        else:
+            d = d.rebin(nt, nx)
+    return d
+
+
+def _read_section(args, diagram):
+    if not args.section:
+        return None
+    p = Path(args.section)
+    if p.suffix.lower() == ".csv":
+        return CrossSection.from_csv(p)
+    if args.section_x_mm is None:
+        raise ValueError("--section needs --section-x-mm LEFT,RIGHT (mm of the photo's outer "
+                         "edges)")
+    t = args.section_t_h if args.section_t_h is not None else float(diagram.t[-1])
+    crop = _numbers("--section-crop", args.section_crop, 4, int) if args.section_crop else None
+    return CrossSection.from_image(p, x_mm=_numbers("--section-x-mm", args.section_x_mm, 2),
+                                   r_mm=_numbers("--section-r-mm", args.section_r_mm, 2),
+                                   t_h=t, crop=crop, channel=args.section_channel,
+                                   invert=args.section_invert)
+
+
+def write_report(folder, diagram, est, *, notes=(), command=None) -> list[Path]:
+    """Write the report folder all or nothing (a hidden sibling renamed into place).
+
+    Returns the files written, under ``folder``.
+    """
+    from . import figures
+
+    shown = Path(folder)
+    check_destination(shown)
+    target = real_destination(shown)
+    remove_stale(shown)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = sibling(target, "partial")
+    partial.mkdir()
+    try:
+        diagram.to_csv(partial / "diagram.csv")
+        est.tracks.to_csv(partial / "tracks.csv")
+        if est.inner is not None and est.inner.tracks is not None:
+            est.inner.tracks.to_csv(partial / "inner_tracks.csv")
+        info = estimates_dict(est)
+        info["notes"] = list(notes)
+        info["command"] = list(command or [])
+        (partial / "estimates.json").write_text(json.dumps(info, indent=2) + "\n",
+                                                encoding="utf-8")
+        (partial / "summary.txt").write_text(
+            est.summary() + "".join(f"\n  warning: {n}" for n in notes) + "\n",
+            encoding="utf-8")
+        thick = est.thickness_section or est.thickness_velocity
+        figs = {"diagram.png": figures.diagram_tracks(diagram, est.tracks, est.inner)[0],
+                "fig2a.png": figures.pulse_profiles(diagram, est.tracks,
+                                                    min(1, est.tracks.n_pulses - 1)),
+                "fig2b.png": figures.variances(est.tracks, est.diffusivity),
+                "fig2c.png": figures.velocities(est.velocity, est.inner, thick)}
+        if est.cross_section is not None:
+            est.cross_section.to_csv(partial / "cross_section.csv")
+            figs["cross_section.png"] = figures.sections(est.cross_section,
+                                                         r_b=est.thickness_section)[0]
+        for name, fig in figs.items():
+            fig.savefig(partial / name, dpi=120)
+        written = sorted(q.name for q in partial.iterdir())
+        check_destination(shown)
+        with signals_deferred():
+            swap_in(partial, target)
+    except BaseException:
+        for q in partial.glob("*"):
+            q.unlink()
+        partial.rmdir()
+        raise
+    return [shown / n for n in written]
+
+
+def estimates_dict(est) -> dict:
+    """The estimates as plain JSON values (NaN as null)."""
+    v, d = est.velocity, est.diffusivity
+    out = {"surface_flow": {"A": v.A, "B": v.B, "stderr_A": v.stderr_A, "stderr_B": v.stderr_B,
+                            "n_samples": int(v.v.size), "residual_rms_mm_per_h": v.residual_rms,
+                            "length_mm": v.length},
+           "diffusivity_mm2_per_h": {"naive": d.naive, "naive_stderr": d.naive_stderr,
+                                     "corrected": d.corrected,
+                                     "corrected_stderr": d.corrected_stderr,
+                                     "naive_per_pulse": d.naive_per_pulse,
+                                     "window_h": list(d.window_h)},
+           "tracks": {"start_mm": est.tracks.centre[0], "lost_at_h": est.tracks.lost_at,
+                      "lost_reason": list(est.tracks.reason)},
+           "thickness_mm": {}}
+    if est.inner is not None:
+        out["inner"] = {"x_mm": est.inner.x, "v_mm_per_h": est.inner.v,
+                        "end_positions_mm": est.inner.end_positions,
+                        "reason": est.inner.reason}
+    if est.thickness_section is not None:
+        t = est.thickness_section
+        out["thickness_mm"]["cross_section"] = {
+            "value": t.thickness, "stderr": t.stderr, "r_b": t.r_b, "level": t.level,
+            "window_mm": list(t.window_mm), "stripes_x_mm": t.stripes_x,
+            "warnings": t.warnings}
+    if est.thickness_velocity is not None:
+        t = est.thickness_velocity
+        out["thickness_mm"]["velocity_ratio"] = {"value": t.thickness, "stderr": t.stderr,
+                                                 "rho": t.rho, "rho_stderr": t.rho_stderr,
+                                                 "n_samples": t.n_samples}
+    if est.inner_pulses is not None:
+        out["inner_pulses_mm"] = est.inner_pulses.x
+    out["route_notes"] = list(est.notes)
+    return _plain(out)
+
+
+def _plain(v):
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def _numbers(option, text, n, kind=float):
+    try:
+        values = tuple(kind(v) for v in str(text).split(","))
+    except ValueError:
+        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}") from None
+    if len(values) != n:
+        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}")
+    return values
