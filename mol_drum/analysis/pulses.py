@@ -24,8 +24,11 @@ from .diagram import Diagram
 
 __all__ = ["PulseTracks", "track_pulses", "fit_gaussians", "LOST_REASONS"]
 
-#: Why a pulse stops being tracked.
-LOST_REASONS = ("fit failed", "faded", "jumped", "reached a wall", "merged")
+#: Why a pulse stops being tracked: "merged" when two neighbours are no longer resolved
+#: (centres closer than s_1 + s_2: no dip between two such Gaussians), "overlapping" when
+#: they are resolved but their tails overlap too much to fit apart (closer than
+#: merge_sd (s_1 + s_2)).
+LOST_REASONS = ("fit failed", "faded", "jumped", "reached a wall", "merged", "overlapping")
 
 
 @dataclass
@@ -73,10 +76,27 @@ class PulseTracks:
                  f"({self.t[0]:g}..{self.t[-1]:g} h)"]
         for p in range(self.n_pulses):
             c0 = self.centre[0, p]
-            end = (f"lost at {self.lost_at[p]:.3g} h ({self.reason[p]})"
+            end = (f"lost at {self.lost_at[p]:.3g} h ({self._why(p)})"
                    if np.isfinite(self.lost_at[p]) else "tracked to the end")
             lines.append(f"  pulse {p}: starts at {c0:.2f} mm, {end}")
         return "\n".join(lines)
+
+    def _why(self, p) -> str:
+        """The loss reason of pulse p, with the distances for "merged" and "overlapping"."""
+        why = self.reason[p]
+        if why not in ("merged", "overlapping"):
+            return why
+        i = int(np.searchsorted(self.t, self.lost_at[p])) - 1
+        if i < 0:
+            return why
+        c, sd = self.centre[i], np.sqrt(self.variance[i])
+        others = [q for q in (p - 1, p + 1) if 0 <= q < c.size and np.isfinite(c[q])]
+        if not others:
+            return why
+        q = min(others, key=lambda q: abs(c[q] - c[p]))
+        text = (f"{why}: {abs(c[q] - c[p]):.1f} mm from pulse {q}, widths s "
+                f"{sd[p]:.1f} and {sd[q]:.1f} mm")
+        return text + (", too wide to fit apart" if why == "overlapping" else "")
 
     def to_csv(self, path) -> Path:
         """One line per tracked (row, pulse): time_h, pulse, centre_mm, variance_mm2,
@@ -141,9 +161,10 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
         c0 = c0[(c0 - edges[0] >= wall_mm) & (edges[-1] - c0 >= wall_mm)]
     else:
         c0 = np.atleast_1d(np.asarray(centres, dtype=float))
+    if centres is None and c0.size == 0:
+        raise ValueError("no pulse found in the first row: " + first_row_hint(diagram))
     if c0.ndim != 1 or c0.size == 0 or not np.all(np.isfinite(c0)):
-        raise ValueError("centres must be a non-empty sequence of finite positions (mm)"
-                         " (or none found in the first row)")
+        raise ValueError("centres must be a non-empty sequence of finite positions (mm)")
     n_t, n_p = diagram.shape[0], c0.size
     out = {k: np.full((n_t, n_p), np.nan) for k in ("c", "var", "a", "b")}
     lost_at = np.full(n_p, np.nan)
@@ -168,8 +189,11 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
             "reached a wall"
         sd = np.sqrt(np.where(var > 0, var, np.nan))
         fine = alive & (why == "")
-        close = fine[:-1] & fine[1:] & (np.diff(c) < merge_sd * (sd[:-1] + sd[1:]))
-        why[np.r_[close, False] | np.r_[False, close]] = "merged"
+        gap, width = np.diff(c), sd[:-1] + sd[1:]
+        close = fine[:-1] & fine[1:] & (gap < merge_sd * width)
+        merged = close & (gap < width)
+        why[np.r_[close, False] | np.r_[False, close]] = "overlapping"
+        why[np.r_[merged, False] | np.r_[False, merged]] = "merged"
         newly = alive & (why != "")
         for p in np.nonzero(newly)[0]:
             lost_at[p] = diagram.t[i]
@@ -183,6 +207,33 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
                        amplitude=out["a"], background=out["b"], lost_at=lost_at,
                        reason=tuple(reason), x_left=float(edges[0]),
                        length=float(edges[-1] - edges[0]), noise=float(noise))
+
+
+def first_row_hint(diagram: Diagram) -> str:
+    """What the first row of ``diagram`` suggests when no pulse can be found or tracked:
+    a crop that holds the axes frame or a margin, or a dark tracer not inverted."""
+    v, ok = diagram.values, diagram.valid
+    if not ok[0].any():
+        return "the first row is masked entirely (trim the masked rows)"
+    lo, hi = float(np.min(v[ok])), float(np.max(v[ok]))
+    span = hi - lo
+    row = v[0][ok[0]]
+    hints = []
+    for name, col in (("first", 0), ("last", -1)):
+        c = v[:, col][ok[:, col]]
+        if c.size and span > 0 and (np.all(c <= lo + 0.05 * span)
+                                    or np.all(c >= hi - 0.05 * span)):
+            hints.append(f"the {name} column is uniform at the diagram's extreme: does the "
+                         "crop include the axes frame?")
+    if span > 0 and np.ptp(row) < 0.2 * span:
+        hints.append(f"row 0 is nearly uniform (range {np.ptp(row):.3g} of the diagram's "
+                     f"{span:.3g}): does the crop include the axes frame or a margin above "
+                     "the diagram?")
+    if span > 0 and np.mean(row > lo + 0.5 * span) > 0.6:
+        hints.append("most of row 0 is bright, so the pulses are dark: is the tracer dark on "
+                     "a light background? use invert=True (--invert)")
+    return " ".join(hints) or ("check the crop and invert (the tracer must be bright), or "
+                               "pass centres=")
 
 
 def fit_gaussians(x, row, valid, params, window_mm, background=True, max_iter=100,

@@ -136,8 +136,14 @@ def fit_velocity(tracks: PulseTracks, n_A: int = 4, n_B: int = 4,
     x, v = velocity_samples(tracks, window_rows)
     n = n_A + n_B
     if v.size <= n:
+        lost = [f"pulse {p} {tracks.reason[p]} at {tracks.lost_at[p]:.3g} h"
+                for p in range(tracks.n_pulses) if tracks.reason[p]]
+        hint = ("; no pulse could be tracked for a velocity sample: is the tracer bright "
+                "(a dark tracer needs invert=True, --invert) and the crop right?"
+                if v.size == 0 else "")
         raise ValueError(f"only {v.size} velocity samples for {n} coefficients: track longer "
-                         "or use fewer harmonics (n_A, n_B)")
+                         "or use fewer harmonics (n_A, n_B)"
+                         + (f" (lost: {', '.join(lost[:7])})" if lost else "") + hint)
     X = eq3_basis(x, tracks.length, n_A, n_B, tracks.x_left)
     coef, *_ = np.linalg.lstsq(X, v, rcond=None)
     res = v - X @ coef

@@ -1,5 +1,7 @@
 """Pulse tracking, Eq. (3) from the tracks and D from the variances (the paper's analysis)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -58,7 +60,8 @@ def test_losses_are_reported():
             for p in range(4))
     v = v + 0.01 * np.random.default_rng(0).standard_normal(v.shape)
     tr = track_pulses(Diagram(X, t, v), centres=c[0], background=False)
-    assert tr.reason == ("reached a wall", "merged", "merged", "faded")
+    # 9 mm apart with s = 3 mm: resolved (> s_1 + s_2) but within merge_sd (s_1 + s_2)
+    assert tr.reason == ("reached a wall", "overlapping", "overlapping", "faded")
     assert tr.noise == pytest.approx(0.01, rel=0.05)
     i = np.searchsorted(t, tr.lost_at)
     assert 8 - 0.4 < c[i[0], 0] < 8 and np.all(np.isnan(tr.centre[i[0]:, 0]))
@@ -128,3 +131,40 @@ def test_bad_inputs():
         fit_velocity(tr, n_A=-1)
     with pytest.raises(ValueError, match="window_h"):
         estimate_diffusivity(tr, window_h=(0.5, 0.1))
+
+
+def test_wide_pulses_35_mm_apart_are_not_called_merged():
+    """usability-2 #14: pulses 35 mm apart with s = 12 mm were lost as "merged"."""
+    n = 60
+    t = T[:n]
+    c = np.column_stack([146 + 15 * t, 194 - 15 * t])      # 48 mm apart, closing in
+    s2 = (144 + 0 * t)[:, None]
+    v = sum(np.exp(-(X[None, :] - c[:, p:p + 1]) ** 2 / (2 * s2)) for p in range(2))
+    tr = track_pulses(Diagram(X, t, v), centres=c[0], background=False, window_mm=40)
+    assert tr.reason == ("overlapping", "overlapping")
+    assert re.search(r"overlapping: 3\d\.\d mm from pulse 1, widths s 1\d\.\d and 1\d\.\d mm, too "
+                     "wide to fit apart", tr.summary())
+    close = np.column_stack([170 - 0 * t, 180 + 0 * t])
+    v = sum(np.exp(-(X[None, :] - close[:, p:p + 1]) ** 2 / (2 * 36)) for p in range(2))
+    assert track_pulses(Diagram(X, t, v), centres=close[0], background=False).reason == \
+        ("merged", "merged")
+
+
+def _dark_pulses_on_white():
+    c = np.tile([86.25, 172.5, 258.75], (T.size, 1))
+    return 0.9 - 0.7 * _gaussians(c, np.full((T.size, 1), 9.0)).values
+
+
+def test_messages_for_a_forgotten_invert_and_a_crop_with_the_frame():
+    """usability-2 #13 and #4: misleading errors about velocity samples and centres."""
+    dark = _dark_pulses_on_white()
+    with pytest.raises(ValueError, match="no pulse could be tracked.*tracer bright.*--invert"):
+        est = paper_estimates(Diagram(X, T, dark, kind="intensity"), inner=False,
+                              background=True)
+        raise AssertionError(f"tracked: {est.tracks.summary()}")
+    framed = 1 - dark
+    framed[0, :] = 0.0                       # the top spine (dark, so 0 after --invert)
+    framed[:, 0] = 0.0
+    with pytest.raises(ValueError, match="no pulse found in the first row: the first column "
+                                         "is uniform.*axes frame.*row 0 is nearly uniform"):
+        track_pulses(Diagram(X, T, framed, kind="intensity"))
