@@ -271,7 +271,7 @@ def _video_frames(path):
         raise ValueError(f"{path}: no such video file")
     try:
         n = int(iio.improps(path).shape[0])
-    except Exception:               # plugins differ in what they know up front
+    except Exception:  # noqa: BLE001 - plugins differ in what they know up front
         n = None
     yield n
     try:

@@ -146,6 +146,8 @@ def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
     """
     if not isinstance(diagram, Diagram) or not isinstance(surface, PulseTracks):
         raise ValueError("track_inner needs a Diagram and its surface PulseTracks")
+    if surface.t.shape != diagram.t.shape or not np.allclose(surface.t, diagram.t):
+        raise ValueError("surface must be the PulseTracks of this diagram (the same rows)")
     end_rows = require_number("end_rows", end_rows, 1, integer=True)
     clear_mm = require_number("clear_mm", clear_mm, 0.0, unit="mm")
     smooth_mm = require_number("smooth_mm", smooth_mm, 0.0, lo_open=True, unit="mm")

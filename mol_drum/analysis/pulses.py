@@ -333,9 +333,8 @@ def _neighbour_limits(c, alive, edges):
 
 
 def _first_peaks(x, row, prominence):
-    from scipy.signal import find_peaks
-
     from scipy.ndimage import gaussian_filter1d
+    from scipy.signal import find_peaks
 
     smooth = gaussian_filter1d(row, 2.0, mode="nearest")    # 2 pixels: noise peaks go
     span = float(np.max(smooth) - np.min(smooth))

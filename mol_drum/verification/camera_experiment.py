@@ -52,7 +52,7 @@ A_TRUE = (21.0, 5.5, 3.3, 1.2)
 
 def truth_scene(duration: float = 5.0):
     """The scene of the experiment (not the paper default), snapshots at 1.5 h and the end."""
-    from ..model.params import Observe, SurfaceFlow
+    from ..model.params import SurfaceFlow
     from ..model.scene import Scene
 
     s = Scene.paper()

@@ -168,3 +168,39 @@ def test_messages_for_a_forgotten_invert_and_a_crop_with_the_frame():
     with pytest.raises(ValueError, match="no pulse found in the first row: the first column "
                                          "is uniform.*axes frame.*row 0 is nearly uniform"):
         track_pulses(Diagram(X, T, framed, kind="intensity"))
+
+
+def test_whole_paper_analysis_with_the_inner_layer_and_the_section(paper_run):
+    """paper_estimates with a cross-section: inner velocities, both thickness routes, the
+    inner pulses (truth: thickness 3.6 mm, v_x^i of Eq. 5, stripes moving with it)."""
+    from mol_drum.analysis.cross_section import CrossSection
+    from mol_drum.model.velocity import VelocityField
+
+    scene = paper_run.scene
+    est = paper_estimates(Diagram.from_result(paper_run), CrossSection.from_result(paper_run))
+    vf = VelocityField(scene.geometry, scene.flow)
+    assert est.inner.n_traces >= 2 and est.inner.v.size >= 20
+    ratio = est.inner.v / vf.vx_inner(est.inner.x)
+    assert 0.85 < np.median(ratio) < 1.05
+    assert est.thickness_section.thickness == pytest.approx(3.6, abs=0.1)
+    assert est.thickness_velocity.thickness == pytest.approx(3.6, abs=0.3)
+    c = np.arange(1, 8) * L / 8
+    for _ in range(5000):                  # Euler steps of 1 ms: the stripes move with v_x^i
+        c = c + 1e-3 * vf.vx_inner(c)
+    assert est.inner_pulses.x == pytest.approx(c, abs=0.5)
+    text = est.summary()
+    assert "cross-section" in text and "velocity ratio" in text and "strain-corrected" in text
+
+
+def test_no_inner_trajectory_says_why():
+    import dataclasses
+
+    from mol_drum import Diffusion
+    from mol_drum.analysis.inner import track_inner
+
+    scene = dataclasses.replace(Scene.paper(), diffusion=Diffusion(surface_axial=400.0,
+                                                                   surface_radial=400.0))
+    d = Diagram.from_result(solve(scene, Grid(115, 6, 4)))
+    d = d.with_values(d.values + 0.02 * np.random.default_rng(1).standard_normal(d.shape))
+    inner = track_inner(d, track_pulses(d))
+    assert inner.v.size == 0 and "high D" in inner.reason
