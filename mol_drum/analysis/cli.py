@@ -31,7 +31,7 @@ from .diffusivity import paper_estimates
 from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
 from .images import CHANNELS
 
-__all__ = ["register", "read_input", "write_report", "REPORT_FILES"]
+__all__ = ["register", "main", "read_input", "write_report", "REPORT_FILES"]
 
 #: The files of a report folder (cross_section.* only with a section).
 REPORT_FILES = ("diagram.csv", "diagram.png", "tracks.csv", "inner_tracks.csv",
@@ -78,6 +78,17 @@ def register(subparsers) -> None:
     p.add_argument("--section-invert", action="store_true", help="photo: tracer dark")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(handler=_handler)
+
+
+def main(argv=None) -> int:
+    """Run ``analyse`` as a program of its own (``argv`` starts with "analyse")."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m mol_drum", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.handler(args)
 
 
 def _handler(args) -> int:

@@ -207,7 +207,7 @@ def main(argv=None) -> int:
     """Write the experiment into OUTDIR, analyse it, print the recovery (JSON)."""
     import argparse
 
-    from ..__main__ import main as cli
+    from ..analysis.cli import main as cli
 
     p = argparse.ArgumentParser(prog="python -m mol_drum.verification.camera_experiment")
     p.add_argument("outdir")
