@@ -22,7 +22,8 @@ stripes). :func:`estimate_thickness` reads it the same way, column by column:
   thickness is the median over stripes of their median column, its standard error that of a
   median, 1.2533 sd / sqrt(n) (stripes, not columns, are the independent samples:
   neighbouring columns share blur and JPEG blocks);
-* **level**: a straight line r_b(x) through the stripes; when it changes by more than
+* **level**: a straight line r_b(x) through the stripes (Theil-Sen, the median of the
+  pairwise slopes); when it changes by more than
   ``level_mm`` across the window, or the stripes scatter (1.4826 MAD) by more, the boundary
   is reported as not level (a warning, and ``level`` False).
 
@@ -185,7 +186,11 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
         se = float(np.nanstd(r_b[ok], ddof=1) / np.sqrt(ok.sum())) if ok.sum() > 1 else np.nan
         notes.append("one stripe only: the error is the scatter of its columns, an "
                      "underestimate (neighbouring columns are correlated)")
-    slope = float(np.polyfit(xs, rs, 1)[0] * 2 * half) if xs.size >= 3 else 0.0
+    if xs.size >= 3:                     # Theil-Sen: one odd stripe does not tilt it
+        from scipy.stats import theilslopes
+        slope = float(theilslopes(rs, xs)[0] * 2 * half)
+    else:
+        slope = 0.0
     scatter = float(1.4826 * np.median(np.abs(rs - np.median(rs)))) if xs.size >= 2 else 0.0
     level = abs(slope) <= level_mm and scatter <= level_mm
     if not level:
