@@ -76,6 +76,8 @@ def register(subparsers) -> None:
     p.add_argument("--section-crop", metavar="R0,R1,C0,C1")
     p.add_argument("--section-channel", default="luma", choices=CHANNELS)
     p.add_argument("--section-invert", action="store_true", help="photo: tracer dark")
+    p.add_argument("--model", metavar="RUN", help="a run folder whose cross-section at the "
+                   "section's time is drawn beside the measured one")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(handler=_handler)
 
@@ -112,10 +114,11 @@ def _analyse(args) -> int:
         warnings.simplefilter("always")
         diagram = read_input(args, progress)
         section = _read_section(args, diagram)
+        model = _read_model(args, section)
         est = paper_estimates(diagram, section,
                               background=diagram.kind == "intensity")
     notes = [str(w.message) for w in caught]
-    files = write_report(args.out, diagram, est, notes=notes, command=sys.argv)
+    files = write_report(args.out, diagram, est, notes=notes, command=sys.argv, model=model)
     print(est.summary())
     for n in notes:
         print(f"  warning: {n}")
@@ -211,8 +214,19 @@ def _read_section(args, diagram):
                                    invert=args.section_invert)
 
 
-def write_report(folder, diagram, est, *, notes=(), command=None) -> list[Path]:
-    """Write the report folder all or nothing (a hidden sibling renamed into place).
+def _read_model(args, section):
+    if not args.model:
+        return None
+    if section is None:
+        raise ValueError("--model needs --section: it is drawn beside the measured section")
+    from ..io.reading import load
+
+    return CrossSection.from_result(load(args.model), t=section.t_h)
+
+
+def write_report(folder, diagram, est, *, notes=(), command=None, model=None) -> list[Path]:
+    """Write the report folder all or nothing (a hidden sibling renamed into place); ``model``
+    (a CrossSection) is drawn beside the measured section.
 
     Returns the files written, under ``folder``.
     """
@@ -246,7 +260,7 @@ def write_report(folder, diagram, est, *, notes=(), command=None) -> list[Path]:
                 "fig2c.png": figures.velocities(est.velocity, est.inner, thick)}
         if est.cross_section is not None:
             est.cross_section.to_csv(partial / "cross_section.csv")
-            figs["cross_section.png"] = figures.sections(est.cross_section,
+            figs["cross_section.png"] = figures.sections(est.cross_section, model,
                                                          r_b=est.thickness_section)[0]
         for name, fig in figs.items():
             fig.savefig(partial / name, dpi=120)

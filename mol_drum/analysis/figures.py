@@ -135,7 +135,7 @@ def sections(measured, model=None, r_b=None, *, ax=None, title=None, cmap="gray_
     if ax is None:
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(7.0, 1.0 + 1.6 * len(panels)), layout="constrained")
+        fig = Figure(figsize=(7.0, 0.6 + 1.4 * len(panels)), layout="constrained")
         axes, own = list(fig.subplots(len(panels), 1, squeeze=False)[:, 0]), True
     else:
         axes = list(ax) if isinstance(ax, (list, tuple, np.ndarray)) else [ax]
@@ -156,5 +156,6 @@ def sections(measured, model=None, r_b=None, *, ax=None, title=None, cmap="gray_
             boundary_line(a, rb)
     axes[-1].set_xlabel(r"axial position $x$ (mm)")
     set_title(fig, axes[0], own, title, "Cross-sections, measured (Fig. 1c) and model (Fig. 4b),"
-              " r stretched 2.8x")
+              " r stretched 2.8x" if model is not None else "Cross-section (Fig. 1c), r "
+              "stretched 2.8x")
     return fig, m
