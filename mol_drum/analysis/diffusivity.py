@@ -119,14 +119,7 @@ class PaperEstimates:
 
     def summary(self) -> str:
         """The routes side by side: flow, D, inner velocities, thickness."""
-        d = self.diffusivity
-        out = [self.tracks.summary(), self.velocity.summary(),
-               "D (mm^2/h)        value    stderr   route",
-               f"  naive           {d.naive:7.2f}  {d.naive_stderr:7.2f}   (1/2) ds^2/dt, "
-               "the paper's 82"]
-        if d.corrected is not None:
-            out.append(f"  strain-corrected{d.corrected:8.2f}  {d.corrected_stderr:7.2f}   "
-                       "minus 2 v' s^2 with v' from Eq. (3)")
+        out = [self.tracks.summary(), self.velocity.summary(), self.diffusivity.summary()]
         if self.inner is not None:
             out.append(self.inner.summary())
         out.append("thickness (mm)    value    stderr   route")
