@@ -278,20 +278,27 @@ class Diagram:
         return cls(x, t, values, kind="intensity", sigma=sigma, mask=bad)
 
     @classmethod
-    def from_frames(cls, frames, **options) -> "Diagram":
-        """A diagram stacked from camera frames or a video, one row per frame (Fig. 1b);
-        see :func:`mol_drum.analysis.frames.diagram_from_frames` for the options."""
+    def from_frames(cls, frames, *, x_mm, cols, rows, every_h=None, times_h=None,
+                    t0_h: float = 0.0, channel="luma", invert: bool = False, exposure=None,
+                    flat=None, skip_bad: bool = False, progress=None) -> "Diagram":
+        """A diagram stacked from camera frames or a video, one row per frame (Fig. 1b); see
+        :func:`mol_drum.analysis.frames.diagram_from_frames` for the parameters."""
         from .frames import diagram_from_frames
 
-        return diagram_from_frames(frames, **options)
+        return diagram_from_frames(frames, x_mm=x_mm, cols=cols, rows=rows, every_h=every_h,
+                                   times_h=times_h, t0_h=t0_h, channel=channel, invert=invert,
+                                   exposure=exposure, flat=flat, skip_bad=skip_bad,
+                                   progress=progress)
 
     @classmethod
-    def from_figure(cls, path, **options) -> "Diagram":
-        """The diagram inside the axes frame of a published figure; see
-        :func:`mol_drum.analysis.figure.diagram_from_figure` for the options."""
+    def from_figure(cls, path, *, x_mm, t_h, invert: bool = False, channel="luma", crop=None,
+                    margin: int = 2) -> "Diagram":
+        """The diagram inside the axes frame of a published figure, calibrated to the axis
+        limits; see :func:`mol_drum.analysis.figure.diagram_from_figure`."""
         from .figure import diagram_from_figure
 
-        return diagram_from_figure(path, **options)
+        return diagram_from_figure(path, x_mm=x_mm, t_h=t_h, invert=invert, channel=channel,
+                                   crop=crop, margin=margin)
 
     def rebin(self, t_edges=None, x_edges=None) -> "Diagram":
         """The diagram averaged conservatively onto coarser cells (an up-sampled figure back to
