@@ -103,3 +103,15 @@ def test_from_result_and_bad_arguments():
         CrossSection(x, r, phi, t_h=True)
     with pytest.raises(ValueError, match="values must have shape"):
         CrossSection(x, r, phi.T, t_h=1.0)
+
+
+def test_a_transparent_part_of_the_photo_is_masked_not_read(tmp_path):
+    x, r, phi = _section(n_x=345, n_r=56)
+    grey = np.round(255 * (0.9 - 0.7 * phi[::-1])).astype(np.uint8)
+    rgba = np.stack([grey, grey, grey, np.full_like(grey, 255)], -1)
+    rgba[:, :40] = 0                                  # cut away: transparent black
+    Image.fromarray(rgba).save(tmp_path / "cut.png")
+    cs = CrossSection.from_image(tmp_path / "cut.png", x_mm=(0, L), r_mm=(RS, RI), t_h=5.0,
+                                 invert=True)
+    assert not cs.valid[:, :40].any() and cs.valid[:, 40:].all()
+    assert inner_pulses(cs).x == pytest.approx(PULSES, abs=0.6)
