@@ -42,7 +42,7 @@ def test_frames_to_a_report_folder(tmp_path, capsys):
     est = json.loads((out / "estimates.json").read_text())
     assert est["surface_flow"]["A"][0] == pytest.approx(20, rel=0.03)
     assert "fewer than two velocity samples" in est["inner"]["reason"]
-    assert "D (mm^2/h)" in (out / "summary.txt").read_text()
+    assert "D strain-corrected" in (out / "summary.txt").read_text()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
     assert "output" in capsys.readouterr().out
 
