@@ -21,7 +21,7 @@ def main(argv=None) -> int:
     ends in one line, as it does later (:func:`mol_drum.io.cli.main`)."""
     previous = signal.signal(signal.SIGTERM, _terminated)
     try:
-        from .analysis import compare
+        from .analysis import cli as analysis_cli, compare
         from .batch import cli as batch_cli
         from .inverse import cli as inverse_cli
         from .io import movie
@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
-                                 inverse_cli.register))
+                                 inverse_cli.register, analysis_cli.register))
 
 
 if __name__ == "__main__":

@@ -9,17 +9,9 @@ import pytest
 import mol_drum
 
 LAYERS = ["model", "numerics", "run", "io", "analysis", "batch", "inverse", "verification"]
-#: Names registered before their module lands (helper camera's analysis.cross_section).
-PENDING = {"CrossSection"}
-
-
-def _available(package, name):
-    return name not in PENDING or importlib.util.find_spec(
-        f"{package.__name__}.cross_section") is not None
-
-
-@pytest.mark.parametrize("name", ["Solver", "Diagram", "fit", "compare", "Progress",
-                                  "read_scene", "DEFAULT_GRID", "solve", "sweep", "load"])
+@pytest.mark.parametrize("name", ["Solver", "Diagram", "CrossSection", "fit", "compare",
+                                  "Progress", "read_scene", "DEFAULT_GRID", "solve", "sweep",
+                                  "load"])
 def test_front_door_names(name):
     assert name in mol_drum.__all__
     value = getattr(mol_drum, name)
@@ -59,8 +51,7 @@ def test_every_layer_introduces_itself(layer):
     assert "may import" in doc and "Main names" in doc and "How to extend" in doc
     assert package.__all__
     for name in package.__all__:
-        if _available(package, name):
-            assert getattr(package, name) is not None, f"mol_drum.{layer}.{name}"
+        assert getattr(package, name) is not None, f"mol_drum.{layer}.{name}"
     assert set(package.__all__) <= set(dir(package))
 
 
@@ -70,8 +61,6 @@ def test_lazy_names_stay_in_their_layer(layer):
     layer's front page must come from that layer."""
     package = importlib.import_module(f"mol_drum.{layer}")
     for name in package.__all__:
-        if not _available(package, name):
-            continue
         value = getattr(package, name)
         home = getattr(value, "__module__", None) or type(value).__module__
         if home.startswith("mol_drum.") and not isinstance(value, (dict, tuple, str)):

@@ -17,6 +17,10 @@ Main names:
    ~mol_drum.analysis.surface_flow.fit_velocity
    ~mol_drum.analysis.diffusivity.estimate_diffusivity
    ~mol_drum.analysis.diffusivity.paper_estimates
+   ~mol_drum.analysis.layers.estimate_thickness
+   ~mol_drum.analysis.layers.inner_pulses
+   ~mol_drum.analysis.inner.track_inner
+   ~mol_drum.analysis.inner.thickness_from_velocities
    ~mol_drum.analysis.compare.compare
 
 Modules: :mod:`~mol_drum.analysis.observables` (the paper's read-outs of a Result and their
@@ -25,7 +29,15 @@ or a photograph), :mod:`~mol_drum.analysis.pulses`, :mod:`~mol_drum.analysis.sur
 and :mod:`~mol_drum.analysis.diffusivity` (the paper's model-free analysis: pulse tracks,
 Eq. 3 by least squares, D from the variance growth), :mod:`~mol_drum.analysis.metrics`
 (conservative averaging and errors between cells), :mod:`~mol_drum.analysis.compare` (two
-runs side by side; also ``python -m mol_drum compare``). The function ``compare`` is
+runs side by side; also ``python -m mol_drum compare``). The camera's records:
+:mod:`~mol_drum.analysis.images` (the one image reader: alpha as the mask, sizes checked
+before decoding, channels), :mod:`~mol_drum.analysis.frames` (``Diagram.from_frames``),
+:mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
+:mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
+:mod:`~mol_drum.analysis.layers` (r_b and the inner pulses from the section),
+:mod:`~mol_drum.analysis.inner` (the inner layer's trajectories in the diagram, Eq. 5),
+:mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data) and
+:mod:`~mol_drum.analysis.cli` (``python -m mol_drum analyse``). The function ``compare`` is
 reached as ``mol_drum.compare`` or ``mol_drum.analysis.compare.compare`` (its module has the
 same name).
 
@@ -47,6 +59,10 @@ _EXPORTS = {
     "estimate_diffusivity": ".diffusivity", "DiffusivityEstimate": ".diffusivity",
     "paper_estimates": ".diffusivity", "PaperEstimates": ".diffusivity",
     "Comparison": ".compare", "CrossSection": ".cross_section",
+    "estimate_thickness": ".layers", "ThicknessEstimate": ".layers",
+    "inner_pulses": ".layers", "InnerPulses": ".layers", "track_inner": ".inner",
+    "InnerTracks": ".inner", "thickness_from_velocities": ".inner",
+    "VelocityThickness": ".inner",
 }
 
 __all__ = list(_EXPORTS)

@@ -1,5 +1,7 @@
 """Pulse tracking, Eq. (3) from the tracks and D from the variances (the paper's analysis)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -58,7 +60,8 @@ def test_losses_are_reported():
             for p in range(4))
     v = v + 0.01 * np.random.default_rng(0).standard_normal(v.shape)
     tr = track_pulses(Diagram(X, t, v), centres=c[0], background=False)
-    assert tr.reason == ("reached a wall", "merged", "merged", "faded")
+    # 9 mm apart with s = 3 mm: resolved (> s_1 + s_2) but within merge_sd (s_1 + s_2)
+    assert tr.reason == ("reached a wall", "overlapping", "overlapping", "faded")
     assert tr.noise == pytest.approx(0.01, rel=0.05)
     i = np.searchsorted(t, tr.lost_at)
     assert 8 - 0.4 < c[i[0], 0] < 8 and np.all(np.isnan(tr.centre[i[0]:, 0]))
@@ -128,3 +131,76 @@ def test_bad_inputs():
         fit_velocity(tr, n_A=-1)
     with pytest.raises(ValueError, match="window_h"):
         estimate_diffusivity(tr, window_h=(0.5, 0.1))
+
+
+def test_wide_pulses_35_mm_apart_are_not_called_merged():
+    """usability-2 #14: pulses 35 mm apart with s = 12 mm were lost as "merged"."""
+    n = 60
+    t = T[:n]
+    c = np.column_stack([146 + 15 * t, 194 - 15 * t])      # 48 mm apart, closing in
+    s2 = (144 + 0 * t)[:, None]
+    v = sum(np.exp(-(X[None, :] - c[:, p:p + 1]) ** 2 / (2 * s2)) for p in range(2))
+    tr = track_pulses(Diagram(X, t, v), centres=c[0], background=False, window_mm=40)
+    assert tr.reason == ("overlapping", "overlapping")
+    assert re.search(r"overlapping: 3\d\.\d mm from pulse 1, widths s 1\d\.\d and 1\d\.\d mm, too "
+                     "wide to fit apart", tr.summary())
+    close = np.column_stack([170 - 0 * t, 180 + 0 * t])
+    v = sum(np.exp(-(X[None, :] - close[:, p:p + 1]) ** 2 / (2 * 36)) for p in range(2))
+    assert track_pulses(Diagram(X, t, v), centres=close[0], background=False).reason == \
+        ("merged", "merged")
+
+
+def _dark_pulses_on_white():
+    c = np.tile([86.25, 172.5, 258.75], (T.size, 1))
+    return 0.9 - 0.7 * _gaussians(c, np.full((T.size, 1), 9.0)).values
+
+
+def test_messages_for_a_forgotten_invert_and_a_crop_with_the_frame():
+    """usability-2 #13 and #4: misleading errors about velocity samples and centres."""
+    dark = _dark_pulses_on_white()
+    with pytest.raises(ValueError, match="no pulse could be tracked.*tracer bright.*--invert"):
+        est = paper_estimates(Diagram(X, T, dark, kind="intensity"), inner=False,
+                              background=True)
+        raise AssertionError(f"tracked: {est.tracks.summary()}")
+    framed = 1 - dark
+    framed[0, :] = 0.0                       # the top spine (dark, so 0 after --invert)
+    framed[:, 0] = 0.0
+    with pytest.raises(ValueError, match="no pulse found in the first row: the first column "
+                                         "is uniform.*axes frame.*row 0 is nearly uniform"):
+        track_pulses(Diagram(X, T, framed, kind="intensity"))
+
+
+def test_whole_paper_analysis_with_the_inner_layer_and_the_section(paper_run):
+    """paper_estimates with a cross-section: inner velocities, both thickness routes, the
+    inner pulses (truth: thickness 3.6 mm, v_x^i of Eq. 5, stripes moving with it)."""
+    from mol_drum.analysis.cross_section import CrossSection
+    from mol_drum.model.velocity import VelocityField
+
+    scene = paper_run.scene
+    est = paper_estimates(Diagram.from_result(paper_run), CrossSection.from_result(paper_run))
+    vf = VelocityField(scene.geometry, scene.flow)
+    assert est.inner.n_traces >= 2 and est.inner.v.size >= 20
+    ratio = est.inner.v / vf.vx_inner(est.inner.x)
+    assert 0.85 < np.median(ratio) < 1.05
+    assert est.thickness_section.thickness == pytest.approx(3.6, abs=0.1)
+    assert est.thickness_velocity.thickness == pytest.approx(3.6, abs=0.3)
+    c = np.arange(1, 8) * L / 8
+    for _ in range(5000):                  # Euler steps of 1 ms: the stripes move with v_x^i
+        c = c + 1e-3 * vf.vx_inner(c)
+    assert est.inner_pulses.x == pytest.approx(c, abs=0.5)
+    text = est.summary()
+    assert "cross-section" in text and "velocity ratio" in text and "strain-corrected" in text
+
+
+def test_no_inner_trajectory_says_why():
+    import dataclasses
+
+    from mol_drum import Diffusion
+    from mol_drum.analysis.inner import track_inner
+
+    scene = dataclasses.replace(Scene.paper(), diffusion=Diffusion(surface_axial=400.0,
+                                                                   surface_radial=400.0))
+    d = Diagram.from_result(solve(scene, Grid(115, 6, 4)))
+    d = d.with_values(d.values + 0.02 * np.random.default_rng(1).standard_normal(d.shape))
+    inner = track_inner(d, track_pulses(d))
+    assert inner.v.size == 0 and "high D" in inner.reason
