@@ -102,20 +102,32 @@ class Comparison:
                                 for p, (va, vb) in self.differences.items()}}
 
 
-def compare(a: Result, b: Result, names: tuple = ("A", "B")) -> Comparison:
-    """Compare run ``a`` with run ``b`` (the reference) on a common grid.
+def compare(a: Result, b, names: tuple = ("A", "B"), *, view=None) -> Comparison:
+    """Compare run ``a`` with run ``b`` (the reference) on a common grid, or with a measured
+    diagram on its pixels.
 
     Parameters
     ----------
-    a, b : Result
-        Two runs of the same drum (equal r_inner, r_outer, length).
+    a : Result
+    b : Result or Diagram
+        A run of the same drum (equal r_inner, r_outer, length), or a measured diagram:
+        then only the diagrams are compared, on ``b``'s pixels and rows.
     names : (str, str)
         Labels used in the summary and the figures.
+    view : callable (Result, Diagram) -> Diagram, optional
+        How ``a`` looks on ``b``'s lattice, e.g. through a camera:
+        ``functools.partial(mol_drum.inverse.camera_view, photometry=...)`` called as
+        ``view(a, like=b)``. Default: phi interpolated linearly in x and t (a ``kind="phi"``
+        diagram only).
 
     Returns
     -------
     Comparison
     """
+    from .diagram import Diagram
+
+    if isinstance(b, Diagram):
+        return _compare_measured(a, b, names, view)
     ga, gb = a.scene.geometry, b.scene.geometry
     for part in ("r_inner", "r_outer", "length"):
         if getattr(ga, part) != getattr(gb, part):
@@ -158,6 +170,26 @@ def compare(a: Result, b: Result, names: tuple = ("A", "B")) -> Comparison:
                       section_time=section_time, drift=(a.mass_drift, b.mass_drift),
                       differences=diff, x_edges=x_edges, times=times, diagrams=(da, db),
                       r_edges=r_edges, sections=(sa, sb))
+
+
+def _compare_measured(a, b, names, view) -> Comparison:
+    if view is not None:
+        seen = np.asarray(view(a, like=b).values, float)
+    elif b.kind == "phi":
+        rows = np.stack([np.interp(b.x, a.x, row) for row in a.diagram])
+        seen = np.stack([np.interp(b.t, a.diagram_times, col) for col in rows.T], axis=1)
+    else:
+        raise ValueError("a measured intensity diagram needs view= (how the run looks "
+                         "through the camera, e.g. functools.partial("
+                         "mol_drum.inverse.camera_view, photometry=...))")
+    ok = b.valid
+    da, db = np.where(ok, seen, np.nan), np.where(ok, b.values, np.nan)
+    l2 = float(np.sqrt(np.nansum((da - db) ** 2) / np.nansum(db ** 2)))
+    nan2 = np.empty((0, b.shape[1]))
+    return Comparison(names=tuple(names), diagram_l2=l2, section_l2=float("nan"),
+                      section_time=None, drift=(a.mass_drift, float("nan")), differences={},
+                      x_edges=b.x_edges, times=b.t, diagrams=(da, db),
+                      r_edges=np.empty(0), sections=(nan2, nan2))
 
 
 def compare_figures(c: Comparison, *, cmap: str = "gray_r", norm=None) -> dict:

@@ -16,10 +16,10 @@ from ..analysis.diffusivity import (DiffusivityEstimate, PaperEstimates, estimat
 from ..analysis.pulses import PulseTracks, track_pulses
 from ..analysis.surface_flow import VelocityFit, fit_velocity
 from .fit import fit
-from .photometry import Photometry
+from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
 from .synthetic import camera_diagram
 
 __all__ = ["Diagram", "track_pulses", "PulseTracks", "fit_velocity", "VelocityFit",
            "estimate_diffusivity", "DiffusivityEstimate", "paper_estimates", "PaperEstimates",
-           "fit", "FitResult", "load_fit", "Photometry", "camera_diagram"]
+           "fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view"]

@@ -23,6 +23,7 @@ import argparse
 import json
 import shutil
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +36,10 @@ from ..batch.cli import add_engine_options, engine_from_args
 from ..batch.executor import BatchError
 from ..numerics.integrators import IntegrationError
 from ..numerics.schemes import SCHEMES
-from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, fit
-from .photometry import AFFINE_MODES, Photometry
+from ..run.progress import StatusLine
+from .fit import (DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME,
+                  TIME_BUDGET_S, fit)
+from .photometry import AFFINE_MODES, ILLUMINATIONS, Photometry
 from .result import commit_folder, prepare_folder
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
@@ -77,6 +80,12 @@ def register(subparsers) -> None:
                         f"{POLISH_GRID.n_inner},{POLISH_GRID.n_surface} {POLISH_SCHEME})")
     p.add_argument("--polish-scheme", default=POLISH_SCHEME, choices=sorted(SCHEMES))
     add_engine_options(p)       # --workers N | --dask ADDRESS|local: the Jacobian's solves
+    p.add_argument("--polish-steps", type=int, default=2, metavar="N",
+                   help="Gauss-Newton polish steps on the finer grid (default 2)")
+    p.add_argument("--illumination", default="uniform", choices=tuple(ILLUMINATIONS),
+                   help="flat field along x: offset and gain constant, linear or quadratic")
+    p.add_argument("--time-budget", type=float, default=TIME_BUDGET_S, metavar="S",
+                   help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(handler=_fit)
@@ -185,26 +194,43 @@ def _fit(args) -> int:
     engine, _ = engine_from_args(args)
     if Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
         raise ValueError(f"output {args.out} exists and is not an empty folder: choose a new one")
-    progress = None if args.quiet else _progress
-    photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine)
+    progress = None if args.quiet else _FitProgress()
+    photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine,
+                            illumination=args.illumination)
     with engine as pool:
         res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                   scheme=args.scheme, polish=polish, polish_scheme=args.polish_scheme,
+                  polish_steps=args.polish_steps, time_budget_s=args.time_budget,
                   executor=pool, max_nfev=args.max_nfev, progress=progress, **kwargs)
-    if progress:
-        print(file=sys.stderr)
     res.save(args.out)
     print(res.summary())
     print(f"  output    fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv, fit.png"
           f" in {Path(args.out).resolve()}")
+    if not res.converged:
+        print(f"mol_drum: error: the fit did not converge ({res.message}); the folder holds "
+              "the last point reached", file=sys.stderr)
+        return 1
     return 0
 
 
-def _progress(n_solves, cost, stage):
-    if stage == "jacobian":
-        return
-    print(f"\rmol_drum fit: {n_solves} solves, cost {cost:.6g} ({stage})      ", end="",
-          file=sys.stderr, flush=True)
+class _FitProgress(StatusLine):
+    """Solves and cost of a fit on stderr: one line redrawn on a terminal, plain lines
+    (at most one per stage change or 5 s) otherwise."""
+
+    def __init__(self):
+        super().__init__()
+        self._last, self._stage = -float("inf"), None
+
+    def update(self, done, total, **info):
+        stage, cost = info.get("stage", ""), info.get("cost", float("nan"))
+        now = time.perf_counter()
+        if not self.tty and stage == self._stage and now - self._last < 5.0:
+            return
+        self._last, self._stage = now, stage
+        text = f"mol_drum fit: {done:g} of ~{total:g} solves ({stage})"
+        if cost == cost:
+            text += f", cost {cost:.6g}"
+        self.write_status(text, finished=False)
 
 
 def _tracks_figure(diagram, est):

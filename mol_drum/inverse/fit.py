@@ -1,17 +1,20 @@
-"""Least-squares fit of the drum model to a spatio-temporal diagram, with uncertainties.
+"""Least-squares fit of the drum model to a spatio-temporal diagram (and optionally a
+cross-section photo), with uncertainties that hold for a camera's pixels.
 
-The fit minimises sum((offset + gain * seen(theta) - data) / sigma)^2 over the valid pixels
-with scipy's trust-region reflective ``least_squares`` (``x_scale="jac"``), seen(theta) being
-the model's surface phi through the camera (:mod:`.photometry`). Its Jacobian is computed
-here: forward differences with absolute steps per parameter (:mod:`.parameters`), the
-base solve reused, offset and gain columns analytic, the solves mapped over ``executor``.
+The fit minimises the sum of squared residuals, each record in its own noise units,
+r = (offset(x) + gain(x) * seen(theta) - data) / sigma, with scipy's trust-region reflective
+``least_squares`` (``x_scale="jac"``), seen(theta) being the model's phi through the camera
+(:mod:`.photometry`). Its Jacobian is computed in :mod:`.forward`: forward differences with
+absolute steps per parameter (:mod:`.parameters`), the base solve reused, the photometric
+columns analytic, the solves mapped over ``executor``.
 
 Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
-runs on 172 x (6 + 4) cells with the linear ``kappa`` scheme (smooth in theta, little
-numerical diffusion on a coarse grid), then the optimum is checked on 345 x (16 + 12)
-``vanleer``, where up to ``polish_steps`` Gauss-Newton steps reusing the coarse Jacobian,
-theta <- theta - J_c^+ r_fine(theta), are kept while the fine-grid cost drops. That removes
-the coarse grid's bias (up to 2.3 sd on the coarse grid, <= 1.5 sd after one step).
+runs on 172 x (6 + 4) cells with the linear ``kappa`` scheme, then the optimum is checked on
+345 x (16 + 12) ``vanleer``, where up to ``polish_steps`` Gauss-Newton steps reusing the
+coarse Jacobian are kept while the fine-grid cost drops. The error bars
+(:mod:`.uncertainty`) are corrected for the residuals' measured pixel correlation and carry
+a systematic term for the polish grid's own bias; a profile over the layer thickness
+(:func:`.start.thickness_basins`) looks for a second basin.
 """
 
 from __future__ import annotations
@@ -22,58 +25,52 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..analysis.diagram import Diagram
-from ..analysis.diffusivity import paper_estimates
-from ..model import paths
-from ..model.params import Pulses
-from ..model.scene import Scene
 from ..numerics.grid import Grid
-from ..numerics.schemes import SCHEMES
-from .forward import Forward, map_solves
+from ..numerics.method import Solver
+from ..run.progress import as_progress
+from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
+from .forward import CAMERA_PARAMETERS, BudgetExceeded, Forward, Record
 from .parameters import ParameterSpec
 from .photometry import Photometry
 from .result import FitResult
+from .start import (BASIN_CHI2, default_scene, explicit_centres, start_scene,
+                    thickness_basins)
+from .assemble import build_result
+from ..model.scene import Scene
 
-__all__ = ["fit", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME", "POLISH_GRID",
-           "POLISH_SCHEME", "CANDIDATES"]
+__all__ = ["fit", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER",
+           "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
 
 DEFAULT_FREE = ("diffusion.surface_axial", "flow.A", "flow.B", "geometry.surface_thickness")
 DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
 FIT_GRID, FIT_SCHEME = Grid(172, 6, 4), "kappa"
+FIT_SOLVER = Solver(scheme=FIT_SCHEME, rtol=1e-3)
 POLISH_GRID, POLISH_SCHEME = Grid(345, 16, 12), "vanleer"
 
-#: Parameters the chi^2 warning considers freeing (the study's model errors).
-CANDIDATES = ("diffusion.inner_axial", "diffusion.inner_radial", "diffusion.surface_radial",
-              "initial.width")
-
-#: A record shorter than this (h) hardly constrains the layer thickness (study: sd(h)
-#: 1.6 mm from 15 min, 0.22 mm from 1 h, 0.06 mm from 2 h).
-SHORT_RECORD_H = 2.0
-
 #: Stopping tolerances of least_squares: a relative cost change of 1e-6 is about 0.1 of a
-#: chi^2 unit for a 5 h diagram (a one-sd parameter change moves chi^2 by 1), and a relative
-#: step of 1e-6 is far below any parameter's sd; tighter only burns solves on the
-#: finite-difference noise of the adaptive integrator (measured: 10 rejected steps).
+#: chi^2 unit for a 5 h diagram, and a relative step of 1e-6 is far below any parameter's
+#: sd; tighter only burns solves on the integrator's finite-difference noise.
 FTOL = XTOL = 1e-6
 
-#: Rows per velocity sample of the paper-style start: 12 min. With 5 % noise a centre
-#: scatters by ~0.4 mm per row, and 6-min samples gave A_4 = 4.0 +- 1.5 for a true 1.5,
-#: 12-min ones 1.1 +- 0.7 (the pulse paths are smooth on that scale).
-START_WINDOW_ROWS = 25
-
-#: A polish step is taken only when Gauss-Newton predicts a cost drop above this (half a
-#: chi^2 unit less is not worth a fine solve).
+#: A polish step is taken only when Gauss-Newton predicts a cost drop above this.
 MIN_POLISH_GAIN = 0.25
+
+#: Default wall-time budget of a fit (s): a start so bad that every solve is stiff ends
+#: with a message instead of running for hours (a normal 12-parameter fit: 5-25 s).
+TIME_BUDGET_S = 600.0
 
 _DEFAULT_TIE = object()
 
 
 def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE,
         bounds=None, steps=None, photometry: Photometry = Photometry(), start="paper",
-        grid: Grid | None = None, scheme: str | None = None, rtol: float = 1e-3,
-        polish: Grid | None = POLISH_GRID, polish_scheme: str = POLISH_SCHEME,
-        polish_steps: int = 2, executor=None, max_nfev: int = 30,
+        grid: Grid | None = None, solver: Solver | None = None, scheme: str | None = None,
+        rtol: float | None = None, polish: Grid | None = POLISH_GRID,
+        polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
+        cross_section_photometry: Photometry | None = None, basins: bool = True,
+        time_budget_s: float | None = TIME_BUDGET_S, executor=None, max_nfev: int = 30,
         progress=None) -> FitResult:
-    """Fit the model's free parameters to ``diagram``.
+    """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
     Parameters
     ----------
@@ -84,85 +81,130 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         Everything not free (default: the paper scene with the pulse centres of the first
         row, from :func:`~mol_drum.analysis.pulses.track_pulses`).
     free : sequence of str
-        Dotted paths (``"flow.A"``: all its entries); any numeric scene parameter.
+        Dotted paths (``"flow.A"``: all its entries); any numeric scene parameter, and
+        ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"`` (the cameras' blur, mm).
     tie : dict target -> source
         Kept equal (default D_r^s = D_x^s, dropped when D_r^s itself is freed).
     bounds, steps : dict path -> (low, high) / absolute step, optional
-        Override the physical bounds and finite-difference steps.
+        Override the physical bounds and finite-difference steps of scene parameters.
     photometry : Photometry
-        Blur (mm) and how offset/gain are found (default fitted).
+        The diagram's camera: blur (mm), offset/gain and the flat field (default fitted).
     start : "paper", "scene", Scene or dict
-        Start values: the paper-style estimates of the diagram (D and Eq. (3) for the free
-        D, A, B; the scene's values otherwise), the scene's values, another scene, or a dict
-        path -> value over the scene.
-    grid, scheme, rtol
-        The fit's solves (default 172 x (6 + 4), kappa, 1e-3).
+        Start values: the paper-style estimates of the diagram (checked against the tracks'
+        speeds, :func:`~mol_drum.inverse.start.plausible_velocity`), the scene's values,
+        another scene, or a dict path -> value over the scene.
+    grid, solver
+        The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``);
+        ``scheme``, ``rtol`` override those fields of ``solver``.
     polish, polish_scheme, polish_steps
         The finer-grid check and polish (default 345 x (16 + 12), vanleer, 2 steps);
         ``polish=None`` skips it (a warning says so).
+    cross_section : CrossSection, optional
+        A photo of phi(r, x) at ``cross_section.t_h`` (h), fitted jointly: its residuals
+        in its own noise units (``sigma``, else estimated) beside the diagram's.
+    cross_section_photometry : Photometry, optional
+        Its camera (default: no blur, offset and gain fitted).
+    basins : bool
+        Profile the cost over the layer thickness for a second basin (default True, when
+        the thickness is free: 5 coarse solves).
+    time_budget_s : float or None
+        Wall time after which no new solve starts (default 600 s); the fit then ends, not
+        converged, with a message.
     executor : concurrent.futures.Executor, optional
         Runs the Jacobian's solves (threads do not help: CVODE holds the GIL).
     max_nfev : int
         Residual evaluations of the optimiser.
-    progress : callable(n_solves, cost, stage), optional
+    progress : Progress, optional
+        ``update(done_solves, total_estimate, stage=..., cost=..., unit="solves")`` and
+        ``close()`` (:mod:`mol_drum.run.progress`).
 
     Returns
     -------
     FitResult
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
-    grid, scheme = grid or FIT_GRID, scheme or FIT_SCHEME
-    _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev)
+    grid = grid or FIT_GRID
+    solver = _solver(solver, scheme, rtol)
+    _check_options(diagram, photometry, polish_scheme, polish, max_nfev, polish_steps,
+                   time_budget_s)
+    progress = as_progress(progress)
     warnings: list[str] = []
-    scene = _default_scene(diagram) if scene is None else scene
+    scene = default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    scene = _explicit_centres(scene, free)
+    names = (free,) if isinstance(free, str) else tuple(free)
+    camera_names = [n for n in names if n in CAMERA_PARAMETERS]
+    scene_names = [n for n in names if n not in CAMERA_PARAMETERS]
+    if "cross_section.blur_mm" in camera_names and cross_section is None:
+        raise ValueError("free names cross_section.blur_mm but no cross_section= is given")
+    scene = explicit_centres(scene, scene_names)
     if tie is _DEFAULT_TIE:
-        named = set(free if not isinstance(free, str) else (free,))
-        tie = {t: s for t, s in DEFAULT_TIE.items() if t not in named}
-    spec = ParameterSpec.build(scene, free, tie, bounds, steps)
-    scene = _start_scene(diagram, scene, spec, start, warnings)
-    theta0 = spec.values(scene)
-    sigma = diagram.sigma if diagram.sigma is not None else diagram.noise_sigma()
-    if not np.all(np.asarray(sigma) > 0):
-        raise ValueError("the diagram's noise level is 0 (noise-free data): pass sigma= to "
-                         "the Diagram")
-    fwd = Forward(diagram, scene, spec, photometry, grid, scheme, rtol, executor, sigma,
-                  progress)
-    x0, lo, hi = theta0, spec.lower, spec.upper
-    if photometry.affine == "fit":
-        o0, g0 = _affine_start(fwd, theta0, photometry)
-        x0, lo, hi = np.r_[theta0, o0, g0], np.r_[lo, -np.inf, -np.inf], np.r_[hi, np.inf,
-                                                                                 np.inf]
-    sol = least_squares(fwd.residual, x0, jac=fwd.jacobian, bounds=(lo, hi), method="trf",
-                        x_scale="jac", max_nfev=max_nfev, ftol=FTOL, xtol=XTOL)
-    names = list(spec.names) + (["photometry.offset", "photometry.gain"]
-                                if photometry.affine != "fixed" else [])
-    settings = {"free": list(spec.names), "tie": spec.tie,
+        tie = {t: s for t, s in DEFAULT_TIE.items() if t not in set(scene_names)}
+    spec = ParameterSpec.build(scene, scene_names, tie, bounds, steps)
+    scene = start_scene(diagram, scene, spec, start, warnings)
+    records = _records(diagram, photometry, cross_section, cross_section_photometry, scene)
+    deadline = None if time_budget_s is None else t_start + time_budget_s
+    fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
+                  deadline, total=5 * (len(spec.names) + 1) + 8)
+    theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
+                                        for n in camera_names if n.startswith(r.prefix)]]
+    lo = np.r_[spec.lower, [CAMERA_PARAMETERS[n][0][0] for n in camera_names]]
+    hi = np.r_[spec.upper, [CAMERA_PARAMETERS[n][0][1] for n in camera_names]]
+    settings = {"free": list(spec.names) + camera_names, "tie": spec.tie,
                 "bounds": {nm: [_finite(a), _finite(b)] for nm, a, b in
-                           zip(spec.names, spec.lower, spec.upper)},
+                           zip(fwd.names, lo, hi)},
                 "photometry": photometry.to_dict(), "grid": grid.to_dict(),
-                "scheme": scheme, "rtol": rtol,
+                "scheme": solver.scheme, "rtol": solver.rtol, "solver": solver.to_dict(),
                 "polish": polish.to_dict() if polish else None,
                 "polish_scheme": polish_scheme if polish else None,
-                "start": dict(zip(spec.names, map(float, theta0))),
-                "coarse": dict(zip(names if photometry.affine == "fit" else spec.names,
-                                   map(float, sol.x))),
-                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)}
-    J = fwd.full_jacobian(sol.x)
-    r_fit = fwd.residual(sol.x)
-    check, theta, r_final, s_final = _polish(fwd, sol.x, J, r_fit, polish, polish_scheme,
-                                             polish_steps, lo, hi)
+                "start": dict(zip(fwd.names, map(float, theta0)))}
+    if cross_section is not None:
+        settings["cross_section_photometry"] = records[1].photometry.to_dict()
+        settings["cross_section_t_h"] = float(cross_section.t_h)
+    ran_out = False
+    try:
+        x0 = _linear_start(fwd, theta0)
+        lo, hi = (np.r_[v, np.full(fwd.n_affine, s)] for v, s in ((lo, -np.inf), (hi, np.inf)))
+        sol = _minimise(fwd, x0, lo, hi, max_nfev)
+        if basins:
+            sol = _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings)
+        theta, status, message = sol.x, sol.status, str(sol.message)
+        settings.update(coarse=dict(zip(fwd.names, map(float, theta))), nfev=int(sol.nfev),
+                        njev=int(sol.njev or 0))
+        J = fwd.jacobian(theta)
+        J_full = fwd.full_jacobian(theta)
+        _, _, s_fit, c_fit = fwd.at(theta)
+        r_fit = fwd.w * (fwd.model(s_fit, c_fit) - fwd.d)
+        check, theta_f, r_final, c_final = _polish(fwd, theta, J, r_fit, c_fit, polish,
+                                                   polish_scheme, polish_steps, lo, hi)
+        active = sol.active_mask
+    except BudgetExceeded:
+        fwd.deadline, ran_out = None, True      # the result needs the best point's Jacobian
+        theta = theta_f = fwd.best[1]
+        J = fwd.jacobian(theta)
+        J_full = fwd.full_jacobian(theta)
+        _, _, s_fit, c_final = fwd.at(theta)
+        r_fit = r_final = fwd.w * (fwd.model(s_fit, c_final) - fwd.d)
+        check, status, active = None, 0, np.zeros(theta.size)
+        message = (f"time budget of {time_budget_s:g} s exhausted after {fwd.n_solves} "
+                   f"solves; the values are the best point reached, not an optimum")
+        warnings.append(message)
     if polish is None:
         warnings.append("no finer-grid check (polish=None): the coarse grid's bias is unknown")
     settings["check"] = check
-    res = _build_result(fwd, diagram, names, theta, J, r_final, s_final, sigma, settings)
-    # the diagnosis reuses the coarse optimum's Jacobian: one extra solve per candidate
-    _warn(warnings, fwd, diagram, spec, sol, sol.x, J, r_fit, res.chi2_dof, r_final.size,
-          scene)
+    res = build_result(fwd, theta_f, r_final, c_final, J_full, check, settings,
+                       warnings)
+    res.settings["structure"] = structure = residual_structure(
+        *_first_record_residual(fwd, r_final))
+    if not ran_out:
+        _record_warnings(warnings, diagram, spec, active, fwd, theta, J_full, r_fit, res,
+                         structure, scene)
+        if status == 0:
+            warnings.append(f"the optimiser stopped after max_nfev = {max_nfev} evaluations "
+                            "without converging")
     res.warnings = warnings
-    res.converged, res.message = bool(sol.status > 0), str(sol.message)
+    res.converged, res.message = bool(status > 0), message
+    progress.close()
     res.wall_s = time.perf_counter() - t_start
     res.timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
     res.timings["other_s"] = res.wall_s - res.timings["residual_s"] - res.timings["jacobian_s"]
@@ -171,197 +213,164 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     return res
 
 
-def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev):
+def _solver(solver, scheme, rtol) -> Solver:
+    if solver is None:
+        solver = FIT_SOLVER
+    if not isinstance(solver, Solver):
+        raise ValueError(f"solver must be a Solver or None, got {type(solver).__name__}")
+    over = {k: v for k, v in (("scheme", scheme), ("rtol", rtol)) if v is not None}
+    return Solver(**dict(solver.to_dict(), **over)) if over else solver
+
+
+def _check_options(diagram, photometry, polish_scheme, polish, max_nfev, polish_steps,
+                   time_budget_s):
+    from ..numerics.schemes import SCHEMES
+
     if not isinstance(diagram, Diagram):
         raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
     if not isinstance(photometry, Photometry):
         raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
-    for name, s in (("scheme", scheme), ("polish_scheme", polish_scheme)):
-        if s not in SCHEMES:
-            raise ValueError(f"{name} must be one of {sorted(SCHEMES)}, got {s!r}")
+    if polish_scheme not in SCHEMES:
+        raise ValueError(f"polish_scheme must be one of {sorted(SCHEMES)}, "
+                         f"got {polish_scheme!r}")
     if polish is not None and not isinstance(polish, Grid):
         raise ValueError(f"polish must be a Grid or None, got {type(polish).__name__}")
-    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
-        raise ValueError(f"max_nfev = {max_nfev!r} is out of range: need an integer >= 1")
+    for name, v, low in (("max_nfev", max_nfev, 1), ("polish_steps", polish_steps, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+            raise ValueError(f"{name} = {v!r} is out of range: need an integer >= {low}")
+    if time_budget_s is not None and not (isinstance(time_budget_s, (int, float))
+                                          and time_budget_s > 0):
+        raise ValueError(f"time_budget_s = {time_budget_s!r} is out of range: need > 0 s "
+                         "or None")
 
 
-def _build_result(fwd, diagram, names, theta, J, r, s, sigma, settings) -> FitResult:
-    """Values, covariance (scaled by chi^2/dof), model and residual diagrams at ``theta``."""
-    o, g = fwd.affine(theta, s)
-    full = np.r_[theta[:fwd.n_phys], o, g] if fwd.photometry.affine != "fixed" else theta
-    chi2_dof = float(r @ r) / max(r.size - len(names), 1)
-    cov = np.linalg.pinv(J.T @ J) * chi2_dof
-    se = np.sqrt(np.clip(np.diag(cov), 0, None))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    sv, weakest = _conditioning(J, names)
-    settings.update(singular_values=sv, weakest_direction=weakest)
-    model_vals = np.zeros(diagram.shape)
-    model_vals.ravel()[fwd.valid] = o + g * s
-    model = diagram.with_values(model_vals)
-    residual = diagram.with_values(np.where(diagram.valid, diagram.values - model_vals,
-                                            np.nan))
-    fitted = fwd.spec.apply(fwd.scene, theta[:fwd.n_phys])
-    fitted = fitted.replace(observe=fwd.user_observe)
-    table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
-                       for i, a in enumerate(names)}
-    return FitResult(
-        scene=fitted, values=dict(zip(names, map(float, full))),
-        stderr=dict(zip(names, map(float, se))), covariance=table(cov),
-        correlation=table(corr), chi2_dof=chi2_dof, noise_sigma=float(np.mean(sigma)),
-        data=diagram, model=model, residuals=residual, n_solves=fwd.n_solves, wall_s=0.0,
-        settings=settings)
+def _records(diagram, photometry, cs, cs_photometry, scene):
+    L = scene.geometry.length
+    sigma = diagram.sigma if diagram.sigma is not None else diagram.noise_sigma()
+    if not np.all(np.asarray(sigma) > 0):
+        raise ValueError("the diagram's noise level is 0 (noise-free data): pass sigma= to "
+                         "the Diagram")
+    out = [Record("diagram", diagram, sigma, photometry,
+                  (float(diagram.x_edges[0]), float(diagram.x_edges[-1])))]
+    if cs is None:
+        return out
+    for attr in ("x", "r", "values", "t_h"):
+        if not hasattr(cs, attr):
+            raise ValueError(f"cross_section must be a CrossSection (x, r, values, mask, "
+                             f"sigma, t_h), got {type(cs).__name__} without {attr!r}")
+    cs_photometry = cs_photometry or Photometry()
+    if not isinstance(cs_photometry, Photometry):
+        raise ValueError("cross_section_photometry must be a Photometry, got "
+                         f"{type(cs_photometry).__name__}")
+    s_cs = cs.sigma if cs.sigma is not None else _section_sigma(cs)
+    if not s_cs > 0:
+        raise ValueError("the cross-section's noise level is 0: pass it a sigma")
+    out.append(Record("section", cs, s_cs, cs_photometry, (0.0, L)))
+    return out
 
 
-def _default_scene(diagram):
-    from ..analysis.pulses import track_pulses
-
-    base = Scene.paper()
-    c = track_pulses(diagram.window(t=(diagram.t[0], diagram.t[0])), background=True).centre[0]
-    c = c[np.isfinite(c)]
-    if c.size == 0:
-        raise ValueError("no pulse found in the first row of the diagram: pass scene=")
-    return base.replace(initial=Pulses(count=int(c.size), centres=tuple(c)))
+def _section_sigma(cs) -> float:
+    """sqrt(mean(d^2) / 6), d the second difference along x (the diagram's estimator)."""
+    v = np.asarray(cs.values, float)
+    ok = np.ones(v.shape, bool) if cs.mask is None else np.asarray(cs.mask, bool)
+    d = v[:, :-2] - 2 * v[:, 1:-1] + v[:, 2:]
+    m = ok[:, :-2] & ok[:, 1:-1] & ok[:, 2:]
+    return float(np.sqrt(np.mean(np.square(d[m])) / 6.0))
 
 
-def _explicit_centres(scene, free):
-    """Pulses(centres=None) spells out its centres when they are to be fitted."""
-    names = (free,) if isinstance(free, str) else tuple(free)
-    if any(n.startswith("initial.centres") for n in names) \
-            and isinstance(scene.initial, Pulses) and scene.initial.centres is None:
-        c = scene.initial.centres_mm(scene.geometry.length)
-        return scene.replace(**{"initial.centres": tuple(map(float, c))})
-    return scene
+def _linear_start(fwd, theta_phys):
+    """The fitted linear coefficients by weighted least squares at the start (one solve)."""
+    theta_phys = np.asarray(theta_phys, float)[:fwd.n_phys]
+    if not fwd.n_affine:
+        return theta_phys
+    _, _, s, _ = fwd.evaluate(np.r_[theta_phys, np.zeros(fwd.n_affine)], stage="start")
+    fwd.best = (np.inf, None)      # that point had no coefficients yet
+    parts = [rec.solve_linear(s[sl]) for rec, sl, f in
+             zip(fwd.records, fwd.slices, fwd.fit_linear) if f]
+    return np.r_[theta_phys, np.concatenate(parts)]
 
 
-def _start_scene(diagram, scene, spec, start, warnings):
-    if isinstance(start, Scene):
-        return scene.replace(**{n: paths.get(start, n) for n in spec.names})
-    if isinstance(start, dict):
-        for name, value in start.items():
-            if not all(np.isfinite(np.atleast_1d(np.asarray(value, dtype=float)))):
-                raise ValueError(f"start value of {name!r} = {value!r} is not finite: a free "
-                                 "parameter needs a finite start")
-        return scene.replace(**start)
-    if start == "scene":
-        return scene
-    if start != "paper":
-        raise ValueError(f"start must be 'paper', 'scene', a Scene or a dict, got {start!r}")
-    want = {}
-    try:
-        est = paper_estimates(diagram, n_A=len(scene.flow.A), n_B=len(scene.flow.B),
-                              window_rows=START_WINDOW_ROWS)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        warnings.append(f"paper-style start failed ({exc}); starting from the scene")
-        return scene
-    D = est.diffusivity.value
-    for n in spec.names:
-        part, field, k = paths.split(n)
-        if part == "flow" and field in ("A", "B") and k is not None:
-            v = getattr(est.velocity, field)[k]
-            if np.isfinite(v):
-                want[n] = float(v)
-        elif n in ("diffusion.surface_axial", "diffusion.surface_radial") and np.isfinite(D) \
-                and D > 0:
-            want[n] = float(D)
-    return scene.replace(**want) if want else scene
+def _minimise(fwd, x0, lo, hi, max_nfev):
+    return least_squares(fwd.residual, x0, jac=fwd.jacobian, bounds=(lo, hi), method="trf",
+                         x_scale="jac", max_nfev=max_nfev, ftol=FTOL, xtol=XTOL)
 
 
-def _affine_start(fwd, theta, photometry):
-    """Offset and gain by linear least squares at the start (the first solve)."""
-    r, s, _, _ = fwd.evaluate(np.r_[theta, photometry.offset, photometry.gain], stage="start")
-    fwd._last = None
-    X = np.column_stack([fwd.w, fwd.w * s])
-    coef, *_ = np.linalg.lstsq(X, fwd.w * fwd.d, rcond=None)
-    return float(coef[0]), float(coef[1])
+def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):
+    """The thickness profile; a local fit from the best other basin when its first-order
+    profile cost comes within :data:`BASIN_CHI2` of the optimum (or below)."""
+    J = fwd.jacobian(sol.x)
+    found = thickness_basins(fwd, sol.x, J, sol.cost, lo, hi)
+    if not found:
+        return sol
+    settings["basins"] = [{"thickness_mm": h, "profile_cost": c} for h, c in found]
+    h_alt, c_alt = min(found, key=lambda hc: hc[1])
+    if c_alt > sol.cost + BASIN_CHI2 / 2:
+        return sol
+    i = fwd.spec.names.index("geometry.surface_thickness")
+    x0 = np.array(sol.x, float)
+    x0[i] = h_alt
+    alt = _minimise(fwd, x0, lo, hi, max_nfev)
+    best, other = (alt, sol) if alt.cost < sol.cost else (sol, alt)
+    gap = 2 * (other.cost - best.cost)
+    settings["second_basin"] = {"thickness_mm": float(other.x[i]), "delta_chi2": gap}
+    if gap < BASIN_CHI2 and abs(other.x[i] - best.x[i]) > 0.05 * best.x[i]:
+        warnings.append(f"another basin of geometry.surface_thickness at "
+                        f"{other.x[i]:.3g} mm is within {gap:.2g} chi2 units of the best "
+                        f"({best.x[i]:.3g} mm): the data do not decide between them")
+    return best
 
 
-def _polish(fwd, theta, J, r, grid, scheme, steps, lo, hi):
-    """Finer-grid check and Gauss-Newton polish with the coarse Jacobian J."""
+def _polish(fwd, theta, J, r, coefs, grid, scheme, steps, lo, hi):
+    """Finer-grid check and Gauss-Newton polish with the coarse Jacobian J; also the
+    predicted step that remains (to judge whether the polish converged)."""
     if grid is None:
-        return None, theta, r, fwd._last[1]
+        return None, theta, r, coefs
     t0 = time.perf_counter()
-    r_f, s_f, _, _ = fwd.evaluate(theta, grid, scheme, stage="check")
-    best = (0.5 * float(r_f @ r_f), theta, r_f, s_f)
+    fine = (grid, scheme)
+    r_f, _, _, c_f = fwd.evaluate(theta, fine, stage="check")
+    best = (0.5 * float(r_f @ r_f), theta, r_f, c_f)
     check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})", "scheme": scheme,
              "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": best[0], "steps_accepted": 0}
-    J_step = fwd.jacobian(theta) if fwd.photometry.affine == "varpro" else J
-    for _ in range(steps):
-        delta = np.linalg.lstsq(J_step, -best[2], rcond=None)[0]
-        if 0.5 * float(np.sum((J_step @ delta) ** 2)) < MIN_POLISH_GAIN:
+    remaining = np.zeros_like(theta)
+    for k in range(steps + 1):
+        delta = np.linalg.lstsq(J, -best[2], rcond=None)[0]
+        remaining = delta
+        if k == steps or 0.5 * float(np.sum((J @ delta) ** 2)) < MIN_POLISH_GAIN:
             break
         trial = np.clip(best[1] + delta, lo, hi)
-        r_t, s_t, _, _ = fwd.evaluate(trial, grid, scheme, stage="polish")
+        r_t, _, _, c_t = fwd.evaluate(trial, fine, stage="polish")
         cost = 0.5 * float(r_t @ r_t)
         if not cost < best[0]:
             break
-        best = (cost, trial, r_t, s_t)
+        best = (cost, trial, r_t, c_t)
         check["steps_accepted"] += 1
-    check["cost_final"] = best[0]
-    check["polish_s"] = time.perf_counter() - t0
+    check.update(cost_final=best[0], polish_s=time.perf_counter() - t0,
+                 shift=(best[1] - theta).tolist(), remaining=remaining.tolist())
     return check, best[1], best[2], best[3]
 
 
-def _warn(warnings, fwd, diagram, spec, sol, theta, J, r, chi2_dof, n, scene):
+def _first_record_residual(fwd, r):
+    rec, sl = fwd.records[0], fwd.slices[0]
+    img = np.zeros(rec.shape)
+    img.ravel()[rec.valid.ravel()] = r[sl]
+    return img, rec.valid
+
+
+def _record_warnings(warnings, diagram, spec, active, fwd, theta, J, r, res, structure,
+                     scene):
     span = float(diagram.t[-1] - diagram.t[0])
-    if "geometry.surface_thickness" in spec.names and span < SHORT_RECORD_H:
+    if "geometry.surface_thickness" in spec.names and span < SHORT_RECORD_H \
+            and len(fwd.records) == 1:
         warnings.append(f"the record ({span:.2g} h) is short for a free "
                         f"geometry.surface_thickness: it shows mainly once tracer has gone "
                         f"round through the bulk (study: sd 1.6 mm from 15 min, 0.06 mm from "
-                        f"2 h); fix it or use a longer record")
-    limit = 1 + 5 * np.sqrt(2.0 / n)
-    if chi2_dof > limit:
-        hint = _best_candidate(fwd, spec, theta, J, r, scene)
-        warnings.append(f"chi2/dof = {chi2_dof:.4f} is above 1 + 5 sqrt(2/N) = {limit:.4f}: "
-                        f"the model misses something the data show (a chi2/dof of 1.04 hid a "
-                        f"25 % error in D when bulk diffusion was missing){hint}")
-    hit = [nm for nm, a in zip(spec.names, sol.active_mask[:len(spec.names)]) if a != 0]
+                        f"2 h); fix it, add a cross_section, or use a longer record")
+    res.settings["candidates"] = chi2_warnings(warnings, fwd, spec, theta, J, r,
+                                               res.chi2_dof, scene, structure)
+    hit = [nm for nm, a in zip(fwd.names, active[:fwd.n_phys]) if a != 0]
     if hit:
         warnings.append(f"the fit stopped on a bound of {', '.join(hit)}: widen the bounds "
                         "or fix the parameter")
-    if sol.status == 0:
-        warnings.append(f"the optimiser stopped after max_nfev = {sol.nfev} evaluations "
-                        "without converging")
-
-
-def _best_candidate(fwd, spec, theta, J, r, scene):
-    """'; freeing X would lower chi2 by ...' for the candidate whose column, orthogonal to
-    the free ones, best explains the residual (one coarse solve each)."""
-    cands = [c for c in CANDIDATES if c not in spec.names and c not in spec.tie
-             and paths._is_numeric(paths.get(scene, c))]
-    if not cands:
-        return ""
-    fwd.seen_columns(theta)                    # puts fwd._last at theta
-    _, s0, o, g = fwd._last
-    Q, _ = np.linalg.qr(J)
-    drops = {}
-    sc = fwd.spec.apply(fwd.scene, theta[:fwd.n_phys])
-    steps = [0.1 if c.startswith("diffusion") else 0.05 for c in cands]
-    tasks = [(sc.replace(**{c: float(paths.get(sc, c)) + h}), fwd.grid, fwd.scheme,
-              fwd.rtol, fwd.symmetry) for c, h in zip(cands, steps)]
-    outs = map_solves(fwd.executor, tasks)
-    fwd._count(len(tasks), "diagnose")
-    for c, h, out in zip(cands, steps, outs):
-        col = g * fwd.w * (fwd.seen(out) - s0) / h
-        col -= Q @ (Q.T @ col)
-        nn = float(col @ col)
-        drops[c] = float(col @ r) ** 2 / nn if nn > 0 else 0.0
-    best = max(drops, key=drops.get)
-    return (f"; freeing {best} would lower chi2 by about {drops[best]:.0f} "
-            f"(of {float(r @ r):.0f}; " + ", ".join(f"{k} {v:.0f}" for k, v in drops.items())
-            + ")")
-
-
-def _conditioning(J, names):
-    """Singular values of J with unit-norm columns (largest 1) and the direction in the
-    parameters (unit vector, by name) that the data constrain least (study: D against
-    offset and gain)."""
-    norms = np.sqrt(np.einsum("ij,ij->j", J, J))
-    C = (J.T @ J) / np.outer(norms, norms)
-    w, V = np.linalg.eigh(C)
-    sv = np.sqrt(np.clip(w[::-1], 0, None))
-    v = V[:, 0] * np.sign(V[np.argmax(np.abs(V[:, 0])), 0])
-    return (sv / sv[0]).tolist(), dict(zip(names, map(float, v)))
 
 
 def _finite(v):

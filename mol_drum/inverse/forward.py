@@ -1,9 +1,14 @@
-"""The forward map of a fit: parameters -> solves -> camera -> weighted residuals, and its
+"""The forward map of a fit: parameters -> solves -> cameras -> weighted residuals, and its
 Jacobian by finite differences whose solves go through any ``concurrent.futures.Executor``.
+
+A fit has one or two *records*: the surface diagram, and optionally a cross-section photo
+at one time (:class:`Record`). Each has its own camera, noise level and linear photometric
+coefficients (offset(x), gain(x)); their residuals, each in its own noise units, are
+stacked into one vector.
 
 Every solve is the module-level :func:`solve_task` of a picklable task tuple, mapped by
 :func:`map_solves` (the one place that touches the executor), so the results are bitwise
-the same whatever runs them: CVODE is deterministic and the camera is applied here.
+the same whatever runs them: CVODE is deterministic and the cameras are applied here.
 """
 
 from __future__ import annotations
@@ -12,24 +17,35 @@ import time
 
 import numpy as np
 
-from ..analysis.diagram import Diagram
 from ..batch.executor import map_values
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..run.solve import solve
 from .parameters import ParameterSpec
-from .photometry import Camera, Photometry
+from .photometry import Camera, Photometry, SectionCamera, linear_names
+
+__all__ = ["solve_task", "map_solves", "Forward", "Record", "model_times", "BudgetExceeded",
+           "CAMERA_PARAMETERS"]
+
+#: Free parameters of a camera rather than the scene: (bounds mm, finite-difference step).
+CAMERA_PARAMETERS = {"photometry.blur_mm": ((0.0, 20.0), 0.05),
+                     "cross_section.blur_mm": ((0.0, 20.0), 0.05)}
 
 
-__all__ = ["solve_task", "map_solves", "Forward", "model_times"]
+class BudgetExceeded(RuntimeError):
+    """The fit's time budget ran out (raised before a solve, caught by the fit)."""
 
 
 def solve_task(task):
-    """One forward solve: ``(scene, grid, scheme, rtol, symmetry)`` -> (x mm, diagram)."""
-    scene, grid, scheme, rtol, symmetry = task
-    res = solve(scene, grid, scheme=scheme, rtol=rtol, symmetry=symmetry)
-    return res.x, res.diagram
+    """One forward solve: ``(scene, grid, solver fields, symmetry)`` -> (x, diagram, r,
+    snapshot at the cross-section's time or None)."""
+    scene, grid, (scheme, integrator, rtol, atol), symmetry = task
+    res = solve(scene, grid, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol,
+                symmetry=symmetry)
+    snap = res.snapshots[min(res.snapshots, key=lambda k: abs(k - scene.observe.snapshots[0]))] \
+        if scene.observe.snapshots else None
+    return res.x, res.diagram, res.r, snap
 
 
 def map_solves(executor, tasks) -> list:
@@ -64,146 +80,298 @@ def model_times(t) -> tuple[float, float]:
     return every, max(n, 1) * every
 
 
+class Record:
+    """One measured record of a fit: the diagram (``kind="diagram"``) or a cross-section.
+
+    Attributes
+    ----------
+    prefix : str
+        "photometry" or "cross_section": the names of its camera parameters.
+    valid : bool ndarray (2-D)
+        Pixels used, in the record's own layout (t, x) or (r, x).
+    d, w : ndarray
+        Data and weights 1 / sigma on the valid pixels (flattened).
+    basis : ndarray (n_valid, degree + 1)
+        Powers of xi at the valid pixels (the flat field).
+    """
+
+    def __init__(self, kind, data, sigma, photometry: Photometry, walls):
+        self.kind, self.data, self.photometry, self.walls = kind, data, photometry, walls
+        self.prefix = "photometry" if kind == "diagram" else "cross_section"
+        valid = data.valid if kind == "diagram" else (
+            np.ones(data.values.shape, bool) if data.mask is None else np.asarray(data.mask,
+                                                                                  bool))
+        self.valid = valid
+        self.shape = valid.shape
+        flat = valid.ravel()
+        w = 1.0 / np.broadcast_to(np.asarray(sigma, float), valid.shape)
+        self.w = w.ravel()[flat]
+        self.d = np.asarray(data.values, float).ravel()[flat]
+        self.sigma = sigma
+        x = np.broadcast_to(np.asarray(data.x, float)[None, :], valid.shape).ravel()[flat]
+        self.basis = photometry.basis(x, walls)
+        self.linear_names = linear_names(self.prefix, photometry)
+        self._cameras = {}
+
+    @property
+    def n_linear(self) -> int:
+        return 2 * self.basis.shape[1]
+
+    def seen(self, solved, blur, model_t) -> np.ndarray:
+        """Flat phi_seen on the valid pixels of a ``solve_task`` output."""
+        x, rows, r, snap = solved
+        key = (x.tobytes(), blur)
+        if key not in self._cameras:
+            if self.kind == "diagram":
+                self._cameras[key] = Camera(x, model_t, self.data.x, self.data.t, self.walls,
+                                            blur)
+            else:
+                self._cameras[key] = SectionCamera(r, x, self.data.r, self.data.x,
+                                                   self.walls, blur)
+        cam = self._cameras[key]
+        img = cam.seen(rows) if self.kind == "diagram" else cam.seen(snap)
+        return img.ravel()[self.valid.ravel()]
+
+    def design(self, s) -> np.ndarray:
+        """The linear photometric design (n_valid, n_linear): offsets then gains."""
+        return np.column_stack([self.basis, self.basis * s[:, None]])
+
+    def solve_linear(self, s) -> np.ndarray:
+        """Weighted least-squares coefficients for phi_seen ``s`` (variable projection)."""
+        X = self.w[:, None] * self.design(s)
+        return np.linalg.lstsq(X, self.w * self.d, rcond=None)[0]
+
+    def coefficients(self, theta_lin, s) -> np.ndarray:
+        p = self.photometry
+        if p.affine == "fit":
+            return np.asarray(theta_lin, float)
+        if p.affine == "fixed":
+            return p.start()
+        return self.solve_linear(s)
+
+    def gain_at_pixels(self, c) -> np.ndarray:
+        return self.basis @ c[self.basis.shape[1]:]
+
+
 class Forward:
-    """Residuals r = w (offset + gain * seen(theta) - data) on the valid pixels.
+    """Residuals r = w (offset(x) + gain(x) * seen(theta) - data) over all records.
 
     Parameters
     ----------
-    data : Diagram
+    records : list of Record
     scene : Scene
-        Everything that is not free; its observe/duration are replaced to hit the data rows.
+        Everything that is not free; its observe/duration are replaced to hit the data rows
+        (and the cross-section's time).
     spec : ParameterSpec
-    photometry : Photometry
+        The free scene parameters.
+    camera_names : sequence of str
+        Free camera parameters (:data:`CAMERA_PARAMETERS`), after the scene's in theta.
     grid : Grid
-    scheme : str
-    rtol : float
+    solver : Solver
     executor : concurrent.futures.Executor or None
-    sigma : float or ndarray
-        Noise level(s) of the data: w = 1 / sigma.
-    progress : callable(n_solves, cost, stage) or None
+    progress : Progress
+        ``update(n_solves, total_estimate, stage=..., cost=..., unit="solves")``.
+    deadline : float or None
+        ``time.perf_counter()`` after which no new solve starts (:class:`BudgetExceeded`),
+        once a first residual has been evaluated.
     """
 
-    def __init__(self, data: Diagram, scene: Scene, spec: ParameterSpec,
-                 photometry: Photometry, grid: Grid, scheme: str, rtol: float, executor,
-                 sigma, progress=None):
-        every, duration = model_times(data.t)
+    def __init__(self, records, scene: Scene, spec: ParameterSpec, camera_names,
+                 grid: Grid, solver, executor, progress, deadline=None, total=50):
+        diagram = records[0].data
+        every, duration = model_times(diagram.t)
+        snaps = ()
+        if len(records) > 1:
+            t_h = float(records[1].data.t_h)
+            snaps = (t_h,)
+            duration = max(duration, t_h)
         self.user_observe = scene.observe
         self.scene = scene.replace(duration=duration,
-                                   observe=Observe(diagram_every=every, snapshots=(),
+                                   observe=Observe(diagram_every=every, snapshots=snaps,
                                                    mass=False))
-        self.data, self.spec, self.photometry = data, spec, photometry
-        self.grid, self.scheme, self.rtol, self.executor = grid, scheme, rtol, executor
+        self.model_t = self.scene.observe.diagram_times(self.scene.duration)
+        self.records, self.spec, self.camera_names = records, spec, tuple(camera_names)
+        self.grid, self.executor = grid, executor
+        self.solver = (solver.scheme, solver.integrator, solver.rtol, solver.atol)
         self.symmetry = False if any(n.startswith(("flow.B", "initial.centres"))
                                      for n in spec.names) else None
-        self.valid = data.valid.ravel()
-        w = 1.0 / np.broadcast_to(np.asarray(sigma, float), data.shape)
-        self.w = w.ravel()[self.valid]
-        self.d = data.values.ravel()[self.valid]
-        self.n_phys = len(spec.names)
-        self.n_affine = 2 if photometry.affine == "fit" else 0
-        self.progress = progress
+        self.n_scene = len(spec.names)
+        self.n_phys = self.n_scene + len(self.camera_names)
+        self.fit_linear = [rec.photometry.affine == "fit" for rec in records]
+        self.n_affine = sum(rec.n_linear for rec, f in zip(records, self.fit_linear) if f)
+        sizes = [rec.d.size for rec in records]
+        self.slices = [slice(a, b) for a, b in zip(np.cumsum([0] + sizes[:-1]),
+                                                   np.cumsum(sizes))]
+        self.w = np.concatenate([rec.w for rec in records])
+        self.d = np.concatenate([rec.d for rec in records])
+        self.progress, self.deadline, self.total = progress, deadline, total
         self.n_solves = 0
         self.timings = {"residual_s": 0.0, "jacobian_s": 0.0}
-        self._cameras = {}
-        self._last = None          # (theta bytes, seen vector, offset, gain)
+        self.best = (np.inf, None)  # (cost, theta) of the lowest residual evaluated
+        self._last = None          # (theta bytes, solved, seen vector, coefficient list)
         self._jac = None           # (theta bytes, seen columns (N, n_phys))
 
-    # ------------------------------------------------------------------ pieces
-    def task(self, theta_phys, grid=None, scheme=None):
-        return (self.spec.apply(self.scene, theta_phys), grid or self.grid,
-                scheme or self.scheme, self.rtol, self.symmetry)
+    # ------------------------------------------------------------------ names and pieces
+    @property
+    def names(self) -> list[str]:
+        """Parameter names of theta: scene, camera, then the fitted linear coefficients."""
+        out = list(self.spec.names) + list(self.camera_names)
+        for rec, f in zip(self.records, self.fit_linear):
+            if f:
+                out += rec.linear_names
+        return out
 
-    def camera(self, x, model_t):
-        key = (x.tobytes(), self.photometry.blur_mm)
-        if key not in self._cameras:
-            self._cameras[key] = Camera(x, model_t, self.data.x, self.data.t,
-                                        (self.data.x_edges[0], self.data.x_edges[-1]),
-                                        self.photometry.blur_mm)
-        return self._cameras[key]
+    def task(self, theta_phys, fine=None):
+        """The solve of ``theta_phys``; ``fine`` = (grid, scheme) of a finer-grid check."""
+        grid, solver = self.grid, self.solver
+        if fine is not None:
+            grid, solver = fine[0], (fine[1],) + self.solver[1:]
+        return (self.spec.apply(self.scene, theta_phys[:self.n_scene]), grid, solver,
+                self.symmetry)
 
-    def seen(self, solved) -> np.ndarray:
-        """Flat phi_seen on the valid pixels of a ``solve_task`` output."""
-        x, rows = solved
-        model_t = self.scene.observe.diagram_times(self.scene.duration)
-        return self.camera(x, model_t).seen(rows).ravel()[self.valid]
+    def blurs(self, theta_phys) -> list[float]:
+        out = []
+        for rec in self.records:
+            name = f"{rec.prefix}.blur_mm"
+            out.append(float(theta_phys[self.n_scene + self.camera_names.index(name)])
+                       if name in self.camera_names else rec.photometry.blur_mm)
+        return out
 
-    def affine(self, theta, s):
-        """(offset, gain) for a parameter vector and phi_seen ``s``."""
-        p = self.photometry
-        if p.affine == "fit":
-            return theta[self.n_phys], theta[self.n_phys + 1]
-        if p.affine == "fixed":
-            return p.offset, p.gain
-        w = self.w
-        X = np.column_stack([w, w * s])
-        coef, *_ = np.linalg.lstsq(X, w * self.d, rcond=None)
-        return coef[0], coef[1]
+    def seen(self, solved, theta_phys) -> np.ndarray:
+        """Stacked phi_seen of all records for a ``solve_task`` output."""
+        return np.concatenate([rec.seen(solved, b, self.model_t)
+                               for rec, b in zip(self.records, self.blurs(theta_phys))])
+
+    def linear(self, theta, s) -> list:
+        """Each record's linear coefficients for theta and the stacked phi_seen ``s``."""
+        out, k = [], self.n_phys
+        for rec, sl, f in zip(self.records, self.slices, self.fit_linear):
+            part = theta[k:k + rec.n_linear] if f else None
+            k += rec.n_linear if f else 0
+            out.append(rec.coefficients(part, s[sl]))
+        return out
+
+    def model(self, s, coefs) -> np.ndarray:
+        return np.concatenate([rec.design(s[sl]) @ c for rec, sl, c in
+                               zip(self.records, self.slices, coefs)])
 
     def _count(self, n, stage, cost=float("nan")):
         self.n_solves += n
-        if self.progress is not None:
-            self.progress(self.n_solves, cost, stage)
+        self.total = max(self.total, self.n_solves + 1)
+        self.progress.update(self.n_solves, self.total, stage=stage, cost=cost,
+                             unit="solves")
+
+    def _check_budget(self):
+        if self.deadline is not None and self.best[1] is not None \
+                and time.perf_counter() > self.deadline:
+            raise BudgetExceeded(f"the time budget ran out after {self.n_solves} solves")
+
+    def solve_batch(self, tasks, stage):
+        self._check_budget()
+        outs = map_solves(self.executor, tasks)
+        self._count(len(tasks), stage)
+        return outs
 
     # ------------------------------------------------------------------ least squares
-    def evaluate(self, theta, grid=None, scheme=None, stage="residual"):
-        """(residual vector, seen, offset, gain) at ``theta`` (optionally another grid)."""
+    def evaluate(self, theta, fine=None, stage="residual"):
+        """(residual vector, solved, seen, coefficients) at ``theta`` (optionally on the
+        finer grid and scheme ``fine``)."""
         theta = np.asarray(theta, float)
+        self._check_budget()
         start = time.perf_counter()
-        s = self.seen(solve_task(self.task(theta[:self.n_phys], grid, scheme)))
-        o, g = self.affine(theta, s)
-        r = self.w * (o + g * s - self.d)
+        solved = solve_task(self.task(theta[:self.n_phys], fine))
+        s = self.seen(solved, theta[:self.n_phys])
+        coefs = self.linear(theta, s)
+        r = self.w * (self.model(s, coefs) - self.d)
         self.timings["residual_s"] += time.perf_counter() - start
-        self._count(1, stage, 0.5 * float(r @ r))
-        return r, s, o, g
+        cost = 0.5 * float(r @ r)
+        self._count(1, stage, cost)
+        if fine is None and cost < self.best[0]:
+            self.best = (cost, theta.copy())
+        return r, solved, s, coefs
 
     def residual(self, theta):
-        r, s, o, g = self.evaluate(theta)
-        self._last = (np.asarray(theta, float).tobytes(), s, o, g)
+        r, solved, s, coefs = self.evaluate(theta)
+        self._last = (np.asarray(theta, float).tobytes(), solved, s, coefs)
         return r
 
-    def seen_columns(self, theta):
-        """d phi_seen / d theta_phys by forward differences (N, n_phys); cached."""
+    def at(self, theta):
+        """Make theta the cached point (one solve unless it already is)."""
         theta = np.asarray(theta, float)
-        key = theta.tobytes()
-        if self._last is None or self._last[0] != key:
+        if self._last is None or self._last[0] != theta.tobytes():
             self.residual(theta)
+        return self._last
+
+    def seen_columns(self, theta):
+        """d phi_seen / d theta_phys by forward differences (N, n_phys); cached. Camera
+        parameters need no solve: the base solve is seen through the changed camera."""
+        theta = np.asarray(theta, float)
+        key, solved, s0, _ = self.at(theta)
         if self._jac is not None and self._jac[0] == key:
             return self._jac[1]
-        s0 = self._last[1]
         start = time.perf_counter()
-        h = self.spec.fd_steps(theta[:self.n_phys])
+        phys = theta[:self.n_phys]
+        h = self.fd_steps(phys)
         tasks = []
-        for j in range(self.n_phys):
-            th = theta[:self.n_phys].copy()
+        for j in range(self.n_scene):
+            th = phys.copy()
             th[j] += h[j]
             tasks.append(self.task(th))
-        cols = np.column_stack([(self.seen(out) - s0) / hj
-                                for out, hj in zip(map_solves(self.executor, tasks), h)])
+        outs = self.solve_batch(tasks, "jacobian") if tasks else []
+        cols = [(self.seen(out, phys) - s0) / hj for out, hj in zip(outs, h)]
+        for j in range(self.n_scene, self.n_phys):
+            th = phys.copy()
+            th[j] += h[j]
+            cols.append((self.seen(solved, th) - s0) / h[j])
+        cols = np.column_stack(cols)
         self.timings["jacobian_s"] += time.perf_counter() - start
-        self._count(len(tasks), "jacobian")
         self._jac = (key, cols)
+        return cols
+
+    def fd_steps(self, phys):
+        hs = self.spec.fd_steps(phys[:self.n_scene])
+        hc = np.array([CAMERA_PARAMETERS[n][1] for n in self.camera_names])
+        back = phys[self.n_scene:] + hc > np.array([CAMERA_PARAMETERS[n][0][1]
+                                                    for n in self.camera_names])
+        hc[back] = -hc[back]
+        return np.r_[hs, hc]
+
+    def _phys_jacobian(self, theta):
+        S = self.seen_columns(theta)
+        _, _, s0, coefs = self._last
+        g = np.concatenate([rec.gain_at_pixels(c) for rec, c in zip(self.records, coefs)])
+        return (g * self.w)[:, None] * S, s0
+
+    def _linear_columns(self, s0, which):
+        """Analytic columns of the linear coefficients of the records in ``which``."""
+        cols = []
+        for rec, sl, keep in zip(self.records, self.slices, which):
+            if not keep:
+                continue
+            block = np.zeros((self.d.size, rec.n_linear))
+            block[sl] = rec.w[:, None] * rec.design(s0[sl])
+            cols.append(block)
         return cols
 
     def jacobian(self, theta):
         """Jacobian of :meth:`residual` (N, n_phys + n_affine)."""
-        theta = np.asarray(theta, float)
-        S = self.seen_columns(theta)
-        _, s0, o, g = self._last
-        J = (g * self.w)[:, None] * S
-        if self.photometry.affine == "fit":
-            return np.column_stack([J, self.w, self.w * s0])
-        if self.photometry.affine == "varpro":
-            Q, _ = np.linalg.qr(np.column_stack([self.w, self.w * s0]))
-            J = J - Q @ (Q.T @ J)
-        return J
+        J, s0 = self._phys_jacobian(np.asarray(theta, float))
+        for rec, sl in zip(self.records, self.slices):
+            if rec.photometry.affine == "varpro":
+                Q, _ = np.linalg.qr(rec.w[:, None] * rec.design(s0[sl]))
+                J[sl] -= Q @ (Q.T @ J[sl])
+        return np.column_stack([J] + self._linear_columns(s0, self.fit_linear))
 
     def full_jacobian(self, theta):
-        """Jacobian in the physical parameters and (unless fixed) offset and gain, for the
-        covariance (varpro's eliminated columns put back)."""
-        theta = np.asarray(theta, float)
-        S = self.seen_columns(theta)
-        _, s0, o, g = self._last
-        J = (g * self.w)[:, None] * S
-        if self.photometry.affine == "fixed":
-            return J
-        return np.column_stack([J, self.w, self.w * s0])
+        """Jacobian in the physical parameters and every record's linear coefficients
+        (varpro's eliminated columns put back; "fixed" ones left out), for the covariance."""
+        J, s0 = self._phys_jacobian(np.asarray(theta, float))
+        which = [rec.photometry.affine != "fixed" for rec in self.records]
+        return np.column_stack([J] + self._linear_columns(s0, which))
+
+    def full_names(self) -> list[str]:
+        out = list(self.spec.names) + list(self.camera_names)
+        for rec in self.records:
+            if rec.photometry.affine != "fixed":
+                out += rec.linear_names
+        return out

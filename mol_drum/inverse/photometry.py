@@ -8,7 +8,11 @@ becomes the diagram a camera would record in three linear steps:
 2. a Gaussian blur along x of standard deviation ``blur_mm`` (the optics and the depth of the
    layer the camera looks through), mirrored at the end walls and normalised so that a
    uniform diagram stays uniform;
-3. I = offset + gain * phi_seen.
+3. I = offset(x) + gain(x) * phi_seen, with offset and gain constant (``illumination=
+   "uniform"``) or polynomials of degree 1 or 2 in xi = 2 (x - x_mid) / span across the
+   image (``"linear"``, ``"quadratic"``: a flat field along x, the lamp brighter on one
+   side; the review measured +-2 % across a figure, which shifted B_2 by 30 sd when not
+   modelled). The coefficients enter linearly.
 
 Offset and gain are never silently fixed (the feasibility study measured a D-gain
 correlation of 0.73): ``affine="fit"`` makes them two more least-squares parameters (with
@@ -24,10 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
-__all__ = ["Photometry", "Camera", "AFFINE_MODES"]
+__all__ = ["Photometry", "Camera", "SectionCamera", "AFFINE_MODES", "ILLUMINATIONS",
+           "linear_names", "camera_view"]
 
 #: How offset and gain are determined.
 AFFINE_MODES = ("fit", "varpro", "fixed")
+#: Flat-field models along x and their polynomial degree.
+ILLUMINATIONS = {"uniform": 0, "linear": 1, "quadratic": 2}
 
 
 @dataclass(frozen=True)
@@ -42,12 +49,16 @@ class Photometry:
         How offset and gain are found (module docstring).
     offset, gain : float
         Start values ("fit"), or the values used ("fixed"); ignored by "varpro".
+    illumination : {"uniform", "linear", "quadratic"}
+        Offset and gain constant along x, or polynomials in x of degree 1 or 2 (fitted with
+        them; "fixed" keeps the higher terms at 0).
     """
 
     blur_mm: float = 0.0
     affine: str = "fit"
     offset: float = 0.0
     gain: float = 1.0
+    illumination: str = "uniform"
 
     def __post_init__(self):
         for name in ("blur_mm", "offset", "gain"):
@@ -62,10 +73,64 @@ class Photometry:
             raise ValueError(f"affine must be one of {AFFINE_MODES}, got {self.affine!r}")
         if self.gain == 0:
             raise ValueError("gain must be non-zero")
+        if self.illumination not in ILLUMINATIONS:
+            raise ValueError(f"illumination must be one of {tuple(ILLUMINATIONS)}, got "
+                             f"{self.illumination!r}")
+
+    @property
+    def degree(self) -> int:
+        """Polynomial degree of offset(x) and gain(x)."""
+        return ILLUMINATIONS[self.illumination]
+
+    def basis(self, x, span) -> np.ndarray:
+        """(x.size, degree + 1): xi^m, m = 0..degree, xi = 2 (x - mid) / width of ``span``."""
+        lo, hi = span
+        xi = (2 * np.asarray(x, float) - (lo + hi)) / (hi - lo)
+        return np.column_stack([xi ** m for m in range(self.degree + 1)])
+
+    def start(self) -> np.ndarray:
+        """Coefficients (offsets, then gains) of the given offset and gain."""
+        z = np.zeros(self.degree)
+        return np.r_[self.offset, z, self.gain, z]
 
     def to_dict(self) -> dict:
         return {"blur_mm": self.blur_mm, "affine": self.affine, "offset": self.offset,
-                "gain": self.gain}
+                "gain": self.gain, "illumination": self.illumination}
+
+
+def linear_names(prefix: str, photometry: Photometry) -> list[str]:
+    """Names of a record's linear photometric coefficients: offset, offset_x1, ..., gain,
+    gain_x1, ... (``prefix``: "photometry" or "cross_section")."""
+    tail = lambda m: "" if m == 0 else f"_x{m}"  # noqa: E731
+    return ([f"{prefix}.offset{tail(m)}" for m in range(photometry.degree + 1)]
+            + [f"{prefix}.gain{tail(m)}" for m in range(photometry.degree + 1)])
+
+
+def camera_view(result, like, photometry: Photometry = Photometry()):
+    """A run as a camera sees it, on the pixels and rows of the diagram ``like``.
+
+    Parameters
+    ----------
+    result : Result
+        A run with a diagram whose rows span ``like``'s times (``solve(fit.scene)`` does).
+    like : Diagram
+        The measured diagram whose lattice (x, t, mask, sigma) the view takes.
+    photometry : Photometry
+        Blur, offset and gain (the flat field's higher terms at 0).
+
+    Returns
+    -------
+    Diagram
+        ``kind="intensity"`` (``"phi"`` when offset 0 and gain 1 with ``like`` a phi
+        diagram), values offset + gain * phi_seen.
+    """
+    if not isinstance(photometry, Photometry):
+        raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
+    cam = Camera(result.x, result.diagram_times, like.x, like.t,
+                 (float(like.x_edges[0]), float(like.x_edges[-1])), photometry.blur_mm)
+    values = photometry.offset + photometry.gain * cam.seen(result.diagram)
+    identity = photometry.offset == 0 and photometry.gain == 1 and like.kind == "phi"
+    return like.with_values(values, kind="phi" if identity else "intensity")
 
 
 class Camera:
@@ -115,6 +180,33 @@ class Camera:
             k1 = np.minimum(self._k + 1, rows.shape[0] - 1)
             at_t = (1 - self._w)[:, None] * rows[self._k] + self._w[:, None] * rows[k1]
         return np.asarray((self.space_t.T @ at_t.T).T)
+
+
+class SectionCamera:
+    """The linear map from a snapshot phi(r, x) of a solve to a cross-section's pixels:
+    linear interpolation in r and x, then the Gaussian blur in both directions.
+
+    Parameters
+    ----------
+    model_r, model_x : ndarray
+        Cell centres of the solve (mm).
+    data_r, data_x : ndarray
+        The section's pixel centres (mm), r ascending.
+    walls : (float, float)
+        The end walls (mm), where the blur along x is mirrored.
+    blur_mm : float
+    """
+
+    def __init__(self, model_r, model_x, data_r, data_x, walls, blur_mm: float):
+        data_r = np.asarray(data_r, float)
+        self.space_x = (_blur_matrix(np.asarray(data_x, float), walls, blur_mm)
+                        @ _interp_matrix(np.asarray(model_x, float), np.asarray(data_x, float)))
+        self.space_r = (_blur_matrix(data_r, (data_r[0], data_r[-1]), blur_mm)
+                        @ _interp_matrix(np.asarray(model_r, float), data_r))
+
+    def seen(self, snapshot: np.ndarray) -> np.ndarray:
+        """phi at the section's pixels, shape (n_r, n_x)."""
+        return self.space_r @ np.asarray(snapshot, float) @ self.space_x.T
 
 
 def _interp_matrix(src, dst):

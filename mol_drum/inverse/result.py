@@ -67,9 +67,16 @@ class FitResult:
     warnings : list of str
     settings : dict
         free, tie, bounds, photometry, grid, scheme, polish grid and scheme, start values,
-        the coarse optimum, the finer-grid check (costs before and after the polish), and
-        ``singular_values`` / ``weakest_direction``: of the Jacobian with unit columns, and
-        the least constrained combination of parameters.
+        the coarse optimum, the finer-grid check (costs before and after the polish, each
+        parameter's shift in sd), ``error_model`` (measured pixel correlation, variance
+        inflation, statistical and grid parts of each sd), the thickness profile
+        (``basins``), and ``singular_values`` / ``weakest_direction``: of the Jacobian with
+        unit columns, and the least constrained combination of parameters.
+    chi2_dof_records : dict
+        chi^2/dof of each record: ``"photometry"`` (the diagram) and ``"cross_section"``.
+    section_data, section_model, section_residuals : CrossSection or None
+        With a cross-section in the fit: the photo, the fitted model through its camera,
+        and data - model.
     """
 
     scene: Scene
@@ -89,6 +96,10 @@ class FitResult:
     message: str = ""
     warnings: list = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+    chi2_dof_records: dict = field(default_factory=dict)
+    section_data: object = None
+    section_model: object = None
+    section_residuals: object = None
 
     @property
     def n_data(self) -> int:
@@ -100,15 +111,34 @@ class FitResult:
                  f"chi2/dof {self.chi2_dof:.4f} (noise sigma {self.noise_sigma:.4g}), "
                  f"{self.n_solves} solves, {self.wall_s:.1f} s, "
                  f"{'converged' if self.converged else 'NOT converged'} ({self.message})"]
+        if len(self.chi2_dof_records) > 1:
+            lines.append("  chi2/dof per record: " + ", ".join(
+                f"{'diagram' if k == 'photometry' else 'cross-section'} {v:.4f}"
+                for k, v in self.chi2_dof_records.items()))
         width = max(len(n) for n in self.values)
         for n, v in self.values.items():
             lines.append(f"  {n:<{width}}  {v:12.5g} ± {self.stderr[n]:.3g}")
+        em = self.settings.get("error_model")
+        if em:
+            worst = max(em["variance_inflation"].values(), default=1.0)
+            lines.append("  error bars: least squares with the residuals' measured pixel "
+                         "correlation (" + (f"sd widened up to {np.sqrt(worst):.2g}x"
+                                            if worst > 1.0001 else "none found") + ")"
+                         + ("; plus a grid term |finer-grid shift| / 3 in quadrature"
+                            if em.get("grid_term") else "; no grid term (no finer-grid check)"))
         check = self.settings.get("check")
         if check:
+            moved = {n: v for n, v in check.get("shift_sd", {}).items()
+                     if np.isfinite(v) and not n.startswith(("photometry.", "cross_section."))}
+            top = sorted(moved, key=lambda n: -abs(moved[n]))[:3]
             lines.append(f"  finer-grid check {check['grid']} {check['scheme']}: cost "
                          f"{check['cost_at_fit']:.6g} at the coarse optimum, "
                          f"{check['cost_final']:.6g} after {check['steps_accepted']} polish "
-                         "step(s)")
+                         "step(s); moved " + ", ".join(f"{n} {moved[n]:+.2f} sd" for n in top))
+        basin = self.settings.get("second_basin")
+        if basin:
+            lines.append(f"  thickness profile: the other basin at {basin['thickness_mm']:.3g}"
+                         f" mm is {basin['delta_chi2']:.3g} chi2 units above the best")
         weak = self.settings.get("weakest_direction")
         if weak:
             sv = self.settings["singular_values"]
@@ -117,6 +147,25 @@ class FitResult:
                          + " ".join(f"{v:+.2f} {n}" for n, v in top))
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
+
+    def camera_view(self, result, like: Diagram | None = None) -> Diagram:
+        """A run (e.g. ``solve(self.scene)``) as this fit's camera sees it: the diagram
+        ``like`` (default the fitted data) would be, with the fitted photometry
+        (:func:`mol_drum.inverse.camera_view`)."""
+        from .photometry import camera_view
+
+        return camera_view(result, like=self.data if like is None else like,
+                           photometry=self.fitted_photometry())
+
+    def fitted_photometry(self) -> Photometry:
+        """The diagram's camera with the fitted blur, offset and gain (the flat field's
+        higher terms are not carried)."""
+        p = dict(self.settings.get("photometry") or {})
+        p.update(affine="fixed", illumination="uniform")
+        for key in ("blur_mm", "offset", "gain"):
+            if f"photometry.{key}" in self.values:
+                p[key] = self.values[f"photometry.{key}"]
+        return Photometry(**p)
 
     def to_json(self) -> dict:
         return {"values": self.values, "stderr": self.stderr, "covariance": self.covariance,
@@ -128,29 +177,35 @@ class FitResult:
                 "data": {"kind": self.data.kind, "sigma": _jsonable(self.data.sigma)}}
 
     def figure(self):
-        """matplotlib Figure: data | model | residual (x across, time downward)."""
+        """matplotlib Figure: data | model | residual (x across, time downward), and below
+        the same for the cross-section when it was fitted too."""
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(11.0, 4.2), layout="constrained")
-        axes = fig.subplots(1, 3, sharey=True)
+        two = self.section_model is not None
+        fig = Figure(figsize=(11.0, 6.6 if two else 4.2), layout="constrained")
+        grid = fig.subplots(2 if two else 1, 3, squeeze=False,
+                            gridspec_kw={"height_ratios": [2, 1]} if two else None)
         e, t = self.data.x_edges, self.data.t
         dt = np.diff(t)
         te = np.r_[t[0] - (dt[0] if dt.size else 0.5) / 2, t[:-1] + dt / 2,
                    t[-1] + (dt[-1] if dt.size else 0.5) / 2]
-        lo, hi = np.nanpercentile(self.data.values, [0.5, 99.5])
         res = np.where(self.data.valid, self.residuals.values, np.nan)
-        lim = 4 * self.noise_sigma if self.noise_sigma > 0 else np.nanmax(np.abs(res))
-        panels = [("data", self.data.values, "gray", lo, hi),
-                  ("model", self.model.values, "gray", lo, hi),
-                  ("residual (data - model)", res, "RdBu_r", -lim, lim)]
-        for ax, (title, v, cmap, a, b) in zip(axes, panels):
-            img = ax.pcolormesh(e, te, v, cmap=cmap, vmin=a, vmax=b, shading="flat",
-                                rasterized=True)
-            ax.set_title(title)
-            ax.set_xlabel("x (mm)")
-            fig.colorbar(img, ax=ax, location="bottom", shrink=0.8, pad=0.02)
-        axes[0].set_ylabel("t (h)")
-        axes[0].set_ylim(te[-1], te[0])
+        _three(fig, grid[0], e, te, self.data.values, self.model.values, res,
+               self.noise_sigma, f"diagram, chi2/dof "
+               f"{self.chi2_dof_records.get('photometry', self.chi2_dof):.3f}")
+        grid[0][0].set_ylabel("t (h)")
+        for ax in grid[0]:
+            ax.set_ylim(te[-1], te[0])
+        if two:
+            cs = self.section_data
+            r, x = np.asarray(cs.r, float), np.asarray(cs.x, float)
+            sig = self.settings.get("cross_section_sigma") or np.nanstd(
+                self.section_residuals.values)
+            _three(fig, grid[1], _edges(x), _edges(r), np.asarray(cs.values, float),
+                   self.section_model.values, self.section_residuals.values, sig,
+                   f"cross-section at {cs.t_h:g} h, chi2/dof "
+                   f"{self.chi2_dof_records.get('cross_section', float('nan')):.3f}")
+            grid[1][0].set_ylabel("r (mm)")
         fig.suptitle(f"fit: chi2/dof {self.chi2_dof:.3f}, " + ", ".join(
             f"{n.split('.')[-1]} {v:.4g}" for n, v in list(self.values.items())[:4]),
             fontsize=9)
@@ -173,6 +228,28 @@ class FitResult:
             shutil.rmtree(partial, ignore_errors=True)
             raise
         return [folder / f for f in FILES]
+
+
+def _edges(c):
+    c = np.asarray(c, float)
+    if c.size == 1:
+        return np.r_[c - 0.5, c + 0.5]
+    mid = (c[1:] + c[:-1]) / 2
+    return np.r_[2 * c[0] - mid[0], mid, 2 * c[-1] - mid[-1]]
+
+
+def _three(fig, axes, xe, ye, data, model, res, sigma, label):
+    """data | model | residual panels of one record."""
+    lo, hi = np.nanpercentile(data, [0.5, 99.5])
+    lim = 4 * sigma if sigma and sigma > 0 else np.nanmax(np.abs(res))
+    panels = [(f"data ({label})", data, "gray", lo, hi), ("model", model, "gray", lo, hi),
+              ("residual (data - model)", res, "RdBu_r", -lim, lim)]
+    for ax, (title, v, cmap, a, b) in zip(axes, panels):
+        img = ax.pcolormesh(xe, ye, v, cmap=cmap, vmin=a, vmax=b, shading="flat",
+                            rasterized=True)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("x (mm)")
+        fig.colorbar(img, ax=ax, location="bottom", shrink=0.8, pad=0.02)
 
 
 def write_fit_files(res: FitResult, folder: Path) -> None:

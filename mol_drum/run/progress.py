@@ -48,8 +48,8 @@ class _UpdateOnly:
     def __init__(self, inner):
         self.inner = inner
 
-    def update(self, t: float, t_end: float) -> None:
-        self.inner.update(t, t_end)
+    def update(self, t: float, t_end: float, **info) -> None:
+        self.inner.update(t, t_end, **info)
 
     def close(self) -> None:
         pass
@@ -58,7 +58,7 @@ class _UpdateOnly:
 class NoProgress:
     """The silent default."""
 
-    def update(self, t: float, t_end: float) -> None:
+    def update(self, t: float, t_end: float, **info) -> None:
         pass
 
     def close(self) -> None:

@@ -1,0 +1,142 @@
+"""From the optimum to a :class:`~mol_drum.inverse.result.FitResult`: values, error bars
+(pixel correlation and grid term, :mod:`.uncertainty`), chi^2 per record, and the model and
+residual of each record."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.cross_section import CrossSection
+from .diagnose import conditioning
+from .result import FitResult
+from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
+
+__all__ = ["build_result", "CORRELATED_INFLATION", "GRID_WARN_SD"]
+
+#: A variance inflation above this (sd x 1.1) is reported as correlated pixels.
+CORRELATED_INFLATION = 1.2
+#: The grid term or the polish's remaining step above this many sd is warned about.
+GRID_WARN_SD = 0.5
+
+
+def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> FitResult:
+    """The FitResult at ``theta`` with the final residual ``r`` and linear coefficients
+    ``coefs`` (fine grid when polished) and the coarse optimum's Jacobian ``J_full``
+    (:meth:`Forward.full_jacobian`)."""
+    names = fwd.full_names()
+    p = len(names)
+    full = np.r_[theta[:fwd.n_phys], np.concatenate(
+        [c for rec, c in zip(fwd.records, coefs) if rec.photometry.affine != "fixed"]
+        or [np.empty(0)])]
+    n = r.size
+    chi2_dof = float(r @ r) / max(n - p, 1)
+    per_record, blocks, rhos = {}, [], {}
+    for rec, sl in zip(fwd.records, fwd.slices):
+        rk = r[sl]
+        dof = max(rk.size - p * rk.size / n, 1)
+        per_record[rec.prefix] = float(rk @ rk) / dof
+        img = np.zeros(rec.shape)
+        img.ravel()[rec.valid.ravel()] = rk
+        rho, prof_t, prof_x = residual_correlation(img, rec.valid)
+        blocks.append((sl, rec.valid, rho, per_record[rec.prefix]))
+        rhos[rec.prefix] = {"lags": list(rho.shape), "rho_first": float(prof_t[1])
+                            if prof_t.size > 1 else 0.0,
+                            "rho_second": float(prof_x[1]) if prof_x.size > 1 else 0.0}
+    cov, inflation = correlated_covariance(J_full, blocks)
+    se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
+    sys = np.zeros(p)
+    if check:
+        shift = dict(zip(fwd.names, check["shift"]))
+        remain = dict(zip(fwd.names, check["remaining"]))
+        delta = np.array([shift.get(nm, 0.0) for nm in names])
+        sys = grid_systematic(delta)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            check["shift_sd"] = dict(zip(names, (delta / se_stat).tolist()))
+            left = {nm: remain.get(nm, 0.0) / se for nm, se in zip(names, se_stat)}
+        check["remaining_sd"] = left
+        physical = np.arange(p) < fwd.n_phys
+        moved = np.where(physical & (se_stat > 0), np.abs(delta) / np.where(se_stat > 0,
+                                                                          se_stat, 1), 0.0)
+        if moved.max() > GRID_WARN_SD:
+            order = np.argsort(-moved)
+            top = ", ".join(f"{names[i]} {delta[i] / se_stat[i]:+.2f} sd" for i in order[:3]
+                            if moved[i] > GRID_WARN_SD)
+            warnings.append(
+                f"the finer-grid check moved the parameters by more than {GRID_WARN_SD} sd "
+                f"({top}): the polish corrects the fit grid's bias, and the error bars "
+                f"include |shift| / 3 for the polish grid's own (up to "
+                f"{moved.max() / 3:.2g} sd); polish on a finer grid to shrink it")
+        big = [nm for nm, v in list(left.items())[:fwd.n_phys] if abs(v) > GRID_WARN_SD]
+        if big:
+            warnings.append(f"the polish did not converge: a further step would move "
+                            f"{', '.join(big)} by more than {GRID_WARN_SD} sd; raise "
+                            f"polish_steps")
+    cov_total = cov + np.diag(sys ** 2)
+    se = np.sqrt(np.clip(np.diag(cov_total), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov_total / np.outer(se, se)
+    worst_inf = float(np.max(inflation)) if inflation.size else 1.0
+    if worst_inf > CORRELATED_INFLATION:
+        parts = [f"{'diagram' if k == 'photometry' else 'cross-section'} "
+                 f"{v['rho_first']:.2f} along {'t' if k == 'photometry' else 'r'} and "
+                 f"{v['rho_second']:.2f} along x" for k, v in rhos.items() if v["lags"] != [1, 1]]
+        warnings.append(f"the pixels are correlated (residual lag-1 autocorrelation: "
+                        f"{'; '.join(parts)}): the standard errors are widened by up to "
+                        f"{np.sqrt(worst_inf):.2g}x from the residuals' measured "
+                        "autocorrelation (a structured misfit counts as correlation too)")
+    sv, weakest = conditioning(J_full, names)
+    settings.update(singular_values=sv, weakest_direction=weakest,
+                    error_model={"pixel_correlation": rhos,
+                                 "variance_inflation": dict(zip(names, inflation.tolist())),
+                                 "stderr_statistical": dict(zip(names, se_stat.tolist())),
+                                 "stderr_grid": dict(zip(names, sys.tolist())),
+                                 "grid_term": "|finer-grid shift| / 3" if check else None})
+    table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
+                       for i, a in enumerate(names)}
+    model_d, resid_d = _record_images(fwd, 0, r)
+    data = fwd.records[0].data
+    fitted = fwd.spec.apply(fwd.scene, theta[:fwd.n_scene])
+    fitted = fitted.replace(duration=_covering_duration(fitted, fwd.user_observe, data.t),
+                            observe=fwd.user_observe)
+    res = FitResult(
+        scene=fitted, values=dict(zip(names, map(float, full))),
+        stderr=dict(zip(names, map(float, se))), covariance=table(cov_total),
+        correlation=table(corr), chi2_dof=chi2_dof,
+        noise_sigma=float(np.mean(fwd.records[0].sigma)), data=data,
+        model=data.with_values(model_d), residuals=data.with_values(resid_d),
+        n_solves=fwd.n_solves, wall_s=0.0, settings=settings)
+    res.chi2_dof_records = per_record
+    if len(fwd.records) > 1:
+        cs = fwd.records[1].data
+        m, e = _record_images(fwd, 1, r)
+        mask = fwd.records[1].valid
+        res.section_data = cs
+        settings["cross_section_sigma"] = float(np.mean(fwd.records[1].sigma))
+        res.section_model = CrossSection(cs.x, cs.r, m, t_h=cs.t_h, kind="model", mask=mask)
+        res.section_residuals = CrossSection(cs.x, cs.r, e, t_h=cs.t_h, kind="model",
+                                             mask=mask)
+    return res
+
+
+def _record_images(fwd, k, r):
+    """(model, residual) images of record k, nan at invalid pixels."""
+    rec, sl = fwd.records[k], fwd.slices[k]
+    model = np.full(rec.shape, np.nan)
+    resid = np.full(rec.shape, np.nan)
+    flat = rec.valid.ravel()
+    model.ravel()[flat] = rec.d + r[sl] / rec.w
+    resid.ravel()[flat] = -r[sl] / rec.w
+    if k == 0:
+        model = np.where(rec.valid, model, 0.0)
+    return model, resid
+
+
+def _covering_duration(scene, observe, t) -> float:
+    """A duration whose diagram rows (``observe.diagram_every``) reach the data's last row
+    (usability-2 #11: a fitted scene must cover what it was fitted to)."""
+    every = observe.diagram_every
+    last = float(np.max(t))
+    if every is None:
+        return max(scene.duration, last)
+    n = int(np.ceil(last / every - 1e-9))
+    return max(n * every, last)
