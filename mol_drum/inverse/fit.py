@@ -157,6 +157,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                 "scheme": solver.scheme, "rtol": solver.rtol, "solver": solver.to_dict(),
                 "polish": polish.to_dict() if polish else None,
                 "polish_scheme": polish_scheme if polish else None,
+                "polish_steps": int(polish_steps), "time_budget_s": time_budget_s,
                 "start": dict(zip(fwd.names, map(float, theta0)))}
     if cross_section is not None:
         settings["cross_section_photometry"] = records[1].photometry.to_dict()

@@ -51,6 +51,19 @@ def test_fit_with_workers(tmp_path, run_folder, capsys):
     assert (out / "scene_fitted.toml").is_file() and (out / "fit.png").is_file()
 
 
+def test_fit_polish_steps_and_a_fit_that_did_not_converge_exits_1(tmp_path, run_folder,
+                                                                 capsys):
+    out = tmp_path / "fit"
+    argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",
+            "--grid", "172,6,4", "--polish", "120,4,3", "--polish-steps", "0",
+            "--max-nfev", "1", "--affine", "fixed", "--out", str(out)]
+    assert main(argv) == 1
+    assert "did not converge" in capsys.readouterr().err
+    info = json.loads((out / "fit.json").read_text())
+    assert info["settings"]["polish_steps"] == 0 and not info["converged"]
+    assert info["settings"]["check"]["steps_accepted"] == 0
+
+
 @pytest.mark.parametrize("extra, word", [
     (["--image"], "--x-mm"),
     (["--free", "diffusion.bogus"], "unknown parameter path"),
