@@ -65,7 +65,8 @@ _DEFAULT_TIE = object()
 def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE,
         bounds=None, steps=None, photometry: Photometry = Photometry(), start="paper",
         grid: Grid | None = None, solver: Solver | None = None, scheme: str | None = None,
-        rtol: float | None = None, polish: Grid | None = POLISH_GRID,
+        integrator: str | None = None, rtol: float | None = None, atol: float | None = None,
+        polish: Grid | None = POLISH_GRID,
         polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
         cross_section_photometry: Photometry | None = None, basins: bool = True,
         time_budget_s: float | None = TIME_BUDGET_S, executor=None, max_nfev: int = 30,
@@ -95,7 +96,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         another scene, or a dict path -> value over the scene.
     grid, solver
         The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``);
-        ``scheme``, ``rtol`` override those fields of ``solver``.
+        ``scheme``, ``integrator``, ``rtol``, ``atol`` override those fields of ``solver``.
     polish, polish_scheme, polish_steps
         The finer-grid check and polish (default 345 x (16 + 12), vanleer, 2 steps);
         ``polish=None`` skips it (a warning says so).
@@ -124,7 +125,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
     grid = grid or FIT_GRID
-    solver = _solver(solver, scheme, rtol)
+    solver = _solver(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
     _check_options(diagram, photometry, polish_scheme, polish, max_nfev, polish_steps,
                    time_budget_s)
     progress = as_progress(progress)
@@ -214,12 +215,12 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     return res
 
 
-def _solver(solver, scheme, rtol) -> Solver:
+def _solver(solver, **fields) -> Solver:
     if solver is None:
         solver = FIT_SOLVER
     if not isinstance(solver, Solver):
         raise ValueError(f"solver must be a Solver or None, got {type(solver).__name__}")
-    over = {k: v for k, v in (("scheme", scheme), ("rtol", rtol)) if v is not None}
+    over = {k: v for k, v in fields.items() if v is not None}
     return Solver(**dict(solver.to_dict(), **over)) if over else solver
 
 

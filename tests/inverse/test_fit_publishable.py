@@ -164,7 +164,7 @@ def test_second_thickness_basin_is_searched():
 
 # ---------------------------------------------------------------- camera view, duration
 def test_camera_view_and_compare_with_a_measured_diagram(run_1h):
-    data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2).window(t=(0, 0.99))
+    data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2).window(t=(0, 0.995))
     scene = START.replace(observe=Observe(diagram_every=1 / 60))
     res = fit(data, scene, free=TWO, start="scene", polish=None,
               photometry=Photometry(blur_mm=1.5))

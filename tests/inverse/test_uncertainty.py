@@ -103,7 +103,7 @@ def test_start_velocities_resist_bad_tracks():
     assert np.max(np.abs(ls[:4] - A)) > 3          # the least-squares start was far off
 
 
-def test_start_falls_back_when_nothing_is_plausible():
+def test_start_from_structureless_samples_stays_small_and_too_few_are_refused():
     rng = np.random.default_rng(6)
     x = rng.uniform(20, 325, 100)
     v = rng.standard_normal(100)
