@@ -210,6 +210,8 @@ class Forward:
         self.best = (np.inf, None)  # (cost, theta) of the lowest residual evaluated
         self._last = None          # (theta bytes, solved, seen vector, coefficient list)
         self._jac = None           # (theta bytes, seen columns (N, n_phys))
+        self._solved = None        # (scene parameters and grid, solve_task output): a
+        # change of the linear coefficients or of the camera alone needs no new solve
 
     # ------------------------------------------------------------------ names and pieces
     @property
@@ -279,13 +281,17 @@ class Forward:
         theta = np.asarray(theta, float)
         self._check_budget()
         start = time.perf_counter()
-        solved = solve_task(self.task(theta[:self.n_phys], fine))
+        key = (theta[:self.n_scene].tobytes(), None if fine is None else
+               (fine[0].to_dict(), fine[1]))
+        reused = self._solved is not None and self._solved[0] == key
+        solved = self._solved[1] if reused else solve_task(self.task(theta[:self.n_phys], fine))
+        self._solved = (key, solved)
         s = self.seen(solved, theta[:self.n_phys])
         coefs = self.linear(theta, s)
         r = self.w * (self.model(s, coefs) - self.d)
         self.timings["residual_s"] += time.perf_counter() - start
         cost = 0.5 * float(r @ r)
-        self._count(1, stage, cost)
+        self._count(0 if reused else 1, stage, cost)
         if fine is None and cost < self.best[0]:
             self.best = (cost, theta.copy())
         return r, solved, s, coefs
