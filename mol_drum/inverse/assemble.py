@@ -29,11 +29,12 @@ def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> Fit
         [c for rec, c in zip(fwd.records, coefs) if rec.photometry.affine != "fixed"]
         or [np.empty(0)])]
     n = r.size
-    chi2_dof = float(r @ r) / max(n - p, 1)
+    p_rows = sum(rec.shape[0] - 1 for rec in fwd.records if rec.flicker)   # row factors
+    chi2_dof = float(r @ r) / max(n - p - p_rows, 1)
     per_record, blocks, rhos = {}, [], {}
     for rec, sl in zip(fwd.records, fwd.slices):
         rk = r[sl]
-        dof = max(rk.size - p * rk.size / n, 1)
+        dof = max(rk.size - p * rk.size / n - (rec.shape[0] - 1 if rec.flicker else 0), 1)
         per_record[rec.prefix] = float(rk @ rk) / dof
         img = np.zeros(rec.shape)
         img.ravel()[rec.valid.ravel()] = rk

@@ -39,7 +39,7 @@ from ..numerics.schemes import SCHEMES
 from ..run.progress import StatusLine
 from .fit import (DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME,
                   TIME_BUDGET_S, fit)
-from .photometry import AFFINE_MODES, ILLUMINATIONS, Photometry
+from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import commit_folder, prepare_folder
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
@@ -84,6 +84,8 @@ def register(subparsers) -> None:
                    help="Gauss-Newton polish steps on the finer grid (default 2)")
     p.add_argument("--illumination", default="uniform", choices=tuple(ILLUMINATIONS),
                    help="flat field along x: offset and gain constant, linear or quadratic")
+    p.add_argument("--exposure", default="uniform", choices=EXPOSURES,
+                   help="one exposure, or a factor per row (flicker, a drifting lamp)")
     p.add_argument("--time-budget", type=float, default=TIME_BUDGET_S, metavar="S",
                    help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
@@ -196,7 +198,7 @@ def _fit(args) -> int:
         raise ValueError(f"output {args.out} exists and is not an empty folder: choose a new one")
     progress = None if args.quiet else _FitProgress()
     photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine,
-                            illumination=args.illumination)
+                            illumination=args.illumination, exposure=args.exposure)
     with engine as pool:
         res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                   scheme=args.scheme, polish=polish, polish_scheme=args.polish_scheme,

@@ -110,6 +110,8 @@ class Record:
         self.sigma = sigma
         x = np.broadcast_to(np.asarray(data.x, float)[None, :], valid.shape).ravel()[flat]
         self.basis = photometry.basis(x, walls)
+        self.flicker = kind == "diagram" and photometry.exposure == "row"
+        self.rows = np.nonzero(valid)[0] if kind == "diagram" else None
         self.linear_names = linear_names(self.prefix, photometry)
         self._cameras = {}
 
@@ -152,6 +154,35 @@ class Record:
     def gain_at_pixels(self, c) -> np.ndarray:
         return self.basis @ c[self.basis.shape[1]:]
 
+    def exposure(self, m) -> np.ndarray:
+        """Per-pixel exposure factors for the camera model m (ones without flicker)."""
+        if not self.flicker:
+            return np.ones_like(m)
+        e = Photometry.row_exposure(m, self.d, self.w, self.rows, self.shape[0])
+        return e[self.rows]
+
+    def intensity(self, s, c) -> np.ndarray:
+        m = self.design(s) @ c
+        return self.exposure(m) * m
+
+    def project_rows(self, J, s, c) -> np.ndarray:
+        """J with the directions of the row factors (mean fixed) projected out (variable
+        projection): J - Pi_U J + y (y^T J) / (y^T y), U the rows' columns w m, y = sum
+        u_i / b_i."""
+        if not self.flicker:
+            return J
+        m = self.design(s) @ c
+        u = self.w * m
+        n = self.shape[0]
+        b = np.bincount(self.rows, u * u, n)
+        b = np.where(b > 0, b, np.inf)
+        out = J.copy()
+        for k in range(J.shape[1]):
+            coef = np.bincount(self.rows, u * J[:, k], n) / b
+            out[:, k] -= u * coef[self.rows]
+        y = u / b[self.rows]
+        out += np.outer(y, (y @ J) / (y @ y))
+        return out
 
 class Forward:
     """Residuals r = w (offset(x) + gain(x) * seen(theta) - data) over all records.
@@ -254,7 +285,7 @@ class Forward:
         return out
 
     def model(self, s, coefs) -> np.ndarray:
-        return np.concatenate([rec.design(s[sl]) @ c for rec, sl, c in
+        return np.concatenate([rec.intensity(s[sl], c) for rec, sl, c in
                                zip(self.records, self.slices, coefs)])
 
     def _count(self, n, stage, cost=float("nan")):
@@ -345,7 +376,8 @@ class Forward:
     def _phys_jacobian(self, theta):
         S = self.seen_columns(theta)
         _, _, s0, coefs = self._last
-        g = np.concatenate([rec.gain_at_pixels(c) for rec, c in zip(self.records, coefs)])
+        g = np.concatenate([rec.gain_at_pixels(c) * rec.exposure(rec.design(s0[sl]) @ c)
+                            for rec, sl, c in zip(self.records, self.slices, coefs)])
         return (g * self.w)[:, None] * S, s0
 
     def _linear_columns(self, s0, which):
@@ -355,7 +387,9 @@ class Forward:
             if not keep:
                 continue
             block = np.zeros((self.d.size, rec.n_linear))
-            block[sl] = rec.w[:, None] * rec.design(s0[sl])
+            X = rec.design(s0[sl])
+            c = self._last[3][self.records.index(rec)]
+            block[sl] = (rec.w * rec.exposure(X @ c))[:, None] * X
             cols.append(block)
         return cols
 
@@ -366,14 +400,21 @@ class Forward:
             if rec.photometry.affine == "varpro":
                 Q, _ = np.linalg.qr(rec.w[:, None] * rec.design(s0[sl]))
                 J[sl] -= Q @ (Q.T @ J[sl])
-        return np.column_stack([J] + self._linear_columns(s0, self.fit_linear))
+        return self._project(np.column_stack([J] + self._linear_columns(s0, self.fit_linear)),
+                             s0)
+
+    def _project(self, J, s0):
+        coefs = self._last[3]
+        for rec, sl, c in zip(self.records, self.slices, coefs):
+            J[sl] = rec.project_rows(J[sl], s0[sl], c)
+        return J
 
     def full_jacobian(self, theta):
         """Jacobian in the physical parameters and every record's linear coefficients
         (varpro's eliminated columns put back; "fixed" ones left out), for the covariance."""
         J, s0 = self._phys_jacobian(np.asarray(theta, float))
         which = [rec.photometry.affine != "fixed" for rec in self.records]
-        return np.column_stack([J] + self._linear_columns(s0, which))
+        return self._project(np.column_stack([J] + self._linear_columns(s0, which)), s0)
 
     def full_names(self) -> list[str]:
         out = list(self.spec.names) + list(self.camera_names)

@@ -13,6 +13,9 @@ becomes the diagram a camera would record in three linear steps:
    image (``"linear"``, ``"quadratic"``: a flat field along x, the lamp brighter on one
    side; the review measured +-2 % across a figure, which shifted B_2 by 30 sd when not
    modelled). The coefficients enter linearly.
+4. Optionally (``exposure="row"``) a factor e_t per row, mean 1, for a flickering or drifting
+   exposure: I = e_t (offset(x) + gain(x) phi_seen), the factors solved in closed form at
+   every evaluation (:meth:`Photometry.row_exposure`).
 
 Offset and gain are never silently fixed (the feasibility study measured a D-gain
 correlation of 0.73): ``affine="fit"`` makes them two more least-squares parameters (with
@@ -29,12 +32,14 @@ import numpy as np
 from scipy import sparse
 
 __all__ = ["Photometry", "Camera", "SectionCamera", "AFFINE_MODES", "ILLUMINATIONS",
-           "linear_names", "camera_view"]
+           "EXPOSURES", "linear_names", "camera_view"]
 
 #: How offset and gain are determined.
 AFFINE_MODES = ("fit", "varpro", "fixed")
 #: Flat-field models along x and their polynomial degree.
 ILLUMINATIONS = {"uniform": 0, "linear": 1, "quadratic": 2}
+#: Exposure models: one for the whole diagram, or a factor per row.
+EXPOSURES = ("uniform", "row")
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,9 @@ class Photometry:
     illumination : {"uniform", "linear", "quadratic"}
         Offset and gain constant along x, or polynomials in x of degree 1 or 2 (fitted with
         them; "fixed" keeps the higher terms at 0).
+    exposure : {"uniform", "row"}
+        One exposure for the whole diagram, or a factor per row (mean 1; needs
+        ``affine="fit"``; the diagram only).
     """
 
     blur_mm: float = 0.0
@@ -59,6 +67,7 @@ class Photometry:
     offset: float = 0.0
     gain: float = 1.0
     illumination: str = "uniform"
+    exposure: str = "uniform"
 
     def __post_init__(self):
         for name in ("blur_mm", "offset", "gain"):
@@ -76,6 +85,11 @@ class Photometry:
         if self.illumination not in ILLUMINATIONS:
             raise ValueError(f"illumination must be one of {tuple(ILLUMINATIONS)}, got "
                              f"{self.illumination!r}")
+        if self.exposure not in EXPOSURES:
+            raise ValueError(f"exposure must be one of {EXPOSURES}, got {self.exposure!r}")
+        if self.exposure == "row" and self.affine != "fit":
+            raise ValueError("exposure='row' needs affine='fit' (the row factors are solved "
+                             "given the fitted offset and gain)")
 
     @property
     def degree(self) -> int:
@@ -95,7 +109,21 @@ class Photometry:
 
     def to_dict(self) -> dict:
         return {"blur_mm": self.blur_mm, "affine": self.affine, "offset": self.offset,
-                "gain": self.gain, "illumination": self.illumination}
+                "gain": self.gain, "illumination": self.illumination,
+                "exposure": self.exposure}
+
+    @staticmethod
+    def row_exposure(m, d, w, rows, n_rows) -> np.ndarray:
+        """Row factors e (mean 1) minimising sum w^2 (e_row m - d)^2 over the pixels (flat
+        arrays; ``rows`` the row of each pixel): e = (a - lambda) / b with a, b the rows'
+        sums of w^2 m d and w^2 m^2 and lambda the multiplier of mean(e) = 1."""
+        a = np.bincount(rows, (w * w) * m * d, n_rows)
+        b = np.bincount(rows, (w * w) * m * m, n_rows)
+        if not np.any(b > 0):
+            return np.ones(n_rows)
+        b = np.where(b > 0, b, np.inf)
+        lam = (np.mean(a / b) - 1) / np.mean(1 / b)
+        return (a - lam) / b
 
 
 def linear_names(prefix: str, photometry: Photometry) -> list[str]:

@@ -114,6 +114,21 @@ def test_flat_field_removes_the_bias_of_an_illumination_gradient(run_1h):
     assert res.values["photometry.gain_x1"] == pytest.approx(0.05 * 0.70, rel=0.25)
 
 
+@pytest.mark.slow
+def test_row_exposure_removes_the_bias_of_a_drifting_lamp(run_1h):
+    """The exposure falls by 6 % over the hour (plus 1 % flicker per row): D comes out
+    about 1 mm^2/h high (4 sd); with exposure="row" it is the drift-free fit's."""
+    data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=7)
+    rng = np.random.default_rng(3)
+    e = 1 - 0.06 * (data.t / data.t[-1] - 0.5) + 0.01 * rng.standard_normal(data.t.size)
+    drifting = data.with_values(data.values * e[:, None])
+    D = "diffusion.surface_axial"
+    clean = _two(data).values[D]
+    assert abs(_two(drifting).values[D] - clean) > 0.6
+    row = _two(drifting, photometry=Photometry(blur_mm=1.5, exposure="row"))
+    assert abs(row.values[D] - clean) < 0.15
+
+
 # ---------------------------------------------------------------- joint fit
 @pytest.mark.slow
 def test_cross_section_pins_the_thickness_of_a_short_record():
