@@ -23,7 +23,7 @@ from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..run.solve import solve
 from .parameters import ParameterSpec
-from .photometry import Camera, Photometry, SectionCamera, linear_names
+from .records import Record
 
 __all__ = ["solve_task", "map_solves", "Forward", "Record", "model_times", "BudgetExceeded",
            "CAMERA_PARAMETERS"]
@@ -79,110 +79,6 @@ def model_times(t) -> tuple[float, float]:
     n = int(np.ceil(t[-1] / every - 1e-6))
     return every, max(n, 1) * every
 
-
-class Record:
-    """One measured record of a fit: the diagram (``kind="diagram"``) or a cross-section.
-
-    Attributes
-    ----------
-    prefix : str
-        "photometry" or "cross_section": the names of its camera parameters.
-    valid : bool ndarray (2-D)
-        Pixels used, in the record's own layout (t, x) or (r, x).
-    d, w : ndarray
-        Data and weights 1 / sigma on the valid pixels (flattened).
-    basis : ndarray (n_valid, degree + 1)
-        Powers of xi at the valid pixels (the flat field).
-    """
-
-    def __init__(self, kind, data, sigma, photometry: Photometry, walls):
-        self.kind, self.data, self.photometry, self.walls = kind, data, photometry, walls
-        self.prefix = "photometry" if kind == "diagram" else "cross_section"
-        valid = data.valid if kind == "diagram" else (
-            np.ones(data.values.shape, bool) if data.mask is None else np.asarray(data.mask,
-                                                                                  bool))
-        self.valid = valid
-        self.shape = valid.shape
-        flat = valid.ravel()
-        w = 1.0 / np.broadcast_to(np.asarray(sigma, float), valid.shape)
-        self.w = w.ravel()[flat]
-        self.d = np.asarray(data.values, float).ravel()[flat]
-        self.sigma = sigma
-        x = np.broadcast_to(np.asarray(data.x, float)[None, :], valid.shape).ravel()[flat]
-        self.basis = photometry.basis(x, walls)
-        self.flicker = kind == "diagram" and photometry.exposure == "row"
-        self.rows = np.nonzero(valid)[0] if kind == "diagram" else None
-        self.linear_names = linear_names(self.prefix, photometry)
-        self._cameras = {}
-
-    @property
-    def n_linear(self) -> int:
-        return 2 * self.basis.shape[1]
-
-    def seen(self, solved, blur, model_t) -> np.ndarray:
-        """Flat phi_seen on the valid pixels of a ``solve_task`` output."""
-        x, rows, r, snap = solved
-        key = (x.tobytes(), blur)
-        if key not in self._cameras:
-            if self.kind == "diagram":
-                self._cameras[key] = Camera(x, model_t, self.data.x, self.data.t, self.walls,
-                                            blur)
-            else:
-                self._cameras[key] = SectionCamera(r, x, self.data.r, self.data.x,
-                                                   self.walls, blur)
-        cam = self._cameras[key]
-        img = cam.seen(rows) if self.kind == "diagram" else cam.seen(snap)
-        return img.ravel()[self.valid.ravel()]
-
-    def design(self, s) -> np.ndarray:
-        """The linear photometric design (n_valid, n_linear): offsets then gains."""
-        return np.column_stack([self.basis, self.basis * s[:, None]])
-
-    def solve_linear(self, s) -> np.ndarray:
-        """Weighted least-squares coefficients for phi_seen ``s`` (variable projection)."""
-        X = self.w[:, None] * self.design(s)
-        return np.linalg.lstsq(X, self.w * self.d, rcond=None)[0]
-
-    def coefficients(self, theta_lin, s) -> np.ndarray:
-        p = self.photometry
-        if p.affine == "fit":
-            return np.asarray(theta_lin, float)
-        if p.affine == "fixed":
-            return p.start()
-        return self.solve_linear(s)
-
-    def gain_at_pixels(self, c) -> np.ndarray:
-        return self.basis @ c[self.basis.shape[1]:]
-
-    def exposure(self, m) -> np.ndarray:
-        """Per-pixel exposure factors for the camera model m (ones without flicker)."""
-        if not self.flicker:
-            return np.ones_like(m)
-        e = Photometry.row_exposure(m, self.d, self.w, self.rows, self.shape[0])
-        return e[self.rows]
-
-    def intensity(self, s, c) -> np.ndarray:
-        m = self.design(s) @ c
-        return self.exposure(m) * m
-
-    def project_rows(self, J, s, c) -> np.ndarray:
-        """J with the directions of the row factors (mean fixed) projected out (variable
-        projection): J - Pi_U J + y (y^T J) / (y^T y), U the rows' columns w m, y = sum
-        u_i / b_i."""
-        if not self.flicker:
-            return J
-        m = self.design(s) @ c
-        u = self.w * m
-        n = self.shape[0]
-        b = np.bincount(self.rows, u * u, n)
-        b = np.where(b > 0, b, np.inf)
-        out = J.copy()
-        for k in range(J.shape[1]):
-            coef = np.bincount(self.rows, u * J[:, k], n) / b
-            out[:, k] -= u * coef[self.rows]
-        y = u / b[self.rows]
-        out += np.outer(y, (y @ J) / (y @ y))
-        return out
 
 class Forward:
     """Residuals r = w (offset(x) + gain(x) * seen(theta) - data) over all records.
