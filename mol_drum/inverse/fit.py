@@ -69,7 +69,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         polish: Grid | None = POLISH_GRID,
         polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
         cross_section_photometry: Photometry | None = None, basins: bool = True,
-        time_budget_s: float | None = TIME_BUDGET_S, executor=None, max_nfev: int = 30,
+        broyden: bool = True, time_budget_s: float | None = TIME_BUDGET_S, executor=None, max_nfev: int = 30,
         progress=None) -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
@@ -108,6 +108,9 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     basins : bool
         Profile the cost over the layer thickness for a second basin (default True, when
         the thickness is free: 5 coarse solves).
+    broyden : bool
+        The optimiser's Jacobians after the first are Broyden updates (no solves); the
+        error bars always use finite differences at the optimum.
     time_budget_s : float or None
         Wall time after which no new solve starts (default 600 s); the fit then ends, not
         converged, with a message.
@@ -147,6 +150,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     deadline = None if time_budget_s is None else t_start + time_budget_s
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
                   deadline, total=5 * (len(spec.names) + 1) + 8)
+    fwd.broyden = bool(broyden)
     theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
                                         for n in camera_names if n.startswith(r.prefix)]]
     lo = np.r_[spec.lower, [CAMERA_PARAMETERS[n][0][0] for n in camera_names]]
@@ -172,7 +176,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
             sol = _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings)
         theta, status, message = sol.x, sol.status, str(sol.message)
         settings.update(coarse=dict(zip(fwd.names, map(float, theta))), nfev=int(sol.nfev),
-                        njev=int(sol.njev or 0))
+                        njev=int(sol.njev or 0), broyden_updates=fwd.n_broyden)
         J = fwd.jacobian(theta)
         J_full = fwd.full_jacobian(theta)
         _, _, s_fit, c_fit = fwd.at(theta)
@@ -293,8 +297,11 @@ def _linear_start(fwd, theta_phys):
 
 
 def _minimise(fwd, x0, lo, hi, max_nfev):
-    return least_squares(fwd.residual, x0, jac=fwd.jacobian, bounds=(lo, hi), method="trf",
-                         x_scale="jac", max_nfev=max_nfev, ftol=FTOL, xtol=XTOL)
+    """The local fit; the optimiser's Jacobians after the first are Broyden updates when
+    ``fwd.broyden`` (the caller takes an exact one at the optimum)."""
+    return least_squares(fwd.residual, x0, jac=lambda x: fwd.jacobian(x, exact=False),
+                         bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=max_nfev,
+                         ftol=FTOL, xtol=XTOL)
 
 
 def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):

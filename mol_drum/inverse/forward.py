@@ -135,8 +135,9 @@ class Forward:
         self.n_solves = 0
         self.timings = {"residual_s": 0.0, "jacobian_s": 0.0}
         self.best = (np.inf, None)  # (cost, theta) of the lowest residual evaluated
+        self.broyden, self.n_broyden = False, 0
         self._last = None          # (theta bytes, solved, seen vector, coefficient list)
-        self._jac = None           # (theta bytes, seen columns (N, n_phys))
+        self._jac = None           # (theta bytes, seen columns, exact?, theta_phys, seen)
         self._solved = None        # (scene parameters and grid, solve_task output): a
         # change of the linear coefficients or of the camera alone needs no new solve
 
@@ -235,16 +236,28 @@ class Forward:
             self.residual(theta)
         return self._last
 
-    def seen_columns(self, theta):
-        """d phi_seen / d theta_phys by forward differences (N, n_phys); cached. Camera
-        parameters need no solve: the base solve is seen through the changed camera."""
+    def seen_columns(self, theta, exact=True):
+        """d phi_seen / d theta_phys (N, n_phys); cached. By forward differences, or, when
+        ``exact`` is False and :attr:`broyden` is set, by a Broyden update of the last
+        columns (no solve): the secant condition on phi_seen, the change of the columns
+        smallest in the norm scaled by the finite-difference steps. Camera parameters need
+        no solve either way: the base solve is seen through the changed camera."""
         theta = np.asarray(theta, float)
         key, solved, s0, _ = self.at(theta)
-        if self._jac is not None and self._jac[0] == key:
-            return self._jac[1]
-        start = time.perf_counter()
         phys = theta[:self.n_phys]
         h = self.fd_steps(phys)
+        if self._jac is not None and self._jac[0] == key and (self._jac[2] or not exact):
+            return self._jac[1]
+        if not exact and self.broyden and self._jac is not None:
+            _, S, _, phys0, s_old = self._jac
+            step = (phys - phys0) / np.abs(h)
+            if np.any(step != 0):
+                y = s0 - s_old - S @ (phys - phys0)
+                S = S + np.outer(y, step / np.abs(h)) / float(step @ step)
+                self._jac = (key, S, False, phys.copy(), s0)
+                self.n_broyden += 1
+                return S
+        start = time.perf_counter()
         tasks = []
         for j in range(self.n_scene):
             th = phys.copy()
@@ -258,7 +271,7 @@ class Forward:
             cols.append((self.seen(solved, th) - s0) / h[j])
         cols = np.column_stack(cols)
         self.timings["jacobian_s"] += time.perf_counter() - start
-        self._jac = (key, cols)
+        self._jac = (key, cols, True, phys.copy(), s0)
         return cols
 
     def fd_steps(self, phys):
@@ -269,8 +282,8 @@ class Forward:
         hc[back] = -hc[back]
         return np.r_[hs, hc]
 
-    def _phys_jacobian(self, theta):
-        S = self.seen_columns(theta)
+    def _phys_jacobian(self, theta, exact=True):
+        S = self.seen_columns(theta, exact)
         _, _, s0, coefs = self._last
         g = np.concatenate([rec.gain_at_pixels(c) * rec.exposure(rec.design(s0[sl]) @ c)
                             for rec, sl, c in zip(self.records, self.slices, coefs)])
@@ -289,9 +302,10 @@ class Forward:
             cols.append(block)
         return cols
 
-    def jacobian(self, theta):
-        """Jacobian of :meth:`residual` (N, n_phys + n_affine)."""
-        J, s0 = self._phys_jacobian(np.asarray(theta, float))
+    def jacobian(self, theta, exact=True):
+        """Jacobian of :meth:`residual` (N, n_phys + n_affine); ``exact=False`` allows a
+        Broyden update (the optimiser's iterations)."""
+        J, s0 = self._phys_jacobian(np.asarray(theta, float), exact)
         for rec, sl in zip(self.records, self.slices):
             if rec.photometry.affine == "varpro":
                 Q, _ = np.linalg.qr(rec.w[:, None] * rec.design(s0[sl]))

@@ -59,8 +59,11 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     assert 0.005 < res.stderr["geometry.surface_thickness"] < 0.05
     assert res.correlation["diffusion.surface_axial"]["diffusion.surface_axial"] == \
         pytest.approx(1.0)
-    # 10 solves per Jacobian, one per residual, the start, the check and the polish steps
-    assert 10 * res.settings["njev"] + res.settings["nfev"] < res.n_solves < 120
+    # the optimiser's Jacobians after the first are Broyden updates (no solves): two
+    # finite-difference Jacobians of 10 solves, one solve per residual, the thickness
+    # profile, the check and the polish (51 solves without the updates)
+    assert res.settings["broyden_updates"] >= 1
+    assert 20 + res.settings["nfev"] <= res.n_solves < 45
 
 
 @pytest.mark.slow
