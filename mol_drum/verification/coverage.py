@@ -34,8 +34,8 @@ from ..model.scene import Scene
 from ..run.solve import solve
 from .inverse_recovery import TRUTH
 
-__all__ = ["camera_file_diagram", "replicate", "coverage_study", "coverage_check",
-           "UPSAMPLE", "NOISE"]
+__all__ = ["camera_file_diagram", "replicate", "coverage_study", "summarise", "UPSAMPLE",
+           "NOISE"]
 
 #: Up-sampling factor of the noise lattice to the pixels (both directions).
 UPSAMPLE = 1.37
@@ -116,16 +116,3 @@ def summarise(table) -> dict:
                      "within1_independent": float(np.mean(np.abs(z0) <= 1)),
                      "within2_independent": float(np.mean(np.abs(z0) <= 2))}
     return out
-
-
-def coverage_check(quick: bool) -> tuple[float, str, bool, str]:
-    """Validation row: the share within 1 sd over the replicates (8 full, 2 quick: the
-    quick row only shows that the machinery runs and is reported as information)."""
-    table, cov = coverage_study(2 if quick else 8, log=lambda *_: None)
-    a = cov["all"]
-    passed = bool(0.60 <= a["within1"] <= 0.76 and a["within2"] >= 0.90) or quick
-    detail = (f"{a['n']} parameter values from {2 if quick else 8} replicates (JPEG camera "
-              f"file, correlated noise): within 1 sd {100 * a['within1']:.0f} %, within 2 sd "
-              f"{100 * a['within2']:.0f} % (independent-pixel sds: "
-              f"{100 * a['within1_independent']:.0f} %, {100 * a['within2_independent']:.0f} %)")
-    return float(a["within1"]), "0.60-0.76 within 1 sd, >= 0.90 within 2 sd", passed, detail
