@@ -230,7 +230,7 @@ class _FitProgress(StatusLine):
             return
         self._last, self._stage = now, stage
         text = f"mol_drum fit: {done:g} of ~{total:g} solves ({stage})"
-        if cost == cost:
+        if np.isfinite(cost):
             text += f", cost {cost:.6g}"
         self.write_status(text, finished=False)
 
