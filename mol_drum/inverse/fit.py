@@ -297,11 +297,32 @@ def _linear_start(fwd, theta_phys):
 
 
 def _minimise(fwd, x0, lo, hi, max_nfev):
-    """The local fit; the optimiser's Jacobians after the first are Broyden updates when
-    ``fwd.broyden`` (the caller takes an exact one at the optimum)."""
-    return least_squares(fwd.residual, x0, jac=lambda x: fwd.jacobian(x, exact=False),
-                         bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=max_nfev,
-                         ftol=FTOL, xtol=XTOL)
+    """The local fit. The optimiser's Jacobians after the first are Broyden updates when
+    ``fwd.broyden``; then the exact Jacobian at its end checks it: Gauss-Newton steps with
+    it (one solve each, at most 2) are taken while they predict a cost drop above
+    :data:`MIN_POLISH_GAIN` and deliver one (an approximate Jacobian can stop the optimiser
+    early on ftol)."""
+    before = fwd.n_broyden
+    sol = least_squares(fwd.residual, x0, jac=lambda x: fwd.jacobian(x, exact=False),
+                        bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=max_nfev,
+                        ftol=FTOL, xtol=XTOL)
+    if fwd.n_broyden == before or sol.status <= 0:
+        return sol
+    J = fwd.jacobian(sol.x)
+    r = fwd.residual(sol.x)
+    for _ in range(2):
+        delta = np.linalg.lstsq(J, -r, rcond=None)[0]
+        if 0.5 * float(np.sum((J @ delta) ** 2)) < MIN_POLISH_GAIN:
+            break
+        trial = np.clip(sol.x + delta, lo, hi)
+        r_t = fwd.residual(trial)
+        if not 0.5 * float(r_t @ r_t) < 0.5 * float(r @ r):
+            break
+        sol.x, r = trial, r_t
+        sol.cost = 0.5 * float(r @ r)
+        fwd.keep_jacobian(trial)
+    fwd.at(sol.x)
+    return sol
 
 
 def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):

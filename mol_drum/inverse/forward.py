@@ -33,6 +33,12 @@ CAMERA_PARAMETERS = {"photometry.blur_mm": ((0.0, 20.0), 0.05),
                      "cross_section.blur_mm": ((0.0, 20.0), 0.05)}
 
 
+#: A Broyden update replaces the finite differences only for a step of at most this many
+#: finite-difference steps in every parameter (near the optimum; far from it the secant
+#: of one step says little about the columns).
+BROYDEN_MAX_STEPS = 5.0
+
+
 class BudgetExceeded(RuntimeError):
     """The fit's time budget ran out (raised before a solve, caught by the fit)."""
 
@@ -251,7 +257,7 @@ class Forward:
         if not exact and self.broyden and self._jac is not None:
             _, S, _, phys0, s_old = self._jac
             step = (phys - phys0) / np.abs(h)
-            if np.any(step != 0):
+            if np.any(step != 0) and np.max(np.abs(step)) <= BROYDEN_MAX_STEPS:
                 y = s0 - s_old - S @ (phys - phys0)
                 S = S + np.outer(y, step / np.abs(h)) / float(step @ step)
                 self._jac = (key, S, False, phys.copy(), s0)
@@ -273,6 +279,13 @@ class Forward:
         self.timings["jacobian_s"] += time.perf_counter() - start
         self._jac = (key, cols, True, phys.copy(), s0)
         return cols
+
+    def keep_jacobian(self, theta):
+        """Take the exact columns computed last as those of ``theta`` (a Gauss-Newton step
+        away: the error bars then use the Jacobian of the step's start)."""
+        key = self.at(theta)[0]
+        if self._jac is not None and self._jac[2]:
+            self._jac = (key,) + self._jac[1:]
 
     def fd_steps(self, phys):
         hs = self.spec.fd_steps(phys[:self.n_scene])
