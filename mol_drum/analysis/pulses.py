@@ -334,7 +334,6 @@ def _neighbour_limits(c, alive, edges):
 
 def _first_peaks(x, row, prominence):
     from scipy.ndimage import gaussian_filter1d
-    from scipy.signal import find_peaks
 
     from .observables import pulse_positions
 

@@ -31,7 +31,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from .._checks import require_number
 from ..io.export import write_run_files

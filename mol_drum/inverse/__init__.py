@@ -39,8 +39,8 @@ camera effect is a field of :class:`Photometry` applied in ``Camera``.
 
 # Imported eagerly: the function ``fit`` must win over its module of the same name.
 from .fit import fit
-from .photometry import Photometry
+from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
 from .synthetic import camera_diagram
 
-__all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram"]
+__all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view"]

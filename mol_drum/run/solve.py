@@ -7,7 +7,6 @@ import logging
 import time
 import warnings
 
-import numpy as np
 
 from .._checks import require_flag, require_number
 from ..model.scene import Scene

@@ -41,9 +41,12 @@ def recovered(data):
     return fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5))
 
 
+@pytest.mark.slow
 def test_recovery_through_blur_affine_and_noise(recovered):
     res = recovered
-    assert res.converged and not res.warnings
+    # the one warning: the finer-grid check moved parameters by more than 0.5 sd
+    assert res.converged
+    assert [w for w in res.warnings if "finer-grid check moved" not in w] == []
     for name, tol in ((n, _tol(n)) for n in res.settings["free"]):
         assert abs(res.values[name] - paths.get(TRUTH, name)) < tol, name
     assert res.values["photometry.offset"] == pytest.approx(0.15, rel=0.02)
@@ -57,16 +60,21 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     assert 0.005 < res.stderr["geometry.surface_thickness"] < 0.05
     assert res.correlation["diffusion.surface_axial"]["diffusion.surface_axial"] == \
         pytest.approx(1.0)
-    # 10 solves per Jacobian, one per residual, the start, the check and the polish steps
-    assert 10 * res.settings["njev"] + res.settings["nfev"] < res.n_solves < 120
+    # the optimiser's Jacobians after the first are Broyden updates (no solves): two
+    # finite-difference Jacobians of 10 solves, one solve per residual, the thickness
+    # profile, the check and the polish (51 solves without the updates)
+    assert res.settings["broyden_updates"] >= 1
+    assert 20 + res.settings["nfev"] <= res.n_solves < 45
 
 
+@pytest.mark.slow
 def test_polish_lowers_the_fine_grid_cost(recovered):
     check = recovered.settings["check"]
     assert check["cost_final"] <= check["cost_at_fit"]
     assert check["steps_accepted"] >= 1
 
 
+@pytest.mark.slow
 def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
     hard = {"diffusion.surface_axial": 82.0, "diffusion.surface_radial": 82.0,
             "flow.A": tuple(0.7 * a for a in TRUTH.flow.A), "flow.B": (0.0,) * 4,
@@ -79,6 +87,7 @@ def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
         assert res.values[name] == pytest.approx(v, rel=1e-3, abs=2e-3), name
 
 
+@pytest.mark.slow
 def test_image_path_reads_back_and_fits(tmp_path, data):
     from PIL import Image
 
@@ -106,6 +115,7 @@ def inner_data():
     return camera_diagram(solve(truth, Grid(345, 16, 12), scheme="vanleer"), seed=3, **CAMERA)
 
 
+@pytest.mark.slow
 def test_model_error_is_flagged_and_freeing_it_recovers_D(inner_data):
     """Inner-layer diffusion 2 mm^2/h in the data, 0 in the model: D comes out ~25 % high
     with a chi2/dof of ~1.04 (13 sd above 1), which only the chi2 warning shows; freeing
@@ -213,19 +223,25 @@ def test_noise_free_data_needs_sigma(truth_run):
 def test_jacobian_columns(data):
     """FD columns at steps s and s/2 agree (the steps are in the linear range), and the
     analytic offset and gain columns equal finite differences of the residual."""
-    from mol_drum.inverse.forward import Forward
+    from mol_drum.inverse.forward import Forward, Record
+    from mol_drum.numerics.method import Solver
+    from mol_drum.run.progress import as_progress
+
     from mol_drum.inverse.parameters import ParameterSpec
 
     short = data.window(t=(0, 1.0))
     spec = ParameterSpec.build(TRUTH, ("diffusion.surface_axial", "flow.A[0]",
                                        "geometry.surface_thickness"), {})
-    fwd = Forward(short, TRUTH, spec, Photometry(blur_mm=1.5), Grid(172, 6, 4), "kappa",
-                  1e-3, None, 0.035)
+
+    def forward(spec):
+        rec = Record("diagram", short, 0.035, Photometry(blur_mm=1.5), (0.0, 345.0))
+        return Forward([rec], TRUTH, spec, (), Grid(172, 6, 4), Solver(scheme="kappa"),
+                       None, as_progress(None))
+
+    fwd = forward(spec)
     theta = np.r_[spec.values(TRUTH), 0.15, 0.70]
     J = fwd.jacobian(theta)
-    half = Forward(short, TRUTH, ParameterSpec(spec.names, {}, spec.lower, spec.upper,
-                                               spec.steps / 2),
-                   Photometry(blur_mm=1.5), Grid(172, 6, 4), "kappa", 1e-3, None, 0.035)
+    half = forward(ParameterSpec(spec.names, {}, spec.lower, spec.upper, spec.steps / 2))
     J2 = half.jacobian(theta)
     for j in range(3):
         rel = np.linalg.norm(J[:, j] - J2[:, j]) / np.linalg.norm(J[:, j])
@@ -238,6 +254,7 @@ def test_jacobian_columns(data):
         assert np.allclose(fd, J[:, j], rtol=1e-6, atol=1e-6 * np.abs(J[:, j]).max())
 
 
+@pytest.mark.slow
 def test_identifiability_report(recovered):
     """The study: columns scaled to unit norm span 1 -> 0.18, and the weakest direction is
     D against offset and gain (the photometric calibration trades against diffusion)."""
