@@ -19,6 +19,25 @@ def tiny_grid():
     return Grid(nx=23, n_inner=4, n_surface=2)
 
 
+# The grids most tests solve on, smallest first (a Grid is frozen, so one per session).
+@pytest.fixture(scope="session")
+def grid_xs():
+    """11 x (2 + 1) cells, 33 unknowns: for checks that need a solve, not an answer."""
+    return Grid(11, 2, 1)
+
+
+@pytest.fixture(scope="session")
+def grid_s():
+    """40 x (3 + 2) cells, 200 unknowns: runs whose files and figures are read back."""
+    return Grid(40, 3, 2)
+
+
+@pytest.fixture(scope="session")
+def grid_m():
+    """46 x (4 + 3) cells, 322 unknowns (nx even: the half drum is solved)."""
+    return Grid(46, 4, 3)
+
+
 @pytest.fixture(scope="session")
 def paper_default_run():
     """``solve(Scene.paper())``: the 5 h paper scene on the default grid, solved once per

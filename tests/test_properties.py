@@ -50,6 +50,7 @@ grids = st.builds(Grid, st.integers(4, 30), st.integers(1, 4), st.integers(1, 3)
                      initial=Pulses(count=1, width=1.0, edge=0.0), duration=0.5,
                      observe=Observe(diagram_every=0.5)),
          grid=Grid(4, 1, 1))
+@pytest.mark.slow
 def test_random_valid_scenes_conserve_and_stay_finite(scene, grid):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)     # slow-layer warnings are fine here
@@ -100,6 +101,7 @@ CASES = [
 
 @settings(FAST, max_examples=300)
 @given(case=st.sampled_from(range(len(CASES))), data=st.data())
+@pytest.mark.slow
 def test_random_invalid_parameters_raise_a_value_error_naming_them(case, data):
     name, make, bad = CASES[case]
     value = data.draw(bad, label=name)

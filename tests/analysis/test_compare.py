@@ -13,11 +13,11 @@ OBSERVE = Observe(diagram_every=0.05, snapshots=(0.25, 0.5))
 
 
 @pytest.fixture(scope="module")
-def runs():
+def runs(grid_s):
     """0.5 h on 40 x (3 + 2) cells: D = 30, D = 82, and D = 30 on a finer grid."""
     base = Scene(duration=0.5, observe=OBSERVE)
     d82 = base.replace(**{"diffusion.surface_axial": 82.0})
-    return (solve(base, Grid(40, 3, 2)), solve(d82, Grid(40, 3, 2)),
+    return (solve(base, grid_s), solve(d82, grid_s),
             solve(base, Grid(60, 4, 3)))
 
 
@@ -56,20 +56,21 @@ def test_different_grids_are_averaged_conservatively_onto_the_coarser(runs):
     assert 0 < c.diagram_l2 < 0.5
 
 
-def test_runs_of_different_drums_or_no_common_rows(runs):
+def test_runs_of_different_drums_or_no_common_rows(runs, grid_s):
     a, _, _ = runs
     longer = solve(Scene(duration=0.5, observe=OBSERVE).replace(**{"geometry.length": 400.0}),
-                   Grid(40, 3, 2))
+                   grid_s)
     with pytest.raises(ValueError, match="geometry.length"):
         compare(a, longer)
     other = solve(Scene(duration=0.5, observe=Observe(diagram_every=0.07, snapshots=(0.3,))),
-                  Grid(40, 3, 2))
+                  grid_s)
     c = compare(a, other)
     assert np.isnan(c.section_l2) and c.section_time is None
     assert c.times.size == 2            # t = 0 and the end
     assert "observe.diagram_every" in c.differences
 
 
+@pytest.mark.slow
 def test_command_line(runs, tmp_path, capsys):
     a, b, _ = runs
     save(a, tmp_path / "d30")

@@ -94,6 +94,7 @@ def paper_run():
     return solve(Scene.paper(), Grid(345, 16, 12), scheme="vanleer")
 
 
+@pytest.mark.slow
 def test_paper_style_estimates_on_noise_free_phi(paper_run):
     """The study's figures on the model's own phi: A1 within 2 %, A2 within 6 %, naive D
     within 10 % (it is 7 % low), the strain-corrected D within 5 %."""
@@ -106,6 +107,7 @@ def test_paper_style_estimates_on_noise_free_phi(paper_run):
     assert est.flow == est.velocity.flow
 
 
+@pytest.mark.slow
 def test_symmetric_scene_gives_B_zero(paper_run):
     est = paper_estimates(Diagram.from_result(paper_run))
     assert np.max(np.abs(est.velocity.B)) < 1e-3

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from mol_drum import Grid, Observe, Scene
+from mol_drum import Observe, Scene
 from mol_drum.batch import sweep
 from mol_drum.batch.cli import main, parse_vary
 from mol_drum.io.scenefile import write_scene_file
@@ -14,13 +14,14 @@ SCENE = Scene(duration=0.5, observe=Observe(diagram_every=0.05))
 
 
 @pytest.fixture
-def scene_file(tmp_path):
+def scene_file(tmp_path, grid_s):
     path = tmp_path / "tiny.toml"
-    write_scene_file(path, SCENE, Grid(40, 3, 2), name="tiny")
+    write_scene_file(path, SCENE, grid_s, name="tiny")
     return path
 
 
-def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys):
+@pytest.mark.slow
+def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys, grid_s):
     out = tmp_path / "sw"
     status = main([str(scene_file), "--vary", "diffusion.surface_axial=20:40:3",
                    "--vary", "geometry.surface_thickness=3.6,25", "--workers", "2",
@@ -37,7 +38,7 @@ def test_cli_sweep_with_two_workers(tmp_path, scene_file, capsys):
     assert ["surface_thickness" in r["error"] for r in rows] == [False, True] * 3
     # the same numbers as the Python API, serially
     ref = sweep(SCENE, {"diffusion.surface_axial": [20.0, 30.0, 40.0],
-                        "geometry.surface_thickness": [3.6]}, Grid(40, 3, 2))
+                        "geometry.surface_thickness": [3.6]}, grid_s)
     got = [float(r["surface_mixing"]) for r in rows[::2]]
     assert got == ref.observed["surface_mixing"].tolist()
     info = json.loads((out / "sweep.json").read_text())
@@ -56,6 +57,7 @@ def test_cli_refuses_foreign_folder_and_keeps_it(tmp_path, scene_file, capsys):
     assert (out / "notes.txt").read_text() == "keep me"
 
 
+@pytest.mark.slow
 def test_cli_force_replaces_previous_sweep(tmp_path, scene_file):
     out = tmp_path / "sw"
     args = [str(scene_file), "--vary", "diffusion.surface_axial=20", "--out", str(out),
@@ -67,6 +69,7 @@ def test_cli_force_replaces_previous_sweep(tmp_path, scene_file):
         "spacing_mm": [8.625, 5.0, 1.0]}
 
 
+@pytest.mark.slow
 def test_cli_force_keeps_a_users_file_in_a_previous_sweep(tmp_path, scene_file, capsys):
     """--force replaces only what a sweep wrote (as run --force does): a note the user put
     in the previous sweep folder, or into one of its run folders, makes it refuse."""
@@ -115,6 +118,7 @@ def test_cli_unknown_path_exits_2(tmp_path, scene_file, capsys):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_cli_store_resumes(tmp_path, scene_file):
     args = [str(scene_file), "--vary", "diffusion.surface_axial=20:40:3", "--quiet",
             "--store", str(tmp_path / "store")]

@@ -1,13 +1,15 @@
 """dask.distributed as the engine: a LocalCluster (started once: ~10 s) gives the serial answer.
 
-dask is in the ``test`` extra, so this module fails rather than skips without it.
+Without dask (the ``dask`` extra, also in ``test``) the module is skipped, not a collection
+error that stops the whole run; CI installs the extra, so there it runs.
 """
 
-import distributed
 import pytest
 
-from mol_drum import Grid, Scene
+from mol_drum import Scene
 from mol_drum.batch import map_ordered, open_executor, sweep
+
+distributed = pytest.importorskip("distributed")
 
 
 def _square(x):
@@ -29,8 +31,9 @@ def _without_wall_time(s):
                  for row in s.values])
 
 
-def test_dask_sweep_equals_serial_bitwise(dask_executor):
-    scene, grid = Scene(duration=0.5), Grid(40, 3, 2)
+@pytest.mark.slow
+def test_dask_sweep_equals_serial_bitwise(dask_executor, grid_s):
+    scene, grid = Scene(duration=0.5), grid_s
     vary = {"diffusion.surface_axial": [20.0, 40.0],
             "geometry.surface_thickness": [2.5, 3.6, 5.0]}
     serial = sweep(scene, vary, grid)
@@ -39,6 +42,7 @@ def test_dask_sweep_equals_serial_bitwise(dask_executor):
     assert _without_wall_time(parallel) == _without_wall_time(serial)
 
 
+@pytest.mark.slow
 def test_dask_failure_is_a_record(dask_executor):
     got = map_ordered(_square, range(5), dask_executor)
     assert [o.value for o in got] == [0, 1, 4, None, 16]
@@ -60,6 +64,7 @@ def test_open_executor_without_dask_names_the_extra(monkeypatch):
             pass
 
 
+@pytest.mark.slow
 def test_cli_with_dask_local(tmp_path, capsys):
     from mol_drum.batch.cli import main
     out = tmp_path / "sw"
@@ -79,6 +84,7 @@ def _die_once(item):
     return x + 100
 
 
+@pytest.mark.slow
 def test_dask_reruns_the_task_of_a_lost_worker(dask_executor, tmp_path):
     items = [(x, str(tmp_path / "died")) for x in range(4)]
     got = map_ordered(_die_once, items, dask_executor)

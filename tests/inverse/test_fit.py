@@ -40,6 +40,7 @@ def recovered(data):
     return fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5))
 
 
+@pytest.mark.slow
 def test_recovery_through_blur_affine_and_noise(recovered):
     res = recovered
     assert res.converged and not res.warnings
@@ -60,12 +61,14 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     assert 10 * res.settings["njev"] + res.settings["nfev"] < res.n_solves < 120
 
 
+@pytest.mark.slow
 def test_polish_lowers_the_fine_grid_cost(recovered):
     check = recovered.settings["check"]
     assert check["cost_final"] <= check["cost_at_fit"]
     assert check["steps_accepted"] >= 1
 
 
+@pytest.mark.slow
 def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
     hard = {"diffusion.surface_axial": 82.0, "diffusion.surface_radial": 82.0,
             "flow.A": tuple(0.7 * a for a in TRUTH.flow.A), "flow.B": (0.0,) * 4,
@@ -78,6 +81,7 @@ def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
         assert res.values[name] == pytest.approx(v, rel=1e-3, abs=2e-3), name
 
 
+@pytest.mark.slow
 def test_image_path_reads_back_and_fits(tmp_path, data):
     from PIL import Image
 
@@ -105,6 +109,7 @@ def inner_data():
     return camera_diagram(solve(truth, Grid(345, 16, 12), scheme="vanleer"), seed=3, **CAMERA)
 
 
+@pytest.mark.slow
 def test_model_error_is_flagged_and_freeing_it_recovers_D(inner_data):
     """Inner-layer diffusion 2 mm^2/h in the data, 0 in the model: D comes out ~25 % high
     with a chi2/dof of ~1.04 (13 sd above 1), which only the chi2 warning shows; freeing
@@ -132,6 +137,7 @@ def _small_fit(data, executor=None, **kw):
                photometry=Photometry(blur_mm=1.5), polish=None, executor=executor, **kw)
 
 
+@pytest.mark.slow
 def test_process_pool_is_bitwise_serial(data):
     serial = _small_fit(data)
     with ProcessPoolExecutor(2) as pool:
@@ -142,6 +148,7 @@ def test_process_pool_is_bitwise_serial(data):
     assert serial.n_solves == parallel.n_solves
 
 
+@pytest.mark.slow
 def test_pickling_and_saving(tmp_path, data, truth_run):
     res = _small_fit(data)
     for obj in (TRUTH, Grid(172, 6, 4), truth_run, res):
@@ -237,6 +244,7 @@ def test_jacobian_columns(data):
         assert np.allclose(fd, J[:, j], rtol=1e-6, atol=1e-6 * np.abs(J[:, j]).max())
 
 
+@pytest.mark.slow
 def test_identifiability_report(recovered):
     """The study: columns scaled to unit norm span 1 -> 0.18, and the weakest direction is
     D against offset and gain (the photometric calibration trades against diffusion)."""
@@ -248,6 +256,7 @@ def test_identifiability_report(recovered):
     assert "weakest direction" in recovered.summary()
 
 
+@pytest.mark.slow
 def test_free_pulse_centres(data):
     """initial.centres can be freed (the default Pulses spell theirs out): 0.3 mm offsets
     come back to the truth within 0.05 mm from a 30 min record (noise sd ~0.01 mm)."""

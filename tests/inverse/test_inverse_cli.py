@@ -37,6 +37,7 @@ def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys)
     assert not list(tmp_path.glob(".busy.*"))
 
 
+@pytest.mark.slow
 def test_fit_with_workers(tmp_path, run_folder, capsys):
     out = tmp_path / "fit"
     argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",

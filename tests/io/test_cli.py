@@ -39,6 +39,7 @@ def test_bad_grid_exits_nonzero(capsys):
     assert "nx" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_run_end_to_end(tmp_path, capsys):
     out = tmp_path / "run1"
     assert main(["run", *COARSE, "--out", str(out)]) == 0
@@ -136,6 +137,7 @@ def test_scene_command_writes_the_paper_scene(tmp_path, capsys):
     assert "[diffusion]" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_plot_picks_snapshot_times_and_higher_commands_are_wired(tmp_path, capsys):
     from mol_drum.__main__ import main as front_door
     scene = tmp_path / "s.toml"
@@ -157,6 +159,7 @@ def test_plot_picks_snapshot_times_and_higher_commands_are_wired(tmp_path, capsy
         assert option in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_plot_command_redraws_figures(tmp_path):
     assert main(["run", *QUICK, "--out", "o"]) == 0
     assert not (tmp_path / "o" / "diagram.png").exists()

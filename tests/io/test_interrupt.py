@@ -72,14 +72,14 @@ def scene(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def previous_run(tmp_path_factory):
+def previous_run(tmp_path_factory, grid_xs):
     """A finished run of the same scene, made once in this process."""
-    from mol_drum import Grid, Observe, Scene, solve
+    from mol_drum import Observe, Scene, solve
     from mol_drum.io.export import write_run
 
     folder = tmp_path_factory.mktemp("previous") / "r"
     scene = Scene(duration=0.2, observe=Observe(diagram_every=0.05))
-    write_run(solve(scene, Grid(11, 2, 1)), folder, figures=False)
+    write_run(solve(scene, grid_xs), folder, figures=False)
     return folder
 
 

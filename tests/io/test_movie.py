@@ -4,17 +4,17 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mol_drum import Grid, Observe, Scene, solve
+from mol_drum import Observe, Scene, solve
 from mol_drum.io import movie
 from mol_drum.io.export import save
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
+def run_dir(tmp_path_factory, grid_s):
     """0.5 h on 40 x (3 + 2) cells: 11 diagram rows, snapshots at 0.2 and 0.5 h."""
     scene = Scene(duration=0.5, observe=Observe(diagram_every=0.05, snapshots=(0.2, 0.5)))
     folder = tmp_path_factory.mktemp("run")
-    result = solve(scene, Grid(40, 3, 2))
+    result = solve(scene, grid_s)
     save(result, folder, name="tiny")
     return folder, result
 
@@ -37,6 +37,7 @@ def test_frames_are_kept_diagram_rows_thinned_evenly(run_dir):
         movie.frame_times(result, max_frames=0)
 
 
+@pytest.mark.slow
 def test_gif_decodes_with_one_frame_per_kept_row(run_dir, tmp_path):
     _, result = run_dir
     path = movie.write_movie(result, tmp_path / "m.gif", fps=5, max_frames=6, dpi=40)
@@ -52,9 +53,9 @@ def test_gif_decodes_with_one_frame_per_kept_row(run_dir, tmp_path):
     assert not np.array_equal(frames[1][120:], frames[3][120:])   # snapshot 0.2 h shown
 
 
-def test_run_without_diagram_animates_its_snapshots(tmp_path):
+def test_run_without_diagram_animates_its_snapshots(tmp_path, grid_s):
     scene = Scene(duration=0.2, observe=Observe(diagram_every=None, snapshots=(0.1, 0.2)))
-    result = solve(scene, Grid(40, 3, 2))
+    result = solve(scene, grid_s)
     frames = _frames(movie.write_movie(result, tmp_path / "s.gif", dpi=30))
     assert len(frames) == 2 and not np.array_equal(frames[0], frames[1])
 
@@ -71,6 +72,7 @@ def test_bad_arguments(run_dir, tmp_path, monkeypatch):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_command_line(run_dir, tmp_path, capsys):
     folder, result = run_dir
     out = tmp_path / "a.gif"

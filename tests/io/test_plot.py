@@ -13,10 +13,10 @@ FLOW_FIGURES = ["velocity_profiles", "radial_velocity", "streamlines"]
 
 
 @pytest.fixture(scope="module")
-def result():
+def result(grid_s):
     """0.5 h of the paper scene on 40 x (3 + 2) cells, diagram every 0.05 h, 2 snapshots."""
     scene = Scene(duration=0.5, observe=Observe(diagram_every=0.05, snapshots=(0.25, 0.5)))
-    return solve(scene, Grid(40, 3, 2))
+    return solve(scene, grid_s)
 
 
 def _meshes(ax):
@@ -187,6 +187,7 @@ def test_tracer_from_below_starts_only_below_r_b_and_is_drawn_beside_the_diagram
         from_below_scene(scene)
 
 
+@pytest.mark.slow
 def test_run_figures_are_the_export_files_with_every_requested_snapshot(result):
     from mol_drum.io.export import FIGURES
 

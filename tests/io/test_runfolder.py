@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from mol_drum import Grid, Observe, Scene, solve
+from mol_drum import Observe, Scene, solve
 from mol_drum.io.cli import main
 from mol_drum.io.export import load, write_run
 from mol_drum.io.runfolder import check_destination, is_run_file, remove_stale
@@ -17,9 +17,9 @@ QUICK = ["--grid", "11,2,1", "--quiet", "--no-figures"]
 
 
 @pytest.fixture(scope="module")
-def result():
+def result(grid_xs):
     scene = Scene(duration=0.2, observe=Observe(diagram_every=0.05))
-    return solve(scene, Grid(11, 2, 1))
+    return solve(scene, grid_xs)
 
 
 @pytest.fixture(autouse=True)
@@ -202,6 +202,7 @@ def test_the_conserving_band_path_runs_without_a_warning(capsys):
     assert "warning" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_every_file_a_run_writes_is_a_run_file(tmp_path, result):
     """--force may replace exactly what write_run writes: the two lists must agree."""
     files = write_run(result, tmp_path / "r1", figures=True)

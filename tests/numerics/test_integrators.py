@@ -62,6 +62,7 @@ def test_band_conserves_to_round_off(reference):
     assert band.mass_drift < 1e-12
 
 
+@pytest.mark.slow
 def test_band_conserves_at_the_defaults():
     """The client's banded path, default scene, grid, scheme and tolerances (the difference-
     quotient Jacobian leaked 1.3e-4 here), without making the N x N array resident."""

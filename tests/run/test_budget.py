@@ -45,16 +45,16 @@ def test_half_drum_halves_the_unknowns():
     assert half * 2 == whole
 
 
-def test_limit_defaults_to_the_available_memory_and_inf_turns_the_check_off():
+def test_limit_defaults_to_the_available_memory_and_inf_turns_the_check_off(grid_xs):
     huge = estimate_memory(Scene.paper(), Grid(10**9, 1, 1))
     assert available_memory() is not None and available_memory() > 0
     with pytest.raises(ValueError, match="MemAvailable"):
         check_memory(huge)
     check_memory(huge, math.inf)
     with pytest.raises(ValueError, match="Python and its libraries"):
-        check_memory(estimate_memory(Scene.paper(), Grid(11, 2, 1)), BASE_BYTES / 2)
+        check_memory(estimate_memory(Scene.paper(), grid_xs), BASE_BYTES / 2)
     with pytest.raises(ValueError, match="memory_limit"):
-        solve(Scene(duration=0.1), Grid(11, 2, 1), memory_limit="8G")
+        solve(Scene(duration=0.1), grid_xs, memory_limit="8G")
 
 
 def test_cli_prints_the_estimate_and_takes_a_limit(tmp_path, monkeypatch, capsys):

@@ -26,17 +26,17 @@ def test_a_layer_that_cannot_be_run_is_refused_at_once(thickness, words):
     assert all(w in str(info.value) for w in words), info.value
 
 
-def test_a_slow_layer_is_warned_about_and_a_failure_names_it():
+def test_a_slow_layer_is_warned_about_and_a_failure_names_it(grid_xs):
     scene = Scene(geometry=Geometry(surface_thickness=19.999), **QUICK)
     with pytest.warns(UserWarning, match=r"surface_thickness = 19.999 .* 3e\+04 times"):
         with pytest.raises(IntegrationError, match="likely cause: surface_thickness"):
-            solve(scene, Grid(11, 2, 1), max_steps=3)
+            solve(scene, grid_xs, max_steps=3)
 
 
-def test_ordinary_layers_give_no_warning():
+def test_ordinary_layers_give_no_warning(grid_xs):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = solve(Scene(**QUICK), Grid(11, 2, 1))
+        res = solve(Scene(**QUICK), grid_xs)
     assert [str(w.message) for w in caught] == [] and res.mass_drift <= 1e-10
 
 
@@ -58,8 +58,8 @@ def test_a_subnormal_edge_is_a_top_hat(edge):
     assert np.isfinite(result.diagram).all() and result.mass_drift < 1e-10
 
 
-def test_initial_values_outside_0_1_warn_and_complex_values_are_refused():
+def test_initial_values_outside_0_1_warn_and_complex_values_are_refused(grid_xs):
     with pytest.warns(UserWarning, match=r"\[-1, -1\], outside \[0, 1\]"):
-        solve(Scene(initial=lambda r, x: -1.0 + 0 * x, **QUICK), Grid(11, 2, 1))
+        solve(Scene(initial=lambda r, x: -1.0 + 0 * x, **QUICK), grid_xs)
     with pytest.raises(ValueError, match="real"):
-        solve(Scene(initial=lambda r, x: (1 + 1j) * (x > 100), **QUICK), Grid(11, 2, 1))
+        solve(Scene(initial=lambda r, x: (1 + 1j) * (x > 100), **QUICK), grid_xs)

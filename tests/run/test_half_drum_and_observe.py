@@ -9,10 +9,11 @@ from mol_drum import SCHEMES, Diffusion, Grid, Observe, Pulses, Scene, SurfaceFl
 
 
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
-def test_half_domain_equals_whole_drum(scheme):
+@pytest.mark.slow
+def test_half_domain_equals_whole_drum(scheme, grid_m):
     scene = Scene(duration=2.0, observe=Observe(diagram_every=0.05, snapshots=(1.0, 2.0)))
     assert scene.is_mirror_symmetric
-    grid = Grid(46, 4, 3)
+    grid = grid_m
     kw = dict(scheme=scheme, rtol=1e-9, atol=1e-12)
     half = solve(scene, grid, **kw)
     whole = solve(scene, grid, symmetry=False, **kw)
@@ -34,10 +35,10 @@ def test_half_domain_only_when_symmetric():
         solve(asym, Grid(46, 3, 2), symmetry=True)
 
 
-def test_no_diffusion_scene_does_not_pay_for_the_preconditioner():
-    res = solve(Scene(diffusion=Diffusion(0, 0, 0, 0), duration=1.0), Grid(46, 4, 3))
+def test_no_diffusion_scene_does_not_pay_for_the_preconditioner(grid_m):
+    res = solve(Scene(diffusion=Diffusion(0, 0, 0, 0), duration=1.0), grid_m)
     assert res.stats["preconditioned"] is False and res.stats["npsetup"] == 0
-    res = solve(Scene(duration=1.0), Grid(46, 4, 3))
+    res = solve(Scene(duration=1.0), grid_m)
     assert res.stats["preconditioned"] is True and res.stats["npsetup"] > 0
 
 

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from mol_drum import Grid, Observe, Scene, load, plot, solve
+from mol_drum import Observe, Scene, load, plot, solve
 from mol_drum.numerics.grid import Grid as GridClass
 from mol_drum.verification import baseline
 
 
 @pytest.fixture(scope="module")
-def runs():
+def runs(grid_m):
     scene = Scene(duration=0.2, observe=Observe(diagram_every=0.05))
-    grid = Grid(46, 4, 3)
+    grid = grid_m
     return {"whole": solve(scene, grid, symmetry=False),
             "half": solve(scene, grid, symmetry=True),
             "baseline": baseline.solve(scene, grid)}, scene, grid

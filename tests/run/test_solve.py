@@ -36,18 +36,18 @@ def test_pure_axial_diffusion_matches_cosine_decay():
     assert np.max(np.abs(res.final - exact[None, :])) < 2e-5
 
 
-def test_mirror_symmetry():
+def test_mirror_symmetry(grid_m):
     scene = Scene(flow=SurfaceFlow(A=(20, 6, 3, 1.5), B=(0,)), duration=2.0)
     assert scene.is_mirror_symmetric
-    res = solve(scene, Grid(46, 4, 3), rtol=1e-8, atol=1e-11)
+    res = solve(scene, grid_m, rtol=1e-8, atol=1e-11)
     np.testing.assert_allclose(res.diagram, res.diagram[:, ::-1], atol=1e-7)
     np.testing.assert_allclose(res.final, res.final[:, ::-1], atol=1e-7)
 
 
-def test_asymmetric_flow_breaks_mirror_symmetry():
+def test_asymmetric_flow_breaks_mirror_symmetry(grid_m):
     """The symmetry test above can fail: with B != 0 the same check does."""
     scene = Scene(flow=SurfaceFlow(A=(20, 6, 3, 1.5), B=(5, 0, 0, 0)), duration=2.0)
-    res = solve(scene, Grid(46, 4, 3))
+    res = solve(scene, grid_m)
     assert np.max(np.abs(res.diagram - res.diagram[:, ::-1])) > 1e-2
 
 
@@ -74,6 +74,7 @@ def _self_convergence(scheme):
 
 
 @pytest.mark.parametrize("scheme", sorted(SCHEMES))
+@pytest.mark.slow
 def test_refinement_order(scheme):
     order = SCHEMES[scheme].order
     rates = _self_convergence(scheme)

@@ -34,9 +34,9 @@ def test_stability_limits_match_hand_formulas():
     assert lim["diffusive"] == np.inf and lim["combined"] == lim["cfl"]
 
 
-def test_combined_limit_is_below_both_and_is_sharp():
+def test_combined_limit_is_below_both_and_is_sharp(grid_m):
     scene = Scene.paper()
-    mesh = Grid(46, 4, 3).build(scene.geometry)
+    mesh = grid_m.build(scene.geometry)
     coef = stencil(mesh, scene)
     lim = stability_limits(coef)
     assert lim["combined"] <= min(lim["cfl"], lim["diffusive"])
@@ -51,9 +51,9 @@ def test_combined_limit_is_below_both_and_is_sharp():
         assert (np.abs(phi).max() > 10) == grows, factor
 
 
-def test_dt_above_limit_raises_with_the_limit():
+def test_dt_above_limit_raises_with_the_limit(grid_m):
     scene = Scene(duration=0.1, observe=Observe(diagram_every=0.05))
-    grid = Grid(46, 4, 3)
+    grid = grid_m
     res = baseline.solve(scene, grid)
     limit = res.stats["dt_limit_h"]["combined"]
     assert res.stats["dt_h"] == pytest.approx(0.9 * limit)
@@ -67,16 +67,16 @@ def test_dt_above_limit_raises_with_the_limit():
         baseline.solve(scene, grid, safety=1.5)
 
 
-def test_too_many_steps_raise_before_running():
+def test_too_many_steps_raise_before_running(grid_m):
     with pytest.raises(ValueError, match="max_steps = 100"):
-        baseline.solve(Scene.paper(), Grid(46, 4, 3), max_steps=100)
+        baseline.solve(Scene.paper(), grid_m, max_steps=100)
 
 
-def test_uniform_stays_uniform_with_flow_and_diffusion():
+def test_uniform_stays_uniform_with_flow_and_diffusion(grid_m):
     scene = Scene(initial=lambda r, x: 0.3 + 0 * r * x, duration=1.0,
                   diffusion=Diffusion(30, 30, 5, 5, interface="arithmetic"),
                   flow=SurfaceFlow(A=(20, 6), B=(4, 1)))
-    res = baseline.solve(scene, Grid(46, 4, 3))
+    res = baseline.solve(scene, grid_m)
     assert np.max(np.abs(res.diagram - 0.3)) < 1e-14
     assert np.max(np.abs(res.final - 0.3)) < 1e-14
 
@@ -114,9 +114,9 @@ def test_bounded_and_mirror_symmetric_for_sharp_pulses():
     np.testing.assert_allclose(res.final, res.final[:, ::-1], atol=1e-12)
 
 
-def test_result_fields_and_stats():
+def test_result_fields_and_stats(grid_m):
     scene = Scene(duration=0.5, observe=Observe(diagram_every=1 / 120, snapshots=(0.25, 0.5)))
-    grid = Grid(46, 4, 3)
+    grid = grid_m
     res = baseline.solve(scene, grid)
     assert isinstance(res, Result)
     mesh = grid.build(scene.geometry)

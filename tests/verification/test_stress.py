@@ -11,6 +11,8 @@ from mol_drum.numerics.integrators import DEFAULT_ATOL
 from mol_drum.verification import baseline
 from mol_drum.verification.stress import BOUND_SLACK, DRIFT_BOUND, stress_cases
 
+pytestmark = pytest.mark.slow      # the quick validation suite, shared by the module
+
 CASES = stress_cases(quick=True)
 
 

@@ -17,6 +17,8 @@ from mol_drum.verification.validate import CHECKS, QUICK, Context, Row, run
 from mol_drum.verification.validate.cases import FigureData
 from mol_drum.verification.validate.figures import FIGURES
 
+pytestmark = pytest.mark.slow      # the quick validation suite, shared by the module
+
 
 def test_registry_has_every_scheme_and_case():
     for scheme in SCHEMES:

@@ -9,7 +9,7 @@ import pytest
 from mol_drum.verification.bench.measure import in_child
 
 
-@pytest.mark.parametrize("fresh", [False, True])
+@pytest.mark.parametrize("fresh", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_the_answer_comes_from_a_child(fresh):
     assert in_child(os.getppid, (), timeout_s=60, fresh=fresh) == (os.getpid(), "")
 

@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 CODE = """
 import sys, matplotlib
 matplotlib.use("svg")
@@ -22,6 +24,7 @@ print(report.format_table(rows))
 """
 
 
+@pytest.mark.slow
 def test_figures_avoid_pyplot_and_tables_show_every_row(tmp_path):
     p = subprocess.run([sys.executable, "-c", CODE, str(tmp_path)], capture_output=True,
                        text=True)
