@@ -122,6 +122,7 @@ def test_run_figures_need_a_result():
         plot.diagram(Scene.paper())
 
 
+@pytest.mark.slow
 def test_write_png_sizes(tmp_path, result):
     from matplotlib.image import imread
 
@@ -136,6 +137,7 @@ def test_write_png_sizes(tmp_path, result):
         assert (w, h) == tuple(np.round(fig.get_size_inches() * 50).astype(int)), f.name
 
 
+@pytest.mark.slow
 def test_write_png_draws_the_chosen_snapshots(tmp_path, result):
     files = write_png(result, tmp_path, dpi=30, times=[0.5])
     assert "cross_section_0.5h.png" not in [f.name for f in files]     # one time: one panel
@@ -179,12 +181,13 @@ def test_import_is_light_and_plots_avoid_pyplot():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.mark.slow
 def test_readme_figures_of_a_default_run(tmp_path, paper_default_run):
-    """The README's "a default run writes N files, X MB" is what a default run writes (±10 %)."""
+    """docs/cli.md's "a default run writes N files, X MB" is what a default run writes (±10 %)."""
     import re
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    m = re.search(r"a default run writes (\d+) files,\s+([\d.]+) MB", readme)
-    assert m, "the README no longer states the size of a default run"
+    page = (Path(__file__).resolve().parents[2] / "docs" / "cli.md").read_text()
+    m = re.search(r"a default run writes (\d+) files,\s+([\d.]+) MB", page)
+    assert m, "docs/cli.md no longer states the size of a default run"
     files = write_run(paper_default_run, tmp_path / "run")
     size_mb = sum(f.stat().st_size for f in files) / 1e6
     assert len(files) == int(m[1])
