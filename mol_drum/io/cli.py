@@ -1,4 +1,4 @@
-"""Command line of mol_drum.
+"""Command line of mol_drum::
 
   python -m mol_drum run [SCENE.toml] [--out DIR] [--grid NX,NI,NS] [--scheme NAME]
                          [--integrator NAME] [--rtol R] [--atol A] [--memory-limit SIZE]
