@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))                 # the package of this checkout, not an install
+sys.path.insert(0, str(Path(__file__).parent))        # figure_scraper
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mol_drum  # noqa: E402
@@ -66,6 +67,7 @@ sphinx_gallery_conf = {
     "matplotlib_animations": False,
     "within_subsection_order": "FileNameSortKey",
     "show_memory": False,
+    "image_scrapers": ("figure_scraper",),     # docs/figure_scraper.py: bare Figures
 }
 
 
