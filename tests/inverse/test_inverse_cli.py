@@ -17,6 +17,7 @@ def run_folder(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
     assert main(["track", str(run_folder), "--out", str(out)]) == 0
@@ -68,6 +69,7 @@ def test_bad_options_exit_2(tmp_path, run_folder, capsys, extra, word):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_track_an_image(tmp_path, run_folder):
     """A dark-on-light 8-bit PNG of the run's diagram, calibrated by its outer pixel edges."""
     from PIL import Image

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow      # every test starts and signals a child process
+
 ROOT = Path(__file__).resolve().parents[2]
 ARGS = ["run", "s.toml", "--grid", "11,2,1", "--quiet", "--no-figures", "--out", "r"]
 

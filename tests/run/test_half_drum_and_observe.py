@@ -51,6 +51,7 @@ def _peak_bytes(observe):
     return peak, res
 
 
+@pytest.mark.slow
 def test_memory_grows_only_by_the_diagram_rows():
     few_peak, few = _peak_bytes(Observe(diagram_every=0.1))
     many_peak, many = _peak_bytes(Observe(diagram_every=1 / 120))
