@@ -2,8 +2,8 @@
 
 Files written into a run folder (all floats with ``repr``, so they re-read exactly):
 
-========================  ==========================================================
-``diagram.csv``           phi at the outer wall: first column ``time_h``, header of x (mm)
+==========================  ==========================================================
+``diagram.csv``             phi at the outer wall: first column ``time_h``, header of x (mm)
 ``cross_section_<t>h.csv``  phi(r, x) at snapshot t (h): first column ``r_mm``, header of x (mm)
 ``velocity.csv``          ``x_mm``, v_x^s, v_x^i and v_r^i at r_b (mm/h) at the cell centres
 ``mass.csv``              ``time_h``, ``total_tracer_mm3``
@@ -15,8 +15,7 @@ Files written into a run folder (all floats with ``repr``, so they re-read exact
 ``provenance.json``       command, versions, inputs, timing, and the manifest of the files
                           written (:mod:`mol_drum.io.provenance`), which decides what
                           ``--force`` may replace
-========================  ==========================================================
-"""
+========================  ==================================================="""
 
 from __future__ import annotations
 

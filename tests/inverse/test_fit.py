@@ -143,6 +143,7 @@ def _small_fit(data, executor=None, **kw):
                photometry=Photometry(blur_mm=1.5), polish=None, executor=executor, **kw)
 
 
+@pytest.mark.slow
 def test_process_pool_is_bitwise_serial(data):
     serial = _small_fit(data)
     with ProcessPoolExecutor(2) as pool:
@@ -153,6 +154,7 @@ def test_process_pool_is_bitwise_serial(data):
     assert serial.n_solves == parallel.n_solves
 
 
+@pytest.mark.slow
 def test_pickling_and_saving(tmp_path, data, truth_run):
     res = _small_fit(data)
     for obj in (TRUTH, Grid(172, 6, 4), truth_run, res):
@@ -266,6 +268,7 @@ def test_identifiability_report(recovered):
     assert "weakest direction" in recovered.summary()
 
 
+@pytest.mark.slow
 def test_free_pulse_centres(data):
     """initial.centres can be freed (the default Pulses spell theirs out): 0.3 mm offsets
     come back to the truth within 0.05 mm from a 30 min record (noise sd ~0.01 mm)."""

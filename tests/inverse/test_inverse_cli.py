@@ -17,6 +17,7 @@ def run_folder(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
     assert main(["track", str(run_folder), "--out", str(out)]) == 0
@@ -38,6 +39,7 @@ def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.slow
 def test_fit_with_workers(tmp_path, run_folder, capsys):
     out = tmp_path / "fit"
     argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",
@@ -81,6 +83,7 @@ def test_bad_options_exit_2(tmp_path, run_folder, capsys, extra, word):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_track_an_image(tmp_path, run_folder):
     """A dark-on-light 8-bit PNG of the run's diagram, calibrated by its outer pixel edges."""
     from PIL import Image

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from mol_drum import Grid, Observe, Scene, solve
+from mol_drum import Observe, Scene, solve
 from mol_drum.io.cli import main
 from mol_drum.io.export import write_run
 from mol_drum.io.reading import load
@@ -19,9 +19,9 @@ QUICK = ["--grid", "11,2,1", "--quiet", "--no-figures"]
 
 
 @pytest.fixture(scope="module")
-def result():
+def result(grid_xs):
     scene = Scene(duration=0.2, observe=Observe(diagram_every=0.05))
-    return solve(scene, Grid(11, 2, 1))
+    return solve(scene, grid_xs)
 
 
 @pytest.fixture(autouse=True)
