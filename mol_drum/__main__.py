@@ -21,7 +21,8 @@ def main(argv=None) -> int:
     ends in one line, as it does later (:func:`mol_drum.io.cli.main`)."""
     previous = signal.signal(signal.SIGTERM, _terminated)
     try:
-        from .analysis import cli as analysis_cli, compare
+        from .analysis import cli as analysis_cli
+        from .analysis import compare
         from .batch import cli as batch_cli
         from .inverse import cli as inverse_cli
         from .io import movie

@@ -4,7 +4,7 @@ numpy scalars accepted, every refusal a ValueError naming the parameter and its 
 import numpy as np
 import pytest
 
-from mol_drum import (Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve)
+from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
 from mol_drum._checks import require_number
 from mol_drum.numerics.integrators import get_integrator
 from mol_drum.numerics.method import Solver

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from mol_drum import (Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve)
+from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
 from mol_drum.numerics.integrators import get_integrator
 from mol_drum.numerics.method import Solver
 

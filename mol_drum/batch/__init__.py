@@ -28,8 +28,15 @@ How to extend:
 See docs/sweeps.md (processes, dask, clusters).
 """
 
-from .executor import (BatchError, Failure, Outcome, PointProgress, map_ordered, map_values,
-                       open_executor)
+from .executor import (
+                       BatchError,
+                       Failure,
+                       Outcome,
+                       PointProgress,
+                       map_ordered,
+                       map_values,
+                       open_executor,
+)
 from .sweep import points_of, sweep
 from .table import Sweep
 

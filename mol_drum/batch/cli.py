@@ -31,11 +31,15 @@ import sys
 import time
 from pathlib import Path
 
-
 from .._checks import require_number
 from ..io.export import write_run_files
-from ..io.options import add_grid_options, add_method_options, grid_from_args, scene_name, \
-    solver_from_args
+from ..io.options import (
+    add_grid_options,
+    add_method_options,
+    grid_from_args,
+    scene_name,
+    solver_from_args,
+)
 from ..io.provenance import Provenance, write_json
 from ..io.runfolder import OutputFolder
 from ..io.scenefile import SceneFile, read_scene_file, write_scene_file

@@ -26,9 +26,9 @@ from ..run.progress import as_progress
 from ..run.result import Result
 from ..run.solve import solve, solver_of
 from .executor import Failure, Outcome, map_ordered
-from .table import Sweep
 from .spec import check_sweep
 from .store import PointStore, point_key
+from .table import Sweep
 
 __all__ = ["sweep", "points_of"]
 

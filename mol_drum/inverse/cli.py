@@ -31,18 +31,23 @@ import numpy as np
 
 from ..analysis.diagram import CHANNELS, Diagram
 from ..analysis.diffusivity import paper_estimates
-from ..model.meta import scene_params
 from ..batch.cli import add_engine_options, engine_from_args
-from ..io.options import add_grid_options, add_method_options, grid_from_args, parse_grid, \
-    parse_numbers, solver_from_args
+from ..io.options import (
+    add_grid_options,
+    add_method_options,
+    grid_from_args,
+    parse_grid,
+    parse_numbers,
+    solver_from_args,
+)
 from ..io.provenance import Provenance, write_json
 from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file
+from ..model.meta import scene_params
 from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import StatusLine
-from .fit import (DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME,
-                  TIME_BUDGET_S, fit)
+from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, TIME_BUDGET_S, fit
 from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import write_fit_files
 

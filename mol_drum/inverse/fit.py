@@ -26,19 +26,18 @@ from scipy.optimize import least_squares
 
 from .._checks import require_choice, require_number
 from ..analysis.diagram import Diagram
+from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import as_progress
+from .assemble import build_result
 from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
 from .forward import CAMERA_PARAMETERS, BudgetExceeded, Forward, Record
 from .parameters import ParameterSpec
 from .photometry import Photometry
 from .result import FitResult
-from .start import (BASIN_CHI2, default_scene, explicit_centres, start_scene,
-                    thickness_basins)
-from .assemble import build_result
-from ..model.scene import Scene
+from .start import BASIN_CHI2, default_scene, explicit_centres, start_scene, thickness_basins
 
 __all__ = ["fit", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER",
            "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]

@@ -27,10 +27,10 @@ from ..analysis.diagram import Diagram
 from ..io.provenance import jsonable, write_json
 from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file, write_scene_file
-from ..numerics.method import Solver
 from ..model.scene import Scene
 from ..numerics.edges import edges_from_centres
 from ..numerics.grid import Grid
+from ..numerics.method import Solver
 from .photometry import Photometry
 
 __all__ = ["FitResult", "load_fit", "FILES"]

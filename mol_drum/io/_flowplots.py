@@ -5,8 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import (FLOW_PARTS, R_STRETCH, add_colorbar, boundary_line, canvas,
-                      scene_label, set_stretch, set_title, split, stretched)
+from .figures import (
+    FLOW_PARTS,
+    R_STRETCH,
+    add_colorbar,
+    boundary_line,
+    canvas,
+    scene_label,
+    set_stretch,
+    set_title,
+    split,
+    stretched,
+)
 
 __all__ = ["velocity_profiles", "radial_velocity", "streamlines"]
 

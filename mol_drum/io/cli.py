@@ -26,21 +26,26 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from .export import write_run_files
-from .reading import load
-from .options import add_grid_options, add_method_options, grid_from_args, scene_name, \
-    solver_from_args
-from .provenance import Provenance, clean_text
-from .runfolder import OutputFolder, add_files
+from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID
 from ..numerics.integrators import IntegrationError, get_integrator
+from ..numerics.method import Solver
 from ..numerics.schemes import DEFAULT_SCHEME
 from ..run.budget import check_memory, estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
-from ..model.scene import Scene
-from ..numerics.method import Solver
-from .scenefile import SceneFile, read_scene_file, scene_file_text
 from ..run.solve import solve
+from .export import write_run_files
+from .options import (
+    add_grid_options,
+    add_method_options,
+    grid_from_args,
+    scene_name,
+    solver_from_args,
+)
+from .provenance import Provenance, clean_text
+from .reading import load
+from .runfolder import OutputFolder, add_files
+from .scenefile import SceneFile, read_scene_file, scene_file_text
 
 #: Default output folder of ``run``.
 DEFAULT_OUT = "mol_drum_out"

@@ -28,10 +28,10 @@ import numpy as np
 from ..model.velocity import velocity_profiles
 from ..run.result import Result
 from .provenance import Provenance, clean_text, write_json
-from .runfolder import OutputFolder
 from .reading import ARRAYS
-from .tables import write_array
+from .runfolder import OutputFolder
 from .scenefile import write_scene_file
+from .tables import write_array
 
 log = logging.getLogger(__name__)
 

@@ -24,8 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from ..run.result import Result
-from .figures import (WIDTH_IN, boundary_line, scene_label, set_stretch, set_title,
-                      time_edges, tracer_norm)
+from .figures import (
+    WIDTH_IN,
+    boundary_line,
+    scene_label,
+    set_stretch,
+    set_title,
+    time_edges,
+    tracer_norm,
+)
 
 __all__ = ["write_movie", "frame_times", "register", "main"]
 
@@ -227,8 +234,8 @@ def register(subparsers):
 
 def handle(args, argv=None) -> int:
     """Run the ``movie`` command for parsed ``args``; returns the exit status."""
-    from .reading import load
     from .provenance import Provenance, clean_text
+    from .reading import load
     from .runfolder import add_files
     from .scenefile import read_scene_file
 

@@ -42,10 +42,21 @@ from __future__ import annotations
 import numpy as np
 
 from ..run.result import Result
-from .figures import (DEFAULT_GAMMA, R_STRETCH, add_colorbar, boundary_line, canvas,
-                      scene_label, set_stretch, set_title, split, stretched,
-                      time_edges, tracer_norm)
 from ._flowplots import radial_velocity, streamlines, velocity_profiles
+from .figures import (
+    DEFAULT_GAMMA,
+    R_STRETCH,
+    add_colorbar,
+    boundary_line,
+    canvas,
+    scene_label,
+    set_stretch,
+    set_title,
+    split,
+    stretched,
+    time_edges,
+    tracer_norm,
+)
 
 __all__ = ["velocity_profiles", "radial_velocity", "streamlines", "diagram", "diagram_pair",
            "cross_section", "cross_sections", "snapshot_figures", "run_figures",

@@ -60,8 +60,14 @@ import time
 from pathlib import Path
 
 from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden, signals_deferred
-from .manifest import (MANIFEST, add_files, foreign_entries, read_manifest, remove_written,
-                       write_manifest)
+from .manifest import (
+    MANIFEST,
+    add_files,
+    foreign_entries,
+    read_manifest,
+    remove_written,
+    write_manifest,
+)
 from .provenance import Provenance, clean_text
 
 __all__ = [

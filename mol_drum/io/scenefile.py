@@ -36,7 +36,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..model.meta import ParameterError, ParamInfo, infos, info_of, param
+from ..model.meta import ParameterError, ParamInfo, info_of, infos, param
 from ..model.params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
 from ..model.scene import Scene
 from ..numerics.grid import Grid

@@ -6,8 +6,8 @@ import warnings
 
 import numpy as np
 
-from .grid import Mesh
 from ..model.params import Pulses
+from .grid import Mesh
 
 __all__ = ["initial_field", "pulses", "from_function"]
 

@@ -10,8 +10,15 @@ from dataclasses import dataclass, replace
 
 from ..model.meta import ParameterError, Range, param, validate
 from ..model.params import _DictRoundTrip
-from .integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL, INTEGRATORS,
-                          Integrator, get_integrator, integrator_spec)
+from .integrators import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_RTOL,
+    INTEGRATORS,
+    Integrator,
+    get_integrator,
+    integrator_spec,
+)
 from .schemes import DEFAULT_SCHEME, SCHEMES
 
 __all__ = ["Solver"]

@@ -23,8 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .grid import Mesh
-from .schemes import (DEFAULT_SCHEME, AdvectionScheme, get_scheme, limited_increment,
-                      mirror_extend)
+from .schemes import DEFAULT_SCHEME, AdvectionScheme, get_scheme, limited_increment, mirror_extend
 
 if TYPE_CHECKING:
     from ..model.scene import Scene

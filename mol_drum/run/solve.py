@@ -7,7 +7,6 @@ import logging
 import time
 import warnings
 
-
 from .._checks import require_flag, require_number
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid

@@ -59,14 +59,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.params import Pulses
+from ..model.scene import Scene
 from ..numerics.grid import Grid, Mesh
 from ..numerics.initial import from_function
 from ..numerics.integrators.base import sample
 from ..run.observers import Observers
-from ..model.params import Pulses
 from ..run.progress import Progress, as_progress
 from ..run.result import Result
-from ..model.scene import Scene
 from ..run.solve import scene_and_grid
 
 __all__ = ["Stencil", "stencil", "stability_limits", "solve", "DEFAULT_SAFETY",

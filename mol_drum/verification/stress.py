@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import baseline
+from ..model.params import Diffusion, Observe, Pulses, SurfaceFlow
+from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..numerics.integrators import IntegrationError
 from ..numerics.schemes import SCHEMES
-from ..model.params import Diffusion, Observe, Pulses, SurfaceFlow
-from ..model.scene import Scene
 from ..run.solve import solve
+from . import baseline
 
 __all__ = ["StressCase", "stress_cases", "run_case", "DRIFT_BOUND", "BOUND_SLACK", "TIGHTEN",
            "TIGHTEN_GAIN", "excursion", "integration_error_check"]

@@ -11,15 +11,14 @@ import warnings
 import numpy as np
 import pytest
 
-from mol_drum.numerics.method import Solver
-from mol_drum.numerics.schemes import DEFAULT_SCHEME
-
 import mol_drum
 from mol_drum import Grid, Observe, Scene
 from mol_drum.batch import store as store_module
 from mol_drum.batch import sweep
 from mol_drum.batch.identity import observer_identity
 from mol_drum.batch.store import PointStore, point_key, resolve_options
+from mol_drum.numerics.method import Solver
+from mol_drum.numerics.schemes import DEFAULT_SCHEME
 
 # the module, not the function of the same name that mol_drum.batch exports
 sweep_module = importlib.import_module("mol_drum.batch.sweep")

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from mol_drum import Grid, Scene, solve
-from mol_drum.model import paths
 from mol_drum.analysis.diagram import Diagram
 from mol_drum.inverse import FitResult, Photometry, camera_diagram, fit, load_fit
-
-from mol_drum.verification.inverse_recovery import CAMERA, TRUTH, tolerance as _tol
+from mol_drum.model import paths
+from mol_drum.verification.inverse_recovery import CAMERA, TRUTH
+from mol_drum.verification.inverse_recovery import tolerance as _tol
 
 CAMERA = {k: v for k, v in CAMERA.items() if k not in ("seed", "pixel_mm")}
 
@@ -226,10 +226,9 @@ def test_jacobian_columns(data):
     """FD columns at steps s and s/2 agree (the steps are in the linear range), and the
     analytic offset and gain columns equal finite differences of the residual."""
     from mol_drum.inverse.forward import Forward, Record
+    from mol_drum.inverse.parameters import ParameterSpec
     from mol_drum.numerics.method import Solver
     from mol_drum.run.progress import as_progress
-
-    from mol_drum.inverse.parameters import ParameterSpec
 
     short = data.window(t=(0, 1.0))
     spec = ParameterSpec.build(TRUTH, ("diffusion.surface_axial", "flow.A[0]",

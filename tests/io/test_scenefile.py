@@ -6,13 +6,22 @@ from pathlib import Path
 import pytest
 
 from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow
-from mol_drum.numerics.grid import DEFAULT_GRID
-from mol_drum.io.scenefile import (KEYS, TABLES, SceneFile, main, parse_scene_text,
-                                   read_scene, read_scene_file, scene_file_text,
-                                   scene_keys_markdown, write_scene_file)
+from mol_drum.io.scenefile import (
+    KEYS,
+    TABLES,
+    SceneFile,
+    main,
+    parse_scene_text,
+    read_scene,
+    read_scene_file,
+    scene_file_text,
+    scene_keys_markdown,
+    write_scene_file,
+)
 from mol_drum.model.meta import ParameterError
-from mol_drum.numerics.method import Solver
+from mol_drum.numerics.grid import DEFAULT_GRID
 from mol_drum.numerics.integrators import DEFAULT_ATOL, DEFAULT_RTOL
+from mol_drum.numerics.method import Solver
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "paper.toml"

@@ -12,11 +12,24 @@ from mol_drum import Diffusion, Geometry, Scene
 from mol_drum.inverse import cli as inverse_cli
 from mol_drum.inverse.cli import ALIASES
 from mol_drum.inverse.parameters import ParameterSpec, default_bounds, default_step
-from mol_drum.io.scenefile import (TABLES, SceneFile, parse_scene_text, scene_file_text,
-                                   scene_keys_markdown)
+from mol_drum.io.scenefile import (
+    TABLES,
+    SceneFile,
+    parse_scene_text,
+    scene_file_text,
+    scene_keys_markdown,
+)
 from mol_drum.model.differences import describe
-from mol_drum.model.meta import (KINDS, ParameterError, Range, axis_label, info_of,
-                                 param_info, scene_params, validate)
+from mol_drum.model.meta import (
+    KINDS,
+    ParameterError,
+    Range,
+    axis_label,
+    info_of,
+    param_info,
+    scene_params,
+    validate,
+)
 
 UNITS = {"", "mm", "h", "mm/h", "mm^2/h"}
 

@@ -9,8 +9,7 @@ import pytest
 from mol_drum import Grid, Observe, Scene, solve
 from mol_drum.io.cli import main
 from mol_drum.numerics.integrators import get_integrator
-from mol_drum.run.budget import (BASE_BYTES, available_memory, check_memory,
-                                 estimate_memory)
+from mol_drum.run.budget import BASE_BYTES, available_memory, check_memory, estimate_memory
 
 GIB = 2**30
 

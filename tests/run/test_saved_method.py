@@ -4,8 +4,13 @@ import pytest
 
 from mol_drum import INTEGRATORS, Scene, get_integrator, solve
 from mol_drum.io.scenefile import read_scene_file
-from mol_drum.numerics.integrators import (CVODEIntegrator, ExpmIntegrator, Integrator,
-                                           ScipyBDFIntegrator, superlu_available)
+from mol_drum.numerics.integrators import (
+    CVODEIntegrator,
+    ExpmIntegrator,
+    Integrator,
+    ScipyBDFIntegrator,
+    superlu_available,
+)
 
 SCENE = Scene(duration=0.1)
 

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from mol_drum import (SCHEMES, Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow,
-                      solve)
+from mol_drum import SCHEMES, Diffusion, Grid, Observe, Pulses, Result, Scene, SurfaceFlow, solve
 from mol_drum.verification.validate.cases.analytic import axial_scene
 
 

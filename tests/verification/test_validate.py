@@ -163,6 +163,7 @@ def test_boundedness_tells_a_scheme_excursion_from_integration_error(monkeypatch
     """kappa's overshoot on top-hats is the scheme's own: declared bounded, it must FAIL,
     because the excursion does not fall when the tolerances do (mc's does: it passes)."""
     import dataclasses
+
     from mol_drum.numerics import schemes
     from mol_drum.verification.stress import integration_error_check
 

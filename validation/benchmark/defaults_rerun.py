@@ -43,11 +43,15 @@ import numpy as np
 from mol_drum.io import tables
 from mol_drum.model.scene import Scene
 from mol_drum.numerics.grid import DEFAULT_GRID, Grid
-from mol_drum.verification.bench.candidates import (BASELINE, SOLVE_DEFAULTS, Candidate,
-                                                    is_method)
+from mol_drum.verification.bench.candidates import BASELINE, SOLVE_DEFAULTS, Candidate, is_method
 from mol_drum.verification.bench.measure import ROW_FIELDS, machine_info, run_all, warm_up
-from mol_drum.verification.bench.pareto import (as_float, curve_times, mask_unresolved,
-                                                pareto_front, ratios)
+from mol_drum.verification.bench.pareto import (
+    as_float,
+    curve_times,
+    mask_unresolved,
+    pareto_front,
+    ratios,
+)
 from mol_drum.verification.bench.reference import load_reference
 from mol_drum.verification.bench.report import read_rows, report
 

@@ -38,8 +38,13 @@ from mol_drum.verification.bench.measure import ROW_FIELDS, machine_info, measur
 from mol_drum.verification.bench.pareto import time_at_error
 from mol_drum.verification.bench.reference import load_reference, score_rows
 from mol_drum.verification.bench.report import plot_scaling
-from mol_drum.verification.bench.scaling import (GRAIN_RESOLVED_GRID, ScalingCase, fit_exponent,
-                                                 run_fresh, scaling_grid)
+from mol_drum.verification.bench.scaling import (
+    GRAIN_RESOLVED_GRID,
+    ScalingCase,
+    fit_exponent,
+    run_fresh,
+    scaling_grid,
+)
 
 GRAIN_FIELDS = ["round", *ROW_FIELDS, "cpu_s", "load1"]
 

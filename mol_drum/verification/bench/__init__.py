@@ -11,8 +11,7 @@ the measured results are in ``validation/benchmark/README.md``.
 from .candidates import BASE_GRID, BASELINE, SOLVE_DEFAULTS, Candidate, candidates, ladder_grid
 from .cli import main
 from .measure import measure, measure_isolated, run_candidate, warm_up
-from .pareto import (best_at_error, curve_times, mask_unresolved, pareto_front, ratios,
-                     time_at_error)
+from .pareto import best_at_error, curve_times, mask_unresolved, pareto_front, ratios, time_at_error
 from .reference import load_reference, make_reference, save_reference, score, score_rows
 from .scaling import ScalingCase, fit_exponent, run_fresh, run_scaling_case, scaling_grid
 

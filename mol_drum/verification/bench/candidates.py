@@ -6,8 +6,13 @@ import math
 from dataclasses import dataclass
 
 from ...numerics.grid import Grid
-from ...numerics.integrators import (DEFAULT_ATOL, DEFAULT_INTEGRATOR, DEFAULT_RTOL,
-                                     INTEGRATORS, superlu_available)
+from ...numerics.integrators import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_RTOL,
+    INTEGRATORS,
+    superlu_available,
+)
 from ...numerics.schemes import DEFAULT_SCHEME, SCHEMES
 
 __all__ = ["Candidate", "ladder_grid", "candidates", "with_defaults", "BASE_GRID",

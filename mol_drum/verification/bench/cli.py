@@ -29,8 +29,13 @@ from .candidates import BASELINE, candidates, ladder_grid, with_defaults
 from .defaults import defaults
 from .measure import ROW_FIELDS, SPAWN_INTEGRATORS, machine_info, run_all, warm_up
 from .profile import profile_candidate, profiled_candidate
-from .reference import (load_reference, make_reference, reference_change, reference_scheme,
-                        save_reference)
+from .reference import (
+    load_reference,
+    make_reference,
+    reference_change,
+    reference_scheme,
+    save_reference,
+)
 from .report import report, run_line
 from .scaling import scaling
 

@@ -22,11 +22,11 @@ import time
 from functools import partial
 from pathlib import Path
 
-from . import cases
-from .cases import FULL, QUICK, Context, Row, Settings
 from ...io.tables import write_rows
 from ...numerics.schemes import SCHEMES
 from ...run.progress import as_progress
+from . import cases
+from .cases import FULL, QUICK, Context, Row, Settings
 
 __all__ = ["CHECKS", "run", "format_table", "summary", "write_csv", "main", "QUICK", "FULL",
            "Row", "Settings", "Context"]

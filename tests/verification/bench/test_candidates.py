@@ -1,7 +1,12 @@
 """The default method's curve is always among the candidates, and tolerances compare as read."""
 
-from mol_drum.verification.bench.candidates import (SOLVE_DEFAULTS, candidates, is_method,
-                                                   ladder_grid, with_defaults)
+from mol_drum.verification.bench.candidates import (
+    SOLVE_DEFAULTS,
+    candidates,
+    is_method,
+    ladder_grid,
+    with_defaults,
+)
 
 
 def test_the_default_curve_is_added_once():

@@ -26,8 +26,13 @@ from .analytic import analytic_axial, analytic_radial
 from .conservation import baseline_drift_order, baseline_drift_stall, conservation
 from .context import FULL, QUICK, Context, FigureData, Row, Settings, observed_orders
 from .manufactured import manufactured
-from .paper import (paper_blurred, paper_inner_spacing, paper_surface_outward, paper_upwelling,
-                    paper_vortices)
+from .paper import (
+                    paper_blurred,
+                    paper_inner_spacing,
+                    paper_surface_outward,
+                    paper_upwelling,
+                    paper_vortices,
+)
 from .readback import diffusion_readback
 from .recovery import inverse_recovery
 from .stress import STRESS_NAMES, stress

@@ -15,7 +15,7 @@ from scipy import optimize, special
 from ....model.params import Diffusion, Observe
 from ....model.scene import Scene
 from ....numerics.grid import Grid
-from .context import NO_FLOW, ConvergenceCurve, Context, Row, order_row
+from .context import NO_FLOW, Context, ConvergenceCurve, Row, order_row
 
 __all__ = ["AxialMode", "RadialMode", "bessel_wavenumber", "axial_scene", "radial_scene",
            "analytic_axial", "analytic_radial"]

@@ -19,8 +19,6 @@ from typing import Callable
 
 import numpy as np
 
-from ... import baseline
-from ... import stress as stress_runs
 from ....model.params import SurfaceFlow
 from ....model.scene import Scene
 from ....numerics import operator
@@ -28,6 +26,8 @@ from ....numerics.grid import Grid, Mesh
 from ....numerics.integrators import DEFAULT_INTEGRATOR, Integrator, get_integrator
 from ....run.result import Result
 from ....run.solve import solve
+from ... import baseline
+from ... import stress as stress_runs
 
 __all__ = ["Row", "Settings", "Context", "QUICK", "FULL", "FigureData", "observed_orders",
            "NO_FLOW"]

@@ -13,7 +13,7 @@ from ....model.params import Diffusion, SurfaceFlow
 from ....model.scene import Scene
 from ....numerics.grid import Grid
 from ....numerics.schemes import SCHEMES
-from .context import ConvergenceCurve, Context, Row, order_row
+from .context import Context, ConvergenceCurve, Row, order_row
 
 __all__ = ["manufactured", "mms_scene", "mms_shape", "mms_cell_averages"]
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import integrate
 
+from ....analysis import observables
 from ....analysis.diagram import Diagram
 from ....analysis.pulses import track_pulses
 from ....model.scene import Scene
-from ....analysis import observables
 from ....run.companion import from_below_scene
 from .context import Context, InnerPulses, Row, StreamFunction, SurfaceDiagram, fmt
 
