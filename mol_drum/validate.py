@@ -1,4 +1,5 @@
-"""``python -m mol_drum.validate``: the validation suite (see :mod:`mol_drum.verification.validate`)."""
+"""``python -m mol_drum.validate``: the validation suite (see
+:mod:`mol_drum.verification.validate`)."""
 
 import sys
 

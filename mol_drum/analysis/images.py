@@ -1,8 +1,9 @@
 """The one image reader of mol_drum: a file of pixels to intensities in [0, 1] and a validity mask.
 
 Every image source goes through :func:`read_image`: :meth:`Diagram.from_image
-<mol_drum.analysis.diagram.Diagram.from_image>`, :meth:`~mol_drum.analysis.diagram.Diagram.from_frames`
-(every camera frame), :meth:`~mol_drum.analysis.diagram.Diagram.from_figure` and
+<mol_drum.analysis.diagram.Diagram.from_image>`,
+:meth:`~mol_drum.analysis.diagram.Diagram.from_frames` (every camera frame),
+:meth:`~mol_drum.analysis.diagram.Diagram.from_figure` and
 :meth:`CrossSection.from_image <mol_drum.analysis.cross_section.CrossSection.from_image>`. So the
 same file gives the same numbers everywhere, and the same refusals:
 

@@ -8,9 +8,9 @@ in a window around its position in the previous row, which gives its centre c (m
 s^2 (mm^2), amplitude a and background b (the unit of the values). The fits of one row are
 done together, by a vectorised damped Gauss-Newton iteration started from the previous row.
 A pulse is *lost* (and stays lost) when its fit fails, its amplitude fades below
-``min_snr`` standard errors, it jumps more than ``max_jump_mm`` in one row, it comes within ``wall_mm`` of an end
-wall, or it merges with a neighbour (centres closer than ``merge_sd`` times the sum of their
-standard deviations); :class:`PulseTracks` says when and why.
+``min_snr`` standard errors, it jumps more than ``max_jump_mm`` in one row, it comes within
+``wall_mm`` of an end wall, or it merges with a neighbour (centres closer than ``merge_sd``
+times the sum of their standard deviations); :class:`PulseTracks` says when and why.
 """
 
 from __future__ import annotations
@@ -125,8 +125,8 @@ def track_pulses(diagram: Diagram, centres=None, *, window_mm: float = 20.0,
         Tracer bright (phi, or an intensity with ``invert`` applied when it is dark).
     centres : sequence of float, optional
         Starting positions (mm) in the first row; default: the peaks of the first row
-        (smoothed over 2 pixels) with a prominence of at least ``prominence`` times its range, at least ``wall_mm`` from the
-        walls.
+        (smoothed over 2 pixels) with a prominence of at least ``prominence`` times its range,
+        at least ``wall_mm`` from the walls.
     window_mm : float
         Half-width of the fit window (mm), widened to 3 standard deviations of a wider pulse.
     min_snr : float

@@ -70,8 +70,8 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         polish: Grid | None = POLISH_GRID,
         polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
         cross_section_photometry: Photometry | None = None, basins: bool = True,
-        broyden: bool = True, time_budget_s: float | None = TIME_BUDGET_S, executor=None, max_nfev: int = 30,
-        progress=None) -> FitResult:
+        broyden: bool = True, time_budget_s: float | None = TIME_BUDGET_S, executor=None,
+        max_nfev: int = 30, progress=None) -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
     Parameters

@@ -2,8 +2,8 @@
 
 ``python -m mol_drum movie DIR [--out FILE]`` (or ``python -m mol_drum.io.movie DIR``) writes
 DIR/movie.gif from a saved run (never over a file mol_drum did not write:
-:func:`mol_drum.io.runfolder.add_files`); :func:`write_movie` does the same from Python. Only what the
-run kept is shown (no re-solve): one frame per kept diagram row (thinned to at most
+:func:`mol_drum.io.runfolder.add_files`); :func:`write_movie` does the same from Python. Only
+what the run kept is shown (no re-solve): one frame per kept diagram row (thinned to at most
 ``max_frames``), the diagram drawn down to the frame's time, and below it the latest kept
 cross-section at or before that time. Keep more snapshots to animate the cross-section,
 e.g. ``Observe(snapshots=tuple(np.arange(1, 21) * 0.25))``.

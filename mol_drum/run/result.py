@@ -167,13 +167,16 @@ class Result:
     def summary(self) -> str:
         """A few lines for a terminal."""
         s = self.stats
+        half = (" (half drum, mirror plane at L/2)"
+                if str(s.get("domain", "")).startswith("half") else "")
         lines = [
             f"mol_drum run: {self.scheme} advection, {self.method}",
             f"  grid      nx={self.grid.nx}, n_inner={self.grid.n_inner}, "
             f"n_surface={self.grid.n_surface}: {s.get('n', '?')} unknowns"
-            f"{' (half drum, mirror plane at L/2)' if str(s.get('domain', '')).startswith('half') else ''}"
+            f"{half}"
             f", bandwidth {s.get('bandwidth', '?')}",
-            f"  run       {self.scene.duration:g} h simulated in {s.get('wall_s', float('nan')):.2f} s"
+            f"  run       {self.scene.duration:g} h simulated in "
+            f"{s.get('wall_s', float('nan')):.2f} s"
             f" wall; {s.get('steps', '?')} steps, {s.get('nfev', '?')} rhs evaluations, "
             f"{s.get('njev', '?')} Jacobian evaluations",
             f"  kept      {self.diagram.shape[0]} diagram rows, {len(self.snapshots)} snapshot(s), "

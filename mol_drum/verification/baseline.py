@@ -1,4 +1,5 @@
-"""The paper's explicit finite-difference method: the reference the method of lines is checked against.
+"""The paper's explicit finite-difference method: the reference the method of lines is checked
+against.
 
 A separate code path written from Eq. (1) in its *advective* form (MODEL.md, "The paper's
 numerical method"); it shares with the method-of-lines solver only the model (scene,
@@ -24,8 +25,8 @@ diffusion with the 1/r term, h_{j+1/2} = r_{j+1} - r_j the node spacing, \\bar h
 of the two spacings at node j, r_{j+1/2} the midpoint of two nodes, and forward Euler in
 time. Each layer has its own D; between the last inner and the first surface node the
 diffusivity follows ``Diffusion.interface`` (the distance-weighted harmonic or arithmetic
-mean, :meth:`Diffusion.face_diffusivity`). The walls are no-flux: mirror (ghost) nodes copy the wall node, so every
-difference reaching through a wall vanishes.
+mean, :meth:`Diffusion.face_diffusivity`). The walls are no-flux: mirror (ghost) nodes copy
+the wall node, so every difference reaching through a wall vanishes.
 
 Written as dphi/dt = sum_nb c_nb (phi_nb - phi), every c_nb is >= 0, so a step is a
 convex combination (phi stays within its initial bounds) exactly when
@@ -141,7 +142,8 @@ def stencil(mesh: Mesh, scene: Scene) -> Stencil:
            "down": np.maximum(vr, 0.0) / hr[None, :-1],
            "up": np.maximum(-vr, 0.0) / hr[None, 1:]}
 
-    # Central diffusion. Axial: D_x / (h_{k+-1/2} hbar_k); radial: (D_r r)_{j+-1/2} / (r_j h hbar_j).
+    # Central diffusion. Axial: D_x / (h_{k+-1/2} hbar_k);
+    # radial: (D_r r)_{j+-1/2} / (r_j h hbar_j).
     Dx, Dr = scene.diffusion.per_row(r > g.r_boundary)       # (n_r,) each, at the nodes
     Dr_half = _half_node_radial_diffusivity(mesh, scene, Dr)   # (n_r + 1,), walls at the ends
     r_half = np.concatenate([[g.r_inner], 0.5 * (r[1:] + r[:-1]), [g.r_outer]])

@@ -14,9 +14,9 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from mol_drum import Grid, Scene
-from mol_drum.batch import open_executor, sweep
-from mol_drum.batch.dask import TICK_S, local_cluster, tune_workers
+from mol_drum import Grid, Scene  # noqa: E402
+from mol_drum.batch import open_executor, sweep  # noqa: E402
+from mol_drum.batch.dask import TICK_S, local_cluster, tune_workers  # noqa: E402
 
 pytestmark = pytest.mark.slow
 

@@ -98,7 +98,8 @@ def test_image_path_reads_back_and_fits(tmp_path, data):
                              sigma=0.035 / (hi - lo))
     assert np.allclose(img.x, data.x, rtol=0, atol=1e-9)
     assert np.allclose(img.t, data.t, rtol=0, atol=1e-9)
-    assert np.max(np.abs(img.values * (hi - lo) + lo - data.values)) <= 0.5 / 65535 * (hi - lo) * 1.0001
+    assert (np.max(np.abs(img.values * (hi - lo) + lo - data.values))
+            <= 0.5 / 65535 * (hi - lo) * 1.0001)
     free = ("diffusion.surface_axial", "flow.A[0]", "geometry.surface_thickness")
     res = fit(img, TRUTH.replace(**{"diffusion.surface_axial": 30.0, "flow.A[0]": 20.0,
                                     "geometry.surface_thickness": 3.6}),

@@ -186,7 +186,8 @@ def test_destination_that_is_not_a_run_is_never_replaced(tmp_path):
 
 def test_import_is_light_and_plots_avoid_pyplot():
     code = ("import sys, mol_drum; assert 'matplotlib' not in sys.modules; "
-            "from mol_drum import Scene; from mol_drum.io import plot; plot.streamlines(Scene.paper()); "
+            "from mol_drum import Scene; from mol_drum.io import plot; "
+            "plot.streamlines(Scene.paper()); "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
 

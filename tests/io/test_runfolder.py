@@ -228,7 +228,8 @@ def test_a_writer_in_another_pid_namespace_is_left_alone(tmp_path):
     free = next(p for p in range(300, 5000)
                 if not any(os.path.exists(f"/proc/{q}") for q in range(p, p + 40)))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    proc = subprocess.Popen(["unshare", "-p", "-f", "--kill-child", "--mount-proc", "sh", "-c", FORKS, "sh",
+    proc = subprocess.Popen(["unshare", "-p", "-f", "--kill-child", "--mount-proc",
+                             "sh", "-c", FORKS, "sh",
                              str(free), sys.executable, WRITER, str(tmp_path / "x")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env)

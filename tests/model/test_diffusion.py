@@ -57,7 +57,8 @@ def test_interface_rules_with_equal_distances_and_equal_sides():
         np.testing.assert_allclose(rule.face_diffusivity(D_m, D_m, h_m, h_p), D_m, rtol=1e-14)
     a, h = ari.face_diffusivity(D_m, D_p, h_m, h_p), har.face_diffusivity(D_m, D_p, h_m, h_p)
     assert np.all(h <= a * (1 + 1e-14))                          # weighted HM <= AM
-    assert np.all((np.minimum(D_m, D_p) * (1 - 1e-14) <= h) & (a <= np.maximum(D_m, D_p) * (1 + 1e-14)))
+    assert np.all((np.minimum(D_m, D_p) * (1 - 1e-14) <= h)
+                  & (a <= np.maximum(D_m, D_p) * (1 + 1e-14)))
     assert har.face_diffusivity(0.0, 30.0, 1.0, 1.0) == 0.0
     assert ari.face_diffusivity(0.0, 30.0, 1.0, 3.0) == pytest.approx(22.5)
 

@@ -1,4 +1,5 @@
-"""Small runs integrated in one CVODE call give what sample-by-sample stepping gives, bit for bit."""
+"""Small runs integrated in one CVODE call give what sample-by-sample stepping gives, bit for
+bit."""
 
 import numpy as np
 import pytest

@@ -28,7 +28,8 @@ def test_stability_limits_match_hand_formulas():
     vx, vr = flow.velocity.vx(r, x), flow.velocity.vr(r, x)
     hr = np.diff(mesh.r_centres)
     # Interior nodes only (the wall nodes lose their through-wall coefficient).
-    rate = np.abs(vx[1:-1, 1:-1]) / dx + np.where(vr[1:-1, 1:-1] > 0, vr[1:-1, 1:-1] / hr[None, :-1],
+    rate = np.abs(vx[1:-1, 1:-1]) / dx + np.where(vr[1:-1, 1:-1] > 0,
+                                                  vr[1:-1, 1:-1] / hr[None, :-1],
                                                   -vr[1:-1, 1:-1] / hr[None, 1:])
     assert lim["cfl"] <= 1 / rate.max() * (1 + 1e-12)
     assert lim["diffusive"] == np.inf and lim["combined"] == lim["cfl"]

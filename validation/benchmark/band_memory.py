@@ -110,7 +110,8 @@ def _median(values):
 
 def _summary(rows):
     ref = _median([r["cpu_s"] for r in rows if r["case"] == "cvode"])
-    print("\nmedians | case | CPU s | CPU / cvode | wall s | VmHWM MiB | VmPeak MiB | steps | drift")
+    print("\nmedians | case | CPU s | CPU / cvode | wall s | VmHWM MiB | VmPeak MiB | steps "
+          "| drift")
     out = {}
     for case in CASES:
         rs = [r for r in rows if r["case"] == case]

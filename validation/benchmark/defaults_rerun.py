@@ -19,7 +19,8 @@ Besides the bench's own outputs (``work_precision.csv``/``.png``, ``ratios.csv``
 child's user + system time over its repeats, from ``RUSAGE_CHILDREN``; load average at the
 end of each run), ``time_at_targets.csv`` (wall and CPU s at 2 % / 5 % diagram and 20 % /
 40 % field error, per curve and tolerance), ``field_error_at_default_time.csv`` (the field
-error each curve reaches in the CPU time of the default run on the default grid) and ``target_ratios.csv``.
+error each curve reaches in the CPU time of the default run on the default grid) and
+``target_ratios.csv``.
 
 Run from the repository root with ``PYTHONPATH=.``::
 

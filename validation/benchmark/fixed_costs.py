@@ -56,7 +56,7 @@ def one_solve(md, grid, scheme, integrator="cvode"):
     mesh = grid.build(scene.geometry, x_range=(0.0, 0.5 * L))
     parts["mesh"] = _since(start)
     start = _clock()
-    op = assemble(mesh, scene, scheme)
+    _ = assemble(mesh, scene, scheme)
     parts["assemble"] = _since(start)
     start = _clock()
     initial_field(mesh, scene.initial, L)
@@ -136,7 +136,8 @@ def main(argv=None):
             for i, r in enumerate(runs) for k in order]
     rows += [{"part": "import mol_drum (fresh process)", "repeat": i, "wall_s": w, "cpu_s": c}
              for i, (w, c) in enumerate(imports)]
-    print(f"{a.scheme} / {a.integrator} on {grid.nx} x ({grid.n_inner} + {grid.n_surface}), half drum, "
+    print(f"{a.scheme} / {a.integrator} on {grid.nx} x ({grid.n_inner} + {grid.n_surface}), "
+          "half drum, "
           f"n = {res.stats['n']}, {res.stats['steps']} steps, {res.stats['nfev']} rhs, "
           f"601 diagram rows; {a.repeats} repeats, medians")
     print(f"load average (1, 5, 15 min): start {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "

@@ -14,8 +14,10 @@ scheme and integrator, for each ``--rtols``; the fitted exponent of wall time ag
 
 Run from the repository root with ``PYTHONPATH=.``::
 
-    python validation/benchmark/grain_and_scaling.py grain --out validation/benchmark/2026-12-16_defaults
-    python validation/benchmark/grain_and_scaling.py scaling --out validation/benchmark/2026-12-16_defaults
+    python validation/benchmark/grain_and_scaling.py grain \\
+        --out validation/benchmark/2026-12-16_defaults
+    python validation/benchmark/grain_and_scaling.py scaling \\
+        --out validation/benchmark/2026-12-16_defaults
 """
 
 from __future__ import annotations

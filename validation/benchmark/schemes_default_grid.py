@@ -1,4 +1,5 @@
-"""Schemes x (cvode, cvode-band) around the default grid: CPU time at 2 % diagram / 20 % field error.
+"""Schemes x (cvode, cvode-band) around the default grid: CPU time at 2 % diagram / 20 % field
+error.
 
     python validation/benchmark/schemes_default_grid.py [--factors 0.6 0.8 1.0] [--rounds 3]
         [--schemes vanleer mc koren weno3] [--integrators cvode cvode-band] [--out DIR]
@@ -11,7 +12,8 @@ this process after one warm-up each; CPU is this process's time for the ``solve`
 ``validation/benchmark/reference.npz`` with the benchmark's own ``score`` (diagram rel. L2,
 5 h field rel. L2 on the 1 mm observation grid). Time at an error is interpolated log-log
 along each curve (``mol_drum.verification.bench.time_at_error``: "≤" when the coarsest run
-is already below the target, "> (not reached)" when no run reaches it). Writes ``schemes_default_grid.csv`` (medians per run) and ``.png``.
+is already below the target, "> (not reached)" when no run reaches it). Writes
+``schemes_default_grid.csv`` (medians per run) and ``.png``.
 """
 
 from __future__ import annotations

@@ -192,7 +192,8 @@ class BandJacobian:
                 return
             self.resident_growth = resident_bytes() - before
             if self.resident_growth > self._allowed_growth():
-                warnings.warn(f"the exact band Jacobian made {self.resident_growth / 2**20:.0f} MiB "
+                warnings.warn("the exact band Jacobian made "
+                              f"{self.resident_growth / 2**20:.0f} MiB "
                               f"resident, not ~{self.expected_growth / 2**20:.0f} MiB as its probe "
                               "did", RuntimeWarning, stacklevel=2)
 

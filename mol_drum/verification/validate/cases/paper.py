@@ -93,7 +93,8 @@ def paper_surface_outward(ctx: Context) -> Row:
 
 
 def paper_upwelling(ctx: Context) -> Row:
-    """Tracer starting in the inner layer reaches the surface where v_r(r_b) > 0: near the centre."""
+    """Tracer starting in the inner layer reaches the surface where v_r(r_b) > 0: near the
+    centre."""
     base = Scene.paper()
     rb = base.geometry.r_boundary
     scene = from_below_scene(base, exclude_centre=False)

@@ -42,6 +42,7 @@ def diffusion_readback(ctx: Context) -> Row:
     slope, icpt = np.polyfit(tracks.t[sel], var.mean(axis=1), 1)
     ctx.figures.readback = Readback(tracks.t[sel], var, float(slope), float(icpt), D)
     return Row("diffusion-readback", err, f"<= {READBACK_TOL:g}", bool(err <= READBACK_TOL),
-               f"D = slope/2 = {D_fit:.2f} (standard error {estimate.naive_stderr:.1g}) mm^2/h from "
+               f"D = slope/2 = {D_fit:.2f} (standard error {estimate.naive_stderr:.1g}) "
+               "mm^2/h from "
                f"{int(sel.sum())} rows {t0 * 60:.0f}-{t1 * 60:.0f} min x {len(centres)} "
                f"pulses, vs D_x^s = {D:g} ({ctx.settings.readback_grid}, no flow)")
