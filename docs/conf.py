@@ -55,6 +55,10 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_validation_checks = set()
 numpydoc_xref_param_type = False
+# The layers' docstrings list their main names for autosummary by full dotted name (so that
+# they read the same in help()); Sphinx warns that the name repeats the current module, then
+# imports it by that full name, and the entry links to its home page as it should.
+suppress_warnings = ["autosummary.import_cycle"]
 
 # The gallery: every examples/plot_*.py is run at build time; its figures go into the page.
 sphinx_gallery_conf = {
@@ -131,7 +135,8 @@ def _api_pages(app):
         if subs:
             text += [".. rubric:: Modules", "", ".. list-table::", "   :widths: 30 70", ""]
             for sub in subs:
-                doc = (importlib.import_module(sub).__doc__ or "").strip().split("\n")[0]
+                doc = (importlib.import_module(sub).__doc__ or "").strip().split("\n\n")[0]
+                doc = " ".join(doc.split())     # the whole first paragraph, on one line
                 doc = doc[:-1] if doc.endswith("::") else doc
                 line = [doc]
                 _escape_bars(app, "module", sub, None, None, line)

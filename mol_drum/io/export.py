@@ -5,17 +5,17 @@ Files written into a run folder (all floats with ``repr``, so they re-read exact
 ==========================  ==========================================================
 ``diagram.csv``             phi at the outer wall: first column ``time_h``, header of x (mm)
 ``cross_section_<t>h.csv``  phi(r, x) at snapshot t (h): first column ``r_mm``, header of x (mm)
-``velocity.csv``          ``x_mm``, v_x^s, v_x^i and v_r^i at r_b (mm/h) at the cell centres
-``mass.csv``              ``time_h``, ``total_tracer_mm3``
-``result.npz``            every array of the Result (:func:`save`)
-``scene.toml``            the scene, grid and solver of the run: ``python -m mol_drum run
-                          scene.toml`` repeats it
-``run.json``              grid, scheme, integrator, tolerances, solver statistics, wall time
-``*.png``                 the paper's figures (:func:`write_png`, :mod:`mol_drum.plot`)
-``provenance.json``       command, versions, inputs, timing, and the manifest of the files
-                          written (:mod:`mol_drum.io.provenance`), which decides what
-                          ``--force`` may replace
-========================  ==================================================="""
+``velocity.csv``            ``x_mm``, v_x^s, v_x^i and v_r^i at r_b (mm/h) at the cell centres
+``mass.csv``                ``time_h``, ``total_tracer_mm3``
+``result.npz``              every array of the Result (:func:`save`)
+``scene.toml``              the scene, grid and solver of the run: ``python -m mol_drum run
+                            scene.toml`` repeats it
+``run.json``                grid, scheme, integrator, tolerances, solver statistics, wall time
+``*.png``                   the paper's figures (:func:`write_png`, :mod:`mol_drum.plot`)
+``provenance.json``         command, versions, inputs, timing, and the manifest of the files
+                            written (:mod:`mol_drum.io.provenance`), which decides what
+                            ``--force`` may replace
+==========================  =========================================================="""
 
 from __future__ import annotations
 
