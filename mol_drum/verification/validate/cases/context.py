@@ -272,6 +272,10 @@ class _Hooked(Integrator):
     def _advance(self, state, t):
         return self.inner._advance(state, t)
 
+    def _advance_all(self, state, times, y0):
+        # a backend's _start may set up for its one-call path only (cvode's small runs)
+        return self.inner._advance_all(state, times, y0)
+
     def _stats(self, state):
         return self.inner._stats(state)
 
