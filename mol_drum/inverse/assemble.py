@@ -134,7 +134,7 @@ def _record_images(fwd, k, r):
 
 def _covering_duration(scene, observe, t) -> float:
     """A duration whose diagram rows (``observe.diagram_every``) reach the data's last row
-    (usability-2 #11: a fitted scene must cover what it was fitted to)."""
+    (a fitted scene must cover what it was fitted to)."""
     every = observe.diagram_every
     last = float(np.max(t))
     if every is None:
