@@ -224,7 +224,9 @@ def test_every_page_has_blocks_and_the_ids_are_unique():
 
 @pytest.mark.parametrize("block", [_param(b) for b in PYTHON])
 def test_python_block(block, run_python):
+    """The block runs to its end in its page's namespace (after the blocks above it)."""
     run_python(block)
+    assert block.line in _RUNS[block.page].done, f"{block.id} did not run"
 
 
 @pytest.mark.parametrize("block", [_param(b) for b in BLOCKS if b.lang in SHELL])
@@ -283,10 +285,13 @@ def resolve(name: str):
 
 @pytest.mark.parametrize("name", list(_names()))
 def test_named_module_imports(name):
+    """A ``mol_drum.x.y`` named on a page imports, and denotes a module, class, function or
+    value of the package (not a name that merely resolves to ``None``)."""
     try:
-        resolve(name)
+        obj = resolve(name)
     except (ImportError, AttributeError) as exc:
         pytest.fail(f"{name} does not import: {exc}")
+    assert obj is not None, f"{name} is None"
 
 
 def _targets():
