@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.options import parse_numbers
 from ..io.provenance import Provenance, write_json
 from ..io.runfolder import OutputFolder
 from ..run.progress import TextProgress
@@ -32,12 +33,7 @@ from .diffusivity import paper_estimates
 from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
 from .images import CHANNELS
 
-__all__ = ["register", "main", "read_input", "write_report", "REPORT_FILES"]
-
-#: The files of a report folder (cross_section.* only with a section).
-REPORT_FILES = ("diagram.csv", "diagram.png", "tracks.csv", "inner_tracks.csv",
-                "estimates.json", "summary.txt", "fig2a.png", "fig2b.png", "fig2c.png",
-                "cross_section.csv", "cross_section.png")
+__all__ = ["register", "main", "read_input", "write_report"]
 
 
 def register(subparsers) -> None:
@@ -143,10 +139,10 @@ def read_input(args, progress=None) -> Diagram:
                              " (the band averaged) and --every-h H (time between frames)")
         exposure = args.exposure
         if exposure is not None and exposure not in EXPOSURES:
-            exposure = _numbers("--exposure", exposure, 4, int)
-        d = Diagram.from_frames(src, x_mm=_numbers("--x-mm", args.x_mm, 2),
-                                cols=_numbers("--cols", args.cols, 2, int),
-                                rows=_numbers("--rows", args.rows, 2, int),
+            exposure = parse_numbers("--exposure", exposure, 4, int)
+        d = Diagram.from_frames(src, x_mm=parse_numbers("--x-mm", args.x_mm, 2),
+                                cols=parse_numbers("--cols", args.cols, 2, int),
+                                rows=parse_numbers("--rows", args.rows, 2, int),
                                 every_h=args.every_h, t0_h=args.t0_h, channel=args.channel,
                                 invert=args.invert, exposure=exposure, flat=args.flat,
                                 skip_bad=args.skip_bad, progress=progress)
@@ -155,15 +151,17 @@ def read_input(args, progress=None) -> Diagram:
             raise ValueError(f"INPUT {src} does not exist")
         if args.t_h is None:
             raise ValueError("an image or figure needs --t-h TOP,BOTTOM (h)")
-        crop = _numbers("--crop", args.crop, 4, int) if args.crop else None
-        common = dict(x_mm=_numbers("--x-mm", args.x_mm, 2), t_h=_numbers("--t-h", args.t_h, 2),
-                      channel=args.channel, invert=args.invert, crop=crop)
+        crop = parse_numbers("--crop", args.crop, 4, int) if args.crop else None
+        common = dict(x_mm=parse_numbers("--x-mm", args.x_mm, 2),
+                      t_h=parse_numbers("--t-h", args.t_h, 2), channel=args.channel,
+                      invert=args.invert, crop=crop)
         d = Diagram.from_figure(src, **common) if args.figure else Diagram.from_image(src,
                                                                                      **common)
     if args.rebin:
-        nt, nx = _numbers("--rebin", args.rebin, 2, int)
+        nt, nx = parse_numbers("--rebin", args.rebin, 2, int)
         if args.figure:          # onto the axis limits: the kept pixels stop short of them
-            (t0, t1), (x0, x1) = _numbers("--t-h", args.t_h, 2), _numbers("--x-mm", args.x_mm, 2)
+            t0, t1 = parse_numbers("--t-h", args.t_h, 2)
+            x0, x1 = parse_numbers("--x-mm", args.x_mm, 2)
             d = d.rebin(np.linspace(t0, t1, nt + 1), np.linspace(x0, x1, nx + 1))
             # rows the spines hid entirely are left out; masked columns stay, so that the
             # diagram keeps the drum's length for Eq. (3)
@@ -184,9 +182,9 @@ def _read_section(args, diagram):
         raise ValueError("--section needs --section-x-mm LEFT,RIGHT (mm of the photo's outer "
                          "edges)")
     t = args.section_t_h if args.section_t_h is not None else float(diagram.t[-1])
-    crop = _numbers("--section-crop", args.section_crop, 4, int) if args.section_crop else None
-    return CrossSection.from_image(p, x_mm=_numbers("--section-x-mm", args.section_x_mm, 2),
-                                   r_mm=_numbers("--section-r-mm", args.section_r_mm, 2),
+    crop = parse_numbers("--section-crop", args.section_crop, 4, int) if args.section_crop else None
+    return CrossSection.from_image(p, x_mm=parse_numbers("--section-x-mm", args.section_x_mm, 2),
+                                   r_mm=parse_numbers("--section-r-mm", args.section_r_mm, 2),
                                    t_h=t, crop=crop, channel=args.section_channel,
                                    invert=args.section_invert)
 
@@ -289,13 +287,3 @@ def _plain(v):
     if isinstance(v, np.bool_):
         return bool(v)
     return v
-
-
-def _numbers(option, text, n, kind=float):
-    try:
-        values = tuple(kind(v) for v in str(text).split(","))
-    except ValueError:
-        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}") from None
-    if len(values) != n:
-        raise ValueError(f"{option} must be {n} comma-separated numbers, got {text!r}")
-    return values
