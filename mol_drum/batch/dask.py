@@ -17,10 +17,24 @@ Both cost per second of *wall* time, so the share grows with the machine's load 
 that waits for a core keeps paying them). mol_drum turns the profiler off and ticks once a
 second (the warning about a blocked loop, after ``distributed.admin.tick.limit`` = 3 s,
 still works). Heartbeats, the memory monitor and the scheduler connection stay as they are.
-BLAS threads are not a cause: dask's nanny already starts workers with
-``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``
-(``distributed.nanny.pre-spawn-environ``), and a sweep returns a few numbers per point
-(the default summaries), so serialising results is not one either.
+
+The largest cost is the allocator. dask's nanny starts every worker with
+``MALLOC_TRIM_THRESHOLD_=65536`` (``distributed.nanny.pre-spawn-environ``, so that freed
+memory goes back to the system). Setting any such variable also switches off glibc's
+dynamic mmap threshold, so every array above 128 KiB is a fresh ``mmap`` whose pages are
+faulted in again on every right-hand side and preconditioner call; and the heap's top is
+given back after every free above 64 KiB, to be faulted in again on the next allocation.
+Measured in one process (quiet 2-core machine, 2026-12-24, CPU medians of 3-7 solves): the
+default solve 0.46 s without the variable, 1.07 s with it, 0.46 s with it and both
+thresholds at 32 MiB; a 345 x (16 + 12) solve 0.27, 0.56 and 0.21 s (the mmap threshold
+alone: 0.31 s). In the 16-point sweep the solves cost 2.6x their CPU in a process pool.
+:func:`tune_malloc` sets both thresholds to :data:`MALLOC_THRESHOLD` with ``mallopt``
+(glibc only; elsewhere nothing is changed): up to 32 MiB of freed memory stays with each
+worker instead of returning to the system at once.
+
+BLAS threads are not a cause: the nanny also starts workers with
+``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``, and a sweep returns a
+few numbers per point (the default summaries), so serialising results is not one either.
 
 Where the settings are applied:
 
@@ -29,39 +43,71 @@ Where the settings are applied:
 - :func:`tune_workers` registers :class:`SolverWorkerPlugin` with a client, which applies
   them to every worker the scheduler has and will have, including workers started by hand
   (``dask worker ADDRESS``); ``open_executor(dask=ADDRESS)`` calls it. With a client of
-  your own, call ``tune_workers(client)``; or start the workers with the environment
-  variables ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` and
-  ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s`` (docs/sweeps.md).
+  your own, call ``tune_workers(client)``; or start ``dask worker`` with the environment
+  variables ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``,
+  ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s``, ``MALLOC_MMAP_THRESHOLD_=33554432`` and
+  ``MALLOC_TRIM_THRESHOLD_=33554432`` (docs/sweeps.md).
 
 This module needs the ``dask`` extra (``pip install "mol_drum[dask]"``).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+
 import dask
 from distributed import Client, LocalCluster
 from distributed.diagnostics.plugin import WorkerPlugin
 
-__all__ = ["WORKER_CONFIG", "SolverWorkerPlugin", "local_cluster", "tune_workers"]
+__all__ = ["WORKER_CONFIG", "MALLOC_THRESHOLD", "SolverWorkerPlugin", "local_cluster",
+           "tune_workers", "tune_malloc"]
 
-#: dask configuration of a worker that runs mol_drum's solves (see the module docstring).
+#: Bytes: arrays below this come from the heap, not from a fresh mmap, and up to this much
+#: freed memory stays at the heap's top (glibc's upper limit of its dynamic mmap threshold
+#: on 64-bit systems, 32 MiB).
+MALLOC_THRESHOLD = 32 * 1024 * 1024
+
+#: dask configuration of a worker that runs mol_drum's solves (see the module docstring);
+#: the nanny passes glibc's two thresholds to the worker process it spawns.
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": MALLOC_THRESHOLD,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": MALLOC_THRESHOLD,
 }
 
 #: The tick interval of :data:`WORKER_CONFIG` in seconds, as the plugin applies it.
 TICK_S = 1.0
 
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3          # glibc's mallopt parameters (malloc.h)
+
+
+def tune_malloc(nbytes: int = MALLOC_THRESHOLD) -> bool:
+    """Set glibc's mmap and trim thresholds of this process to ``nbytes``; True if set.
+
+    False, and nothing changed, where the C library has no ``mallopt`` (not glibc) or
+    refuses the value.
+    """
+    name = ctypes.util.find_library("c")
+    try:
+        mallopt = ctypes.CDLL(name).mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+    return all(mallopt(p, int(nbytes)) == 1 for p in (_M_MMAP_THRESHOLD, _M_TRIM_THRESHOLD))
+
 
 class SolverWorkerPlugin(WorkerPlugin):
-    """Applies :data:`WORKER_CONFIG` to a running worker: stops its statistical profiler
-    and slows its event-loop tick to :data:`TICK_S`. Idempotent; registered under one name,
-    so registering it again replaces it."""
+    """Applies :data:`WORKER_CONFIG` to a running worker: stops its statistical profiler,
+    slows its event-loop tick to :data:`TICK_S` and raises its allocator's thresholds
+    (:func:`tune_malloc`). Idempotent; registered under one name, so registering it
+    again replaces it."""
 
     name = "mol_drum-solver-worker"
 
     def setup(self, worker):
+        tune_malloc()
         for key in ("profile", "profile-cycle"):
             pc = worker.periodic_callbacks.pop(key, None)
             if pc is not None:
@@ -82,8 +128,21 @@ def tune_workers(client: Client) -> Client:
 
 def local_cluster(n_workers: int, **options) -> LocalCluster:
     """A LocalCluster of ``n_workers`` single-threaded worker processes with
-    :data:`WORKER_CONFIG` (``options`` go to ``LocalCluster``)."""
+    :data:`WORKER_CONFIG` and :class:`SolverWorkerPlugin` (``options`` go to
+    ``LocalCluster``).
+
+    The plugin as well as the configuration: an earlier cluster of this process may have
+    left dask's ``MALLOC_TRIM_THRESHOLD_`` in ``os.environ`` (the nanny sets it there before
+    it spawns a worker), and a variable in the environment wins over the configuration.
+    """
     options = {"threads_per_worker": 1, "processes": True, "dashboard_address": None,
                **options}
     with dask.config.set(WORKER_CONFIG):
-        return LocalCluster(n_workers=n_workers, **options)
+        cluster = LocalCluster(n_workers=n_workers, **options)
+    try:
+        with Client(cluster) as client:
+            tune_workers(client)
+    except BaseException:
+        cluster.close()
+        raise
+    return cluster

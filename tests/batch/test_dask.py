@@ -4,6 +4,8 @@ Without dask (the ``dask`` extra, also in ``test``) the module is skipped, not a
 error that stops the whole run; CI installs the extra, so there it runs.
 """
 
+import os
+
 import pytest
 
 from mol_drum import Scene
@@ -90,3 +92,30 @@ def test_dask_reruns_the_task_of_a_lost_worker(dask_executor, tmp_path):
     got = map_ordered(_die_once, items, dask_executor)
     assert (tmp_path / "died").exists()                  # a worker really died
     assert [o.value for o in got] == [100, 101, 102, 103]
+
+
+def test_tune_malloc_stops_fresh_mmaps_per_array(tmp_path):
+    """Under dask's MALLOC_TRIM_THRESHOLD_ a 1 MiB array costs ~256 page faults each time;
+    after tune_malloc it comes from the heap (mol_drum/batch/dask.py)."""
+    import subprocess
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("glibc's mallopt")
+    code = (
+        "import resource, sys, numpy as np\n"
+        "from mol_drum.batch.dask import tune_malloc\n"
+        "def faults():\n"
+        "    b = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "    for _ in range(40):\n"
+        "        a = np.ones(1 << 17); del a\n"
+        "    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - b) / 40\n"
+        "before = faults()\n"
+        "ok = tune_malloc()\n"
+        "print(before, ok, faults())\n")
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    before, ok, after = float(out[0]), out[1] == "True", float(out[2])
+    assert ok
+    assert before > 100 and after < 10, (before, after)

@@ -94,3 +94,37 @@ def test_local_cluster_workers_start_tuned():
         assert list(client.run(_worker_state).values()) == [tuned]
         tune_workers(client)            # registering the plugin as well changes nothing
         assert list(client.run(_worker_state).values()) == [tuned]
+
+
+def _faults_per_mib():
+    """Minor page faults per allocation of a fresh 1 MiB array (about 256 when every such
+    array is a new mmap, about 0 from the heap)."""
+    import resource
+
+    keep = np.ones(1 << 17)          # warm: the heap has grown once
+    del keep
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(40):
+        a = np.ones(1 << 17)
+        del a
+    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 40
+
+
+def test_tuned_workers_allocate_from_the_heap(cluster):
+    """dask's MALLOC_TRIM_THRESHOLD_ makes every array above 128 KiB a fresh mmap (about
+    2x the CPU of a solve); the plugin puts them back on the heap."""
+    with distributed.Client(cluster) as client:
+        client.register_plugin(distributed.diagnostics.plugin.WorkerPlugin(),
+                               name="mol_drum-solver-worker")   # an earlier test's plugin off
+        client.restart()
+        client.wait_for_workers(2, timeout=60)
+        untuned = client.run(_faults_per_mib)
+        tune_workers(client)
+        tuned = client.run(_faults_per_mib)
+    assert all(f > 100 for f in untuned.values()), untuned
+    assert all(f < 10 for f in tuned.values()), tuned
+
+
+def test_local_cluster_workers_allocate_from_the_heap():
+    with local_cluster(1) as lc, distributed.Client(lc) as client:
+        assert all(f < 10 for f in client.run(_faults_per_mib).values())
