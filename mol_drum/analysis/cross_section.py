@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import require_number
+from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 from .diagram import _calibration, _vector
 from .images import read_image
@@ -117,13 +118,13 @@ class CrossSection:
     @property
     def x_edges(self) -> np.ndarray:
         """Column edges (mm): ``x_faces``, or midpoints, half a spacing beyond the ends."""
-        return _edges(self.x) if self.x_faces is None else self.x_faces
+        return edges_from_centres(self.x, ends="half") if self.x_faces is None else self.x_faces
 
     @property
     def r_edges(self) -> np.ndarray:
         """Row edges (mm), ascending: r_edges[0] the inner wall, r_edges[-1] the outer
         (``r_faces``, or midpoints)."""
-        return _edges(self.r) if self.r_faces is None else self.r_faces
+        return edges_from_centres(self.r, ends="half") if self.r_faces is None else self.r_faces
 
     @property
     def valid(self) -> np.ndarray:
@@ -282,9 +283,3 @@ class CrossSection:
         return cls(x, table[:, 0], values, t_h=t_h, kind=kind, sigma=sigma,
                    mask=None if valid.all() else valid, **faces)
 
-
-def _edges(c):
-    if c.size == 1:
-        return np.array([c[0] - 0.5, c[0] + 0.5])
-    mid = 0.5 * (c[1:] + c[:-1])
-    return np.r_[c[0] - (mid[0] - c[0]), mid, c[-1] + (c[-1] - mid[-1])]

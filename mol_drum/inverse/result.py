@@ -9,7 +9,10 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
                          ``python -m mol_drum run scene_fitted.toml`` repeats it
 ``model_diagram.csv``    the fitted model as the camera sees it (mol_drum's diagram format)
 ``residuals.csv``        data - model, same format
-``fit.png``              data | model | residual
+``fit.png``              data | model | residual (both records in a joint fit)
+``section_model.csv``    with a cross-section in the fit: its fitted model through its
+                         camera (:meth:`mol_drum.CrossSection.to_csv` format)
+``section_residuals.csv`` and its data - model, same format
 =======================  ==============================================================
 """
 
@@ -33,9 +36,10 @@ from ..numerics.grid import Grid
 from ..numerics.method import Solver
 from .photometry import Photometry
 
-__all__ = ["FitResult", "load_fit", "FILES"]
+__all__ = ["FitResult", "load_fit", "FILES", "SECTION_FILES"]
 
 FILES = ("fit.json", "scene_fitted.toml", "model_diagram.csv", "residuals.csv", "fit.png")
+SECTION_FILES = ("section_model.csv", "section_residuals.csv")
 
 
 @dataclass
@@ -176,7 +180,11 @@ class FitResult:
                 "n_solves": self.n_solves, "wall_s": self.wall_s, "timings": self.timings,
                 "converged": self.converged, "message": self.message,
                 "warnings": self.warnings, "settings": self.settings,
-                "data": {"kind": self.data.kind, "sigma": jsonable(self.data.sigma)}}
+                "chi2_dof_records": self.chi2_dof_records,
+                "data": {"kind": self.data.kind, "sigma": jsonable(self.data.sigma)},
+                **({"section": {"kind": self.section_data.kind,
+                                "sigma": self.section_data.sigma}}
+                   if self.section_model is not None else {})}
 
     def figure(self):
         """matplotlib Figure: data | model | residual (x across, time downward), and below
@@ -198,10 +206,9 @@ class FitResult:
             ax.set_ylim(te[-1], te[0])
         if two:
             cs = self.section_data
-            r, x = np.asarray(cs.r, float), np.asarray(cs.x, float)
             sig = self.settings.get("cross_section_sigma") or np.nanstd(
                 self.section_residuals.values)
-            _three(fig, grid[1], _edges(x), _edges(r), np.asarray(cs.values, float),
+            _three(fig, grid[1], cs.x_edges, cs.r_edges, np.asarray(cs.values, float),
                    self.section_model.values, self.section_residuals.values, sig,
                    f"cross-section at {cs.t_h:g} h, chi2/dof "
                    f"{self.chi2_dof_records.get('cross_section', float('nan')):.3f}")
@@ -226,14 +233,6 @@ class FitResult:
                             ).write(functools.partial(write_fit_files, self))
 
 
-def _edges(c):
-    c = np.asarray(c, float)
-    if c.size == 1:
-        return np.r_[c - 0.5, c + 0.5]
-    mid = (c[1:] + c[:-1]) / 2
-    return np.r_[2 * c[0] - mid[0], mid, 2 * c[-1] - mid[-1]]
-
-
 def _three(fig, axes, xe, ye, data, model, res, sigma, label):
     """data | model | residual panels of one record."""
     lo, hi = np.nanpercentile(data, [0.5, 99.5])
@@ -249,7 +248,8 @@ def _three(fig, axes, xe, ye, data, model, res, sigma, label):
 
 
 def write_fit_files(res: FitResult, folder: Path) -> None:
-    """Write :data:`FILES` into the existing ``folder`` (what :meth:`FitResult.save` writes)."""
+    """Write :data:`FILES` (and :data:`SECTION_FILES` for a joint fit) into the existing
+    ``folder`` (what :meth:`FitResult.save` writes)."""
     folder = Path(folder)
     s = res.settings
     grid = Grid(**s["polish"]) if s.get("polish") else Grid(**s["grid"])
@@ -259,11 +259,15 @@ def write_fit_files(res: FitResult, folder: Path) -> None:
     write_json(folder / "fit.json", res.to_json())
     res.model.to_csv(folder / "model_diagram.csv")
     res.residuals.to_csv(folder / "residuals.csv")
+    if res.section_model is not None:
+        res.section_model.to_csv(folder / SECTION_FILES[0])
+        res.section_residuals.to_csv(folder / SECTION_FILES[1])
     res.figure().savefig(folder / "fit.png", dpi=120)
 
 
 def load_fit(folder) -> FitResult:
-    """The FitResult saved in ``folder``; ``data`` is rebuilt as model + residuals.
+    """The FitResult saved in ``folder``; ``data`` is rebuilt as model + residuals, and so
+    is ``section_data`` of a joint fit (from :data:`SECTION_FILES`).
 
     Nothing in the folder is trusted, as :func:`mol_drum.load` trusts nothing of a run
     folder: every field of ``fit.json`` is type-checked, both diagrams must parse and lie on
@@ -274,7 +278,8 @@ def load_fit(folder) -> FitResult:
     ValueError
         One message naming the folder and the file: a file of :data:`FILES` (other than
         fit.png) missing, not UTF-8, not parsing, a field missing or of the wrong type, or
-        residuals on another grid than the model.
+        residuals on another grid than the model; for a joint fit (``section`` in fit.json)
+        the same of the section's files.
     """
     folder = Path(folder)
     for f in FILES[:-1]:
@@ -319,8 +324,39 @@ def _read_fit(folder: Path) -> FitResult:
         raise _Damaged(f"scene_fitted.toml: {exc}") from None
     fields = {k: info[k] for k in ("values", "stderr", "covariance", "correlation",
                                    "chi2_dof", "noise_sigma", "n_solves", "wall_s",
-                                   "timings", "converged", "message", "warnings", "settings")}
+                                   "timings", "converged", "message", "warnings", "settings",
+                                   "chi2_dof_records")}
+    if "section" in info:
+        fields.update(_read_section(folder, info["section"]))
     return FitResult(scene=scene, data=data, model=model, residuals=residuals, **fields)
+
+
+def _read_section(folder: Path, about: dict) -> dict:
+    """section_data, section_model, section_residuals of a joint fit's folder."""
+    from ..analysis.cross_section import CrossSection
+
+    read = {}
+    for name in SECTION_FILES:
+        if not (folder / name).is_file():
+            raise _Damaged(f"fit.json names a cross-section but {name} is missing")
+        try:
+            read[name] = CrossSection.from_csv(folder / name)
+        except ValueError as exc:
+            raise _Damaged(f"{name}: {exc}") from None
+    model, residuals = read[SECTION_FILES[0]], read[SECTION_FILES[1]]
+    if model.shape != residuals.shape or not (
+            np.array_equal(model.x, residuals.x) and np.array_equal(model.r, residuals.r)):
+        raise _Damaged(f"{SECTION_FILES[1]} ({residuals.shape[0]} x {residuals.shape[1]}) is "
+                       f"not on the x and r of {SECTION_FILES[0]} ({model.shape[0]} x "
+                       f"{model.shape[1]})")
+    faces = {"x_faces": model.x_faces, "r_faces": model.r_faces}
+    try:
+        data = CrossSection(model.x, model.r, model.values + np.nan_to_num(residuals.values),
+                            t_h=model.t_h, kind=about["kind"], sigma=about["sigma"],
+                            mask=residuals.valid, **faces)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise _Damaged(f"fit.json section: {exc}") from None
+    return {"section_data": data, "section_model": model, "section_residuals": residuals}
 
 
 def _fit_json(path: Path) -> dict:
@@ -349,6 +385,10 @@ def _fit_json(path: Path) -> dict:
         for key, kind in (("timings", dict), ("converged", bool), ("message", str),
                           ("warnings", list), ("settings", dict), ("data", dict)):
             _field(info, key, kind)
+        info["chi2_dof_records"] = _table(info, "chi2_dof_records", ()) \
+            if "chi2_dof_records" in info else {}      # folders of before it was saved
+        if "section" in info:
+            _field(info, "section", dict)
         if not all(isinstance(w, str) for w in info["warnings"]):
             raise _Damaged("warnings must be a list of strings")
         _field(info["data"], "kind", str, "data.kind")

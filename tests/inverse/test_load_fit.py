@@ -106,3 +106,84 @@ def test_damaged_fit_folder_is_one_value_error_naming_the_file(saved, tmp_path, 
     with pytest.raises(ValueError, match=str(folder)) as info:
         load_fit(folder)
     assert words in str(info.value)
+
+
+@pytest.fixture(scope="module")
+def saved_joint(saved, tmp_path_factory):
+    """A joint fit's folder: the diagram's files and the cross-section's, with a mask."""
+    from dataclasses import replace
+
+    from mol_drum import CrossSection
+
+    _, res = saved
+    x, r = np.linspace(1.0, 344.0, 8), np.linspace(21.5, 42.5, 6)
+    rng = np.random.default_rng(5)
+    mask = np.ones((6, 8), bool)
+    mask[0, :2] = False
+    model = rng.uniform(0, 1, (6, 8))
+    resid = rng.normal(0, 0.02, (6, 8))
+    model[~mask], resid[~mask] = np.nan, np.nan
+    data = CrossSection(x, r, np.where(mask, model + resid, np.nan), t_h=5.0, sigma=0.02,
+                        mask=mask)
+    joint = replace(res, chi2_dof_records={"photometry": 1.01, "cross_section": 0.97},
+                    section_data=data,
+                    section_model=CrossSection(x, r, model, t_h=5.0, kind="model", mask=mask),
+                    section_residuals=CrossSection(x, r, resid, t_h=5.0, kind="model",
+                                                   mask=mask))
+    folder = tmp_path_factory.mktemp("fits") / "joint"
+    joint.save(folder)
+    return folder, joint
+
+
+def test_a_joint_fit_reads_back_with_its_cross_section(saved_joint):
+    folder, res = saved_joint
+    back = load_fit(folder)
+    assert back.chi2_dof_records == res.chi2_dof_records
+    assert back.section_model == res.section_model
+    assert back.section_residuals == res.section_residuals
+    np.testing.assert_array_equal(back.section_data.valid, res.section_data.valid)
+    np.testing.assert_allclose(back.section_data.values[res.section_data.valid],
+                               res.section_data.values[res.section_data.valid], rtol=1e-12)
+    assert (back.section_data.kind, back.section_data.sigma) == ("photo", 0.02)
+    assert "cross-section" in back.summary()
+
+
+def test_a_diagram_only_fit_has_no_section_files(saved):
+    folder, _ = saved
+    assert not any((folder / n).exists() for n in ("section_model.csv",
+                                                   "section_residuals.csv"))
+    assert load_fit(folder).section_model is None
+
+
+def _shift_r(folder):
+    lines = (folder / "section_residuals.csv").read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if not line.startswith(("#", "r_mm")))
+    cells = lines[i].split(",")
+    cells[0] = repr(float(cells[0]) - 0.25)
+    lines[i] = ",".join(cells)
+    (folder / "section_residuals.csv").write_text("\n".join(lines) + "\n")
+
+
+JOINT_DAMAGES = {
+    "section model missing": (lambda f: (f / "section_model.csv").unlink(),
+                              "section_model.csv is missing"),
+    "section residuals not a table": (_write("section_residuals.csv", "hello\n"),
+                                      "section_residuals.csv"),
+    "section residuals on another r": (_shift_r, "section_residuals.csv"),
+    "section sigma a word": (_edit_json(lambda i: i["section"].update(sigma="x")), "section"),
+    "section not an object": (_edit_json(lambda i: i.update(section=[])), "section"),
+    "records a word": (_edit_json(lambda i: i.update(chi2_dof_records="x")),
+                       "chi2_dof_records"),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(JOINT_DAMAGES))
+def test_damaged_joint_fit_folder_is_one_value_error_naming_the_file(saved_joint, tmp_path,
+                                                                    damage):
+    folder = tmp_path / "joint"
+    shutil.copytree(saved_joint[0], folder)
+    edit, words = JOINT_DAMAGES[damage]
+    edit(folder)
+    with pytest.raises(ValueError, match=str(folder)) as info:
+        load_fit(folder)
+    assert words in str(info.value)
