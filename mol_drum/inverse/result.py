@@ -2,18 +2,20 @@
 
 A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 
-=======================  ==============================================================
-``fit.json``             values, standard errors, covariance, correlation, chi^2/dof,
-                         solves, wall time and timings, warnings, settings
-``scene_fitted.toml``    the fitted scene (with the fit's grid and scheme):
-                         ``python -m mol_drum run scene_fitted.toml`` repeats it
-``model_diagram.csv``    the fitted model as the camera sees it (mol_drum's diagram format)
-``residuals.csv``        data - model, same format
-``fit.png``              data | model | residual (both records in a joint fit)
-``section_model.csv``    with a cross-section in the fit: its fitted model through its
-                         camera (:meth:`mol_drum.CrossSection.to_csv` format)
-``section_residuals.csv`` and its data - model, same format
-=======================  ==============================================================
+=========================  ============================================================
+``fit.json``               values, standard errors, covariance, correlation, chi^2/dof
+                           (in all and per record), solves, wall time and timings,
+                           warnings, settings
+``scene_fitted.toml``      the fitted scene (with the fit's grid and scheme):
+                           ``python -m mol_drum run scene_fitted.toml`` repeats it
+``model_diagram.csv``      the fitted model as the camera sees it (mol_drum's diagram
+                           format)
+``residuals.csv``          data - model, same format
+``fit.png``                data | model | residual (both records in a joint fit)
+``section_model.csv``      with a cross-section in the fit: its fitted model through its
+                           camera (:meth:`mol_drum.CrossSection.to_csv` format)
+``section_residuals.csv``  and its data - model, same format
+=========================  ============================================================
 """
 
 from __future__ import annotations
