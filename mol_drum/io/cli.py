@@ -31,7 +31,7 @@ from ..numerics.grid import DEFAULT_GRID
 from ..numerics.integrators import IntegrationError, get_integrator
 from ..numerics.method import Solver
 from ..numerics.schemes import DEFAULT_SCHEME
-from ..run.budget import check_memory, estimate_memory, format_bytes
+from ..run.budget import check_memory, check_steps, estimate_memory, format_bytes
 from ..run.progress import NoProgress, TextProgress
 from ..run.solve import solve
 from .export import write_run_files
@@ -171,6 +171,7 @@ def _run(args, argv) -> int:
                                integrator=get_integrator(solver.integrator),
                                figures=not args.no_figures)
     check_memory(estimate, memory_limit)
+    check_steps(spec.scene, grid, solver.build_integrator())
     for note in out.notes:
         print(f"mol_drum: {note}", file=sys.stderr)
     for warning in _method_warnings(solver):

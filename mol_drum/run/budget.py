@@ -34,6 +34,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from ..model.velocity import surface_velocity
 from ..numerics.integrators import get_integrator
 
 __all__ = ["MemoryEstimate", "estimate_memory", "estimate_figures", "check_memory",
@@ -285,3 +288,35 @@ def layer_warnings(scene) -> list[str]:
     if g.surface_thickness / gap < THIN_SURFACE_WARN:
         notes.append(f"{thin}: expect a slow, stiff run")
     return notes
+
+
+def check_steps(scene, grid, integrator) -> None:
+    """Refuse up front a run whose integrator cannot finish it within its step budget.
+
+    The fastest surface speed of Eq. (3) on a fine lattice, the run's duration and the
+    axial cell length go to ``integrator.min_steps`` (a lower bound; 0 for a method that
+    knows none); a bound above ``integrator.max_steps`` is refused instead of grinding
+    through the budget first (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran
+    out of steps).
+
+    Raises
+    ------
+    ValueError
+        Naming flow.A/flow.B, the speed, the bound and the integrators that can do it.
+    """
+    budget = getattr(integrator, "max_steps", None)
+    if budget is None:
+        return
+    g = scene.geometry
+    x = np.linspace(0.0, g.length, 2049)
+    speed = float(np.max(np.abs(surface_velocity(x, scene.flow, g.length))))
+    dx = g.length / grid.nx
+    need = integrator.min_steps(speed, scene.duration, dx)
+    if need > budget:
+        raise ValueError(
+            f"flow.A/flow.B give a surface speed of up to {speed:.3g} mm/h: a "
+            f"{scene.duration:g} h run on cells of {dx:.3g} mm crosses a cell "
+            f"{speed * scene.duration / dx:.3g} times, and {integrator.name} (GMRES) needs "
+            f"at least {need:.3g} steps, more than max_steps = {budget}; use "
+            "integrator='cvode-band' (CLI --integrator cvode-band), whose exact Jacobian is "
+            "not limited by the crossing time, a slower flow, or a coarser grid")

@@ -14,7 +14,7 @@ from ..numerics.initial import initial_field
 from ..numerics.integrators import IntegrationError
 from ..numerics.method import Solver
 from ..numerics.operator import assemble
-from .budget import check_memory, estimate_memory, layer_warnings
+from .budget import check_memory, check_steps, estimate_memory, layer_warnings
 from .observers import Observers
 from .progress import Progress, as_progress
 from .result import Result
@@ -89,6 +89,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     if memory_limit is not None and memory_limit != float("inf"):
         require_number("memory_limit", memory_limit, 0, lo_open=True, unit="bytes")
     check_memory(estimate_memory(scene, grid, half=half, integrator=method), memory_limit)
+    check_steps(scene, grid, method)
     layers = layer_warnings(scene)
     for note in layers:
         warnings.warn(note, stacklevel=2)

@@ -138,6 +138,13 @@ class Integrator(abc.ABC):
                                   f"integrator {self.name or type(self).__name__} (a band "
                                   f"solver assumed: bandwidth {bandwidth} over {n:,} unknowns)")}
 
+    def min_steps(self, speed: float, duration: float, dx: float) -> float:
+        """A lower bound of the internal steps of a run whose fastest axial speed is
+        ``speed`` (mm/h) for ``duration`` (h) on cells ``dx`` (mm) long; 0 when the method
+        knows none. :func:`mol_drum.run.budget.check_steps` refuses a run whose bound
+        exceeds the method's ``max_steps``."""
+        return 0.0
+
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"
 

@@ -49,6 +49,11 @@ def superlu_available() -> bool:
     return str(cfg.get("SUNDIALS_SUPERLUMT_ENABLED", "False")) == "True"
 
 
+#: Steps per cell-crossing time of the Krylov path, a lower bound (see
+#: :meth:`CVODEIntegrator.min_steps`).
+KRYLOV_STEPS_PER_CROSSING = 0.05
+
+
 class CVODEIntegrator(Integrator):
     """CVODE BDF, variable order 1-5, variable step.
 
@@ -219,6 +224,18 @@ class CVODEIntegrator(Integrator):
         if s.band is not None:
             stats.update(s.band.finish())
         return stats
+
+    def min_steps(self, speed: float, duration: float, dx: float) -> float:
+        """GMRES with the radial-line preconditioner (or none) steps about once per
+        cell-crossing time when the flow is fast: its Newton iterations fail for larger
+        steps, because the preconditioner leaves the axial coupling out. Measured on the
+        paper scene with A_1 = 1e3-1e6 mm/h, 40-160 cells along x, rtol 1e-4-1e-1, every
+        scheme: steps = 0.069-0.25 x speed x duration / dx above 1e4 mm/h; the bound uses
+        0.05. The band and sparse solvers (exact Jacobian) are not limited so: A_1 = 1e8 mm/h
+        took 591 steps with ``cvode-band``."""
+        if self.linsolver != "gmres":
+            return 0.0
+        return KRYLOV_STEPS_PER_CROSSING * speed * duration / dx
 
     def memory_bytes(self, n: int, bandwidth: int) -> dict:
         """The linear solver's memory (see :meth:`Integrator.memory_bytes`): the band

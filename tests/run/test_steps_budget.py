@@ -1,0 +1,60 @@
+"""A flow too fast for the integrator's step budget is refused before anything is built
+(reliability-2 N16: flow.A[0] = 1e8 mm/h ground 70 s through max_steps first), and the
+bound behind the refusal is a lower bound of the steps a run really takes."""
+
+import time
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, Scene, solve
+from mol_drum.io.cli import main
+from mol_drum.numerics.integrators import get_integrator
+from mol_drum.run.budget import check_steps
+
+GRID = Grid(40, 3, 2)
+
+
+@pytest.mark.parametrize("a", [1e7, 1e8])
+def test_a_flow_too_fast_for_the_krylov_path_is_refused_at_once(a):
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"flow\.A/flow\.B .* max_steps = 200000; use "
+                                         r"integrator='cvode-band'"):
+        solve(Scene.paper().replace(**{"flow.A[0]": a}), GRID)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_the_band_path_is_not_refused_and_finishes():
+    res = solve(Scene.paper().replace(**{"flow.A[0]": 1e8}), GRID, integrator="cvode-band")
+    assert res.stats["steps"] < 5000
+
+
+def test_paper_speeds_and_a_fast_but_possible_flow_pass():
+    cvode = get_integrator("cvode")
+    check_steps(Scene.paper(), Grid(600, 28, 21), cvode)
+    check_steps(Scene.paper().replace(**{"flow.A[0]": 1e6}), GRID, cvode)
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "kappa"])
+def test_the_bound_is_below_the_steps_taken(scheme):
+    """min_steps is what the refusal trusts: a run must take at least that many."""
+    scene = Scene.paper().replace(**{"flow.A[0]": 2e4, "duration": 1.0})
+    res = solve(scene, GRID, scheme=scheme)
+    x = np.linspace(0, scene.geometry.length, 2049)
+    from mol_drum.model.velocity import surface_velocity
+    speed = np.abs(surface_velocity(x, scene.flow, scene.geometry.length)).max()
+    bound = get_integrator("cvode").min_steps(speed, 1.0, scene.geometry.length / GRID.nx)
+    assert bound > 50 and res.stats["steps"] >= bound
+
+
+def test_cli_refuses_in_one_line(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    assert main(["scene", str(scene)]) == 0
+    text = scene.read_text().replace("A = [", "A = [1e8, ", 1)
+    scene.write_text(text)
+    capsys.readouterr()
+    code = main(["run", str(scene), "--grid", "40,3,2", "--no-figures",
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "flow.A/flow.B" in err[0]
+    assert not (tmp_path / "out").exists()
