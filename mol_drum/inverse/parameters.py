@@ -85,15 +85,7 @@ class ParameterSpec:
         names = tuple(expand(scene, free))
         if not names:
             raise ValueError("free must name at least one parameter")
-        tie = dict(tie or {})
-        for target, source in tie.items():
-            for p in (target, source):
-                value = paths.get(scene, p)
-                if not paths._is_numeric(value):
-                    raise ValueError(f"tie: {p!r} is not a numeric parameter")
-            if target in names or any(n.startswith(target + "[") for n in names):
-                raise ValueError(f"tie: {target!r} is free and tied at once; free it or tie "
-                                 "it, not both")
+        tie = paths.check_ties(scene, tie, varied=names, what="free")
         lo, hi = zip(*(default_bounds(scene, n) for n in names))
         lower, upper = np.array(lo, float), np.array(hi, float)
         for key, pair in (bounds or {}).items():
@@ -107,8 +99,16 @@ class ParameterSpec:
             for t in targets:
                 if t not in names:
                     raise ValueError(f"bounds given for {t!r}, which is not free")
+                valid = param_info(t).bounds
+                if not (_inside(a, valid) and _inside(b, valid)):
+                    raise ValueError(f"bounds[{key!r}] = {pair!r} leave the valid range "
+                                     f"{valid.text()} of {t!r}")
                 i = names.index(t)
                 lower[i], upper[i] = a, b
+        for target, source in tie.items():      # a free source stays where its target is valid
+            if source in names:
+                i, (a, b) = names.index(source), param_info(target).fit_range(scene)
+                lower[i], upper[i] = max(lower[i], a), min(upper[i], b)
         start = [float(paths.get(scene, n)) for n in names]
         step = np.array([default_step(n, v) for n, v in zip(names, start)])
         for key, h in (steps or {}).items():
@@ -134,9 +134,7 @@ class ParameterSpec:
     def apply(self, scene: Scene, theta) -> Scene:
         """``scene`` with the parameter vector ``theta`` and the ties applied."""
         out = scene.replace(**{n: float(v) for n, v in zip(self.names, theta)})
-        if self.tie:
-            out = out.replace(**{t: paths.get(out, s) for t, s in self.tie.items()})
-        return out
+        return paths.apply_ties(out, self.tie)
 
     def fd_steps(self, theta) -> np.ndarray:
         """Signed steps: forward, or backward where a forward step would leave the bounds."""
@@ -144,3 +142,10 @@ class ParameterSpec:
         back = np.asarray(theta) + h > self.upper
         h[back] = -h[back]
         return h
+
+
+def _inside(v: float, r) -> bool:
+    """``v`` within the Range ``r`` (an open end excludes its value)."""
+    lo_ok = r.lo is None or (v > r.lo if r.lo_open else v >= r.lo)
+    hi_ok = r.hi is None or (v < r.hi if r.hi_open else v <= r.hi)
+    return lo_ok and hi_ok

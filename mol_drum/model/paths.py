@@ -132,9 +132,13 @@ def _is_numeric(value) -> bool:
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
 
 
-def check_ties(scene: "Scene", tie: dict | None, varied=()) -> dict:
+def check_ties(scene: "Scene", tie: dict | None, varied=(), *, what: str = "varied") -> dict:
     """``tie`` ``{target: source}`` checked on ``scene``: both numeric paths, no target
-    among ``varied`` (a target follows its source; it cannot be set as well).
+    among ``varied`` (a target follows its source; it cannot be set as well, nor can one of
+    its entries, nor can a whole tuple of which it is an entry), no chains or cycles, and
+    ``scene`` with the ties applied valid (a tie that sets a thickness to a diffusivity's
+    value is refused here, not at the first trial scene). ``what`` names the ``varied``
+    paths in the message: "varied" (a sweep) or "free" (a fit).
 
     Raises
     ------
@@ -153,12 +157,21 @@ def check_ties(scene: "Scene", tie: dict | None, varied=()) -> dict:
                     problems.append(f"{p!r} is not a numeric parameter")
             except ValueError as exc:
                 problems.append(str(exc))
-        if target in varied:
-            problems.append(f"{target!r} is varied and tied at once; vary it or tie it, "
+        if any(v == target or v.startswith(target + "[") or target.startswith(v + "[")
+               for v in varied):
+            verb = {"varied": "vary", "free": "free"}.get(what, "set")
+            problems.append(f"{target!r} is {what} and tied at once; {verb} it or tie it, "
                             "not both")
-        if target in tie.values():
+        if target == source:
+            problems.append(f"{target!r} is tied to itself")
+        elif target in tie.values():
             problems.append(f"{target!r} is a target and a source; tie each to the path it "
                             "follows")
+    if not problems:
+        try:
+            apply_ties(scene, tie)
+        except ValueError as exc:
+            problems.append(f"with the ties applied, {exc}")
     if problems:
         raise ValueError("bad tie: " + "; ".join(problems))
     return dict(tie)

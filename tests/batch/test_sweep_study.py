@@ -61,6 +61,11 @@ def test_tie_keeps_a_path_equal_to_the_varied_one():
     ({"diffusion.nope": "diffusion.surface_axial"}, "nope"),
     ({"diffusion.interface": "diffusion.surface_axial"}, "not a numeric"),
     (["diffusion.surface_radial"], "tie must be a dict"),
+    ({"diffusion.surface_radial": "diffusion.inner_axial",
+      "diffusion.inner_axial": "diffusion.surface_radial"}, "a target and a source"),
+    ({"diffusion.inner_axial": "diffusion.inner_axial"}, "tied to itself"),
+    ({"geometry.surface_thickness": "diffusion.surface_axial"},
+     "with the ties applied, .*surface_thickness"),
 ])
 def test_bad_tie_is_refused(tie, word):
     with pytest.raises(ValueError, match=word):

@@ -280,3 +280,48 @@ def test_free_pulse_centres(data):
     got = np.array([res.values[f"initial.centres[{k}]"] for k in range(7)])
     assert np.max(np.abs(got - true_c)) < 0.05
     assert res.scene.initial.centres == pytest.approx(tuple(got))
+
+
+@pytest.mark.parametrize("kw, word", [
+    # a tie that makes the scene invalid is refused before any solve (reliability-2 N14:
+    # it was refused at the first trial scene)
+    (dict(free=("diffusion.surface_axial",),
+          tie={"geometry.surface_thickness": "diffusion.surface_axial"}),
+     "with the ties applied, .*surface_thickness"),
+    (dict(free=("diffusion.surface_axial",),
+          tie={"diffusion.surface_radial": "diffusion.inner_axial",
+               "diffusion.inner_axial": "diffusion.surface_radial"}),
+     "a target and a source"),
+    (dict(free=("diffusion.surface_axial",),
+          tie={"diffusion.surface_radial": "diffusion.surface_radial"}), "tied to itself"),
+    (dict(free=("flow.A[0]",), tie={"flow.A": "flow.B"}), "free and tied"),
+    # bounds outside the physical range (N18: D from -10 was accepted)
+    (dict(free=("diffusion.surface_axial",), bounds={"diffusion.surface_axial": (-10, 50)}),
+     r"valid range \[0, 1e\+08\] of 'diffusion.surface_axial'"),
+    (dict(free=("geometry.surface_thickness",),
+          bounds={"geometry.surface_thickness": (0.0, 5.0)}), "valid range"),
+])
+def test_bad_ties_and_bounds_are_refused_before_any_solve(monkeypatch, kw, word):
+    import mol_drum.inverse.fit as fit_module
+
+    def no_solve(*a, **k):
+        raise AssertionError("solved before the inputs were checked")
+    monkeypatch.setattr(fit_module, "solve", no_solve, raising=False)
+    x, t = np.linspace(0.5, 344.5, 20), np.linspace(0.0, 0.1, 4)
+    tiny = Diagram(x, t, np.random.default_rng(0).uniform(0, 1, (4, 20)))
+    with pytest.raises(ValueError, match=word):
+        fit(tiny, TRUTH, **kw)
+
+
+def test_a_tied_free_source_is_bounded_where_its_target_is_valid():
+    """A thickness tied to A_1 (legal, if odd) keeps the free A_1 inside the thickness's
+    fit range, so that no trial scene is invalid."""
+    from mol_drum.inverse.parameters import ParameterSpec
+    from mol_drum.model.meta import param_info
+
+    scene = TRUTH.replace(**{"flow.A[0]": 3.0})
+    spec = ParameterSpec.build(scene, ("flow.A[0]",),
+                               tie={"geometry.surface_thickness": "flow.A[0]"})
+    lo, hi = param_info("geometry.surface_thickness").fit_range(scene)
+    assert (spec.lower[0], spec.upper[0]) == (lo, hi)
+    assert np.isfinite(hi) and lo > -1e8
