@@ -34,8 +34,8 @@ from ..model.scene import Scene
 from ..run.solve import solve
 from .inverse_recovery import TRUTH
 
-__all__ = ["camera_file_diagram", "replicate", "coverage_study", "summarise", "UPSAMPLE",
-           "NOISE"]
+__all__ = ["camera_file_diagram", "replicate", "coverage_study", "coverage_check",
+           "summarise", "UPSAMPLE", "NOISE", "ACCEPT_1SD", "ACCEPT_2SD"]
 
 #: Up-sampling factor of the noise lattice to the pixels (both directions).
 UPSAMPLE = 1.37
@@ -116,3 +116,21 @@ def summarise(table) -> dict:
                      "within1_independent": float(np.mean(np.abs(z0) <= 1)),
                      "within2_independent": float(np.mean(np.abs(z0) <= 2))}
     return out
+
+
+#: Acceptance of the coverage (issue 19): within 1 sd, within 2 sd (shares of parameters).
+ACCEPT_1SD, ACCEPT_2SD = (0.60, 0.76), 0.90
+
+
+def coverage_check(n: int, log=None) -> tuple[float, str, bool, str]:
+    """The coverage of ``n`` replicates against :data:`ACCEPT_1SD` and :data:`ACCEPT_2SD`:
+    (share within 1 sd, threshold text, passed, detail) for the validation table."""
+    _, summary = coverage_study(n, log=log or (lambda _m: None))
+    a = summary["all"]
+    passed = ACCEPT_1SD[0] <= a["within1"] <= ACCEPT_1SD[1] and a["within2"] >= ACCEPT_2SD
+    detail = (f"{n} JPEG camera-file replicates, {a['n']} values: {a['within1']:.0%} within "
+              f"1 sd, {a['within2']:.0%} within 2 sd (independent-pixel sds: "
+              f"{a['within1_independent']:.0%}, {a['within2_independent']:.0%})")
+    threshold = (f"{ACCEPT_1SD[0]:.0%}-{ACCEPT_1SD[1]:.0%} within 1 sd, >= "
+                 f"{ACCEPT_2SD:.0%} within 2")
+    return a["within1"], threshold, passed, detail

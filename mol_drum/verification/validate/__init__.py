@@ -58,6 +58,7 @@ def _registry() -> dict:
     checks["paper-blurred-trajectories"] = cases.paper_blurred
     checks["diffusion-readback"] = cases.diffusion_readback
     checks["inverse-recovery"] = cases.inverse_recovery
+    checks["fit-coverage"] = cases.fit_coverage
     for case in cases.STRESS_NAMES:
         checks[f"stress[{case}]"] = partial(cases.stress, case=case)
     return checks

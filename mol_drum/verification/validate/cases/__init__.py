@@ -13,7 +13,8 @@ symmetry           mirror symmetry and boundedness
 paper              the paper's observations (vortices, inner spacing, outward surface flow,
                    upwelling, blurred trajectories)
 readback           D read back from the surface diagram by Gaussian fits
-recovery           the inverse fit recovers the parameters of a synthetic camera diagram
+recovery           the inverse fit recovers the parameters of a synthetic camera diagram;
+                   its error bars cover the truth over replicate camera files
 stress             the stability stress cases
 =================  ==========================================================================
 
@@ -34,7 +35,7 @@ from .paper import (
                     paper_vortices,
 )
 from .readback import diffusion_readback
-from .recovery import inverse_recovery
+from .recovery import fit_coverage, inverse_recovery
 from .stress import STRESS_NAMES, stress
 from .symmetry import boundedness, symmetry
 
@@ -43,4 +44,4 @@ __all__ = ["Row", "Settings", "Context", "FigureData", "QUICK", "FULL", "observe
            "analytic_axial", "analytic_radial", "manufactured", "symmetry", "boundedness",
            "paper_vortices", "paper_inner_spacing", "paper_surface_outward",
            "paper_upwelling", "paper_blurred", "diffusion_readback", "stress",
-           "STRESS_NAMES", "inverse_recovery"]
+           "STRESS_NAMES", "inverse_recovery", "fit_coverage"]

@@ -1,12 +1,19 @@
 """The inverse problem, end to end: fit the model to a synthetic camera diagram and compare
-the parameters found with those that made it (:mod:`mol_drum.verification.inverse_recovery`)."""
+the parameters found with those that made it (:mod:`mol_drum.verification.inverse_recovery`),
+and check that the fit's error bars cover the truth over replicate camera files
+(:mod:`mol_drum.verification.coverage`)."""
 
 from __future__ import annotations
 
+from ...coverage import coverage_check
 from ...inverse_recovery import recovery_check
 from .context import Context, Row
 
-__all__ = ["inverse_recovery"]
+__all__ = ["inverse_recovery", "fit_coverage", "COVERAGE_REPLICATES"]
+
+#: Replicates of the coverage row: (quick, full). 4 fits take about 11 s on a quiet
+#: 2-core machine, 8 about 22 s.
+COVERAGE_REPLICATES = (4, 8)
 
 
 def inverse_recovery(ctx: Context) -> Row:
@@ -14,3 +21,11 @@ def inverse_recovery(ctx: Context) -> Row:
     tolerances through blur, an affine intensity map and 5 % noise; chi^2/dof within 0.05."""
     value, threshold, passed, detail = recovery_check(quick=ctx.settings.quick)
     return Row("inverse-recovery", value, threshold, passed, detail)
+
+
+def fit_coverage(ctx: Context) -> Row:
+    """The share of fitted parameters within 1 and 2 reported sd of the truth over replicate
+    JPEG camera files made by a code path separate from the fit's: 60-76 % and >= 90 %."""
+    n = COVERAGE_REPLICATES[0 if ctx.settings.quick else 1]
+    value, threshold, passed, detail = coverage_check(n)
+    return Row("fit-coverage", value, threshold, passed, detail)
