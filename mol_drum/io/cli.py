@@ -31,7 +31,14 @@ from ..numerics.grid import DEFAULT_GRID
 from ..numerics.integrators import IntegrationError, get_integrator
 from ..numerics.method import Solver
 from ..numerics.schemes import DEFAULT_SCHEME
-from ..run.budget import check_memory, check_steps, estimate_memory, format_bytes
+from ..run.budget import (
+    MemoryEstimate,
+    check_memory,
+    check_steps,
+    estimate_figures,
+    estimate_memory,
+    format_bytes,
+)
 from ..run.progress import NoProgress, TextProgress
 from ..run.solve import solve
 from .export import write_run_files
@@ -246,6 +253,10 @@ def _plot(args, argv) -> int:
     folder = Path(args.folder)
     result = load(folder)
     name = read_scene_file(folder / "scene.toml").name
+    shown = len(result.snapshots if args.t is None else args.t)
+    rows, nx = result.diagram.shape if result.diagram.size else (0, result.x.size)
+    check_memory(MemoryEstimate(output=estimate_figures(
+        rows, nx, result.r.size, shown, per_snapshot=shown > 1)), what="these figures")
     figures = plot.run_figures(result, name=name, times=args.t,
                                per_snapshot=len(result.snapshots if args.t is None
                                                 else args.t) > 1)

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
+from ..run.budget import MemoryEstimate, check_memory
 from ..run.result import Result
 from .figures import (
     WIDTH_IN,
@@ -34,7 +36,7 @@ from .figures import (
     tracer_norm,
 )
 
-__all__ = ["write_movie", "frame_times", "register", "main"]
+__all__ = ["write_movie", "frame_times", "estimate_movie", "register", "main"]
 
 
 def frame_times(result: Result, max_frames: int = 150) -> np.ndarray:
@@ -87,7 +89,10 @@ def write_movie(result: Result, path, *, fps: float = 10.0, max_frames: int = 15
         raise ValueError(f"fps = {fps!r} is out of range: need a number > 0")
     if suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise ValueError("an .mp4 movie needs ffmpeg on PATH; write a .gif instead")
+    dpi = require_number("dpi", dpi, 10, 1200, integer=True)
     times = frame_times(result, max_frames)
+    check_memory(estimate_movie(result, times.size, dpi, gif=suffix == ".gif"),
+                 what="this movie")
     frames = _frames(result, times, dpi, cmap, norm, name)
     path.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".gif":
@@ -95,6 +100,28 @@ def write_movie(result: Result, path, *, fps: float = 10.0, max_frames: int = 15
     else:
         _write_mp4(frames, path, fps)
     return path
+
+
+def estimate_movie(result: Result, n_frames: int, dpi: int, *, gif: bool = True
+                   ) -> MemoryEstimate:
+    """What :func:`write_movie` holds at once: every frame of a GIF (RGB, 3 bytes a pixel,
+    its palette copy, 1 more, and Pillow's working copies while it writes: 5 bytes a pixel
+    in all, measured as 4.7 from the peak RSS of 150 and 300 frames at 80 dpi), two frames
+    of an MP4, which streams them, the two renders kept per snapshot, and the diagram's
+    colours (4 bytes a value). Measured (peak RSS of a process writing the GIF): estimate /
+    peak 1.07-1.11 for 150 and 300 frames at 80 dpi and 100 frames at 150 dpi."""
+    has_diagram = bool(result.diagram.size)
+    pixels = round(WIDTH_IN * dpi) * round((6.0 if has_diagram else 3.0) * dpi)
+    renders = (2 if has_diagram else 1) * (len(result.snapshots) + 1)
+    held = n_frames if gif else 2
+    output = {"movie frames": ((5 if gif else 3) * pixels * held,
+                               f"{held:,} frames of {pixels:,} pixels (--max-frames, and "
+                               "dpi)"),
+              "snapshot renders": (3 * pixels * renders,
+                                   f"{renders} renders (observe.snapshots, and dpi)"),
+              "diagram colours": (4 * result.diagram.size,
+                                  f"the diagram's {result.diagram.size:,} values")}
+    return MemoryEstimate(output=output)
 
 
 def _frames(result, times, dpi, cmap, norm, name):

@@ -170,3 +170,28 @@ def test_plot_command_redraws_figures(tmp_path):
     assert not (tmp_path / "o" / "diagram.png").exists()
     assert main(["plot", "o"]) == 0
     assert all((tmp_path / "o" / name).is_file() for name in FIGURES)
+
+
+def test_plot_refuses_figures_that_cannot_fit_before_drawing(tmp_path, capsys, monkeypatch):
+    """plot counts its figures as run does (reliability-2 N17): refused in one line, with
+    every file of the folder as it was."""
+    import mol_drum.io.plot as plot_module
+    import mol_drum.run.budget as budget
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("duration = 1.0\n[observe]\ndiagram_every = 0.01\n")
+    assert main(["run", str(scene), "--grid", "23,3,2", "--out", "o", "--quiet"]) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "o").iterdir()}
+    parts = budget.estimate_figures(101, 23, 5, 1)
+    need = budget.MemoryEstimate(output=parts).total
+    monkeypatch.setattr(budget, "available_memory", lambda: need - 1)
+    monkeypatch.setattr(plot_module, "run_figures",
+                        lambda *a, **k: pytest.fail("drew before the check"))
+    capsys.readouterr()
+    assert main(["plot", "o"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "these figures need" in err[0]
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "o").iterdir()} == before
+    monkeypatch.setattr(budget, "available_memory", lambda: need)     # just enough
+    monkeypatch.setattr(plot_module, "run_figures", lambda *a, **k: {})
+    assert main(["plot", "o"]) == 0

@@ -85,3 +85,29 @@ def test_command_line(run_dir, tmp_path, capsys):
     args = parser.parse_args(["movie", str(folder), "--max-frames", "2"])
     assert args.handler(args) == 0
     assert len(_frames(folder / "movie.gif")) == 2
+
+
+def test_dpi_is_checked(run_dir, tmp_path, monkeypatch):
+    _, result = run_dir
+    monkeypatch.setattr(movie, "_frames", lambda *a: pytest.fail("drew before the check"))
+    for dpi in (0, 5000, 80.5, True, "80"):
+        with pytest.raises(ValueError, match="dpi"):
+            movie.write_movie(result, tmp_path / "m.gif", dpi=dpi)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_movie_that_cannot_fit_is_refused_before_drawing(run_dir, tmp_path, monkeypatch):
+    """The frames of a GIF are all held at once (5 bytes a pixel); a movie they would not
+    fit is refused before the first frame, naming --max-frames."""
+    _, result = run_dir
+    est = movie.estimate_movie(result, 11, 80)
+    assert est.parts["movie frames"][0] == 5 * 560 * 480 * 11
+    mp4 = movie.estimate_movie(result, 11, 80, gif=False)
+    assert mp4.parts["movie frames"][0] == 3 * 560 * 480 * 2
+    import mol_drum.run.budget as budget
+    monkeypatch.setattr(budget, "available_memory", lambda: est.total - 1)
+    drawn = []
+    monkeypatch.setattr(movie, "_frames", lambda *a: drawn.append(1) or iter(()))
+    with pytest.raises(ValueError, match=r"this movie needs .*movie frames.*--max-frames"):
+        movie.write_movie(result, tmp_path / "m.gif", max_frames=11)
+    assert not drawn and not list(tmp_path.iterdir())
