@@ -165,6 +165,13 @@ class OutputFolder:
         shown = self.shown
         manifest = read_manifest(target)
         if manifest is None:
+            if (target / "result.npz").is_file() and (target / "scene.toml").is_file():
+                # a run folder of a mol_drum from before the manifest (docs/reliability.md)
+                raise ValueError(
+                    f"{self.label} {shown} looks like a run folder of an older mol_drum "
+                    f"(result.npz and scene.toml, but no {MANIFEST} listing its files), so "
+                    "--force cannot tell its files from yours and keeps them all: remove "
+                    "the folder yourself, or choose another folder")
             raise ValueError(
                 f"{self.label} {shown} is not empty and holds no mol_drum output (no valid "
                 f"{MANIFEST} listing its files): choose another folder")

@@ -295,9 +295,13 @@ def test_a_folder_without_a_manifest_is_never_replaced(tmp_path, result):
     """A run folder of an older mol_drum (no provenance.json) is not provably mol_drum's."""
     write_run(result, tmp_path / "r1", figures=False)
     (tmp_path / "r1" / "provenance.json").unlink()
-    with pytest.raises(ValueError, match="no valid provenance.json"):
+    with pytest.raises(ValueError, match="looks like a run folder of an older mol_drum .*"
+                                         "no provenance.json.*remove the folder yourself"):
         OutputFolder(tmp_path / "r1", force=True)
     assert (tmp_path / "r1" / "run.json").is_file()
+    (tmp_path / "r1" / "result.npz").unlink()           # no longer a run folder at all
+    with pytest.raises(ValueError, match="holds no mol_drum output"):
+        OutputFolder(tmp_path / "r1", force=True)
 
 
 def test_a_failing_write_leaves_nothing_and_without_rescue_raises(tmp_path):
