@@ -18,12 +18,14 @@ def _terminated(signum, frame):
 
 def main(argv=None) -> int:
     """The command line; Ctrl-C (130) or SIGTERM (143) while scipy and scikit-sundae load
-    ends in one line, as it does later (:func:`mol_drum.io.cli.main`)."""
+    ends in one line, as it does later (:func:`mol_drum.io.cli.main`). The process is
+    mol_drum's own, so its allocator is tuned for many solves (:mod:`mol_drum.batch.malloc`)."""
     previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         from .analysis import cli as analysis_cli
         from .analysis import compare
         from .batch import cli as batch_cli
+        from .batch.malloc import tune_malloc
         from .inverse import cli as inverse_cli
         from .io import movie
         from .io.cli import main as cli_main
@@ -34,6 +36,7 @@ def main(argv=None) -> int:
         return 143 if terminated else 130
     finally:
         signal.signal(signal.SIGTERM, previous)
+    tune_malloc()
     return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
                                  inverse_cli.register, analysis_cli.register))
 

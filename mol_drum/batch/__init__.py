@@ -17,6 +17,7 @@ Main names:
    ~mol_drum.batch.executor.map_values
    ~mol_drum.batch.executor.open_executor
    ~mol_drum.batch.executor.PointProgress
+   ~mol_drum.batch.malloc.tune_malloc
 
 How to extend:
 
@@ -37,8 +38,9 @@ from .executor import (
                        map_values,
                        open_executor,
 )
+from .malloc import tune_malloc
 from .sweep import points_of, sweep
 from .table import Sweep
 
 __all__ = ["sweep", "Sweep", "points_of", "map_ordered", "map_values", "open_executor",
-           "Outcome", "Failure", "BatchError", "PointProgress"]
+           "Outcome", "Failure", "BatchError", "PointProgress", "tune_malloc"]

@@ -24,10 +24,11 @@ memory goes back to the system). Setting any such variable also switches off gli
 dynamic mmap threshold, so every array above 128 KiB is a fresh ``mmap`` whose pages are
 faulted in again on every right-hand side and preconditioner call; and the heap's top is
 given back after every free above 64 KiB, to be faulted in again on the next allocation.
-Measured in one process (quiet 2-core machine, 2026-12-24, CPU medians of 3-7 solves): the
-default solve 0.46 s without the variable, 1.07 s with it, 0.46 s with it and both
-thresholds at 32 MiB; a 345 x (16 + 12) solve 0.27, 0.56 and 0.21 s (the mmap threshold
-alone: 0.31 s). In the 16-point sweep the solves cost 2.6x their CPU in a process pool.
+Measured by validation/benchmark/malloc.py (one interpreter per case, quiet 2-core machine,
+2026-12-24, CPU medians): the default solve 0.47 s without the variable, 1.09 s with it,
+0.47 s with it and both thresholds at 32 MiB; the 1 mm grid 345 x (16 + 12) 0.21, 0.56 and
+0.21 s (the mmap threshold alone gave 0.31 s in a first check). In the 16-point sweep the
+solves cost 2.6x their CPU in a process pool.
 :func:`tune_malloc` sets both thresholds to :data:`MALLOC_THRESHOLD` with ``mallopt``
 (glibc only; elsewhere nothing is changed): up to 32 MiB of freed memory stays with each
 worker instead of returning to the system at once.
@@ -53,20 +54,14 @@ This module needs the ``dask`` extra (``pip install "mol_drum[dask]"``).
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
-
 import dask
 from distributed import Client, LocalCluster
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from .malloc import MALLOC_THRESHOLD, tune_malloc
+
 __all__ = ["WORKER_CONFIG", "MALLOC_THRESHOLD", "SolverWorkerPlugin", "local_cluster",
            "tune_workers", "tune_malloc"]
-
-#: Bytes: arrays below this come from the heap, not from a fresh mmap, and up to this much
-#: freed memory stays at the heap's top (glibc's upper limit of its dynamic mmap threshold
-#: on 64-bit systems, 32 MiB).
-MALLOC_THRESHOLD = 32 * 1024 * 1024
 
 #: dask configuration of a worker that runs mol_drum's solves (see the module docstring);
 #: the nanny passes glibc's two thresholds to the worker process it spawns.
@@ -79,24 +74,6 @@ WORKER_CONFIG = {
 
 #: The tick interval of :data:`WORKER_CONFIG` in seconds, as the plugin applies it.
 TICK_S = 1.0
-
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3          # glibc's mallopt parameters (malloc.h)
-
-
-def tune_malloc(nbytes: int = MALLOC_THRESHOLD) -> bool:
-    """Set glibc's mmap and trim thresholds of this process to ``nbytes``; True if set.
-
-    False, and nothing changed, where the C library has no ``mallopt`` (not glibc) or
-    refuses the value.
-    """
-    name = ctypes.util.find_library("c")
-    try:
-        mallopt = ctypes.CDLL(name).mallopt
-    except (OSError, AttributeError, TypeError):
-        return False
-    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
-    return all(mallopt(p, int(nbytes)) == 1 for p in (_M_MMAP_THRESHOLD, _M_TRIM_THRESHOLD))
-
 
 class SolverWorkerPlugin(WorkerPlugin):
     """Applies :data:`WORKER_CONFIG` to a running worker: stops its statistical profiler,

@@ -38,6 +38,7 @@ from typing import Any, Callable, Iterable
 
 from .._checks import require_number
 from ..run.progress import TextProgress, as_progress
+from .malloc import tune_malloc
 
 __all__ = ["Failure", "Outcome", "BatchError", "map_ordered", "map_values", "open_executor",
            "PointProgress", "DASK_EXTRA"]
@@ -167,7 +168,9 @@ def _run_on(executor, fn, items, record, outcomes, retry_lost):
             # the pool is broken for good: a fresh one of the same size takes the lost items
             owned = executor = cf.ProcessPoolExecutor(
                 max_workers=getattr(executor, "_max_workers", None),
-                mp_context=getattr(executor, "_mp_context", None))
+                mp_context=getattr(executor, "_mp_context", None),
+                initializer=getattr(executor, "_initializer", None),
+                initargs=getattr(executor, "_initargs", ()))
     finally:
         if owned is not None:
             owned.shutdown(wait=True)
@@ -240,7 +243,8 @@ def open_executor(workers: int | None = None, dask: str | None = None):
         if workers is None or workers == 1:
             yield None
             return
-        pool = cf.ProcessPoolExecutor(max_workers=workers)
+        # the workers are mol_drum's own processes: their allocator tuned for many solves
+        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=tune_malloc)
         try:
             yield pool
         except BaseException:

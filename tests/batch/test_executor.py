@@ -54,3 +54,41 @@ def test_lost_worker_without_retry_is_recorded(tmp_path):
     with cf.ProcessPoolExecutor(2) as pool:
         got = map_ordered(_die_once, items, pool, retry_lost=0)
     assert got[2].error.type == "BrokenProcessPool"
+
+
+_INIT_MARK = "MOL_DRUM_TEST_INIT"
+
+
+def _mark_init():
+    os.environ[_INIT_MARK] = "1"
+
+
+def _was_initialised(item):
+    x, marker = item
+    if x == 2 and not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(1)
+    return os.environ.get(_INIT_MARK) == "1"
+
+
+def test_a_fresh_pool_after_a_lost_worker_keeps_the_pools_initializer(tmp_path):
+    """The replacement pool is configured as the one it replaces (open_executor's workers
+    tune their allocator in the initializer)."""
+    items = [(x, str(tmp_path / "died")) for x in range(6)]
+    with cf.ProcessPoolExecutor(2, initializer=_mark_init) as pool:
+        got = map_ordered(_was_initialised, items, pool)
+    assert (tmp_path / "died").exists()
+    assert [o.value for o in got] == [True] * 6
+
+
+def test_mol_drums_own_processes_tune_their_allocator(monkeypatch):
+    from mol_drum import __main__ as front_door
+    from mol_drum.batch import malloc, open_executor, tune_malloc
+
+    with open_executor(workers=2) as pool:
+        assert pool._initializer is tune_malloc
+    calls = []
+    monkeypatch.setattr(malloc, "tune_malloc", lambda: calls.append(1) or True)
+    with pytest.raises(SystemExit):
+        front_door.main(["--help"])
+    assert calls == [1]
