@@ -319,4 +319,5 @@ def check_steps(scene, grid, integrator) -> None:
             f"{speed * scene.duration / dx:.3g} times, and {integrator.name} (GMRES) needs "
             f"at least {need:.3g} steps, more than max_steps = {budget}; use "
             "integrator='cvode-band' (CLI --integrator cvode-band), whose exact Jacobian is "
-            "not limited by the crossing time, a slower flow, or a coarser grid")
+            "not limited by the crossing time, a larger Krylov space (krylov_dim=50), a "
+            "slower flow, or a coarser grid")

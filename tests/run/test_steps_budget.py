@@ -35,6 +35,15 @@ def test_paper_speeds_and_a_fast_but_possible_flow_pass():
     check_steps(Scene.paper().replace(**{"flow.A[0]": 1e6}), GRID, cvode)
 
 
+def test_a_large_krylov_space_is_not_bounded():
+    """krylov_dim=50 spans the axial coupling (446 steps at 1e5 mm/h against 7,803 with the
+    default 5): no bound is claimed, so the run is not refused."""
+    fast = Scene.paper().replace(**{"flow.A[0]": 1e7})
+    check_steps(fast, GRID, get_integrator("cvode", krylov_dim=50))
+    with pytest.raises(ValueError, match="krylov_dim=50"):
+        check_steps(fast, GRID, get_integrator("cvode"))
+
+
 @pytest.mark.parametrize("scheme", ["upwind", "kappa"])
 def test_the_bound_is_below_the_steps_taken(scheme):
     """min_steps is what the refusal trusts: a run must take at least that many."""

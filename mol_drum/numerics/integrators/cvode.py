@@ -52,6 +52,8 @@ def superlu_available() -> bool:
 #: Steps per cell-crossing time of the Krylov path, a lower bound (see
 #: :meth:`CVODEIntegrator.min_steps`).
 KRYLOV_STEPS_PER_CROSSING = 0.05
+#: The largest Krylov dimension for which that bound was measured to hold (the default).
+KRYLOV_BOUND_MAX_DIM = 5
 
 
 class CVODEIntegrator(Integrator):
@@ -231,9 +233,12 @@ class CVODEIntegrator(Integrator):
         steps, because the preconditioner leaves the axial coupling out. Measured on the
         paper scene with A_1 = 1e3-1e6 mm/h, 40-160 cells along x, rtol 1e-4-1e-1, every
         scheme: steps = 0.069-0.25 x speed x duration / dx above 1e4 mm/h; the bound uses
-        0.05. The band and sparse solvers (exact Jacobian) are not limited so: A_1 = 1e8 mm/h
-        took 591 steps with ``cvode-band``."""
-        if self.linsolver != "gmres":
+        0.05. That holds for the default Krylov dimension 5 (measured 1-10: 38,055 steps at 1,
+        3,064 at 10 for a bound of 2,899); a larger one spans the axial coupling (446 steps at
+        50), so no bound is claimed above :data:`KRYLOV_BOUND_MAX_DIM`. The band and sparse
+        solvers (exact Jacobian) are not limited either: A_1 = 1e8 mm/h took 591 steps with
+        ``cvode-band``."""
+        if self.linsolver != "gmres" or self.krylov_dim > KRYLOV_BOUND_MAX_DIM:
             return 0.0
         return KRYLOV_STEPS_PER_CROSSING * speed * duration / dx
 
