@@ -1,4 +1,4 @@
-"""dask workers set up for solves: the worker's own bookkeeping off the solve's CPU.
+"""dask workers set up for solves: their allocator and bookkeeping off the solve's CPU.
 
 A dask worker runs a task in a thread while its event loop keeps running in the main thread
 of the same process. scikit-sundae holds the GIL for the whole solve, so whatever the loop
@@ -40,14 +40,14 @@ few numbers per point (the default summaries), so serialising results is not one
 Where the settings are applied:
 
 - :func:`local_cluster` (``open_executor(dask="local")``, the CLI's ``--dask local``) starts
-  its workers with :data:`WORKER_CONFIG`;
+  its workers with :data:`WORKER_CONFIG` and registers the plugin below;
 - :func:`tune_workers` registers :class:`SolverWorkerPlugin` with a client, which applies
   them to every worker the scheduler has and will have, including workers started by hand
   (``dask worker ADDRESS``); ``open_executor(dask=ADDRESS)`` calls it. With a client of
   your own, call ``tune_workers(client)``; or start ``dask worker`` with the environment
   variables ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``,
   ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s``, ``MALLOC_MMAP_THRESHOLD_=33554432`` and
-  ``MALLOC_TRIM_THRESHOLD_=33554432`` (docs/sweeps.md).
+  ``MALLOC_TRIM_THRESHOLD_=33554432`` (docs/performance.md).
 
 This module needs the ``dask`` extra (``pip install "mol_drum[dask]"``).
 """
