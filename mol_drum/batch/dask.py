@@ -29,7 +29,7 @@ Measured by validation/benchmark/malloc.py (one interpreter per case, quiet 2-co
 0.47 s with it and both thresholds at 32 MiB; the 1 mm grid 345 x (16 + 12) 0.21, 0.56 and
 0.21 s (the mmap threshold alone gave 0.31 s in a first check). In the 16-point sweep the
 solves cost 2.6x their CPU in a process pool.
-:func:`tune_malloc` sets both thresholds to :data:`MALLOC_THRESHOLD` with ``mallopt``
+:func:`~mol_drum.batch.malloc.tune_malloc` sets both thresholds to 32 MiB with ``mallopt``
 (glibc only; elsewhere nothing is changed): up to 32 MiB of freed memory stays with each
 worker instead of returning to the system at once.
 
@@ -58,28 +58,27 @@ import dask
 from distributed import Client, LocalCluster
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .malloc import MALLOC_THRESHOLD, tune_malloc
+from .malloc import tune_malloc
 
-__all__ = ["WORKER_CONFIG", "MALLOC_THRESHOLD", "SolverWorkerPlugin", "local_cluster",
-           "tune_workers", "tune_malloc"]
+__all__ = ["WORKER_CONFIG", "SolverWorkerPlugin", "local_cluster", "tune_workers"]
 
-#: dask configuration of a worker that runs mol_drum's solves (see the module docstring);
-#: the nanny passes glibc's two thresholds to the worker process it spawns.
+#: dask configuration of a worker that runs mol_drum's solves (see the module docstring;
+#: the allocator is set by :class:`SolverWorkerPlugin`, since a ``MALLOC_*_`` variable that
+#: an earlier cluster left in ``os.environ`` would win over the nanny's configuration).
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
-    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": MALLOC_THRESHOLD,
-    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": MALLOC_THRESHOLD,
 }
 
 #: The tick interval of :data:`WORKER_CONFIG` in seconds, as the plugin applies it.
 TICK_S = 1.0
 
+
 class SolverWorkerPlugin(WorkerPlugin):
     """Applies :data:`WORKER_CONFIG` to a running worker: stops its statistical profiler,
     slows its event-loop tick to :data:`TICK_S` and raises its allocator's thresholds
-    (:func:`tune_malloc`). Idempotent; registered under one name, so registering it
-    again replaces it."""
+    (:func:`~mol_drum.batch.malloc.tune_malloc`). Idempotent; registered under one name,
+    so registering it again replaces it."""
 
     name = "mol_drum-solver-worker"
 
@@ -106,12 +105,7 @@ def tune_workers(client: Client) -> Client:
 def local_cluster(n_workers: int, **options) -> LocalCluster:
     """A LocalCluster of ``n_workers`` single-threaded worker processes with
     :data:`WORKER_CONFIG` and :class:`SolverWorkerPlugin` (``options`` go to
-    ``LocalCluster``).
-
-    The plugin as well as the configuration: an earlier cluster of this process may have
-    left dask's ``MALLOC_TRIM_THRESHOLD_`` in ``os.environ`` (the nanny sets it there before
-    it spawns a worker), and a variable in the environment wins over the configuration.
-    """
+    ``LocalCluster``)."""
     options = {"threads_per_worker": 1, "processes": True, "dashboard_address": None,
                **options}
     with dask.config.set(WORKER_CONFIG):

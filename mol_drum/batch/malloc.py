@@ -16,7 +16,6 @@ fit-grade, 172 x (6 + 4)    18.2 ms    15.0 ms    19.2 ms / 15.3 ms
 default, 600 x (28 + 21)    469 ms     469 ms     1092 ms / 465 ms
 ==========================  =========  =========  ===========================
 
-
 mol_drum calls it only in processes it owns: the command line (``python -m mol_drum``),
 the worker processes of :func:`mol_drum.batch.open_executor` and the dask workers it tunes
 (:mod:`mol_drum.batch.dask`). A library call never changes the allocator of your process;

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import require_number
+from ..analysis.cross_section import CrossSection
 from ..analysis.diagram import Diagram
 from ..io.provenance import jsonable, write_json
 from ..io.runfolder import OutputFolder
@@ -335,8 +336,6 @@ def _read_fit(folder: Path) -> FitResult:
 
 def _read_section(folder: Path, about: dict) -> dict:
     """section_data, section_model, section_residuals of a joint fit's folder."""
-    from ..analysis.cross_section import CrossSection
-
     read = {}
     for name in SECTION_FILES:
         if not (folder / name).is_file():

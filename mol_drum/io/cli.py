@@ -257,9 +257,7 @@ def _plot(args, argv) -> int:
     rows, nx = result.diagram.shape if result.diagram.size else (0, result.x.size)
     check_memory(MemoryEstimate(output=estimate_figures(
         rows, nx, result.r.size, shown, per_snapshot=shown > 1)), what="these figures")
-    figures = plot.run_figures(result, name=name, times=args.t,
-                               per_snapshot=len(result.snapshots if args.t is None
-                                                else args.t) > 1)
+    figures = plot.run_figures(result, name=name, times=args.t, per_snapshot=shown > 1)
     files = add_files(folder, {f: functools.partial(_savefig, fig) for f, fig in
                                figures.items()},
                       provenance=Provenance("plot", ["python", "-m", "mol_drum", *argv]))

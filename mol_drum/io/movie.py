@@ -109,7 +109,7 @@ def estimate_movie(result: Result, n_frames: int, dpi: int, *, gif: bool = True
     in all, measured as 4.7 from the peak RSS of 150 and 300 frames at 80 dpi), two frames
     of an MP4, which streams them, the two renders kept per snapshot, and the diagram's
     colours (4 bytes a value). Measured (peak RSS of a process writing the GIF): estimate /
-    peak 1.07-1.11 for 150 and 300 frames at 80 dpi and 100 frames at 150 dpi."""
+    peak 1.03-1.08 for 150 and 300 frames at 80 dpi and 100 frames at 150 dpi."""
     has_diagram = bool(result.diagram.size)
     pixels = round(WIDTH_IN * dpi) * round((6.0 if has_diagram else 3.0) * dpi)
     renders = (2 if has_diagram else 1) * (len(result.snapshots) + 1)

@@ -104,7 +104,7 @@ def test_tune_malloc_stops_fresh_mmaps_per_array(tmp_path):
         pytest.skip("glibc's mallopt")
     code = (
         "import resource, sys, numpy as np\n"
-        "from mol_drum.batch.dask import tune_malloc\n"
+        "from mol_drum.batch.malloc import tune_malloc\n"
         "def faults():\n"
         "    b = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
         "    for _ in range(40):\n"
