@@ -3,7 +3,8 @@
 :class:`CrossSection` holds the values on a lattice of axial positions ``x`` (mm) and radii
 ``r`` (mm, ascending: row 0 is the innermost), with the time of the section, what it is
 (``kind="photo"`` intensities or ``"model"`` tracer fractions), an optional noise level and an
-optional validity mask (True = valid pixel). Sources: :meth:`CrossSection.from_image` (the
+optional mask (True = invalid pixel, as :mod:`numpy.ma` and :class:`~mol_drum.analysis.diagram.
+Diagram`; ``valid=`` gives the complement). Sources: :meth:`CrossSection.from_image` (the
 photograph; the paper's 2.8x vertical stretch is whatever the calibration says it is),
 :meth:`CrossSection.from_result` (a run's snapshot), :meth:`CrossSection.from_csv` (the
 round trip of :meth:`CrossSection.to_csv`).
@@ -11,27 +12,38 @@ round trip of :meth:`CrossSection.to_csv`).
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import KW_ONLY, dataclass
-from pathlib import Path
+import warnings
 
 import numpy as np
 
 from .._checks import require_number
 from ..numerics.edges import edges_from_centres
 from ..run.result import Result
-from .diagram import _calibration, _vector
 from .images import read_image
+from .lattice import (
+    Lattice,
+    calibration,
+    check_finite,
+    check_sigma,
+    check_values,
+    lattice_mask,
+    vector,
+)
 
 __all__ = ["CrossSection", "SECTION_KINDS"]
 
 #: What the values of a cross-section are.
 SECTION_KINDS = ("photo", "model")
 
+_MASK_CHANGED = ("CrossSection(mask=) now means True = invalid pixel, as numpy.ma and Diagram "
+                 "(before this release it meant True = valid): check the mask you pass, or "
+                 "pass valid= (True = pixel used), which does not warn; mask= warns until the "
+                 "next release")
 
-@dataclass(frozen=True, eq=False)
-class CrossSection:
-    """phi(r, x) (or a photo's intensity) on a (radius, axial position) lattice.
+
+class CrossSection(Lattice):
+    """phi(r, x) (or a photo's intensity) on a (radius, axial position) lattice
+    (:class:`~mol_drum.analysis.lattice.Lattice`). Immutable.
 
     Parameters
     ----------
@@ -47,7 +59,12 @@ class CrossSection:
     sigma : float, optional
         Noise standard deviation of the values, > 0.
     mask : array_like of bool (n_r, n_x), optional
-        True marks a valid pixel (None: all valid).
+        True marks a pixel to ignore, as :mod:`numpy.ma` and :class:`Diagram
+        <mol_drum.analysis.diagram.Diagram>`. **Changed**: before this release True meant a
+        valid pixel; passing ``mask=`` warns (FutureWarning) for one release. Pass ``valid=``
+        for the pixels used.
+    valid : array_like of bool (n_r, n_x), optional
+        True marks a pixel used (None, and ``mask`` None: all valid). Not with ``mask``.
     x_faces, r_faces : array_like (n_x + 1,), (n_r + 1,), optional
         The cell edges (mm) when they are not the midpoints between the centres (a model's
         non-uniform radial cells: r_b is a face); None: midpoints.
@@ -58,63 +75,57 @@ class CrossSection:
         Naming the argument.
     """
 
-    x: np.ndarray
-    r: np.ndarray
-    values: np.ndarray
-    _: KW_ONLY
-    t_h: float
-    kind: str = "photo"
-    sigma: float | None = None
-    mask: np.ndarray | None = None
-    x_faces: np.ndarray | None = None
-    r_faces: np.ndarray | None = None
+    ROWS, ROW_HEADER, NOISE_AXIS = "r", "r_mm", 1
+    _EQ = ("kind", "t_h", "x_faces", "r_faces")
 
-    def __post_init__(self):
-        x, r = _vector("x", self.x), _vector("r", self.r)
-        try:
-            values = np.array(self.values, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError("values must be an array of numbers (n_r x n_x)") from None
-        if values.shape != (r.size, x.size):
-            raise ValueError(f"values must have shape (len(r), len(x)) = ({r.size}, {x.size}),"
-                             f" got {values.shape}")
-        t_h = require_number("t_h", self.t_h, 0.0, unit="h")
-        if self.kind not in SECTION_KINDS:
-            raise ValueError(f"kind must be one of {SECTION_KINDS}, got {self.kind!r}")
-        sigma = None if self.sigma is None else require_number("sigma", self.sigma, 0.0,
-                                                               lo_open=True)
-        mask = self.mask
+    def __init__(self, x, r, values, *, t_h, kind: str = "photo", sigma=None, mask=None,
+                 valid=None, x_faces=None, r_faces=None):
         if mask is not None:
-            mask = np.array(mask)
-            if mask.shape != values.shape or mask.dtype != bool:
-                raise ValueError(f"mask must be a bool array of shape {values.shape}, "
-                                 f"got {mask.dtype} {mask.shape}")
-        bad = ~np.isfinite(values) & (True if mask is None else mask)
-        if bad.any():
-            raise ValueError(f"values must be finite where the mask is valid: {int(bad.sum())}"
-                             " NaN or inf pixel(s) (pass mask=, True = valid)")
+            warnings.warn(_MASK_CHANGED, FutureWarning, stacklevel=2)
+        self._init(x, r, values, t_h, kind, sigma, mask, valid, x_faces, r_faces)
+
+    def _init(self, x, r, values, t_h, kind, sigma, mask, valid, x_faces, r_faces):
+        """The constructor without the warning (``mask`` already in numpy's meaning)."""
+        x, r = vector("x", x), vector("r", r)
+        values = check_values(values, (r.size, x.size), "(len(r), len(x))")
+        mask = lattice_mask(values.shape, mask, valid)
+        t_h = require_number("t_h", t_h, 0.0, unit="h")
+        if kind not in SECTION_KINDS:
+            raise ValueError(f"kind must be one of {SECTION_KINDS}, got {kind!r}")
+        check_finite(values, mask)
+        sigma = check_sigma(sigma, values.shape, mask, array=False)
         faces = {}
-        for name, c in (("x_faces", x), ("r_faces", r)):
-            f = getattr(self, name)
+        for name, f, c in (("x_faces", x_faces, x), ("r_faces", r_faces, r)):
             if f is not None:
-                f = _vector(name, f)
+                f = vector(name, f)
                 if f.size != c.size + 1 or np.any(f[:-1] >= c) or np.any(f[1:] <= c):
                     raise ValueError(f"{name} must be {c.size + 1} increasing edges around "
                                      f"the centres")
             faces[name] = f
-        for name, v in (("x", x), ("r", r), ("values", values), ("mask", mask), *faces.items()):
+        for name, v in (("x", x), ("r", r), ("values", values), ("mask", mask),
+                        *faces.items()):
             if v is not None:
                 v.setflags(write=False)
             object.__setattr__(self, name, v)
         object.__setattr__(self, "t_h", t_h)
+        object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "sigma", sigma)
 
-    # ------------------------------------------------------------------ lattice
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(n_r, n_x)."""
-        return self.values.shape
+    def __setattr__(self, name, value):
+        raise AttributeError(f"CrossSection is immutable: use with_values() (setting {name!r})")
 
+    def _replace(self, **changes) -> "CrossSection":
+        args = dict(x=self.x, r=self.r, values=self.values, t_h=self.t_h, kind=self.kind,
+                    sigma=self.sigma, mask=self.mask, x_faces=self.x_faces,
+                    r_faces=self.r_faces) | changes
+        if "valid" in changes:
+            args["mask"] = None
+        args.setdefault("valid", None)
+        out = object.__new__(CrossSection)
+        out._init(**args)
+        return out
+
+    # ------------------------------------------------------------------ lattice
     @property
     def x_edges(self) -> np.ndarray:
         """Column edges (mm): ``x_faces``, or midpoints, half a spacing beyond the ends."""
@@ -126,41 +137,11 @@ class CrossSection:
         (``r_faces``, or midpoints)."""
         return edges_from_centres(self.r, ends="half") if self.r_faces is None else self.r_faces
 
-    @property
-    def valid(self) -> np.ndarray:
-        """Bool (n_r, n_x): True where a pixel is used."""
-        return np.ones(self.shape, bool) if self.mask is None else self.mask
-
-    def noise_sigma(self) -> float:
-        """``sigma``, or an estimate sqrt(mean(d^2) / 6) from second differences along x."""
-        if self.sigma is not None:
-            return self.sigma
-        v = self.values
-        d = v[:, :-2] - 2 * v[:, 1:-1] + v[:, 2:]
-        ok = self.valid[:, :-2] & self.valid[:, 1:-1] & self.valid[:, 2:]
-        return float(np.sqrt(np.mean(np.square(d[ok])) / 6.0)) if ok.any() else float("nan")
-
-    def with_values(self, values, kind: str | None = None) -> "CrossSection":
-        """The same lattice, time and mask with other ``values``."""
-        return dataclasses.replace(self, values=values, kind=kind or self.kind)
-
-    def __eq__(self, other):
-        if not isinstance(other, CrossSection):
-            return NotImplemented
-        same = lambda a, b: (a is None and b is None) or (  # noqa: E731
-            a is not None and b is not None and np.array_equal(a, b, equal_nan=True))
-        return (self.kind == other.kind and self.t_h == other.t_h
-                and self.sigma == other.sigma and np.array_equal(self.x, other.x)
-                and np.array_equal(self.r, other.r) and same(self.mask, other.mask)
-                and same(self.x_faces, other.x_faces) and same(self.r_faces, other.r_faces)
-                and np.array_equal(self.values, other.values, equal_nan=True))
-
-    __hash__ = None
-
     def __repr__(self):
         return (f"CrossSection(kind={self.kind!r}, t = {self.t_h:g} h, {self.shape[0]} rows "
                 f"r = {self.r[0]:g}..{self.r[-1]:g} mm, {self.shape[1]} columns x = "
-                f"{self.x[0]:g}..{self.x[-1]:g} mm)")
+                f"{self.x[0]:g}..{self.x[-1]:g} mm"
+                f"{'' if self.mask is None else f', {int(self.mask.sum())} masked'})")
 
     # ------------------------------------------------------------------ sources
     @classmethod
@@ -191,7 +172,7 @@ class CrossSection:
         CrossSection
             ``kind="photo"``, r ascending (the image's rows flipped when the top is outside).
         """
-        x0, x1 = _calibration("x_mm", x_mm)
+        x0, x1 = calibration("x_mm", x_mm)
         try:
             ra, rb = (float(v) for v in r_mm)
         except (TypeError, ValueError):
@@ -207,7 +188,7 @@ class CrossSection:
         if ra > rb:                               # top row outermost: store r ascending
             r, values = r[::-1], values[::-1]
             valid = None if valid is None else valid[::-1]
-        return cls(x, r, values, t_h=t_h, kind="photo", sigma=sigma, mask=valid)
+        return cls(x, r, values, t_h=t_h, kind="photo", sigma=sigma, valid=valid)
 
     @classmethod
     def from_result(cls, result: Result, t=None) -> "CrossSection":
@@ -228,58 +209,43 @@ class CrossSection:
                    x_faces=result.x_faces, r_faces=result.r_faces)
 
     # ------------------------------------------------------------------ files
-    def to_csv(self, path) -> Path:
-        """Write ``# t_h=..., kind=..., sigma=...``, a header ``r_mm,x_1,...`` (mm) and one line
-        per radius (ascending); invalid pixels as empty fields. :meth:`from_csv` reads it back
-        bit for bit."""
-        path = Path(path)
-        lines = [f"# mol_drum cross-section: t_h={self.t_h!r}, kind={self.kind}, "
-                 f"sigma={self.sigma!r}",
-                 ",".join(["r_mm", *map(repr, self.x.tolist())])]
+    def _csv_meta(self) -> list[str]:
+        lines = [f"mol_drum cross-section: t_h={self.t_h!r}, kind={self.kind}, "
+                 f"sigma={self.sigma!r}"]
         for name in ("x_faces", "r_faces"):
             if getattr(self, name) is not None:
-                lines.insert(1, f"# {name}=" + " ".join(map(repr, getattr(self, name).tolist())))
-        for i, rr in enumerate(self.r.tolist()):
-            row = [repr(v) if ok else "" for v, ok in zip(self.values[i].tolist(),
-                                                          self.valid[i].tolist())]
-            lines.append(",".join([repr(rr), *row]))
-        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-        return path
+                lines.append(f"{name}=" + " ".join(map(repr, getattr(self, name).tolist())))
+        return lines
 
     @classmethod
     def from_csv(cls, path) -> "CrossSection":
-        """Read a :meth:`to_csv` file. ValueError naming the file when it is not one."""
-        path = Path(path)
-        try:
-            lines = path.read_text(encoding="utf-8").splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{path}: cannot be read ({exc})") from None
+        """Read a :meth:`to_csv` file: ``# mol_drum cross-section: t_h=..., kind=...,
+        sigma=...`` (and ``# x_faces=...``, ``# r_faces=...``), a header ``r_mm,x_1,...``
+        (mm) and one line per radius, ascending; masked pixels ``nan`` (or empty, as files
+        written before the CSV went through :mod:`mol_drum.io.tables`).
+
+        Raises
+        ------
+        ValueError
+            Naming the file when it is not one.
+        """
+        what = ("a mol_drum cross-section table (first line '# mol_drum cross-section: ...', "
+                "then 'r_mm,x...')")
+        notes, r, x, values, mask = cls._read_csv(path, what, "mol_drum cross-section:")
         faces = {}
-        while len(lines) > 1 and lines[1].startswith("# ") and "_faces=" in lines[1]:
-            name, text = lines.pop(1)[2:].split("=", 1)
-            try:
-                faces[name] = [float(v) for v in text.split()]
-            except ValueError:
-                raise ValueError(f"{path}: damaged {name} line") from None
-        if len(lines) < 3 or not lines[0].startswith("# mol_drum cross-section:") \
-                or lines[1].split(",")[0] != "r_mm" or set(faces) - {"x_faces", "r_faces"}:
-            raise ValueError(f"{path}: not a mol_drum cross-section table (first line "
-                             "'# mol_drum cross-section: ...', then 'r_mm,x...')")
         try:
-            meta = dict(kv.strip().split("=", 1) for kv in lines[0].split(":", 1)[1].split(","))
+            meta = dict(kv.strip().split("=", 1) for kv in notes[0].split(":", 1)[1].split(","))
             t_h = float(meta["t_h"])
             sigma = None if meta["sigma"] == "None" else float(meta["sigma"])
-            x = [float(v) for v in lines[1].split(",")[1:]]
-            rows = [[float(v) if v.strip() else np.nan for v in line.split(",")]
-                    for line in lines[2:] if line.strip()]
             kind = meta["kind"]
+            for line in notes[1:]:
+                name, text = line.split("=", 1)
+                if name not in ("x_faces", "r_faces"):
+                    raise ValueError(f"unknown comment {name!r}")
+                faces[name] = [float(v) for v in text.split()]
         except (KeyError, ValueError) as exc:
             raise ValueError(f"{path}: damaged cross-section table ({exc})") from None
-        if any(len(row) != len(x) + 1 for row in rows):
-            raise ValueError(f"{path}: every row must hold a radius and {len(x)} values")
-        table = np.array(rows, dtype=float)
-        values = table[:, 1:]
-        valid = np.isfinite(values)
-        return cls(x, table[:, 0], values, t_h=t_h, kind=kind, sigma=sigma,
-                   mask=None if valid.all() else valid, **faces)
-
+        out = object.__new__(cls)
+        out._init(x, r, values, t_h, kind, sigma, mask, None, faces.get("x_faces"),
+                  faces.get("r_faces"))
+        return out

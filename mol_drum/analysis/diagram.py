@@ -17,16 +17,24 @@ axial position ``x[j]`` (mm, pixel or cell centres), either the tracer fraction 
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .._checks import require_flag, require_number
-from ..io.tables import write_array
+from .._checks import require_flag
 from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 from .images import CHANNELS, read_image
+from .lattice import (
+    Lattice,
+    calibration,
+    check_finite,
+    check_sigma,
+    check_values,
+    lattice_mask,
+    pixel_centres,
+    vector,
+)
 from .metrics import overlap_matrix
 
 __all__ = ["Diagram", "KINDS", "CHANNELS"]
@@ -35,8 +43,9 @@ __all__ = ["Diagram", "KINDS", "CHANNELS"]
 KINDS = ("phi", "intensity")
 
 
-class Diagram:
-    """Values on a (time, x) lattice, with optional per-pixel noise and a mask.
+class Diagram(Lattice):
+    """Values on a (time, x) lattice, with optional per-pixel noise and a mask
+    (:class:`~mol_drum.analysis.lattice.Lattice`).
 
     Parameters
     ----------
@@ -52,6 +61,8 @@ class Diagram:
         :meth:`noise_sigma` estimates it from the data.
     mask : array_like of bool, shape (n_t, n_x), optional
         True marks pixels to ignore (as :mod:`numpy.ma`); only they may be NaN.
+    valid : array_like of bool, shape (n_t, n_x), optional
+        The complement: True marks the pixels used (give ``mask`` or ``valid``, not both).
 
     Raises
     ------
@@ -60,51 +71,26 @@ class Diagram:
         increasing, t < 0, sigma not > 0, unknown kind.
     """
 
-    def __init__(self, x, t, values, *, kind: str = "phi", sigma=None, mask=None):
-        x = _vector("x", x)
-        t = _vector("t", t)
+    ROWS, ROW_HEADER, NOISE_AXIS = "t", "time_h", 0
+
+    def __init__(self, x, t, values, *, kind: str = "phi", sigma=None, mask=None,
+                 valid=None):
+        x = vector("x", x)
+        t = vector("t", t)
         if t[0] < 0:
             raise ValueError(f"t must be times >= 0 h, got t[0] = {t[0]!r}")
-        try:
-            values = np.array(values, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError("values must be an array of numbers (n_t x n_x)") from None
-        if values.shape != (t.size, x.size):
-            raise ValueError(f"values must have shape (len(t), len(x)) = ({t.size}, {x.size}),"
-                             f" got {values.shape}")
+        values = check_values(values, (t.size, x.size), "(len(t), len(x))")
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
-        if mask is not None:
-            mask = np.asarray(mask)
-            if mask.shape != values.shape or mask.dtype != bool:
-                raise ValueError(f"mask must be a bool array of shape {values.shape}, "
-                                 f"got {mask.dtype} {mask.shape}")
-            mask = mask.copy()
-        bad = ~np.isfinite(values) & (True if mask is None else ~mask)
-        if bad.any():
-            i, j = np.argwhere(bad)[0]
-            raise ValueError(f"values must be finite outside the mask: {int(bad.sum())} NaN or "
-                             f"inf pixel(s), the first at row {i}, column {j} (pass mask=)")
-        if sigma is not None:
-            s = np.array(sigma, dtype=float)
-            if s.ndim not in (0, 2) or (s.ndim == 2 and s.shape != values.shape):
-                raise ValueError(f"sigma must be a number or an array of shape {values.shape}, "
-                                 f"got shape {s.shape}")
-            use = s if mask is None or s.ndim == 0 else s[~mask]
-            if not np.all(np.isfinite(use) & (use > 0)):
-                raise ValueError("sigma must be a finite noise level > 0 (unit of the values)")
-            sigma = float(s) if s.ndim == 0 else s
+        mask = lattice_mask(values.shape, mask, valid)
+        check_finite(values, mask)
+        sigma = check_sigma(sigma, values.shape, mask)
         self.x, self.t, self.values = x, t, values
         self.kind, self.sigma, self.mask = kind, sigma, mask
         for a in (self.x, self.t, self.values):
             a.setflags(write=False)
 
     # ------------------------------------------------------------------ properties
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(n_t, n_x)."""
-        return self.values.shape
-
     @property
     def x_edges(self) -> np.ndarray:
         """Column edges (mm): midpoints inside, half a spacing beyond the outer centres."""
@@ -116,29 +102,6 @@ class Diagram:
         e = self.x_edges
         return float(e[-1] - e[0])
 
-    @property
-    def valid(self) -> np.ndarray:
-        """Bool array (n_t, n_x), True where a pixel is used (not masked)."""
-        return np.ones(self.shape, bool) if self.mask is None else ~self.mask
-
-    def noise_sigma(self) -> float:
-        """The noise standard deviation: ``sigma`` when given as a number, else an estimate.
-
-        The estimate is sqrt(mean(d^2) / 6) with d = v[i-1] - 2 v[i] + v[i+1], the second
-        difference along time at fixed x: for white noise var(d) = 6 sigma^2, while a
-        diagram sampled every 30 s changes so little from row to row that the signal adds
-        almost nothing. Noise correlated from row to row (a slow flicker) is not seen.
-        """
-        if self.sigma is not None:
-            return float(np.sqrt(np.mean(np.square(self.sigma))))
-        if self.shape[0] < 3:
-            raise ValueError("noise_sigma needs at least 3 rows to estimate the noise; "
-                             "pass sigma=")
-        v = self.values
-        d = v[:-2] - 2 * v[1:-1] + v[2:]
-        ok = self.valid[:-2] & self.valid[1:-1] & self.valid[2:]
-        return float(np.sqrt(np.mean(np.square(d[ok])) / 6.0))
-
     def window(self, x=None, t=None) -> "Diagram":
         """The sub-diagram with x in [x0, x1] (mm) and t in [t0, t1] (h) (None: all)."""
         cols = _select(self.x, x, "x")
@@ -149,27 +112,17 @@ class Diagram:
         return Diagram(self.x[cols], self.t[rows], self.values[pick], kind=self.kind,
                        sigma=sigma, mask=None if self.mask is None else self.mask[pick])
 
-    def with_values(self, values, kind: str | None = None) -> "Diagram":
-        """The same lattice, mask and sigma with other ``values`` (and ``kind``)."""
-        return Diagram(self.x, self.t, values, kind=kind or self.kind, sigma=self.sigma,
-                       mask=self.mask)
+    def _replace(self, **changes) -> "Diagram":
+        args = dict(x=self.x, t=self.t, values=self.values, kind=self.kind, sigma=self.sigma,
+                    mask=self.mask) | changes
+        if "valid" in changes:
+            args["mask"] = None
+        return Diagram(args.pop("x"), args.pop("t"), args.pop("values"), **args)
 
     def __repr__(self):
         return (f"Diagram(kind={self.kind!r}, {self.shape[0]} rows t = {self.t[0]:g}.."
                 f"{self.t[-1]:g} h, {self.shape[1]} columns x = {self.x[0]:g}..{self.x[-1]:g}"
                 f" mm{'' if self.mask is None else f', {int(self.mask.sum())} masked'})")
-
-    def __eq__(self, other):
-        if not isinstance(other, Diagram):
-            return NotImplemented
-        same = lambda a, b: (a is None and b is None) or (  # noqa: E731
-            a is not None and b is not None and np.array_equal(a, b, equal_nan=True))
-        return (self.kind == other.kind and np.array_equal(self.x, other.x)
-                and np.array_equal(self.t, other.t) and same(self.sigma, other.sigma)
-                and same(self.mask, other.mask)
-                and np.array_equal(self.values, other.values, equal_nan=True))
-
-    __hash__ = None
 
     # ------------------------------------------------------------------ sources
     @classmethod
@@ -193,37 +146,9 @@ class Diagram:
         ValueError
             Naming the file: no ``time_h`` first column, unreadable numbers, ragged rows.
         """
-        path = Path(path)
-        try:        # utf-8-sig: a byte-order mark (as Excel writes one) is not the header
-            lines = path.read_text(encoding="utf-8-sig").splitlines()
-        except UnicodeDecodeError as exc:
-            raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
-                             "save it as UTF-8 CSV") from None
-        if not lines or lines[0].split(",")[0].strip() != "time_h":
-            raise ValueError(f"{path}: not a diagram table: the first column must be "
-                             "'time_h' (mol_drum's diagram.csv)")
-        try:
-            x = [float(v) for v in lines[0].split(",")[1:]]
-            rows = [[float(v) if v.strip() else np.nan for v in line.split(",")]
-                    for line in lines[1:] if line.strip()]
-        except ValueError as exc:
-            raise ValueError(f"{path}: {exc}") from None
-        if not rows:
-            raise ValueError(f"{path}: no data rows below the header")
-        if any(len(r) != len(x) + 1 for r in rows):
-            raise ValueError(f"{path}: every row must hold a time and {len(x)} values")
-        table = np.array(rows, dtype=float).reshape(len(rows), len(x) + 1)
-        values = table[:, 1:]
-        nan = np.isnan(values)
-        return cls(x, table[:, 0], values, kind=kind, sigma=sigma,
-                   mask=nan if nan.any() else None)
-
-    def to_csv(self, path) -> Path:
-        """Write the values in mol_drum's ``diagram.csv`` format (masked pixels as nan);
-        :meth:`from_csv` reads them back bit for bit."""
-        values = self.values if self.mask is None else np.where(self.mask, np.nan, self.values)
-        return write_array(Path(path), ["time_h", *map(repr, self.x.tolist())],
-                            np.column_stack([self.t, values]))
+        _, t, x, values, mask = cls._read_csv(path, "a diagram table (mol_drum's "
+                                                    "diagram.csv)")
+        return cls(x, t, values, kind=kind, sigma=sigma, mask=mask)
 
     @classmethod
     def from_image(cls, path, *, x_mm, t_h, channel: str | Callable = "luma",
@@ -258,8 +183,8 @@ class Diagram:
             ``kind="intensity"``, values in [0, 1].
         """
         invert = require_flag("invert", invert)
-        x0, x1 = _calibration("x_mm", x_mm)
-        t0, t1 = _calibration("t_h", t_h)
+        x0, x1 = calibration("x_mm", x_mm)
+        t0, t1 = calibration("t_h", t_h)
         values, valid = read_image(path, channel=channel, invert=invert, crop=crop)
         return cls.on_pixels(values, valid, x_mm=(x0, x1), t_h=(t0, t1), sigma=sigma,
                              mask=mask)
@@ -268,19 +193,15 @@ class Diagram:
     def on_pixels(cls, values, valid=None, *, x_mm, t_h, sigma=None, mask=None) -> "Diagram":
         """A ``kind="intensity"`` Diagram of a pixel array (n_t, n_x) whose outer edges are at
         ``x_mm`` (mm) and ``t_h`` (h); ``valid`` False and ``mask`` True are masked."""
-        x0, x1 = _calibration("x_mm", x_mm)
-        t0, t1 = _calibration("t_h", t_h)
+        x0, x1 = calibration("x_mm", x_mm)
+        t0, t1 = calibration("t_h", t_h)
         n_t, n_x = values.shape
-        bad = None if valid is None else ~valid
-        if mask is not None:
-            m = np.asarray(mask)
-            if m.shape != values.shape or m.dtype != bool:
-                raise ValueError(f"mask must be a bool array of shape {values.shape}, got "
-                                 f"{m.dtype} {m.shape}")
+        bad = lattice_mask(values.shape, valid=valid)
+        m = lattice_mask(values.shape, mask)
+        if m is not None:
             bad = m if bad is None else (bad | m)
-        x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
-        t = t0 + (np.arange(n_t) + 0.5) * (t1 - t0) / n_t
-        return cls(x, t, values, kind="intensity", sigma=sigma, mask=bad)
+        return cls(pixel_centres(x0, x1, n_x), pixel_centres(t0, t1, n_t), values,
+                   kind="intensity", sigma=sigma, mask=bad)
 
     @classmethod
     def from_frames(cls, frames, *, x_mm, cols, rows, every_h=None, times_h=None,
@@ -343,20 +264,6 @@ class Diagram:
                        sigma=sigma, mask=empty if empty.any() else None)
 
 
-def _vector(name, v) -> np.ndarray:
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a 1-d array of numbers") from None
-    if a.ndim != 1 or a.size < 1:
-        raise ValueError(f"{name} must be a non-empty 1-d array, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
-    if np.any(np.diff(a) <= 0):
-        raise ValueError(f"{name} must be strictly increasing")
-    return a
-
-
 def _select(axis, bounds, name):
     if bounds is None:
         return np.arange(axis.size)
@@ -368,19 +275,6 @@ def _select(axis, bounds, name):
     return idx
 
 
-def _calibration(name, pair):
-    if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
-        raise ValueError(f"{name} must be two numbers (first edge, last edge), "
-                         f"got {pair!r}")
-    a, b = (require_number(f"{name}[{k}]", v) for k, v in enumerate(pair))
-    if not (np.isfinite(a) and np.isfinite(b) and b > a):
-        raise ValueError(f"{name} = {pair!r} is out of range: need finite edges with "
-                         "last > first (a calibration of non-zero width)")
-    return a, b
-
-
-
-
 def _new_edges(name, edges, src):
     if edges is None:
         return src
@@ -388,7 +282,7 @@ def _new_edges(name, edges, src):
         if edges < 1:
             raise ValueError(f"{name} = {edges} is out of range: need a number of cells >= 1")
         return np.linspace(src[0], src[-1], int(edges) + 1)
-    e = _vector(name, edges)
+    e = vector(name, edges)
     if e.size < 2 or e[0] >= src[-1] or e[-1] <= src[0]:
         raise ValueError(f"{name} must be at least 2 increasing edges overlapping "
                          f"{src[0]:g}..{src[-1]:g}")

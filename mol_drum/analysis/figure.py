@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .diagram import Diagram, _calibration
+from .diagram import Diagram
 from .images import channel_of, check_crop, load_pixels
+from .lattice import calibration
 
 __all__ = ["AxesFrame", "find_axes_frame", "diagram_from_figure"]
 
@@ -191,8 +192,8 @@ def diagram_from_figure(path, *, x_mm, t_h, invert: bool = False, channel="luma"
     ValueError
         No frame found (saying what was found), or bad options (named).
     """
-    x0, x1 = _calibration("x_mm", x_mm)
-    t0, t1 = _calibration("t_h", t_h)
+    x0, x1 = calibration("x_mm", x_mm)
+    t0, t1 = calibration("t_h", t_h)
     if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or margin < 0:
         raise ValueError(f"margin = {margin!r} is out of range: need an integer >= 0 (pixels)")
     data, alpha, scale = load_pixels(path)

@@ -37,8 +37,9 @@ import numpy as np
 
 from .._checks import require_number
 from ..run.progress import as_progress
-from .diagram import Diagram, _calibration
+from .diagram import Diagram
 from .images import channel_of, load_pixels
+from .lattice import calibration
 
 __all__ = ["diagram_from_frames", "frame_paths", "natural_key", "EXPOSURES",
            "IMAGE_SUFFIXES", "VIDEO_SUFFIXES"]
@@ -136,7 +137,7 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     """
     c0, c1 = _pair("cols", cols)
     r0, r1 = _pair("rows", rows)
-    x0, x1 = _calibration("x_mm", x_mm)
+    x0, x1 = calibration("x_mm", x_mm)
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
     if not isinstance(skip_bad, bool) or not isinstance(invert, bool):
         raise ValueError("skip_bad and invert must be True or False")

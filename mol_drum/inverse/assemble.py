@@ -113,9 +113,9 @@ def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> Fit
         mask = fwd.records[1].valid
         res.section_data = cs
         settings["cross_section_sigma"] = float(np.mean(fwd.records[1].sigma))
-        res.section_model = CrossSection(cs.x, cs.r, m, t_h=cs.t_h, kind="model", mask=mask)
+        res.section_model = CrossSection(cs.x, cs.r, m, t_h=cs.t_h, kind="model", valid=mask)
         res.section_residuals = CrossSection(cs.x, cs.r, e, t_h=cs.t_h, kind="model",
-                                             mask=mask)
+                                             valid=mask)
     return res
 
 

@@ -272,7 +272,7 @@ def _records(diagram, photometry, cs, cs_photometry, scene):
                   (float(diagram.x_edges[0]), float(diagram.x_edges[-1])))]
     if cs is None:
         return out
-    for attr in ("x", "r", "values", "t_h"):
+    for attr in ("x", "r", "values", "t_h", "valid", "noise_sigma"):
         if not hasattr(cs, attr):
             raise ValueError(f"cross_section must be a CrossSection (x, r, values, mask, "
                              f"sigma, t_h), got {type(cs).__name__} without {attr!r}")
@@ -280,20 +280,12 @@ def _records(diagram, photometry, cs, cs_photometry, scene):
     if not isinstance(cs_photometry, Photometry):
         raise ValueError("cross_section_photometry must be a Photometry, got "
                          f"{type(cs_photometry).__name__}")
-    s_cs = cs.sigma if cs.sigma is not None else _section_sigma(cs)
+    s_cs = cs.noise_sigma()
     if not s_cs > 0:
-        raise ValueError("the cross-section's noise level is 0: pass it a sigma")
+        raise ValueError(f"the cross-section's noise level is {s_cs:g} (0, or too few valid "
+                         "neighbouring pixels to estimate it): pass it a sigma")
     out.append(Record("section", cs, s_cs, cs_photometry, (0.0, L)))
     return out
-
-
-def _section_sigma(cs) -> float:
-    """sqrt(mean(d^2) / 6), d the second difference along x (the diagram's estimator)."""
-    v = np.asarray(cs.values, float)
-    ok = np.ones(v.shape, bool) if cs.mask is None else np.asarray(cs.mask, bool)
-    d = v[:, :-2] - 2 * v[:, 1:-1] + v[:, 2:]
-    m = ok[:, :-2] & ok[:, 1:-1] & ok[:, 2:]
-    return float(np.sqrt(np.mean(np.square(d[m])) / 6.0))
 
 
 def _linear_start(fwd, theta_phys):

@@ -28,9 +28,7 @@ class Record:
     def __init__(self, kind, data, sigma, photometry: Photometry, walls):
         self.kind, self.data, self.photometry, self.walls = kind, data, photometry, walls
         self.prefix = "photometry" if kind == "diagram" else "cross_section"
-        valid = data.valid if kind == "diagram" else (
-            np.ones(data.values.shape, bool) if data.mask is None else np.asarray(data.mask,
-                                                                                  bool))
+        valid = data.valid          # Diagram and CrossSection: True = used (mask's complement)
         self.valid = valid
         self.shape = valid.shape
         flat = valid.ravel()

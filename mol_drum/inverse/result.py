@@ -354,7 +354,7 @@ def _read_section(folder: Path, about: dict) -> dict:
     try:
         data = CrossSection(model.x, model.r, model.values + np.nan_to_num(residuals.values),
                             t_h=model.t_h, kind=about["kind"], sigma=about["sigma"],
-                            mask=residuals.valid, **faces)
+                            valid=residuals.valid, **faces)
     except (KeyError, TypeError, ValueError) as exc:
         raise _Damaged(f"fit.json section: {exc}") from None
     return {"section_data": data, "section_model": model, "section_residuals": residuals}

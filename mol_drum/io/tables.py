@@ -57,10 +57,11 @@ def write_rows(path, rows, fields) -> Path:
     return _write(path, fields, ([cell(r.get(k)) for k in fields] for r in rows))
 
 
-def _write(path, header, lines) -> Path:
+def _write(path, header, lines, comments=()) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="", encoding="utf-8") as fh:
+        fh.writelines(f"# {c}\n" for c in comments)
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(header)
         w.writerows(lines)
@@ -102,7 +103,7 @@ def read_rows(path, text=()) -> list[dict]:
     return [{k: (v if k in text else _parse(v)) for k, v in r.items()} for r in rows]
 
 
-def write_array(path, header, values) -> Path:
+def write_array(path, header, values, *, comments=()) -> Path:
     """Write a 2-d array of numbers under a header.
 
     Parameters
@@ -112,6 +113,9 @@ def write_array(path, header, values) -> Path:
     header : sequence of str
         One name per column.
     values : array_like, shape (n_rows, len(header))
+    comments : sequence of str, optional
+        Lines written as ``# text`` above the header (metadata such as a record's time);
+        :func:`read_array` gives them back with ``comments=True``.
 
     Returns
     -------
@@ -127,19 +131,53 @@ def write_array(path, header, values) -> Path:
         raise ValueError(f"values must have shape (n_rows, {len(header)}) for a header of "
                          f"{len(header)} names, got {values.shape}")
     # row by row: a long diagram is never held as text or Python floats all at once
-    return _write(path, header, ([repr(v) for v in row.tolist()] for row in values))
+    return _write(path, header, ([repr(v) for v in row.tolist()] for row in values),
+                  comments)
 
 
-def read_array(path) -> tuple[list[str], np.ndarray]:
+def read_array(path, *, comments: bool = False):
     """The header and the values of a table written by :func:`write_array`.
+
+    Lines starting with ``#`` above the header are comments; a byte-order mark (as Excel
+    writes one) is skipped; an empty field reads as nan (a masked pixel).
+
+    Parameters
+    ----------
+    path : str or path-like
+    comments : bool
+        Also return the comment lines (without their ``# ``).
 
     Returns
     -------
     header : list of str
     values : ndarray, shape (n_rows, len(header))
+        ``(comment lines, header, values)`` with ``comments=True``.
+
+    Raises
+    ------
+    ValueError
+        Naming the file: not UTF-8 text, no header, a field that is not a number, or a row
+        whose length differs from the header's.
     """
-    with Path(path).open(newline="", encoding="utf-8") as fh:
-        lines = list(csv.reader(fh))
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            text = fh.read().splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save it "
+                         "as UTF-8 CSV") from None
+    notes = []
+    while text and text[0].startswith("#"):
+        notes.append(text.pop(0)[1:].strip())
+    lines = [row for row in csv.reader(text) if row]
+    if not lines:
+        raise ValueError(f"{path}: no header line")
     header, body = lines[0], lines[1:]
-    values = np.array([[float(v) for v in row] for row in body], dtype=float)
-    return header, values.reshape(len(body), len(header))
+    try:
+        rows = [[float(v) if v.strip() else np.nan for v in row] for row in body]
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if any(len(row) != len(header) for row in rows):
+        raise ValueError(f"{path}: every row must hold {len(header)} fields, as the header")
+    values = np.array(rows, dtype=float).reshape(len(rows), len(header))
+    return (notes, header, values) if comments else (header, values)

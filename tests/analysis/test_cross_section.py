@@ -74,7 +74,7 @@ def test_csv_round_trip_is_exact_with_mask_and_faces(tmp_path):
     mask[3, 4] = False
     faces = np.r_[RI, 0.5 * (r[1:] + r[:-1]) + 0.01, RS]
     cs = CrossSection(x, r, np.where(mask, phi + 1e-3 / 3, np.nan), t_h=4.5, kind="model",
-                      sigma=0.02, mask=mask, r_faces=faces)
+                      sigma=0.02, valid=mask, r_faces=faces)
     back = CrossSection.from_csv(cs.to_csv(tmp_path / "cs.csv"))
     assert back == cs and back.r_edges[1] == faces[1]
     (tmp_path / "bad.csv").write_text("r_mm,1,2\n")

@@ -124,12 +124,12 @@ def saved_joint(saved, tmp_path_factory):
     resid = rng.normal(0, 0.02, (6, 8))
     model[~mask], resid[~mask] = np.nan, np.nan
     data = CrossSection(x, r, np.where(mask, model + resid, np.nan), t_h=5.0, sigma=0.02,
-                        mask=mask)
+                        valid=mask)
     joint = replace(res, chi2_dof_records={"photometry": 1.01, "cross_section": 0.97},
                     section_data=data,
-                    section_model=CrossSection(x, r, model, t_h=5.0, kind="model", mask=mask),
+                    section_model=CrossSection(x, r, model, t_h=5.0, kind="model", valid=mask),
                     section_residuals=CrossSection(x, r, resid, t_h=5.0, kind="model",
-                                                   mask=mask))
+                                                   valid=mask))
     folder = tmp_path_factory.mktemp("fits") / "joint"
     joint.save(folder)
     return folder, joint
