@@ -22,6 +22,7 @@ Main names:
    ~mol_drum.analysis.inner.track_inner
    ~mol_drum.analysis.inner.thickness_from_velocities
    ~mol_drum.analysis.compare.compare
+   ~mol_drum.analysis.observe.seen
 
 Modules: :mod:`~mol_drum.analysis.observables` (the paper's read-outs of a Result and their
 registry), :mod:`~mol_drum.analysis.diagram` (a spatio-temporal diagram, from a run, a CSV
@@ -34,6 +35,10 @@ runs side by side; also ``python -m mol_drum compare``). The camera's records:
 before decoding, channels), :mod:`~mol_drum.analysis.frames` (``Diagram.from_frames``),
 :mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
 :mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
+:mod:`~mol_drum.analysis.lattice` (the base the diagram and the section share: mask with
+numpy.ma's meaning, valid, sigma, noise, CSV; the calibration helpers),
+:mod:`~mol_drum.analysis.observe` (a run seen on a record's lattice: interpolation and blur,
+the camera's observation map, used by ``compare`` and the fit),
 :mod:`~mol_drum.analysis.layers` (r_b and the inner pulses from the section),
 :mod:`~mol_drum.analysis.inner` (the inner layer's trajectories in the diagram, Eq. 5),
 :mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data) and

@@ -31,7 +31,7 @@ from ..io.provenance import Provenance, jsonable, write_json
 from ..io.runfolder import OutputFolder
 from ..model.differences import differences, format_value
 from ..run.result import Result
-from . import metrics
+from . import metrics, observe
 
 __all__ = ["Comparison", "compare", "compare_figures", "register", "main"]
 
@@ -104,7 +104,8 @@ class Comparison:
                                 for p, (va, vb) in self.differences.items()}}
 
 
-def compare(a: Result, b, names: tuple = ("A", "B"), *, view=None) -> Comparison:
+def compare(a: Result, b, names: tuple = ("A", "B"), *, blur_mm: float = 0.0,
+            view=None) -> Comparison:
     """Compare run ``a`` with run ``b`` (the reference) on a common grid, or with a measured
     diagram on its pixels.
 
@@ -116,11 +117,16 @@ def compare(a: Result, b, names: tuple = ("A", "B"), *, view=None) -> Comparison
         then only the diagrams are compared, on ``b``'s pixels and rows.
     names : (str, str)
         Labels used in the summary and the figures.
+    blur_mm : float
+        With a measured ``b``: the camera's blur (mm, >= 0). ``a`` is seen on ``b``'s pixels
+        and rows by the observation map the fit uses,
+        :func:`mol_drum.analysis.observe.seen` (linear interpolation in x and t, then the
+        blur); a ``kind="phi"`` diagram only.
     view : callable (Result, Diagram) -> Diagram, optional
-        How ``a`` looks on ``b``'s lattice, e.g. through a camera:
-        ``functools.partial(mol_drum.inverse.camera_view, photometry=...)`` called as
-        ``view(a, like=b)``. Default: phi interpolated linearly in x and t (a ``kind="phi"``
-        diagram only).
+        With a measured intensity diagram: how ``a`` looks through the camera, with its
+        photometric map, called as ``view(a, like=b)``, e.g.
+        ``functools.partial(mol_drum.inverse.camera_view, photometry=...)`` (the same
+        observation map followed by offset + gain * phi). Not with ``blur_mm``.
 
     Returns
     -------
@@ -129,7 +135,7 @@ def compare(a: Result, b, names: tuple = ("A", "B"), *, view=None) -> Comparison
     from .diagram import Diagram
 
     if isinstance(b, Diagram):
-        return _compare_measured(a, b, names, view)
+        return _compare_measured(a, b, names, blur_mm, view)
     ga, gb = a.scene.geometry, b.scene.geometry
     for part in ("r_inner", "r_outer", "length"):
         if getattr(ga, part) != getattr(gb, part):
@@ -174,12 +180,14 @@ def compare(a: Result, b, names: tuple = ("A", "B"), *, view=None) -> Comparison
                       r_edges=r_edges, sections=(sa, sb))
 
 
-def _compare_measured(a, b, names, view) -> Comparison:
+def _compare_measured(a, b, names, blur_mm, view) -> Comparison:
+    blur_mm = require_number("blur_mm", blur_mm, 0.0, unit="mm")
     if view is not None:
+        if blur_mm:
+            raise ValueError("pass the blur to view= (its photometry), not blur_mm= as well")
         seen = np.asarray(view(a, like=b).values, float)
     elif b.kind == "phi":
-        rows = np.stack([np.interp(b.x, a.x, row) for row in a.diagram])
-        seen = np.stack([np.interp(b.t, a.diagram_times, col) for col in rows.T], axis=1)
+        seen = observe.seen(a, b, blur_mm=blur_mm).values
     else:
         raise ValueError("a measured intensity diagram needs view= (how the run looks "
                          "through the camera, e.g. functools.partial("

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .photometry import Camera, Photometry, SectionCamera, linear_names
+from ..analysis.observe import Camera, SectionCamera
+from .photometry import Photometry, linear_names
 
 __all__ = ["Record"]
 

@@ -3,7 +3,7 @@
 The run's surface phi is sampled at pixel centres (linear interpolation), blurred, mapped to
 intensity and given iid Gaussian noise, as in the feasibility study (345 pixels of 1 mm,
 blur 1.5 mm, I = 0.15 + 0.70 phi, noise 0.035 = 5 % of the contrast). The camera is the fit's
-own :class:`~mol_drum.inverse.photometry.Camera`; the protection against an "inverse crime"
+own :class:`~mol_drum.analysis.observe.Camera`; the protection against an "inverse crime"
 is that the truth is solved on a finer grid with another scheme than the fit's.
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.diagram import Diagram
+from ..analysis.observe import Camera
 from ..run.result import Result
-from .photometry import Camera
 
 __all__ = ["camera_diagram"]
 
