@@ -3,8 +3,8 @@
 :class:`CrossSection` holds the values on a lattice of axial positions ``x`` (mm) and radii
 ``r`` (mm, ascending: row 0 is the innermost), with the time of the section, what it is
 (``kind="photo"`` intensities or ``"model"`` tracer fractions), an optional noise level and an
-optional mask (True = invalid pixel, as :mod:`numpy.ma` and :class:`~mol_drum.analysis.diagram.
-Diagram`; ``valid=`` gives the complement). Sources: :meth:`CrossSection.from_image` (the
+optional mask (True = invalid pixel, as :mod:`numpy.ma` and
+:class:`~mol_drum.analysis.diagram.Diagram`; ``valid=`` gives the complement). Sources: :meth:`CrossSection.from_image` (the
 photograph; the paper's 2.8x vertical stretch is whatever the calibration says it is),
 :meth:`CrossSection.from_result` (a run's snapshot), :meth:`CrossSection.from_csv` (the
 round trip of :meth:`CrossSection.to_csv`).

@@ -6,9 +6,10 @@ default scheme. It is then photographed by code that shares nothing with the rea
 
 * **frames** (one every 30 s): RGB pictures of red beads on white, 720 x 100 pixels, the drum
   on columns 15..705 (0.5 mm a pixel) and rows 20..80; the wall concentration is interpolated
-  linearly onto the pixel columns, mixed as colour, lit by a lamp that is 6 % dimmer at the
-  ends and flickers +-8 % from frame to frame, with grain noise (sd 0.03 per pixel and
-  channel), a Gaussian blur of 1.2 pixels and JPEG (quality 85); a white card of
+  linearly onto the pixel columns (:class:`mol_drum.analysis.observe.Camera` without blur:
+  the forward map, which the reading side never uses), mixed as colour, lit by a lamp that
+  is 6 % dimmer at the ends and flickers +-8 % from frame to frame, with grain noise (sd 0.03
+  per pixel and channel), a Gaussian blur of 1.2 pixels and JPEG (quality 85); a white card of
   reflectance 0.95 sits at rows 84..96, columns 2..12; a flat-field frame (a white sheet
   over the drum under the same lamp) is ``flat.jpg``;
 * **the cross-section photo** at the end: phi(r, x) looked up cell by cell at the pixel
@@ -34,6 +35,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from ..analysis.observe import Camera
 
 __all__ = ["truth_scene", "solve_truth", "write_experiment", "recovery", "main",
            "FRAME_COLS", "FRAME_ROWS", "CARD", "PIXEL_MM"]
@@ -115,7 +118,8 @@ def write_experiment(result, folder, hours: float, seed: int = 11) -> dict:
     rows = result.diagram_times <= hours + 1e-9
     t = result.diagram_times[rows]
     px = (np.arange(FRAME_COLS[1] - FRAME_COLS[0]) + 0.5) * PIXEL_MM
-    wall = np.array([np.interp(px, result.x, result.diagram[i]) for i in np.flatnonzero(rows)])
+    walls = (float(result.x_faces[0]), float(result.x_faces[-1]))
+    wall = Camera(result.x, result.diagram_times, px, t, walls, 0.0).seen(result.diagram)
     xs = np.arange(FRAME_SHAPE[1])
     lamp = 1 - 0.06 * ((xs - FRAME_SHAPE[1] / 2) / (FRAME_SHAPE[1] / 2)) ** 2
     flicker = 1 + 0.08 * np.sin(np.arange(t.size) * 2.3) * rng.uniform(0.5, 1, t.size)
@@ -183,10 +187,9 @@ def recovery(report, truth) -> dict:
 
     est = json.loads((Path(report) / "estimates.json").read_text(encoding="utf-8"))
     d = Diagram.from_csv(Path(report) / "diagram.csv", kind="intensity")
-    ref = np.array([np.interp(d.x, truth["x_mm"], row) for row in truth["wall"]])
-    ti = np.clip(np.searchsorted(truth["t_h"], d.t - 1e-9), 0, truth["t_h"].size - 1)
+    ref = Camera(truth["x_mm"], truth["t_h"], d.x, d.t, (0.0, 345.0), 0.0).seen(truth["wall"])
     ok = d.valid
-    corr = float(np.corrcoef(d.values[ok], ref[ti][ok])[0, 1])
+    corr = float(np.corrcoef(d.values[ok], ref[ok])[0, 1])
     inner = np.array(est.get("inner_pulses_mm") or [])
     true_inner = truth["inner_mm"]
     inner_err = (float(np.max([np.min(np.abs(inner - c)) for c in true_inner]))
@@ -221,7 +224,7 @@ def main(argv=None) -> int:
         truth = write_experiment(result, folder, h)
         for source in ("frames", "figure"):
             out = folder / f"report_{source}"
-            status = cli(["analyse", *analyse_args(folder, source, h, out)])
+            status = cli(analyse_args(folder, source, h, out))
             if status:
                 return status
             table[f"{h:g} h {source}"] = recovery(out, truth)
