@@ -4,15 +4,16 @@
 ``r`` (mm, ascending: row 0 is the innermost), with the time of the section, what it is
 (``kind="photo"`` intensities or ``"model"`` tracer fractions), an optional noise level and an
 optional mask (True = invalid pixel, as :mod:`numpy.ma` and
-:class:`~mol_drum.analysis.diagram.Diagram`; ``valid=`` gives the complement). Sources: :meth:`CrossSection.from_image` (the
-photograph; the paper's 2.8x vertical stretch is whatever the calibration says it is),
-:meth:`CrossSection.from_result` (a run's snapshot), :meth:`CrossSection.from_csv` (the
-round trip of :meth:`CrossSection.to_csv`).
+:class:`~mol_drum.analysis.diagram.Diagram`; ``valid=`` gives the complement). Sources:
+:meth:`CrossSection.from_image` (the photograph; the paper's 2.8x vertical stretch is
+whatever the calibration says it is), :meth:`CrossSection.from_result` (a run's snapshot),
+:meth:`CrossSection.from_csv` (the round trip of :meth:`CrossSection.to_csv`).
 """
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,9 +42,11 @@ _MASK_CHANGED = ("CrossSection(mask=) now means True = invalid pixel, as numpy.m
                  "next release")
 
 
+@dataclass(frozen=True, eq=False, init=False, repr=False)
 class CrossSection(Lattice):
     """phi(r, x) (or a photo's intensity) on a (radius, axial position) lattice
-    (:class:`~mol_drum.analysis.lattice.Lattice`). Immutable.
+    (:class:`~mol_drum.analysis.lattice.Lattice`). Immutable (a frozen dataclass; prefer
+    :meth:`with_values` to :func:`dataclasses.replace`, which passes ``mask=`` and so warns).
 
     Parameters
     ----------
@@ -74,6 +77,16 @@ class CrossSection(Lattice):
     ValueError
         Naming the argument.
     """
+
+    x: np.ndarray
+    r: np.ndarray
+    values: np.ndarray
+    t_h: float
+    kind: str = "photo"
+    sigma: float | None = None
+    mask: np.ndarray | None = None
+    x_faces: np.ndarray | None = None
+    r_faces: np.ndarray | None = None
 
     ROWS, ROW_HEADER, NOISE_AXIS = "r", "r_mm", 1
     _EQ = ("kind", "t_h", "x_faces", "r_faces")
@@ -110,9 +123,6 @@ class CrossSection(Lattice):
         object.__setattr__(self, "t_h", t_h)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "sigma", sigma)
-
-    def __setattr__(self, name, value):
-        raise AttributeError(f"CrossSection is immutable: use with_values() (setting {name!r})")
 
     def _replace(self, **changes) -> "CrossSection":
         args = dict(x=self.x, r=self.r, values=self.values, t_h=self.t_h, kind=self.kind,

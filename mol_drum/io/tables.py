@@ -11,7 +11,8 @@ Floats are written with ``repr``, the shortest text that reads back to the same 
 table re-read with these functions (or ``float()``) gives back exactly the values written.
 Integers are written as integers, booleans as ``True``/``False``, ``None`` (or a missing key)
 as an empty field. Lines end in ``\\n``; text with commas or quotes is quoted as the ``csv``
-module does.
+module does. An array table may carry ``# text`` comment lines above its header (a record's
+metadata); :func:`read_array` reads an empty field as nan and skips a byte-order mark.
 """
 
 from __future__ import annotations

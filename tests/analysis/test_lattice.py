@@ -1,5 +1,6 @@
 """The lattice Diagram and CrossSection share: one mask meaning, noise, CSV (new and old)."""
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -77,8 +78,11 @@ def test_with_values_keeps_the_lattice_mask_sigma_and_time():
         assert np.array_equal(other.mask, rec.mask) and other.sigma == 0.1
         assert np.array_equal(other.axes[0], rec.axes[0]) and not other.values.any()
     assert cs.with_values(np.zeros((4, 5)), kind="model").t_h == 5.0
-    with pytest.raises(AttributeError, match="immutable"):
+    with pytest.raises(AttributeError):                 # frozen
         cs.t_h = 1.0
+    with pytest.warns(FutureWarning):                   # replace passes mask=, numpy's meaning
+        again = dataclasses.replace(cs, t_h=2.0)
+    assert again.t_h == 2.0 and np.array_equal(again.mask, cs.mask)
 
 
 def test_noise_sigma_along_each_record_own_axis_and_on_an_empty_mask():

@@ -59,3 +59,23 @@ def test_empty_array_reads_back_with_its_shape(tmp_path):
 def test_array_must_match_the_header(tmp_path, shape):
     with pytest.raises(ValueError, match=r"values must have shape \(n_rows, 2\)"):
         tables.write_array(tmp_path / "a.csv", ["a", "b"], np.zeros(shape))
+
+
+def test_array_comments_bom_and_empty_fields(tmp_path):
+    path = tables.write_array(tmp_path / "c.csv", ["r_mm", "0.5"], [[20.0, 0.25]],
+                              comments=["kind=photo", "t_h=5.0"])
+    assert path.read_text() == "# kind=photo\n# t_h=5.0\nr_mm,0.5\n20.0,0.25\n"
+    assert tables.read_array(path, comments=True) == (
+        ["kind=photo", "t_h=5.0"], ["r_mm", "0.5"], pytest.approx(np.array([[20.0, 0.25]])))
+    header, _ = tables.read_array(path)
+    assert header == ["r_mm", "0.5"]
+    excel = tmp_path / "e.csv"
+    excel.write_bytes(b"\xef\xbb\xbft,a\r\n1,\r\n")
+    header, back = tables.read_array(excel)
+    assert header == ["t", "a"] and back[0, 0] == 1.0 and np.isnan(back[0, 1])
+    (tmp_path / "r.csv").write_text("t,a\n1,2,3\n")
+    with pytest.raises(ValueError, match="r.csv: every row must hold 2 fields"):
+        tables.read_array(tmp_path / "r.csv")
+    (tmp_path / "w.csv").write_text("t,a\n1,two\n")
+    with pytest.raises(ValueError, match="w.csv: could not convert"):
+        tables.read_array(tmp_path / "w.csv")
