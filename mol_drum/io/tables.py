@@ -146,7 +146,7 @@ def read_array(path, *, comments: bool = False):
     ----------
     path : str or path-like
     comments : bool
-        Also return the comment lines (without their ``# ``).
+        Also return the comment lines (without their leading ``#`` and blanks).
 
     Returns
     -------
