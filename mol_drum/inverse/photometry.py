@@ -117,14 +117,15 @@ class Photometry:
     def row_exposure(m, d, w, rows, n_rows) -> np.ndarray:
         """Row factors e (mean 1) minimising sum w^2 (e_row m - d)^2 over the pixels (flat
         arrays; ``rows`` the row of each pixel): e = (a - lambda) / b with a, b the rows'
-        sums of w^2 m d and w^2 m^2 and lambda the multiplier of mean(e) = 1."""
+        sums of w^2 m d and w^2 m^2 and lambda the multiplier of mean(e) = 1. The mean is
+        over the rows that hold pixels (a masked row's factor is 1 and does not count)."""
         a = np.bincount(rows, (w * w) * m * d, n_rows)
         b = np.bincount(rows, (w * w) * m * m, n_rows)
-        if not np.any(b > 0):
+        seen = b > 0
+        if not np.any(seen):
             return np.ones(n_rows)
-        b = np.where(b > 0, b, np.inf)
-        lam = (np.mean(a / b) - 1) / np.mean(1 / b)
-        return (a - lam) / b
+        lam = (np.mean(a[seen] / b[seen]) - 1) / np.mean(1 / b[seen])
+        return np.where(seen, (a - lam) / np.where(seen, b, 1.0), 1.0)
 
 
 def linear_names(prefix: str, photometry: Photometry) -> list[str]:
