@@ -11,6 +11,8 @@ it the same way (lengths mm, times h, phi dimensionless):
   run with the initial pulses (Fig. 1a);
 * :func:`surface_contrast` and :func:`washout_half_time` -- how fast the pulse tracks of the
   spatio-temporal diagram (Figs. 1b / 4a) fade;
+* :func:`uniform_time` -- when the wall concentration becomes uniform to a relative ``tol``
+  for the rest of the run;
 * :func:`upwelling_share` -- the part of the tracer seen at the wall above the zone where the
   inner layer wells up into the surface layer (v_r^i(x, r_b) > 0, Fig. 3a, Eq. 6): the
   "blurred trajectories exuding from the subsurface" of Fig. 1b.
@@ -35,13 +37,14 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 from scipy.signal import find_peaks
 
+from .._checks import require_number
 from ..model.params import Pulses
 
 if TYPE_CHECKING:
     from ..run.result import Result
 
 __all__ = ["inner_depth_average", "pulse_positions", "mean_spacing", "inner_spacing_ratio",
-           "surface_contrast", "washout_half_time", "upwelling_share", "Observable",
+           "surface_contrast", "washout_half_time", "uniform_time", "upwelling_share", "Observable",
            "OBSERVABLES", "observable", "summaries"]
 
 
@@ -276,6 +279,60 @@ def washout_half_time(result: Result) -> float:
     k = int(below[0])
     t = result.diagram_times
     return float(t[k] - (t[k] - t[k - 1]) * (half - c[k]) / (c[k - 1] - c[k]))
+
+
+@observable("uniform_time", "when the wall becomes uniform to 10 % for the rest of the run: "
+            "max |phi - mean| <= 0.1 mean (Fig. 1b); nan if not within the run", unit="h",
+            needs="diagram")
+def uniform_time(result: Result, tol: float = 0.1) -> float:
+    """The first time (h) after which the wall concentration stays within ``tol`` of its mean.
+
+    The relative deviation of a diagram row is dev(t) = max_x |phi - mean| / mean, the mean
+    over x of phi at the wall (cells are equal in x, so the plain mean is the length-weighted
+    one). The result is the time after which dev <= tol in every later row: the last
+    crossing, not the first, since dev need not fall monotonically (tracer of the inner
+    layer welling up at the centre raises it again, Fig. 1b).
+
+    What it assumes:
+
+    * **the sampled diagram**: phi in the outermost cell row at the diagram times
+      (``Observe.diagram_every``) on the run's grid. A departure between two rows is not
+      seen, and the max over x is over cells, so a peak narrower than a cell is smeared (a
+      finer grid can move the time; check it as for any observable). The crossing is
+      interpolated linearly in dev between the last row above ``tol`` and the next one: its
+      resolution is the row interval.
+    * **"stays" means within the run**: a rise after the last row is unseen. When the last
+      row is not uniform the result is nan (not within the run), and so it is when the wall
+      holds no tracer (mean 0). When every row is uniform it is the first row's time.
+
+    Parameters
+    ----------
+    result : Result
+        A run with a diagram.
+    tol : float
+        Relative tolerance, 0 < tol (default 0.1, i.e. 10 %).
+
+    Returns
+    -------
+    float
+        Time (h), or nan (see above).
+    """
+    tol = require_number("tol", tol, 0.0, lo_open=True)
+    if result.diagram.size == 0:
+        raise ValueError("this run kept no diagram (Observe(diagram_every=None))")
+    rows = np.asarray(result.diagram, dtype=float)
+    t = np.asarray(result.diagram_times, dtype=float)
+    mean = rows.mean(axis=1)
+    if not np.all(mean > 0):
+        return float("nan")
+    dev = np.max(np.abs(rows - mean[:, None]), axis=1) / mean
+    above = np.flatnonzero(dev > tol)
+    if above.size == 0:
+        return float(t[0])
+    k = int(above[-1])
+    if k == t.size - 1:
+        return float("nan")
+    return float(t[k] + (t[k + 1] - t[k]) * (dev[k] - tol) / (dev[k] - dev[k + 1]))
 
 
 @observable("upwelling_share", "share of the wall's tracer above the upwelling zone "

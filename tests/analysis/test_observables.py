@@ -99,3 +99,50 @@ def test_convection_narrows_the_inner_pulses():
     r = solve(Scene(), Grid(172, 6, 4))
     ratio = ob.inner_spacing_ratio(r)
     assert 0.5 < ratio < 0.97
+
+
+# ---------------------------------------------------------------- uniform_time
+def _rows(t, dev, n_x=40):
+    """A constructed diagram whose rows have mean 1 and max |phi - mean| = dev(t)."""
+    shape = np.tile([1.0, -1.0], n_x // 2)
+    return type("R", (), {"diagram": 1.0 + np.outer(dev, shape), "diagram_times": t})()
+
+
+def test_uniform_time_of_a_cosine_diffusing_alone_is_the_analytic_one():
+    """No flow, one D everywhere, phi0 = (1 + a cos(pi x / L)) / 2 uniform in r: the mode decays
+    as exp(-k t), so max |phi - mean| / mean = a cos(pi dx / 2L) exp(-k t) at the cell
+    centres and the wall is uniform to tol at ln(a cos(pi dx / 2L) / tol) / k. k is the
+    finite-volume Laplacian's eigenvalue D (2/dx)^2 sin^2(pi dx / 2L) (k = D pi^2 / L^2 to
+    1e-4 on 100 cells)."""
+    from mol_drum import Geometry
+
+    L, D, a, n = 100.0, 100.0, 0.5, 100
+    scene = Scene(geometry=Geometry(length=L), flow=SurfaceFlow(A=(0.0,), B=(0.0,)),
+                  diffusion=Diffusion(D, D, D, D), duration=40.0,
+                  initial=lambda r, x: 0.5 * (1.0 + a * np.cos(np.pi * x / L)) + 0 * r,
+                  observe=Observe(diagram_every=0.05, snapshots=()))
+    r = solve(scene, Grid(n, 3, 2), rtol=1e-9, atol=1e-12)
+    dx = L / n
+    k = D * (2 / dx) ** 2 * np.sin(np.pi * dx / (2 * L)) ** 2
+    for tol in (0.1, 0.02):
+        expected = np.log(a * np.cos(np.pi * dx / (2 * L)) / tol) / k
+        assert ob.uniform_time(r, tol) == pytest.approx(expected, rel=1e-5)
+    assert ob.OBSERVABLES["uniform_time"].fn(r) == ob.uniform_time(r, 0.1)
+    assert np.isnan(ob.uniform_time(r, 0.001))          # 63 h: not within the 40 h run
+
+
+def test_uniform_time_is_the_last_crossing_interpolated():
+    """dev falls below tol, rises again (the welling-up bump of the trial), then falls for
+    good: the answer is the last crossing, linearly interpolated between its two rows."""
+    t = np.arange(11) * 0.5
+    dev = np.array([0.5, 0.3, 0.08, 0.06, 0.12, 0.2, 0.14, 0.09, 0.05, 0.03, 0.02])
+    # last row above 0.1 is t = 3.0 (0.14), next 0.09: 3.0 + 0.5 * 0.04 / 0.05 = 3.4 h
+    assert ob.uniform_time(_rows(t, dev), 0.1) == pytest.approx(3.4, abs=1e-12)
+    assert ob.uniform_time(_rows(t, dev), 0.6) == 0.0           # uniform from the start
+    dev[-1] = 0.11
+    assert np.isnan(ob.uniform_time(_rows(t, dev), 0.1))        # not uniform at the end
+    empty = _rows(t, dev)
+    empty.diagram = np.zeros_like(empty.diagram)
+    assert np.isnan(ob.uniform_time(empty, 0.1))                # no tracer at the wall
+    with pytest.raises(ValueError, match="tol"):
+        ob.uniform_time(_rows(t, dev), 0.0)

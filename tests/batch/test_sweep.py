@@ -152,7 +152,8 @@ def test_csv_and_plot(serial, tmp_path, capsys):
     assert ratio == serial.observed["inner_spacing_ratio"][0]
     fig = serial.plot()
     heat = [a for a in fig.axes if a.get_images()]                 # heat maps for two paths
-    assert len(heat) == 5 and "tracer_drift" not in {a.get_title() for a in heat}
+    physics = sum(not o.cost for o in OBSERVABLES.values())         # one map per observable
+    assert len(heat) == physics and "tracer_drift" not in {a.get_title() for a in heat}
     one = sweep(Scene(duration=0.5), {"diffusion.surface_axial": [20.0, 40.0]}, GRID,
                 progress=PointProgress())
     assert len(one.plot(["surface_mixing"]).axes[0].lines) == 1
