@@ -243,7 +243,9 @@ def estimates_dict(est) -> dict:
     v, d = est.velocity, est.diffusivity
     out = {"surface_flow": {"A": v.A, "B": v.B, "stderr_A": v.stderr_A, "stderr_B": v.stderr_B,
                             "n_samples": int(v.v.size), "residual_rms_mm_per_h": v.residual_rms,
-                            "length_mm": v.length},
+                            "length_mm": v.length,
+                            "extrapolated_mm": [{"x_mm": [a, b], "free": list(free)}
+                                                for a, b, free in v.gaps]},
            "diffusivity_mm2_per_h": {"naive": d.naive, "naive_stderr": d.naive_stderr,
                                      "corrected": d.corrected,
                                      "corrected_stderr": d.corrected_stderr,
@@ -266,7 +268,11 @@ def estimates_dict(est) -> dict:
         t = est.thickness_velocity
         out["thickness_mm"]["velocity_ratio"] = {"value": t.thickness, "stderr": t.stderr,
                                                  "rho": t.rho, "rho_stderr": t.rho_stderr,
-                                                 "n_samples": t.n_samples}
+                                                 "n_samples": t.n_samples,
+                                                 "reliable": t.reliable,
+                                                 "n_trajectories": t.n_traces,
+                                                 "n_real_trajectories": t.n_real,
+                                                 "warnings": t.warnings}
     if est.inner_pulses is not None:
         out["inner_pulses_mm"] = est.inner_pulses.x
     out["route_notes"] = list(est.notes)

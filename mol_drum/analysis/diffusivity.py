@@ -88,13 +88,15 @@ class PaperEstimates:
     ----------
     tracks : PulseTracks
     velocity : VelocityFit
-        Eq. (3) from the surface pulses.
+        Eq. (3) from the surface pulses (``velocity.gaps``: where it extrapolates).
     diffusivity : DiffusivityEstimate
         D naive and strain-corrected.
     inner : InnerTracks or None
         The blurred inner trajectories and their v_x^i samples (None when not asked for).
     thickness_velocity : VelocityThickness or None
-        The thickness from the velocity ratio, Eq. (5) (None when there are no samples).
+        The thickness from the velocity ratio, Eq. (5) (None when there are no samples;
+        ``reliable`` False, and no error bar, when it rests on fewer than two real
+        trajectories).
     cross_section : CrossSection or None
     thickness_section : ThicknessEstimate or None
         The thickness from the cross-section's mixed/unmixed boundary.
@@ -131,8 +133,15 @@ class PaperEstimates:
                        + ("" if t.level else ", NOT level"))
         if self.thickness_velocity is not None:
             t = self.thickness_velocity
-            out.append(f"  velocity ratio  {t.thickness:7.2f}  {t.stderr:7.2f}   Eq. (5), "
-                       f"rho {t.rho:.3f} from {t.n_samples} inner samples")
+            if t.reliable:
+                out.append(f"  velocity ratio  {t.thickness:7.2f}  {t.stderr:7.2f}   Eq. (5), "
+                           f"rho {t.rho:.3f} from {t.n_samples} inner samples of {t.n_real} "
+                           "trajectories")
+            else:
+                out.append(f"  velocity ratio  unreliable        Eq. (5) on {t.n_real} real "
+                           f"trajectory(ies) of {t.n_traces} (need 2; it reads "
+                           f"{t.thickness:.2f}, not to be quoted)")
+            out += [f"    warning: {w}" for w in t.warnings]
         if self.inner_pulses is not None:
             out.append(self.inner_pulses.summary())
         out += [f"  note: {n}" for n in self.notes]

@@ -20,6 +20,19 @@ figure shows them, from the end of the record backwards:
 :func:`thickness_from_velocities` turns the samples into a thickness through Eq. (5):
 v_x^i = -rho v_x^s with rho = (r_s^2 - r_b^2)/(r_b^2 - r_i^2), rho by least squares against
 the fitted surface flow, so r_b = sqrt((r_s^2 + rho r_i^2) / (1 + rho)).
+
+**Which trajectories are real** (``InnerTracks.real``): the follower stops at
+``min_snr`` noise sd, so noise bumps near the end give short fragments that hover at that
+level (in a trial, 5 of 7 "trajectories" were such, and one sample scattered from -8 to
++15 mm/h). A trajectory counts when it is *long*, at least ``min_samples`` (2) velocity
+samples, i.e. two blocks of ``window_rows`` rows (25 min at 30 s a row), and has
+*contrast*: the median of its curvature over the rows it is followed is at least
+``min_contrast`` (6) noise sd, 1.5 times the follower's default stopping level (a real trace
+of a noisy 4 h record sat at 7.2-7.3, a fragment at 5.4). The ratio is fitted to the real
+trajectories' samples; on fewer than two of them it is reported as unreliable (no error bar:
+one trajectory cannot show the scatter between them), and a sample where Eq. (3)
+extrapolates (``VelocityFit.gaps``) is named in a
+warning, since it is compared with a v_x^s no sample measured.
 """
 
 from __future__ import annotations
@@ -48,12 +61,32 @@ class InnerTracks:
         Velocity samples: positions (mm) and v_x^i (mm/h).
     reason : str
         Why no trajectory could be followed ("" when some were).
+    trace : ndarray of int, optional
+        For each sample, the trajectory (column of ``tracks``) it comes from.
     """
 
     tracks: PulseTracks | None
     x: np.ndarray
     v: np.ndarray
     reason: str = ""
+    trace: np.ndarray | None = None
+
+    def real(self, min_samples: int = 2, min_contrast: float = 6.0) -> np.ndarray:
+        """Bool per trajectory: long (at least ``min_samples`` velocity samples) and with
+        contrast (median curvature over its rows at least ``min_contrast`` noise sd); see
+        the module docstring."""
+        min_samples = require_number("min_samples", min_samples, 1, integer=True)
+        min_contrast = require_number("min_contrast", min_contrast, 0.0)
+        if self.tracks is None:
+            return np.zeros(0, bool)
+        trace = self.trace if self.trace is not None else np.full(self.v.size, -1)
+        n = np.bincount(trace[trace >= 0], minlength=self.n_traces)
+        h = self.tracks.amplitude
+        with np.errstate(all="ignore"):
+            contrast = np.array([np.median(h[np.isfinite(h[:, p]), p]) / self.tracks.noise
+                                 if np.isfinite(h[:, p]).any() else 0.0
+                                 for p in range(self.n_traces)])
+        return (n >= min_samples) & ~(contrast < min_contrast)
 
     @property
     def n_traces(self) -> int:
@@ -86,10 +119,15 @@ class VelocityThickness:
     ----------
     rho, rho_stderr : float
     thickness, stderr : float
-        r_s - r_b (mm) and its standard error (propagated from rho).
+        r_s - r_b (mm) and its standard error (propagated from rho); the stderr is NaN when
+        the estimate is not ``reliable``.
     r_b : float
     n_samples : int
     warnings : list of str
+    n_traces, n_real : int
+        Trajectories followed, and those that are real (``InnerTracks.real``).
+    reliable : bool
+        False when it rests on fewer than two real trajectories: quote no error bar.
     """
 
     rho: float
@@ -99,11 +137,19 @@ class VelocityThickness:
     r_b: float
     n_samples: int
     warnings: list = field(default_factory=list)
+    n_traces: int = 0
+    n_real: int = 0
+    reliable: bool = True
 
     def summary(self) -> str:
+        if not self.reliable:
+            return (f"thickness from the velocity ratio (Eq. 5): unreliable, it rests on "
+                    f"{self.n_real} real trajectory(ies) of {self.n_traces} (need 2); "
+                    f"{self.thickness:.2f} mm, not to be quoted")
         return (f"thickness from the velocity ratio (Eq. 5) {self.thickness:.2f} ± "
                 f"{self.stderr:.2f} mm (rho = -v_x^i/v_x^s = {self.rho:.3f} ± "
-                f"{self.rho_stderr:.3f}, {self.n_samples} samples)")
+                f"{self.rho_stderr:.3f}, {self.n_samples} samples from {self.n_real} "
+                "trajectories)")
 
 
 def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
@@ -216,12 +262,12 @@ def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
                          amplitude=height, background=np.zeros_like(centre), lost_at=lost,
                          reason=tuple(why), x_left=float(edges[0]), length=diagram.length,
                          noise=float(noise))
-    xs, vs = _samples(tracks, window_rows)
+    xs, vs, which = _samples(tracks, window_rows)
     if vs.size == 0:
         return InnerTracks(tracks, xs, vs, "the faint peaks at the end fade within "
                            f"{window_rows} rows going back (too faint or too blurred to "
-                           "follow: a high D, strong noise)")
-    return InnerTracks(tracks, xs, vs)
+                           "follow: a high D, strong noise)", trace=which)
+    return InnerTracks(tracks, xs, vs, trace=which)
 
 
 def _surface_positions(surface, n_t):
@@ -240,21 +286,34 @@ def _clear(pos, surface_row, clear_mm):
 
 
 def _samples(tracks, window_rows):
-    """velocity_samples over blocks aligned at the end of the record (where traces are)."""
-    n = tracks.t.size
-    off = n % window_rows
-    cut = PulseTracks(t=tracks.t[off:], centre=tracks.centre[off:],
-                      variance=tracks.variance[off:], amplitude=tracks.amplitude[off:],
-                      background=tracks.background[off:], lost_at=tracks.lost_at,
-                      reason=tracks.reason, x_left=tracks.x_left, length=tracks.length,
-                      noise=tracks.noise)
-    return velocity_samples(cut, window_rows)
+    """velocity_samples over blocks aligned at the end of the record (where traces are):
+    (x, v, the trajectory of each sample)."""
+    off = tracks.t.size % window_rows
+    xs, vs, which = [], [], []
+    for p in range(tracks.n_pulses):
+        one = slice(p, p + 1)
+        cut = PulseTracks(t=tracks.t[off:], centre=tracks.centre[off:, one],
+                          variance=tracks.variance[off:, one],
+                          amplitude=tracks.amplitude[off:, one],
+                          background=tracks.background[off:, one],
+                          lost_at=tracks.lost_at[one], reason=tracks.reason[one],
+                          x_left=tracks.x_left, length=tracks.length, noise=tracks.noise)
+        x, v = velocity_samples(cut, window_rows)
+        xs.append(x)
+        vs.append(v)
+        which.append(np.full(x.size, p))
+    return np.concatenate(xs), np.concatenate(vs), np.concatenate(which).astype(int)
 
 
 def thickness_from_velocities(inner: InnerTracks, surface: VelocityFit, *,
                               r_inner: float = 20.0, r_outer: float = 40.0,
-                              min_speed: float = 1.0) -> VelocityThickness:
+                              min_speed: float = 1.0, min_samples: int = 2,
+                              min_contrast: float = 6.0) -> VelocityThickness:
     """The surface-layer thickness from the inner velocity samples and Eq. (5).
+
+    rho is fitted to the samples of the real trajectories (``InnerTracks.real``; all
+    samples when none is real); on fewer than two real ones the result is not ``reliable``
+    and has no standard error (see the module docstring).
 
     Parameters
     ----------
@@ -266,6 +325,9 @@ def thickness_from_velocities(inner: InnerTracks, surface: VelocityFit, *,
     min_speed : float
         Samples where |v_x^s| < min_speed (mm/h) are left out (the ratio is undefined at the
         centre).
+    min_samples, min_contrast : float
+        What makes a trajectory real: at least ``min_samples`` velocity samples (>= 1) and
+        a median curvature of at least ``min_contrast`` noise sd (>= 0).
 
     Returns
     -------
@@ -280,9 +342,12 @@ def thickness_from_velocities(inner: InnerTracks, surface: VelocityFit, *,
     r_s = require_number("r_outer", r_outer, r_i, lo_open=True, unit="mm")
     if inner.v.size == 0:
         raise ValueError(f"no inner velocity samples: {inner.reason}")
+    real = inner.real(min_samples, min_contrast)
+    trace = inner.trace if inner.trace is not None else np.full(inner.v.size, -1)
+    keep = np.isin(trace, np.flatnonzero(real)) if real.any() else np.ones(trace.size, bool)
     vs = eq3_basis(inner.x, surface.length, surface.A.size, surface.B.size,
                    inner.tracks.x_left) @ np.r_[surface.A, surface.B]
-    use = np.abs(vs) >= min_speed
+    use = keep & (np.abs(vs) >= min_speed)
     if use.sum() < 2:
         raise ValueError(f"only {int(use.sum())} inner sample(s) where |v_x^s| >= {min_speed}"
                          " mm/h: the ratio needs at least 2")
@@ -290,11 +355,25 @@ def thickness_from_velocities(inner: InnerTracks, surface: VelocityFit, *,
     rho = float(-(a @ b) / (a @ a))
     res = b + rho * a
     rho_se = float(np.sqrt(res @ res / (a.size - 1) / (a @ a)))
-    notes = []
     if not rho > 0:
         raise ValueError(f"the inner samples move with the surface flow (rho = {rho:.3g}): "
                          "they are not inner trajectories")
     r_b = float(np.sqrt((r_s**2 + rho * r_i**2) / (1 + rho)))
     dr = abs((r_i**2 - r_s**2) / (1 + rho) ** 2 / (2 * r_b)) * rho_se
-    return VelocityThickness(rho=rho, rho_stderr=rho_se, thickness=r_s - r_b, stderr=dr,
-                             r_b=r_b, n_samples=int(a.size), warnings=notes)
+    n_real, reliable = int(real.sum()), int(real.sum()) >= 2
+    notes = []
+    if not reliable:
+        notes.append(f"the velocity-ratio thickness rests on {n_real} real inner trajectory"
+                     f"(ies) of {inner.n_traces} (real: at least {min_samples} velocity "
+                     f"samples and a median contrast of {min_contrast:g} noise sd): it is "
+                     "unreliable and has no error bar")
+    gap = np.zeros(use.sum(), bool)
+    for x0, x1, _ in surface.gaps:
+        gap |= (inner.x[use] > x0) & (inner.x[use] < x1)
+    if gap.any():
+        notes.append(f"{int(gap.sum())} of the {int(use.sum())} inner samples lie where Eq. "
+                     "(3) extrapolates (no surface sample there): their v_x^s is not measured")
+    return VelocityThickness(rho=rho, rho_stderr=rho_se if reliable else float("nan"),
+                             thickness=r_s - r_b, stderr=dr if reliable else float("nan"),
+                             r_b=r_b, n_samples=int(a.size), warnings=notes,
+                             n_traces=inner.n_traces, n_real=n_real, reliable=reliable)

@@ -13,6 +13,14 @@ are those of a :class:`~mol_drum.model.params.SurfaceFlow`. A pulse peak is not 
 point (strain and exchange with the inner layer move it, the feasibility study measured
 v_pulse / v_x^s = 0.985-1.007), and with seven pulses the higher harmonics are poorly
 constrained between the pulses: A_3, A_4 can be 10-30 % off.
+
+**Where the fit extrapolates** (:func:`sample_gaps`): a stretch of x with no velocity sample
+wider than half the wavelength of a basis function (L/(2k) for sin(2k pi x~), L/(2k - 1) for
+cos((2k - 1) pi x~)) holds a whole half-wave of it that no sample sees: there the curve is
+an extrapolation (it overshot to -27 and +26 mm/h across two 58 mm gaps in a trial). The end
+walls count as samples (every term vanishes there). ``VelocityFit.gaps`` lists such
+stretches with the coefficients they leave free, the summary warns, and
+:func:`mol_drum.analysis.figures.velocities` draws the curve dashed there.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ from .._checks import require_number
 from ..model.params import SurfaceFlow
 from .pulses import PulseTracks
 
-__all__ = ["VelocityFit", "fit_velocity", "eq3_basis", "velocity_samples"]
+__all__ = ["VelocityFit", "fit_velocity", "eq3_basis", "velocity_samples", "sample_gaps"]
 
 
 @dataclass
@@ -46,6 +54,10 @@ class VelocityFit:
         RMS of v - fit (mm/h).
     length : float
         L (mm).
+    gaps : tuple of (float, float, tuple of str)
+        The stretches (x0, x1) in mm with no velocity sample that are wider than the
+        half-wavelength of some basis function, and those coefficients ("A_4", "B_4", 1-based
+        as in the paper): where the fit extrapolates (:func:`sample_gaps`). Empty: none.
     """
 
     A: np.ndarray
@@ -57,6 +69,12 @@ class VelocityFit:
     v: np.ndarray
     residual_rms: float
     length: float
+    gaps: tuple = ()
+
+    @property
+    def extrapolated(self) -> bool:
+        """True when some stretch without samples leaves a coefficient free (``gaps``)."""
+        return bool(self.gaps)
 
     @property
     def flow(self) -> SurfaceFlow:
@@ -65,9 +83,18 @@ class VelocityFit:
 
     def summary(self) -> str:
         fmt = lambda v, s: ", ".join(f"{a:.3f} ± {e:.3f}" for a, e in zip(v, s))  # noqa
-        return (f"Eq. (3) from {self.v.size} velocity samples (residual RMS "
-                f"{self.residual_rms:.3g} mm/h):\n  A = {fmt(self.A, self.stderr_A)} mm/h\n"
-                f"  B = {fmt(self.B, self.stderr_B)} mm/h")
+        out = (f"Eq. (3) from {self.v.size} velocity samples (residual RMS "
+               f"{self.residual_rms:.3g} mm/h):\n  A = {fmt(self.A, self.stderr_A)} mm/h\n"
+               f"  B = {fmt(self.B, self.stderr_B)} mm/h")
+        return out + "".join(f"\n  warning: {w}" for w in self.warnings)
+
+    @property
+    def warnings(self) -> list:
+        """One line per stretch where the fit extrapolates (empty when it does not)."""
+        return [f"Eq. (3) extrapolates across x = {a:.0f}..{b:.0f} mm ({b - a:.0f} mm without "
+                f"a velocity sample, more than the half-wavelength of {', '.join(free)}): "
+                "the curve and these coefficients are not measured there"
+                for a, b, free in self.gaps]
 
 
 def eq3_basis(x, length: float, n_A: int, n_B: int, x_left: float = 0.0,
@@ -152,7 +179,40 @@ def fit_velocity(tracks: PulseTracks, n_A: int = 4, n_B: int = 4,
     se = np.sqrt(np.diag(cov))
     return VelocityFit(A=coef[:n_A], B=coef[n_A:], stderr_A=se[:n_A], stderr_B=se[n_A:],
                        covariance=cov, x=x, v=v, residual_rms=float(np.sqrt(np.mean(res**2))),
-                       length=tracks.length)
+                       length=tracks.length,
+                       gaps=sample_gaps(x, tracks.length, n_A, n_B, tracks.x_left))
+
+
+def sample_gaps(x, length: float, n_A: int, n_B: int, x_left: float = 0.0) -> tuple:
+    """The stretches without a velocity sample where Eq. (3) extrapolates.
+
+    Parameters
+    ----------
+    x : array_like
+        Sample positions (mm).
+    length : float
+        L (mm); the end walls x_left and x_left + L count as samples (v = 0 there).
+    n_A, n_B : int
+        The fitted numbers of sine and cosine terms.
+    x_left : float
+        The left wall (mm).
+
+    Returns
+    -------
+    tuple of (float, float, tuple of str)
+        Each stretch (x0, x1) between neighbouring samples (or a wall) that is wider than
+        the half-wavelength of a basis function, L/(2k) for A_k and L/(2k - 1) for B_k, with
+        the names of those coefficients, in order of x.
+    """
+    half = [(f"A_{k}", length / (2 * k)) for k in range(1, n_A + 1)]
+    half += [(f"B_{k}", length / (2 * k - 1)) for k in range(1, n_B + 1)]
+    pts = np.unique(np.r_[x_left, np.asarray(x, dtype=float), x_left + length])
+    out = []
+    for a, b in zip(pts[:-1], pts[1:]):
+        free = tuple(name for name, h in half if b - a > h)
+        if free:
+            out.append((float(a), float(b), free))
+    return tuple(out)
 
 
 def _check_rows(window_rows):
