@@ -62,7 +62,8 @@ class InnerTracks:
     reason : str
         Why no trajectory could be followed ("" when some were).
     trace : ndarray of int, optional
-        For each sample, the trajectory (column of ``tracks``) it comes from.
+        For each sample, the trajectory (column of ``tracks``) it comes from (without it no
+        trajectory counts as real: ``real()`` counts each one's samples).
     """
 
     tracks: PulseTracks | None
