@@ -12,6 +12,18 @@ same file gives the same numbers everywhere, and the same refusals:
   ``ValueError``;
 * alpha becomes the mask: a pixel that is not fully opaque is invalid (``valid`` False), never
   read as data (a transparent pixel stored as black would otherwise read as full tracer);
+* the EXIF orientation is applied (``ImageOps.exif_transpose``): a camera mounted upside down
+  writes its frames rotated with a tag that makes viewers show them upright, and the pixel
+  rows and columns of every option are those the viewer shows; an orientation tag outside
+  1..8 is refused, naming it;
+* short data is refused: Pillow's ``LOAD_TRUNCATED_IMAGES`` is switched off while decoding (a
+  file cut inside its data is an error, never grey or black rows), and a PNG whose complete
+  zlib stream holds fewer rows than its header says (a writer that crashed, a bad converter)
+  is refused, naming the rows it holds;
+* JPEG chroma subsampling is reported (:func:`chroma_subsampling`): a colour channel of a
+  4:2:0 JPEG mixes full-resolution luma with half-resolution chroma, a blur no single Gaussian
+  describes, so :func:`read_image` warns when a colour channel of such a file is used
+  (``luma`` is sharp: JPEG keeps it at full resolution; docs/camera.md has the measurement);
 * modes: 1-bit, 8-bit grey, grey + alpha, palette (with or without transparency), RGB, RGBA,
   YCbCr (JPEG) at 8 bits; 16-bit grey at 16 bits; 32-bit float grey as is. 16-bit colour is
   read at 8-bit precision (Pillow reduces it), with a warning. CMYK, LAB and HSV are refused
@@ -46,14 +58,21 @@ import numpy as np
 
 from .._checks import require_number
 
-__all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop", "CHANNELS",
-           "MAX_PIXELS"]
+__all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
+           "chroma_subsampling", "sharp_channel_note", "dark_pixels", "CHANNELS",
+           "MAX_PIXELS", "SHARP_CHANNELS"]
 
 #: Named channels (see the module docstring); "r", "g", "b" are short for red, green, blue.
 CHANNELS = ("luma", "red", "green", "blue", "redness", "saturation", "r", "g", "b")
 
 #: Largest image accepted (pixels): a 8000 x 6000 camera frame fits, a 20000 x 20000 bomb not.
 MAX_PIXELS = 50_000_000
+
+#: Channels a chroma-subsampled JPEG holds at full resolution (luma, and grey images' level).
+SHARP_CHANNELS = ("luma",)
+
+#: EXIF tags (Pillow's numbers): orientation (IFD0).
+ORIENTATION_TAG = 0x0112
 
 _LUMA = np.array([0.299, 0.587, 0.114])
 _SHORT = {"r": "red", "g": "green", "b": "blue"}
@@ -89,7 +108,8 @@ def image_size(path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
     """
     path, img = _open(path)
     with img:
-        return _check_size(path, img, max_pixels)
+        h, w = _check_size(path, img, max_pixels)
+        return (w, h) if _orientation(path, img) >= 5 else (h, w)
 
 
 def _check_size(path, img, max_pixels):
@@ -104,7 +124,7 @@ def _check_size(path, img, max_pixels):
 
 
 def read_image(path, *, channel="luma", invert: bool = False, crop=None,
-               max_pixels: int = MAX_PIXELS):
+               max_pixels: int = MAX_PIXELS, dark=None):
     """Read an image as intensities in [0, 1] (row 0 at the top) and a validity mask.
 
     Parameters
@@ -120,6 +140,10 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         to floats only inside the crop).
     max_pixels : int
         Refuse larger images before decoding.
+    dark : str, path-like or float, optional
+        The camera's black level, subtracted from the raw pixels before the channel (and
+        ``invert``): a lens-cap frame of the same size (read by this reader), or a level in
+        [0, 1) of full scale (see :func:`dark_pixels`).
 
     Returns
     -------
@@ -135,14 +159,24 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         channel or crop.
     """
     _check_channel(channel)
-    data, alpha, scale = load_pixels(path, max_pixels)
+    info: dict = {}
+    data, alpha, scale = load_pixels(path, max_pixels, info=info)
+    note = sharp_channel_note(channel, info.get("subsampling"), Path(path).name)
+    if note and data.ndim == 3:
+        warnings.warn(note, stacklevel=2)
+    black = dark_pixels(dark, data.shape, max_pixels)
     if crop is not None:
         crop = check_crop(crop, data.shape[:2])
     if crop is not None:
         r0, r1, c0, c1 = crop
         data = data[r0:r1, c0:c1]
         alpha = None if alpha is None else alpha[r0:r1, c0:c1]
-    values = channel_of(data, scale, channel, path)
+        black = black if np.ndim(black) == 0 else black[r0:r1, c0:c1]
+    if scale == 1.0:
+        note = float_range_note(data, Path(path).name)
+        if note:
+            warnings.warn(note, stacklevel=2)
+    values = channel_of(data, scale, channel, path, dark=black)
     if invert:
         values = 1.0 - values
     valid = None
@@ -155,29 +189,112 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
     return values, valid
 
 
-def load_pixels(path, max_pixels: int = MAX_PIXELS):
+def load_pixels(path, max_pixels: int = MAX_PIXELS, *, info=None):
     """(raw pixels (h, w) or (h, w, 3), alpha (h, w) or None, full scale) of an image file,
-    its size checked before decoding (see :func:`read_image` for the errors)."""
+    its size checked before decoding, upright by its EXIF orientation, refused when its data
+    is short (see :func:`read_image` for the errors).
+
+    ``info``, a dict if given, receives ``"subsampling"`` (:func:`chroma_subsampling`) and
+    ``"orientation"`` (the EXIF tag, 1 when absent).
+    """
+    from PIL import ImageFile
+
     path, img = _open(path)
     with img:
         _check_size(path, img, max_pixels)
+        rawmode = str(img.tile[0].args if img.tile else "")
+        if info is not None:
+            info["subsampling"] = chroma_subsampling(img)
+        lenient = ImageFile.LOAD_TRUNCATED_IMAGES
         try:
-            return _decode(path, img)
+            ImageFile.LOAD_TRUNCATED_IMAGES = False   # a cut file is an error, never grey rows
+            _check_png_rows(path, img)
+            turn = _orientation(path, img)
+            img.load()
         except OSError as exc:
             raise ValueError(f"{path}: the image data cannot be decoded ({exc})") from None
+        finally:
+            ImageFile.LOAD_TRUNCATED_IMAGES = lenient
+        if info is not None:
+            info["orientation"] = turn
+        if turn != 1:
+            from PIL import ImageOps
+
+            img = ImageOps.exif_transpose(img)
+        return _decode(path, img, rawmode)
 
 
-def channel_of(data, scale, channel, path="image") -> np.ndarray:
+def chroma_subsampling(img) -> str | None:
+    """``"4:4:4"``, ``"4:2:2"`` or ``"4:2:0"`` for an opened colour JPEG (Pillow's
+    ``JpegImagePlugin.get_sampling``), None for any other image."""
+    if getattr(img, "format", None) != "JPEG" or img.mode not in ("RGB", "YCbCr"):
+        return None
+    from PIL import JpegImagePlugin
+
+    return {0: "4:4:4", 1: "4:2:2", 2: "4:2:0"}.get(JpegImagePlugin.get_sampling(img))
+
+
+def sharp_channel_note(channel, subsampling, name) -> str | None:
+    """The warning for a colour channel of a chroma-subsampled JPEG, or None when the channel
+    is sharp (``luma``) or the file holds chroma at full resolution."""
+    if subsampling in (None, "4:4:4") or channel in SHARP_CHANNELS:
+        return None
+    shown = channel if isinstance(channel, str) else "a callable channel"
+    return (f"{name}: channel={shown!r} of a {subsampling} JPEG: JPEG keeps colour at half "
+            "resolution, so a colour channel is blurred by a point-spread function no single "
+            "Gaussian describes (pulse widths, and D, come out biased); channel='luma' is "
+            "held at full resolution (docs/camera.md)")
+
+
+def float_range_note(data, name) -> str | None:
+    """The warning for float pixels outside [0, 1] (a float image is read as is, so 0..255
+    data would read as intensities far above 1), or None."""
+    finite = data[np.isfinite(data)]
+    if finite.size and (finite.min() < -1e-6 or finite.max() > 1 + 1e-6):
+        return (f"{name}: float pixels span {finite.min():g}..{finite.max():g}, outside the "
+                "0..1 a float image must hold; scale them to 0..1 first")
+    return None
+
+
+def dark_pixels(dark, shape, max_pixels: int = MAX_PIXELS):
+    """The camera's black level as raw pixels in [0, 1) of full scale: 0.0 for None, a level
+    (float in [0, 1)), or a lens-cap frame (a file of ``shape[:2]`` pixels, grey or colour),
+    as an array broadcastable against raw pixels of ``shape``.
+
+    Subtracted before the exposure and flat-field divisions: with a black level b under the
+    image, (b + L r) / (b + L r_card) is not r / r_card, and is not one constant map when the
+    light L flickers.
+    """
+    if dark is None:
+        return 0.0
+    if isinstance(dark, (str, Path)):
+        data, _, scale = load_pixels(dark, max_pixels)
+        if data.shape[:2] != tuple(shape[:2]):
+            raise ValueError(f"dark: {Path(dark).name} is {data.shape[1]} x {data.shape[0]} "
+                             f"pixels, the image {shape[1]} x {shape[0]}")
+        black = data.astype(float) / scale
+        if black.ndim == 2 and len(shape) == 3:
+            black = black[..., None]
+        elif black.ndim == 3 and len(shape) == 2:
+            black = black @ _LUMA
+        return black
+    return require_number("dark", dark, 0.0, 1.0, hi_open=True, unit="of full scale")
+
+
+def channel_of(data, scale, channel, path="image", *, dark=0.0) -> np.ndarray:
     """Intensity (h, w) in [0, 1] of raw pixels ``data`` (h, w) or (h, w, 3) of full scale
-    ``scale`` (255, 65535 or 1), by ``channel`` (see the module docstring)."""
+    ``scale`` (255, 65535 or 1), by ``channel`` (see the module docstring), after subtracting
+    ``dark`` (the black level in [0, 1) of full scale, a number or pixels of ``data``'s shape:
+    :func:`dark_pixels`)."""
     _check_channel(channel)
     if data.ndim == 2:
         if channel in ("redness", "saturation"):
             raise ValueError(f"{path}: channel={channel!r} needs a colour image, this one is "
                              "grey: use channel='luma'")
         grey = data.astype(float)
-        return grey / scale if scale != 1.0 else grey
-    rgb = data.astype(float) / scale
+        grey = grey / scale if scale != 1.0 else grey
+        return grey - dark if np.ndim(dark) < 3 else grey - dark[..., 0]
+    rgb = data.astype(float) / scale - dark
     if callable(channel):
         out = np.asarray(channel(rgb), dtype=float)
         if out.shape != rgb.shape[:2]:
@@ -214,7 +331,59 @@ def _check_channel(channel):
         raise ValueError(f"channel must be one of {CHANNELS} or a callable, got {channel!r}")
 
 
-def _decode(path, img):
+def _orientation(path, img) -> int:
+    """The EXIF orientation tag of an opened image (1 when absent), refused outside 1..8."""
+    if img.format == "PNG" and "exif" not in img.info and b"eXIf" not in \
+            Path(path).read_bytes():
+        return 1                  # Pillow would decode the whole PNG to look for the chunk
+    try:
+        turn = img.getexif().get(ORIENTATION_TAG, 1)
+    except Exception:  # noqa: BLE001 - a damaged EXIF block: Pillow's errors vary by format
+        return 1
+    if turn not in range(1, 9):
+        raise ValueError(f"{path}: EXIF Orientation tag (0x0112) = {turn!r} is not one of "
+                         "1..8; cannot tell which way up the image is")
+    return int(turn)
+
+
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2),
+          (0, 1, 1, 2))
+
+
+def _check_png_rows(path, img):
+    """ValueError when a PNG's zlib stream, complete or not, holds fewer bytes than its
+    header's rows need (Pillow then fills the missing rows with 0)."""
+    if getattr(img, "format", None) != "PNG":
+        return
+    import struct
+    import zlib
+
+    raw = Path(path).read_bytes()
+    w, h, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", raw[16:29])
+    bits = depth * _PNG_CHANNELS.get(colour, 1)
+    passes = _ADAM7 if interlace else ((0, 0, 1, 1),)
+    need = 0
+    for x0, y0, dx, dy in passes:
+        pw, ph = -(-(w - x0) // dx), -(-(h - y0) // dy)
+        if pw > 0 and ph > 0:
+            need += ph * (1 + -(-(pw * bits) // 8))
+    z, got, pos = zlib.decompressobj(), 0, 8
+    try:
+        while pos + 8 <= len(raw) and got < need:
+            n, kind = struct.unpack(">I4s", raw[pos:pos + 8])
+            if kind == b"IDAT":
+                got += len(z.decompress(raw[pos + 8:pos + 8 + n], need - got + 1))
+            pos += 12 + n
+    except zlib.error:
+        return                                  # Pillow's own decoder reports it
+    if got < need:
+        rows = got * h // need if need else 0
+        raise ValueError(f"{path}: the PNG's pixel data holds about {rows} of the {h} rows "
+                         "its header declares (a short or cut file); refused")
+
+
+def _decode(path, img, rawmode=""):
     """(raw array, alpha or None, full scale) of an opened Pillow image."""
     mode = img.mode
     if mode in _REFUSED:
@@ -231,7 +400,6 @@ def _decode(path, img):
         return a.astype(np.uint16), None, 65535.0
     if mode == "F":
         return np.asarray(img, dtype=float), None, 1.0
-    rawmode = str(img.tile[0].args if img.tile else "")
     if mode in ("RGB", "RGBA", "LA") and ";16" in rawmode:
         warnings.warn(f"{path}: 16-bit colour is read at 8-bit precision (Pillow reduces "
                       "it); save 16-bit grey to keep the precision", stacklevel=3)
