@@ -32,6 +32,8 @@ Eq. 3 by least squares, D from the variance growth), :mod:`~mol_drum.analysis.me
 runs side by side; also ``python -m mol_drum compare``). The camera's records:
 :mod:`~mol_drum.analysis.images` (the one image reader: alpha as the mask, sizes checked
 before decoding, channels), :mod:`~mol_drum.analysis.frames` (``Diagram.from_frames``),
+:mod:`~mol_drum.analysis.frame_files` (which files are frames, their order, the camera's
+clock),
 :mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
 :mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
 :mod:`~mol_drum.analysis.layers` (r_b and the inner pulses from the section),

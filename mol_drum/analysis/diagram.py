@@ -283,16 +283,18 @@ class Diagram:
         return cls(x, t, values, kind="intensity", sigma=sigma, mask=bad)
 
     @classmethod
-    def from_frames(cls, frames, *, x_mm, cols, rows, every_h=None, times_h=None,
-                    t0_h: float = 0.0, channel="luma", invert: bool = False, exposure=None,
-                    flat=None, skip_bad: bool = False, progress=None) -> "Diagram":
+    def from_frames(cls, frames, *, x_mm, cols, rows, every_h=None, times_h=None, times=None,
+                    t0=None, t0_h: float = 0.0, channel="luma", invert: bool = False,
+                    exposure=None, flat=None, dark=None, skip_bad: bool = False,
+                    progress=None) -> "Diagram":
         """A diagram stacked from camera frames or a video, one row per frame (Fig. 1b); see
         :func:`mol_drum.analysis.frames.diagram_from_frames` for the parameters."""
         from .frames import diagram_from_frames
 
         return diagram_from_frames(frames, x_mm=x_mm, cols=cols, rows=rows, every_h=every_h,
-                                   times_h=times_h, t0_h=t0_h, channel=channel, invert=invert,
-                                   exposure=exposure, flat=flat, skip_bad=skip_bad,
+                                   times_h=times_h, times=times, t0=t0, t0_h=t0_h,
+                                   channel=channel, invert=invert, exposure=exposure,
+                                   flat=flat, dark=dark, skip_bad=skip_bad,
                                    progress=progress)
 
     @classmethod

@@ -28,9 +28,8 @@ Exposure normalisation (``exposure=``), applied to the channel value before ``in
 
 from __future__ import annotations
 
-import glob
-import re
 import warnings
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -38,55 +37,24 @@ import numpy as np
 from .._checks import require_number
 from ..run.progress import as_progress
 from .diagram import Diagram, _calibration
-from .images import channel_of, load_pixels
+from .frame_files import IMAGE_SUFFIXES, VIDEO_SUFFIXES, camera_times, frame_paths  # noqa: F401
+from .images import (
+    channel_of,
+    dark_pixels,
+    float_range_note,
+    image_size,
+    load_pixels,
+    sharp_channel_note,
+)
 
-__all__ = ["diagram_from_frames", "frame_paths", "natural_key", "EXPOSURES",
-           "IMAGE_SUFFIXES", "VIDEO_SUFFIXES"]
+__all__ = ["diagram_from_frames", "EXPOSURES"]
 
 #: Named exposure normalisations (a pixel box is the fourth choice).
 EXPOSURES = ("median", "bright")
 
-IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
-VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".gif")   # .gif: an animation
-
-
-def natural_key(path) -> list:
-    """Sort key putting frame_2 before frame_10 (digit runs compared as numbers)."""
-    parts = re.split(r"(\d+)", str(path))
-    return [int(p) if p.isdigit() else p for p in parts]
-
-
-def frame_paths(frames) -> list[Path]:
-    """The frame files of ``frames`` (a folder, a glob pattern or a sequence), in natural
-    order. A folder gives its image files (:data:`IMAGE_SUFFIXES`)."""
-    if isinstance(frames, (str, Path)):
-        p = Path(frames)
-        if p.is_dir():
-            paths = [q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES]
-            where = f"folder {p}"
-        elif any(ch in str(frames) for ch in "*?["):
-            paths = [Path(q) for q in glob.glob(str(frames))]
-            where = f"pattern {frames!r}"
-        else:
-            raise ValueError(f"frames = {str(frames)!r}: not a folder, a glob pattern or a "
-                             "video file")
-        if not paths:
-            raise ValueError(f"frames: the {where} holds no image frames "
-                             f"({', '.join(IMAGE_SUFFIXES)})")
-        return sorted(paths, key=natural_key)
-    try:
-        paths = [Path(q) for q in frames]
-    except TypeError:
-        raise ValueError("frames must be a folder, a glob pattern, a video or a sequence of "
-                         f"paths, got {type(frames).__name__}") from None
-    if not paths:
-        raise ValueError("frames is an empty sequence: give at least one frame")
-    return paths
-
-
-def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
-                        t0_h: float = 0.0, channel="luma", invert: bool = False,
-                        exposure=None, flat=None, skip_bad: bool = False,
+def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None, times=None,
+                        t0=None, t0_h: float = 0.0, channel="luma", invert: bool = False,
+                        exposure=None, flat=None, dark=None, skip_bad: bool = False,
                         progress=None) -> Diagram:
     """Stack a band of pixel rows of each frame into a spatio-temporal diagram.
 
@@ -95,7 +63,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     frames : str, path-like or sequence
         A folder of frames, a glob pattern (``"run/frame_*.jpg"``), a sequence of files
         (taken in the given order), or a video file (:data:`VIDEO_SUFFIXES`, needs imageio).
-        Folders and patterns are sorted naturally (frame_2 before frame_10).
+        Folders and patterns are sorted naturally
+        (:func:`mol_drum.analysis.frame_files.frame_paths`).
     x_mm : (float, float)
         Axial positions (mm) of the left edge of column c0 and the right edge of column c1 - 1.
     cols : (int, int)
@@ -106,6 +75,12 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
         Time between frames (h): row i is at ``t0_h + i * every_h`` (an instant, not a bin).
     times_h : sequence of float, optional
         Instead of ``every_h``: the time (h) of each frame, one per frame, increasing.
+    times : "exif" or str or path-like, optional
+        Instead of ``every_h``: the camera's clock (each frame's EXIF ``DateTimeOriginal``,
+        ``t0_h`` + hours since ``t0`` or the first frame) or a CSV of file names and times
+        (:func:`mol_drum.analysis.frame_files.camera_times`).
+    t0 : datetime or str, optional
+        With ``times="exif"``: the clock time of t = ``t0_h`` (default the first frame's).
     t0_h : float
         Time of the first frame (h), >= 0.
     channel, invert
@@ -117,10 +92,15 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
         lamp and camera settings. Each frame's band is divided by the flat's band column by
         column (a lamp brighter in the middle than at the ends then reads flat), and an
         exposure box by the flat's box.
+    dark : str, path-like or float, optional
+        The camera's black level (a lens-cap frame of the frames' size, or a level in [0, 1)
+        of full scale), subtracted from every frame and the flat before the exposure and
+        flat-field divisions (:func:`mol_drum.analysis.images.dark_pixels`).
     skip_bad : bool
         Skip an unreadable, missing or differently sized frame (its row is left out, the
         other rows keep their times) and report the skipped frames in one warning; default
-        False: such a frame is a ValueError naming the file.
+        False: such a frame is a ValueError naming the file. The frames' size is the one most
+        of them have (read from the headers first), not the first frame's.
     progress : object with ``update(done, total, **info)``, optional
         Called after each frame (``unit="frames"``, ``skipped=``).
 
@@ -133,6 +113,12 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     ------
     ValueError
         Bad options (named), a bad frame (named) unless ``skip_bad``, or no frame left.
+
+    Warns
+    -----
+    UserWarning
+        Skipped frames; a grey frame among colour frames; float frames outside 0..1; a colour
+        channel of chroma-subsampled JPEG frames; camera-clock intervals off the median.
     """
     c0, c1 = _pair("cols", cols)
     r0, r1 = _pair("rows", rows)
@@ -140,35 +126,27 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
     if not isinstance(skip_bad, bool) or not isinstance(invert, bool):
         raise ValueError("skip_bad and invert must be True or False")
-    box = _exposure(exposure)
-    flat_px = None if flat is None else load_pixels(flat)
+    opts = _Reading((r0, r1, c0, c1), channel, invert, _exposure(exposure), flat, dark)
     report = None if progress is None else as_progress(progress)
     video = isinstance(frames, (str, Path)) and Path(frames).suffix.lower() in VIDEO_SUFFIXES
-    source = _video_frames(Path(frames)) if video else _file_frames(frame_paths(frames))
+    paths = None if video else frame_paths(frames)
+    if times is not None:
+        if every_h is not None or times_h is not None or video:
+            raise ValueError("times= (the camera's clock or a CSV) replaces every_h and "
+                             "times_h, and needs image files, not a video")
+        times_h = camera_times(paths, times, t0=t0, t0_h=t0_h)
+    if video:
+        source, opts.shape = _video_frames(Path(frames)), None
+    else:
+        source, opts.shape = _file_frames(paths), _majority(paths)
     n_total = source.send(None)
-    times = _times(every_h, times_h, t0_h, n_total)
-    out_rows, kept, skipped, shape = [], [], [], None
-    for i, item in enumerate(source):
-        name, pixels = item
+    t = _times(every_h, times_h, t0_h, n_total)
+    out_rows, kept, skipped = [], [], []
+    for i, (name, pixels) in enumerate(source):
         try:
             if isinstance(pixels, Exception):
                 raise pixels
-            data, alpha, scale = pixels
-            if shape is None:               # the options must fit: never skipped
-                _inside(name, data.shape[:2], rows=(r0, r1), cols=(c0, c1),
-                        exposure=box if box is not None and not isinstance(box, str) else None)
-                shape = data.shape[:2]
-                if flat_px is not None:
-                    if flat_px[0].shape[:2] != shape:
-                        raise _OptionError(f"flat: {Path(flat).name} is "
-                                           f"{flat_px[0].shape[1]} x {flat_px[0].shape[0]} "
-                                           f"pixels, the frames {shape[1]} x {shape[0]}")
-                    flat_ref = _flat(flat_px, (r0, r1, c0, c1), channel, box, Path(flat).name)
-            elif data.shape[:2] != shape:
-                raise ValueError(f"{name}: frame of {data.shape[1]} x {data.shape[0]} pixels, "
-                                 f"the first was {shape[1]} x {shape[0]}")
-            out_rows.append(_row(data, alpha, scale, (r0, r1, c0, c1), channel, invert, box,
-                                 name, None if flat_px is None else flat_ref))
+            out_rows.append(opts.row(name, pixels))
             kept.append(i)
         except ValueError as exc:
             if not skip_bad or isinstance(exc, _OptionError):
@@ -179,45 +157,150 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
                           skipped=len(skipped))
     if report is not None:
         report.close()
-    if times is None:
-        times = _times(every_h, times_h, t0_h, len(out_rows) + len(skipped))
-    elif len(kept) + len(skipped) != times.size:
-        raise ValueError(f"times_h has {times.size} times for {len(kept) + len(skipped)} "
-                         "frames")
-    if skipped:
-        warnings.warn(f"skipped {len(skipped)} bad frame(s): " + "; ".join(skipped[:10])
-                      + (" ..." if len(skipped) > 10 else ""), stacklevel=3)
+    n = len(kept) + len(skipped)
+    t = _times(every_h, times_h, t0_h, n) if t is None else t
+    if t.size != n:
+        raise ValueError(f"times_h has {t.size} times for {n} frames")
+    opts.warn(skipped)
     if not out_rows:
         raise ValueError("frames: no frame could be read")
     values = np.array(out_rows)
     nan = np.isnan(values)
-    n_x = c1 - c0
-    x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
-    return Diagram(x, times[kept], values, kind="intensity", mask=nan if nan.any() else None)
+    x = x0 + (np.arange(c1 - c0) + 0.5) * (x1 - x0) / (c1 - c0)
+    return Diagram(x, t[kept], values, kind="intensity", mask=nan if nan.any() else None)
 
 
-def _flat(pixels, crop, channel, box, name):
-    """(band profile per column, box mean or None) of the flat-field frame."""
-    data, _, scale = pixels
+def _majority(paths):
+    """(h, w) most of the readable frames have (from their headers), None if none reads."""
+    sizes = Counter()
+    for p in paths:
+        try:
+            sizes[image_size(p)] += 1
+        except ValueError:
+            pass                                  # reported when the frame itself is read
+    return sizes.most_common(1)[0][0] if sizes else None
+
+
+class _Reading:
+    """The options of one stack of frames, and what its frames showed (for the warnings)."""
+
+    def __init__(self, crop, channel, invert, box, flat, dark):
+        self.crop, self.channel, self.invert, self.box = crop, channel, invert, box
+        self.flat, self.dark = flat, dark
+        self.shape, self.black, self.flat_ref, self.ready = None, 0.0, None, False
+        self.kinds: dict = {}                     # ndim -> names of frames
+        self.floats, self.subsampled = [], []
+
+    def prepare(self, name, data):
+        """Check the options against the frames' size and read the dark and flat frames."""
+        shape = self.shape or data.shape[:2]
+        self.shape = shape
+        box = self.box if self.box is not None and not isinstance(self.box, str) else None
+        _inside(name, shape, rows=self.crop[:2], cols=self.crop[2:], exposure=box)
+        try:
+            self.black = dark_pixels(self.dark, shape)
+        except ValueError as exc:
+            raise _OptionError(str(exc)) from None
+        if self.flat is not None:
+            flat_px = load_pixels(self.flat)
+            if flat_px[0].shape[:2] != tuple(shape):
+                raise _OptionError(f"flat: {Path(self.flat).name} is "
+                                   f"{flat_px[0].shape[1]} x {flat_px[0].shape[0]} pixels, "
+                                   f"the frames {shape[1]} x {shape[0]}")
+            self.flat_ref = _flat(flat_px, self.crop, self.channel, self.box,
+                                  Path(self.flat).name, self.black)
+        self.ready = True
+
+    def row(self, name, pixels):
+        """The diagram row of one frame (ValueError naming it when it does not fit)."""
+        data, alpha, scale = pixels[:3]
+        if not self.ready:
+            self.prepare(name, data)
+        if data.shape[:2] != tuple(self.shape):
+            raise ValueError(f"{name}: frame of {data.shape[1]} x {data.shape[0]} pixels, "
+                             f"most frames are {self.shape[1]} x {self.shape[0]}")
+        self.kinds.setdefault(data.ndim, []).append(name)
+        if scale == 1.0 and float_range_note(data, name):
+            self.floats.append(name)
+        if len(pixels) > 3 and pixels[3]:
+            self.subsampled.append(pixels[3])
+        return _row(data, alpha, scale, self.crop, self.channel, self.invert, self.box, name,
+                    self.flat_ref, self.black)
+
+    def warn(self, skipped):
+        """One warning per kind of problem the frames showed."""
+        notes = []
+        if skipped:
+            notes.append(f"skipped {len(skipped)} bad frame(s): " + "; ".join(skipped[:10])
+                         + (" ..." if len(skipped) > 10 else ""))
+        grey = self.kinds.get(2, [])
+        if grey and self.kinds.get(3):
+            notes.append(f"{len(grey)} grey frame(s) among {len(self.kinds[3])} colour frames, "
+                         f"read as their grey level whatever the channel: {_names(grey)}")
+        if self.floats:
+            notes.append(f"{len(self.floats)} float frame(s) hold values outside 0..1 (read "
+                         f"as is; scale them to 0..1 first): {_names(self.floats)}")
+        note = self.subsampled and sharp_channel_note(
+            self.channel, self.subsampled[0], f"{len(self.subsampled)} frame(s)")
+        if note:
+            notes.append(note)
+        for n in notes:
+            warnings.warn(n, stacklevel=4)
+
+
+def _names(names):
+    return ", ".join(names[:5]) + (" ..." if len(names) > 5 else "")
+
+
+def _flat(pixels, crop, channel, box, name, black=0.0):
+    """(band profile per column, box mean or None) of the flat-field frame, its transparent
+    pixels left out and its black level subtracted."""
+    data, alpha, scale = pixels
     r0, r1, c0, c1 = crop
-    profile = channel_of(data[r0:r1, c0:c1], scale, channel, name).mean(axis=0)
+    band = _opaque(channel_of(data[r0:r1, c0:c1], scale, channel, name,
+                              dark=_part(black, crop)), alpha, crop)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)          # all-NaN columns: refused
+        profile = np.nanmean(band, axis=0)
     if not np.all(profile > 0):
-        raise _OptionError(f"flat: {name} is black in some columns of the band: not a "
-                           "flat-field frame")
+        raise _OptionError(f"flat: {name} is black or transparent in some columns of the "
+                           "band: not a flat-field frame")
     card = None
     if box is not None and not isinstance(box, str):
-        b0, b1, b2, b3 = box
-        card = float(channel_of(data[b0:b1, b2:b3], scale, channel, name).mean())
+        card = _box_mean(data, alpha, scale, channel, box, f"flat: {name}", black)
     return profile, card
 
 
-def _row(data, alpha, scale, crop, channel, invert, box, name, flat=None):
+def _part(black, crop):
     r0, r1, c0, c1 = crop
-    band = channel_of(data[r0:r1, c0:c1], scale, channel, name)
+    return black if np.ndim(black) == 0 else black[r0:r1, c0:c1]
+
+
+def _opaque(values, alpha, crop):
+    """``values`` with NaN where the pixels of ``crop`` are not fully opaque."""
+    if alpha is None:
+        return values
+    r0, r1, c0, c1 = crop
+    return np.where(alpha[r0:r1, c0:c1] == 255, values, np.nan)
+
+
+def _box_mean(data, alpha, scale, channel, box, name, black=0.0):
+    """Mean channel value of the opaque pixels of an exposure box (ValueError if none)."""
+    b0, b1, b2, b3 = box
+    vals = _opaque(channel_of(data[b0:b1, b2:b3], scale, channel, name,
+                              dark=_part(black, box)), alpha, box)
+    if not np.isfinite(vals).any():
+        raise ValueError(f"{name}: the exposure box {tuple(box)!r} has no opaque pixel "
+                         "(alpha is the mask, never data)")
+    return float(np.nanmean(vals))
+
+
+def _row(data, alpha, scale, crop, channel, invert, box, name, flat=None, black=0.0):
+    r0, r1, c0, c1 = crop
+    band = channel_of(data[r0:r1, c0:c1], scale, channel, name, dark=_part(black, crop))
     if flat is not None:
         band = band / flat[0][None, :]
-    if alpha is not None:
-        band = np.where(alpha[r0:r1, c0:c1] == 255, band, np.nan)
+    band = _opaque(band, alpha, crop)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)          # all-NaN columns: masked
         row = np.nanmean(band, axis=0)
@@ -225,8 +308,7 @@ def _row(data, alpha, scale, crop, channel, invert, box, name, flat=None):
             if isinstance(box, str):
                 ref = np.nanmedian(band) if box == "median" else np.nanpercentile(band, 90)
             else:
-                b0, b1, b2, b3 = box
-                ref = np.nanmean(channel_of(data[b0:b1, b2:b3], scale, channel, name))
+                ref = _box_mean(data, alpha, scale, channel, box, name, black)
                 if flat is not None and flat[1]:
                     ref = ref / flat[1]
             if not (np.isfinite(ref) and ref > 0):
@@ -256,7 +338,9 @@ def _file_frames(paths):
     yield len(paths)
     for p in paths:
         try:
-            yield p.name, load_pixels(p)
+            info: dict = {}
+            pixels = load_pixels(p, info=info)
+            yield p.name, (*pixels, info.get("subsampling"))
         except ValueError as exc:
             yield p.name, exc
 
@@ -287,7 +371,7 @@ def _times(every_h, times_h, t0_h, n):
         raise ValueError("give exactly one of every_h (time between frames, h) and times_h "
                          "(one time per frame, h)")
     if times_h is not None:
-        t = np.array(times_h, dtype=float)
+        t = np.array(times_h, dtype=float) if not isinstance(times_h, np.ndarray) else times_h
         if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) \
                 or (t.size and t[0] < 0):
             raise ValueError("times_h must be increasing finite times >= 0 h, one per frame")

@@ -257,9 +257,10 @@ def float_range_note(data, name) -> str | None:
 
 
 def dark_pixels(dark, shape, max_pixels: int = MAX_PIXELS):
-    """The camera's black level as raw pixels in [0, 1) of full scale: 0.0 for None, a level
-    (float in [0, 1)), or a lens-cap frame (a file of ``shape[:2]`` pixels, grey or colour),
-    as an array broadcastable against raw pixels of ``shape``.
+    """The camera's black level in [0, 1) of full scale: 0.0 for None, a level (a float in
+    [0, 1)), or a lens-cap frame (a file of ``shape[:2]`` pixels, grey or colour) as raw
+    pixels (h, w) or (h, w, 3) divided by their full scale, for :func:`channel_of`'s
+    ``dark``.
 
     Subtracted before the exposure and flat-field divisions: with a black level b under the
     image, (b + L r) / (b + L r_card) is not r / r_card, and is not one constant map when the
@@ -272,12 +273,7 @@ def dark_pixels(dark, shape, max_pixels: int = MAX_PIXELS):
         if data.shape[:2] != tuple(shape[:2]):
             raise ValueError(f"dark: {Path(dark).name} is {data.shape[1]} x {data.shape[0]} "
                              f"pixels, the image {shape[1]} x {shape[0]}")
-        black = data.astype(float) / scale
-        if black.ndim == 2 and len(shape) == 3:
-            black = black[..., None]
-        elif black.ndim == 3 and len(shape) == 2:
-            black = black @ _LUMA
-        return black
+        return data.astype(float) / scale
     return require_number("dark", dark, 0.0, 1.0, hi_open=True, unit="of full scale")
 
 
@@ -293,8 +289,8 @@ def channel_of(data, scale, channel, path="image", *, dark=0.0) -> np.ndarray:
                              "grey: use channel='luma'")
         grey = data.astype(float)
         grey = grey / scale if scale != 1.0 else grey
-        return grey - dark if np.ndim(dark) < 3 else grey - dark[..., 0]
-    rgb = data.astype(float) / scale - dark
+        return grey - (dark @ _LUMA if np.ndim(dark) == 3 else dark)
+    rgb = data.astype(float) / scale - (dark[..., None] if np.ndim(dark) == 2 else dark)
     if callable(channel):
         out = np.asarray(channel(rgb), dtype=float)
         if out.shape != rgb.shape[:2]:
