@@ -58,6 +58,10 @@ def register(subparsers) -> None:
     p.add_argument("--flat", metavar="IMAGE", help="frames: a flat-field frame (a white "
                    "target over the drum, same lamp)")
     p.add_argument("--skip-bad", action="store_true", help="frames: skip unreadable frames")
+    p.add_argument("--times", metavar="exif|CSV", help="frames: the camera's clock (EXIF "
+                   "DateTimeOriginal) or a CSV of file,t_h (or t_s), instead of --every-h")
+    p.add_argument("--dark", metavar="IMAGE|LEVEL", help="frames: the black level (a "
+                   "lens-cap frame, or a level in [0, 1) of full scale), subtracted first")
     p.add_argument("--channel", default="luma", choices=CHANNELS)
     p.add_argument("--invert", action="store_true", help="the tracer is dark on light")
     p.add_argument("--crop", metavar="R0,R1,C0,C1", help="image: keep these pixels; figure: "
@@ -91,7 +95,8 @@ def main(argv=None) -> int:
 
 
 def _analyse(args) -> int:
-    inputs = [q for q in (args.input, args.section, args.flat) if q and Path(q).is_file()]
+    inputs = [q for q in (args.input, args.section, args.flat, getattr(args, "dark", None),
+                          getattr(args, "times", None)) if q and Path(q).is_file()]
     out = OutputFolder(args.out, force=args.force, what="analysis", rescue=True,
                        label="--out folder", provenance=Provenance(
                            "analyse", ["python", "-m", "mol_drum", *getattr(args, "argv", [])],
@@ -134,9 +139,11 @@ def read_input(args, progress=None) -> Diagram:
     frames = p.is_dir() or any(ch in src for ch in "*?[") \
         or p.suffix.lower() in VIDEO_SUFFIXES
     if frames:
-        if args.cols is None or args.rows is None or args.every_h is None:
+        if args.cols is None or args.rows is None or (args.every_h is None) == (
+                getattr(args, "times", None) is None):
             raise ValueError("frames need --cols C0,C1 (the drum's pixel columns), --rows R0,R1"
-                             " (the band averaged) and --every-h H (time between frames)")
+                             " (the band averaged) and one of --every-h H (time between "
+                             "frames) and --times exif|CSV")
         exposure = args.exposure
         if exposure is not None and exposure not in EXPOSURES:
             exposure = parse_numbers("--exposure", exposure, 4, int)
@@ -145,7 +152,8 @@ def read_input(args, progress=None) -> Diagram:
                                 rows=parse_numbers("--rows", args.rows, 2, int),
                                 every_h=args.every_h, t0_h=args.t0_h, channel=args.channel,
                                 invert=args.invert, exposure=exposure, flat=args.flat,
-                                skip_bad=args.skip_bad, progress=progress)
+                                skip_bad=args.skip_bad, progress=progress,
+                                **_clock_and_dark(args))
     else:
         if p.suffix.lower() not in IMAGE_SUFFIXES and not p.is_file():
             raise ValueError(f"INPUT {src} does not exist")
@@ -170,6 +178,18 @@ def read_input(args, progress=None) -> Diagram:
         else:
             d = d.rebin(nt, nx)
     return d
+
+
+def _clock_and_dark(args) -> dict:
+    """``times=`` and ``dark=`` of ``from_frames`` from ``--times`` and ``--dark``."""
+    dark = getattr(args, "dark", None)
+    if dark is not None and not Path(dark).is_file():
+        try:
+            dark = float(dark)
+        except ValueError:
+            raise ValueError(f"--dark {dark}: not an image file or a level in [0, 1) of full "
+                             "scale") from None
+    return {"times": getattr(args, "times", None), "dark": dark}
 
 
 def _read_section(args, diagram):

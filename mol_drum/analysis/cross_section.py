@@ -165,7 +165,7 @@ class CrossSection:
     # ------------------------------------------------------------------ sources
     @classmethod
     def from_image(cls, path, *, x_mm, r_mm, t_h, crop=None, channel="luma",
-                   invert: bool = False, sigma=None) -> "CrossSection":
+                   invert: bool = False, sigma=None, dark=None) -> "CrossSection":
         """Read the photograph of a cut cross-section (outer cylinder at the top, Fig. 1c).
 
         Parameters
@@ -185,6 +185,10 @@ class CrossSection:
         crop, channel, invert
             As for :func:`~mol_drum.analysis.images.read_image`; ``invert`` when the tracer is
             dark on light beads, so that the values have the tracer bright.
+        dark : str, path-like or float, optional
+            The camera's black level (a lens-cap photo of the same size, or a level in
+            [0, 1) of full scale), subtracted before ``invert``
+            (:func:`~mol_drum.analysis.images.dark_pixels`).
 
         Returns
         -------
@@ -200,7 +204,7 @@ class CrossSection:
         if not (np.isfinite(ra) and np.isfinite(rb) and ra != rb and min(ra, rb) >= 0):
             raise ValueError(f"r_mm = {r_mm!r} is out of range: need two different finite "
                              "radii >= 0 (mm)")
-        values, valid = read_image(path, channel=channel, invert=invert, crop=crop)
+        values, valid = read_image(path, channel=channel, invert=invert, crop=crop, dark=dark)
         n_r, n_x = values.shape
         x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
         r = ra + (np.arange(n_r) + 0.5) * (rb - ra) / n_r

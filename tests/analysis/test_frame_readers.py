@@ -200,3 +200,47 @@ def test_a_black_level_under_the_image_is_exact_with_dark_and_biased_without(tmp
         assert np.max(np.abs(d.values - truth)) < 2e-4
     with pytest.raises(ValueError, match="dark"):
         Diagram.from_frames(f, dark=1.5, **opts)
+
+
+def _parsed(argv):
+    import argparse
+
+    from mol_drum.analysis import cli
+
+    parser = argparse.ArgumentParser()
+    cli.register(parser.add_subparsers())
+    return cli, parser.parse_args(["analyse", *argv])
+
+
+def test_analyse_takes_times_and_dark_on_the_command_line(tmp_path, capsys):
+    from mol_drum.__main__ import main
+
+    f = tmp_path / "f"
+    f.mkdir()
+    for i in range(3):
+        _save(f / f"frame_{i}.png", _grey8(0.05 + 0.9 * _light(i)))
+    (tmp_path / "t.csv").write_text("file,t_h\nframe_0.png,0\nframe_1.png,0.5\nframe_2.png,1\n")
+    base = [str(f), "--x-mm", "0,26", "--cols", "2,28", "--rows", "4,8", "--out",
+            str(tmp_path / "r")]
+    cli, args = _parsed([*base, "--times", str(tmp_path / "t.csv"), "--dark", "0.05"])
+    d = cli.read_input(args)
+    assert np.allclose(d.t, [0, 0.5, 1])
+    truth = 0.9 * np.array([_row(i) for i in range(3)])
+    assert np.max(np.abs(d.values - truth)) < 0.5 / 255 + 1e-9
+    assert main(["analyse", *base, "--times", "exif", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "frame_0.png holds no EXIF DateTimeOriginal" in err and "\n" not in err
+    assert main(["analyse", *base, "--every-h", "0.1", "--dark", "dark.png", "--quiet"]) == 2
+    assert "--dark dark.png" in capsys.readouterr().err
+
+
+def test_a_dark_photo_under_the_cross_section(tmp_path):
+    from mol_drum.analysis.cross_section import CrossSection
+
+    refl = _light(3)
+    Image.fromarray(_grey8(0.1 + 0.8 * refl)).save(tmp_path / "cut.png")
+    kw = dict(x_mm=(0, 30), r_mm=(40, 20), t_h=1.0)
+    cs = CrossSection.from_image(tmp_path / "cut.png", dark=0.1, **kw)
+    assert np.max(np.abs(cs.values - 0.8 * refl[::-1])) < 0.5 / 255 + 1e-9
+    raw = CrossSection.from_image(tmp_path / "cut.png", **kw)
+    assert np.max(np.abs(raw.values - 0.8 * refl[::-1])) > 0.09
