@@ -37,6 +37,8 @@ clock),
 :mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
 :mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
 :mod:`~mol_drum.analysis.layers` (r_b and the inner pulses from the section),
+:mod:`~mol_drum.analysis.consistency` (a section outside the drum or after the record
+refused),
 :mod:`~mol_drum.analysis.inner` (the inner layer's trajectories in the diagram, Eq. 5),
 :mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data) and
 :mod:`~mol_drum.analysis.cli` (``python -m mol_drum analyse``). The function ``compare`` is

@@ -27,6 +27,7 @@ from ..io.options import parse_numbers
 from ..io.provenance import Provenance, write_json
 from ..io.runfolder import OutputFolder
 from ..run.progress import TextProgress
+from .consistency import check_section
 from .cross_section import CrossSection
 from .diagram import Diagram
 from .diffusivity import paper_estimates
@@ -193,6 +194,13 @@ def _clock_and_dark(args) -> dict:
 
 
 def _read_section(args, diagram):
+    section = _section_file(args, diagram)
+    check_section(section, diagram=diagram, names={"x": "--section-x-mm", "r": "--section-r-mm",
+                                                   "t": "--section-t-h"})
+    return section
+
+
+def _section_file(args, diagram):
     if not args.section:
         return None
     p = Path(args.section)

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import require_number
+from .consistency import check_section
 from .cross_section import CrossSection
 
 __all__ = ["ThicknessEstimate", "InnerPulses", "estimate_thickness", "inner_pulses"]
@@ -206,7 +207,8 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
 
 
 def inner_pulses(cross_section: CrossSection, *, r_b=None, prominence: float = 0.2,
-                 min_separation_mm: float = 10.0) -> InnerPulses:
+                 min_separation_mm: float = 10.0, geometry=None,
+                 diagram=None) -> InnerPulses:
     """The positions (mm) of the pulses standing in the inner layer.
 
     Parameters
@@ -220,12 +222,17 @@ def inner_pulses(cross_section: CrossSection, *, r_b=None, prominence: float = 0
         its surroundings.
     min_separation_mm : float
         Peaks closer than this are one pulse.
+    geometry : Geometry, optional
+    diagram : Diagram, optional
+        The drum and the record the section goes with: a section outside the drum or after
+        the record is refused (:func:`mol_drum.analysis.consistency.check_section`).
 
     Returns
     -------
     InnerPulses
     """
     cs = _check(cross_section)
+    check_section(cs, diagram=diagram, geometry=geometry)
     from scipy.ndimage import gaussian_filter1d
     from scipy.signal import find_peaks
 

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .._checks import require_choice, require_number
+from ..analysis.consistency import check_section
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
 from ..numerics.grid import Grid
@@ -149,6 +150,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     spec = ParameterSpec.build(scene, scene_names, tie, bounds, steps)
     scene = start_scene(diagram, scene, spec, start, warnings)
     records = _records(diagram, photometry, cross_section, cross_section_photometry, scene)
+    check_section(cross_section, diagram=diagram, geometry=scene.geometry)
     deadline = None if time_budget_s is None else t_start + time_budget_s
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
                   deadline, total=5 * (len(spec.names) + 1) + 8)
