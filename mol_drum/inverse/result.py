@@ -300,6 +300,7 @@ class _Damaged(Exception):
 
 def _read_fit(folder: Path) -> FitResult:
     info = _fit_json(folder / "fit.json")
+    _check_json(info)
     kind, sigma = info["data"]["kind"], info["data"]["sigma"]
     sigma = None if sigma is None else np.asarray(sigma, float)
     diagrams = {}
@@ -331,7 +332,9 @@ def _read_fit(folder: Path) -> FitResult:
                                    "chi2_dof_records")}
     if "section" in info:
         fields.update(_read_section(folder, info["section"]))
-    return FitResult(scene=scene, data=data, model=model, residuals=residuals, **fields)
+    result = FitResult(scene=scene, data=data, model=model, residuals=residuals, **fields)
+    _check_consistent(result)
+    return result
 
 
 def _read_section(folder: Path, about: dict) -> dict:
@@ -367,6 +370,8 @@ def _fit_json(path: Path) -> dict:
     except UnicodeDecodeError as exc:
         raise _Damaged(f"{path.name} is not UTF-8 text ({exc.reason} at byte {exc.start})") \
             from None
+    except RecursionError:
+        raise _Damaged(f"{path.name} is nested too deeply to be a fit's record") from None
     except (OSError, ValueError) as exc:
         raise _Damaged(f"{path.name} does not parse: {exc}") from None
     if not isinstance(info, dict):
@@ -429,3 +434,73 @@ def _table(info: dict, key: str, names, where: str | None = None) -> dict:
     if names and set(table) != set(names):
         raise _Damaged(f"{where or key} is not over the parameters {list(names)}")
     return {n: _number(table, n, f"{where or key}.{n}") for n in table}
+
+
+def _check_json(info: dict) -> None:
+    """fit.json's values that its types alone do not check (reliability-3 R3-11): the data's
+    kind and sigma (a number or an array of numbers), counts, times and errors >= 0."""
+    from .._checks import require_choice
+    from ..analysis.diagram import KINDS
+
+    try:
+        require_choice("data.kind", info["data"]["kind"], KINDS)
+        sigma = info["data"]["sigma"]
+        if sigma is not None:
+            try:
+                a = np.asarray(sigma, dtype=float)
+            except (TypeError, ValueError):
+                a = None
+            if a is None or a.ndim > 2 or not np.all(a[np.isfinite(a)] > 0):
+                raise ValueError(f"data.sigma must be null, a number > 0 or a table of "
+                                 f"them, got {sigma!r:.80}")
+        for key in ("n_solves", "wall_s", "chi2_dof", "noise_sigma"):
+            _not_negative(key, info[key])
+        for name, v in info["stderr"].items():
+            _not_negative(f"stderr.{name}", v)
+        for name, v in info["timings"].items():
+            _not_negative(f"timings.{name}", v)
+    except ValueError as exc:
+        raise _Damaged(f"fit.json: {exc}") from None
+
+
+def _not_negative(name, value):
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return
+    require_number(name, value, 0.0)
+
+
+def _check_consistent(res: FitResult) -> None:
+    """The files of one fit folder agree (reliability-3 R3-11): fit.json's values are
+    scene_fitted.toml's, the scene lasts as long as the diagram, and the section's files
+    share one time that lies within the record, inside the drum."""
+    from ..analysis.consistency import check_section
+    from ..model import paths
+
+    for name, value in res.values.items():
+        try:
+            held = float(paths.get(res.scene, name))
+        except (KeyError, ValueError, TypeError, IndexError):
+            continue                                  # a camera parameter: not in the scene
+        if np.isfinite(value) and not np.isclose(value, held, rtol=1e-9, atol=1e-12):
+            raise _Damaged(f"fit.json values.{name} = {value!r}, but scene_fitted.toml holds "
+                           f"{held!r}: the two files are not of one fit")
+    t = res.data.t
+    slack = 0.5 * float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    if res.scene.duration < t[-1] - slack:
+        raise _Damaged(f"scene_fitted.toml: duration = {res.scene.duration:g} h, but "
+                       f"model_diagram.csv runs to {t[-1]:g} h")
+    if res.section_model is None:
+        return
+    t_model, t_res = res.section_model.t_h, res.section_residuals.t_h
+    if t_model != t_res:
+        raise _Damaged(f"{SECTION_FILES[1]}: t_h = {t_res:g} h, but {SECTION_FILES[0]} "
+                       f"holds {t_model:g} h")
+    saved = res.settings.get("cross_section_t_h")
+    if isinstance(saved, (int, float)) and not np.isclose(saved, t_model):
+        raise _Damaged(f"{SECTION_FILES[0]}: t_h = {t_model:g} h, but fit.json "
+                       f"settings.cross_section_t_h = {saved:g} h")
+    try:
+        check_section(res.section_model, diagram=res.data, geometry=res.scene.geometry,
+                      names={"x": "x", "r": "r", "t": "t_h"})
+    except ValueError as exc:
+        raise _Damaged(f"{SECTION_FILES[0]}: {exc}") from None

@@ -10,6 +10,7 @@ import pytest
 from mol_drum import Scene
 from mol_drum.analysis import Diagram
 from mol_drum.inverse import FitResult, load_fit
+from mol_drum.model import paths
 
 NAMES = ("diffusion.surface_axial", "flow.A[0]")
 
@@ -22,7 +23,8 @@ def saved(tmp_path_factory):
     residuals = Diagram(x, t, rng.normal(0, 0.01, (5, 12)))
     data = Diagram(x, t, model.values + residuals.values)
     cov = {a: {b: (1e-2 if a == b else 1e-3) for b in NAMES} for a in NAMES}
-    res = FitResult(scene=Scene.paper(), values={NAMES[0]: 31.0, NAMES[1]: 20.5},
+    values = {NAMES[0]: 31.0, NAMES[1]: 20.5}
+    res = FitResult(scene=paths.replace(Scene.paper(), values), values=values,
                     stderr={NAMES[0]: 0.1, NAMES[1]: 0.1}, covariance=cov, correlation=cov,
                     chi2_dof=1.02, noise_sigma=0.01, data=data, model=model,
                     residuals=residuals, n_solves=12, wall_s=3.5,
@@ -116,19 +118,19 @@ def saved_joint(saved, tmp_path_factory):
     from mol_drum import CrossSection
 
     _, res = saved
-    x, r = np.linspace(1.0, 344.0, 8), np.linspace(21.5, 42.5, 6)
+    x, r = np.linspace(1.0, 344.0, 8), np.linspace(21.5, 38.5, 6)        # inside the drum
     rng = np.random.default_rng(5)
     mask = np.ones((6, 8), bool)
     mask[0, :2] = False
     model = rng.uniform(0, 1, (6, 8))
     resid = rng.normal(0, 0.02, (6, 8))
     model[~mask], resid[~mask] = np.nan, np.nan
-    data = CrossSection(x, r, np.where(mask, model + resid, np.nan), t_h=5.0, sigma=0.02,
+    data = CrossSection(x, r, np.where(mask, model + resid, np.nan), t_h=1.0, sigma=0.02,
                         mask=mask)
     joint = replace(res, chi2_dof_records={"photometry": 1.01, "cross_section": 0.97},
                     section_data=data,
-                    section_model=CrossSection(x, r, model, t_h=5.0, kind="model", mask=mask),
-                    section_residuals=CrossSection(x, r, resid, t_h=5.0, kind="model",
+                    section_model=CrossSection(x, r, model, t_h=1.0, kind="model", mask=mask),
+                    section_residuals=CrossSection(x, r, resid, t_h=1.0, kind="model",
                                                    mask=mask))
     folder = tmp_path_factory.mktemp("fits") / "joint"
     joint.save(folder)
