@@ -169,6 +169,8 @@ def _exif_hours(paths, t0, t0_h):
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
     stamps = []
     for p in paths:
+        if not p.is_file():
+            raise ValueError(f"times='exif': {p}: no such frame file")
         when = exif_time(p)
         if when is None:
             raise ValueError(f"times='exif': {p.name} holds no EXIF DateTimeOriginal (the "
@@ -228,4 +230,4 @@ def _warn_intervals(paths, steps, resolution):
              for k in np.flatnonzero(off)]
     warnings.warn(f"the camera's clock: {len(pairs)} interval(s) differ from the median "
                   f"{median * 3600:.4g} s (a dropped or doubled shot?): "
-                  + "; ".join(pairs[:10]) + (" ..." if len(pairs) > 10 else ""), stacklevel=4)
+                  + "; ".join(pairs[:10]) + (" ..." if len(pairs) > 10 else ""), stacklevel=5)

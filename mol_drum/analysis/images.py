@@ -59,8 +59,8 @@ import numpy as np
 from .._checks import require_number
 
 __all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
-           "chroma_subsampling", "sharp_channel_note", "dark_pixels", "CHANNELS",
-           "MAX_PIXELS", "SHARP_CHANNELS"]
+           "chroma_subsampling", "sharp_channel_note", "float_range_note", "dark_pixels",
+           "CHANNELS", "MAX_PIXELS", "SHARP_CHANNELS"]
 
 #: Named channels (see the module docstring); "r", "g", "b" are short for red, green, blue.
 CHANNELS = ("luma", "red", "green", "blue", "redness", "saturation", "r", "g", "b")
