@@ -33,6 +33,8 @@ Eq. 3 by least squares, D from the variance growth), :mod:`~mol_drum.analysis.me
 runs side by side; also ``python -m mol_drum compare``). The camera's records:
 :mod:`~mol_drum.analysis.images` (the one image reader: alpha as the mask, sizes checked
 before decoding, channels), :mod:`~mol_drum.analysis.frames` (``Diagram.from_frames``),
+:mod:`~mol_drum.analysis.frame_files` (which files are frames, their order, the camera's
+clock),
 :mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
 :mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
 :mod:`~mol_drum.analysis.lattice` (the base the diagram and the section share: mask with
@@ -40,6 +42,8 @@ numpy.ma's meaning, valid, sigma, noise, CSV; the calibration helpers),
 :mod:`~mol_drum.analysis.observe` (a run seen on a record's lattice: interpolation and blur,
 the camera's observation map, used by ``compare`` and the fit),
 :mod:`~mol_drum.analysis.layers` (r_b and the inner pulses from the section),
+:mod:`~mol_drum.analysis.consistency` (a section outside the drum or after the record
+refused),
 :mod:`~mol_drum.analysis.inner` (the inner layer's trajectories in the diagram, Eq. 5),
 :mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data) and
 :mod:`~mol_drum.analysis.cli` (``python -m mol_drum analyse``). The function ``compare`` is
