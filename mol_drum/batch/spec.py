@@ -211,7 +211,8 @@ def sweep_memory(scene, points, grid, grid_for, options: dict, solve_options: di
     extra = {k: v for k, v in solve_options.items()
              if k not in ("scheme", "integrator", "rtol", "atol", "symmetry", "solver",
                           "progress", "memory_limit")}
-    method = get_integrator(_integrator_name(solve_options), **extra)
+    method = get_integrator(_integrator_name(solve_options),
+                            **{**getattr(solve_options.get("solver"), "options", {}), **extra})
     step = max(1, len(points) // _SAMPLED)
     largest, kept = None, 0
     for point in points[::step]:

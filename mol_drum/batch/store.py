@@ -8,9 +8,10 @@ never hands back an answer computed under other conditions:
 
 - the scene after the point's changes and the grid (``repr`` of the frozen dataclasses
   writes every float exactly);
-- the solve options *after defaults are applied* (:func:`resolve_options`): scheme,
-  integrator with its whole configuration, tolerances, symmetry; so a default that changes
-  between releases, or an option spelled out that equals the default, is handled;
+- the solve options *after defaults are applied* (:func:`resolve_options`): the whole
+  :class:`~mol_drum.numerics.method.Solver` (``to_dict``: scheme, integrator, its options,
+  tolerances) and symmetry; so a default that changes between releases, or an option
+  spelled out that equals the default, is handled;
 - the package: ``mol_drum.__version__`` and a hash of the package's source, so edited code
   never reuses answers of the old code;
 - the observer (:func:`observer_identity`): its qualified name, a hash of its code, its
@@ -43,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import require_choice, require_flag, require_number
+from .._checks import require_flag, require_number
 from ..io.export import save
 from ..io.reading import load
 from .identity import observer_identity
@@ -78,55 +79,36 @@ def point_key(scene, grid, solve_options: dict, observe) -> str:
 
 
 def resolve_options(solve_options: dict) -> dict:
-    """The solve options that decide an answer, with :func:`mol_drum.solve`'s defaults applied.
+    """The solve options that decide an answer, with :func:`mol_drum.solve`'s defaults applied:
+    ``{"solver": Solver.to_dict(), "symmetry": ...}``, the Solver after its shorthands and
+    integrator options are folded in (:func:`mol_drum.run.solve.solver_of`).
 
     Also the up-front check of a sweep's options: every bad option is a ValueError naming it
     (an unknown scheme or integrator, an option the integrator does not take, a tolerance
     that is not a number in (0, 1), a symmetry that is not None/True/False). ``progress``
     and ``memory_limit`` do not change an answer and are left out.
     """
-    from ..numerics.integrators import get_integrator, integrator_spec
-    from ..numerics.schemes import SCHEMES
-    from ..run.solve import solve
+    from ..run.solve import SHORTHANDS, solve, solver_of
 
     if not isinstance(solve_options, dict):
         raise ValueError(f"solve options must be a dict, got {type(solve_options).__name__}")
     signature = inspect.signature(solve)
-    extra_name = next((n for n, p in signature.parameters.items()
-                       if p.kind is p.VAR_KEYWORD), None)
     fixed = [n for n, p in signature.parameters.items() if p.kind is p.POSITIONAL_OR_KEYWORD]
     clash = sorted(set(solve_options) & set(fixed))
     if clash:
         raise ValueError(f"{clash[0]} is not a solve option of a sweep (it is set per point)")
-    bound = signature.bind_partial(**solve_options)
-    bound.apply_defaults()
-    args = dict(bound.arguments)
-    extra = args.pop(extra_name, {}) if extra_name else {}
-    solver = args.pop("solver", None)
-    if solver is not None:
-        for field in ("scheme", "integrator", "rtol", "atol"):
-            if args.get(field) is None:
-                args[field] = getattr(solver, field)
-    else:
-        from ..numerics.method import Solver
-
-        for field, default in vars(Solver()).items():
-            if args.get(field) is None:
-                args[field] = default
+    keywords = {n for n, p in signature.parameters.items() if p.kind is p.KEYWORD_ONLY}
+    options = dict(solve_options)
+    solver = options.pop("solver", None)
+    shorthands = {k: options.pop(k) for k in SHORTHANDS if k in options}
+    args = {k: options.pop(k) for k in list(options) if k in keywords}
+    solver = solver_of(solver, **shorthands, **options)      # options: the integrator's
     if args.get("memory_limit") not in (None, float("inf")):
         require_number("memory_limit", args["memory_limit"], 0, lo_open=True, unit="bytes")
-    scheme = require_choice("scheme", args["scheme"], SCHEMES)
-    rtol, atol = (require_number(k, args[k], 0, 1, lo_open=True, hi_open=True)
-                  for k in ("rtol", "atol"))
     symmetry = args.get("symmetry")
     if symmetry is not None:
         symmetry = require_flag("symmetry", symmetry)
-    method = get_integrator(args["integrator"], **extra)
-    spec = integrator_spec(method)
-    identity = (type(method).__module__, type(method).__qualname__,
-                sorted(method.config().items()) if spec is None else spec)
-    return {"scheme": scheme, "integrator": repr(identity), "rtol": rtol, "atol": atol,
-            "symmetry": symmetry}
+    return {"solver": solver.to_dict(), "symmetry": symmetry}
 
 
 @functools.lru_cache(maxsize=1)

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import builtins
+import inspect
 import itertools
 import time
 import warnings
@@ -24,7 +25,7 @@ from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.method import Solver
 from ..run.progress import as_progress
 from ..run.result import Result
-from ..run.solve import solve, solver_of
+from ..run.solve import SHORTHANDS, solve, solver_of
 from .executor import Failure, Outcome, map_ordered
 from .spec import check_sweep
 from .store import PointStore, point_key
@@ -114,14 +115,16 @@ def _measurer(measure):
     return measure, f"{getattr(measure, '__module__', '?')}.{name}", False
 
 
-def _key_options(solve_options: dict) -> dict:
-    """The solve options as a store key sees them: the Solver's fields that differ from
-    ``Solver()`` (so a store made with ``scheme=...`` keeps its keys), then the rest."""
-    options = dict(solve_options)
-    solver = options.pop("solver")
-    default = Solver()
-    fields = {k: getattr(solver, k) for k in ("scheme", "integrator", "rtol", "atol")}
-    return {**{k: v for k, v in fields.items() if v != getattr(default, k)}, **options}
+def _one_solver(solver, solve_options: dict) -> dict:
+    """``solve_options`` with the method in one Solver: ``solver`` with the shorthands
+    (``scheme=``, ...) and the integrator's options (``krylov_dim=``) folded in; the other
+    keywords of :func:`mol_drum.solve` (``symmetry``, ...) as they are."""
+    keywords = {n for n, p in inspect.signature(solve).parameters.items()
+                if p.kind is p.KEYWORD_ONLY or p.kind is p.POSITIONAL_OR_KEYWORD}
+    keywords -= {"solver", *SHORTHANDS}
+    rest = {k: v for k, v in solve_options.items() if k in keywords}
+    method = {k: v for k, v in solve_options.items() if k not in keywords}
+    return {"solver": solver_of(solver, **method), **rest}
 
 
 def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None = None,
@@ -156,8 +159,8 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         summaries computed here.
     solver : Solver, optional
         How every point is solved (default ``Solver()``); ``scheme=``, ``integrator=``,
-        ``rtol=``, ``atol=`` in ``solve_options`` override its fields, as for
-        :func:`mol_drum.solve`.
+        ``rtol=``, ``atol=`` and integrator options in ``solve_options`` override its
+        fields and options, as for :func:`mol_drum.solve`.
     executor : concurrent.futures.Executor, optional
         Serial when None; see :mod:`mol_drum.batch.executor` (processes, dask).
     out : str or path-like, optional
@@ -187,9 +190,7 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         warnings.warn("sweep(observe=) is now sweep(measure=)", DeprecationWarning,
                       stacklevel=2)
         measure = observe
-    shorthands = {k: solve_options.pop(k) for k in ("scheme", "integrator", "rtol", "atol")
-                  if k in solve_options}
-    solve_options["solver"] = solver_of(solver, **shorthands)
+    solve_options = _one_solver(solver, solve_options)
     check_sweep(scene, vary, grid, zip=zip, observe=measure, executor=executor,
                 progress=progress, out=out, solve_options=solve_options)
     names, points = points_of(scene, vary, zip)

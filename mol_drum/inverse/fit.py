@@ -19,6 +19,7 @@ a systematic term for the polish grid's own bias; a profile over the layer thick
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -31,6 +32,7 @@ from ..numerics.grid import Grid
 from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import as_progress
+from ..run.solve import solver_of
 from .assemble import build_result
 from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
 from .forward import CAMERA_PARAMETERS, BudgetExceeded, Forward, Record
@@ -129,7 +131,8 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
     grid = grid or FIT_GRID
-    solver = _solver(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
+    solver = solver_of(FIT_SOLVER if solver is None else solver, scheme=scheme,
+                       integrator=integrator, rtol=rtol, atol=atol)
     _check_options(diagram, photometry, solver.scheme, polish_scheme, polish, max_nfev,
                    free=free, steps=steps, rtol=solver.rtol, polish_steps=polish_steps,
                    executor=executor, progress=progress, time_budget_s=time_budget_s)
@@ -161,7 +164,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                 "bounds": {nm: [_finite(a), _finite(b)] for nm, a, b in
                            zip(fwd.names, lo, hi)},
                 "photometry": photometry.to_dict(), "grid": grid.to_dict(),
-                "scheme": solver.scheme, "rtol": solver.rtol, "solver": solver.to_dict(),
+                "solver": solver.to_dict(),
                 "polish": polish.to_dict() if polish else None,
                 "polish_scheme": polish_scheme if polish else None,
                 "polish_steps": int(polish_steps), "time_budget_s": time_budget_s,
@@ -183,8 +186,10 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         J_full = fwd.full_jacobian(theta)
         _, _, s_fit, c_fit = fwd.at(theta)
         r_fit = fwd.w * (fwd.model(s_fit, c_fit) - fwd.d)
-        check, theta_f, r_final, c_final = _polish(fwd, theta, J, r_fit, c_fit, polish,
-                                                   polish_scheme, polish_steps, lo, hi)
+        fine = None if polish is None else (polish, dataclasses.replace(
+            solver, scheme=polish_scheme))
+        check, theta_f, r_final, c_final = _polish(fwd, theta, J, r_fit, c_fit, fine,
+                                                   polish_steps, lo, hi)
         active = sol.active_mask
     except BudgetExceeded:
         fwd.deadline, ran_out = None, True      # the result needs the best point's Jacobian
@@ -219,15 +224,6 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     res.timings["cpu_s"] = time.process_time() - cpu_start        # this process only
     res.n_solves = fwd.n_solves
     return res
-
-
-def _solver(solver, **fields) -> Solver:
-    if solver is None:
-        solver = FIT_SOLVER
-    if not isinstance(solver, Solver):
-        raise ValueError(f"solver must be a Solver or None, got {type(solver).__name__}")
-    over = {k: v for k, v in fields.items() if v is not None}
-    return Solver(**dict(solver.to_dict(), **over)) if over else solver
 
 
 def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev, *,
@@ -362,16 +358,18 @@ def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):
     return best
 
 
-def _polish(fwd, theta, J, r, coefs, grid, scheme, steps, lo, hi):
-    """Finer-grid check and Gauss-Newton polish with the coarse Jacobian J; also the
-    predicted step that remains (to judge whether the polish converged)."""
-    if grid is None:
+def _polish(fwd, theta, J, r, coefs, fine, steps, lo, hi):
+    """Finer-grid check and Gauss-Newton polish with the coarse Jacobian J on ``fine`` =
+    (Grid, Solver); also the predicted step that remains (to judge whether the polish
+    converged)."""
+    if fine is None:
         return None, theta, r, coefs
     t0 = time.perf_counter()
-    fine = (grid, scheme)
+    grid, scheme = fine[0], fine[1].scheme
     r_f, _, _, c_f = fwd.evaluate(theta, fine, stage="check")
     best = (0.5 * float(r_f @ r_f), theta, r_f, c_f)
     check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})", "scheme": scheme,
+             "solver": fine[1].to_dict(),
              "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": best[0], "steps_accepted": 0}
     remaining = np.zeros_like(theta)
     for k in range(steps + 1):

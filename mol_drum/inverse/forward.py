@@ -44,11 +44,10 @@ class BudgetExceeded(RuntimeError):
 
 
 def solve_task(task):
-    """One forward solve: ``(scene, grid, solver fields, symmetry)`` -> (x, diagram, r,
+    """One forward solve: ``(scene, grid, Solver, symmetry)`` -> (x, diagram, r,
     snapshot at the cross-section's time or None)."""
-    scene, grid, (scheme, integrator, rtol, atol), symmetry = task
-    res = solve(scene, grid, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol,
-                symmetry=symmetry)
+    scene, grid, solver, symmetry = task
+    res = solve(scene, grid, solver=solver, symmetry=symmetry)
     snap = res.snapshots[min(res.snapshots, key=lambda k: abs(k - scene.observe.snapshots[0]))] \
         if scene.observe.snapshots else None
     return res.x, res.diagram, res.r, snap
@@ -131,7 +130,7 @@ class Forward:
         self.model_t = self.scene.observe.diagram_times(self.scene.duration)
         self.records, self.spec, self.camera_names = records, spec, tuple(camera_names)
         self.grid, self.executor = grid, executor
-        self.solver = (solver.scheme, solver.integrator, solver.rtol, solver.atol)
+        self.solver = solver
         self.symmetry = False if any(n.startswith(("flow.B", "initial.centres"))
                                      for n in spec.names) else None
         self.n_scene = len(spec.names)
@@ -164,10 +163,8 @@ class Forward:
         return out
 
     def task(self, theta_phys, fine=None):
-        """The solve of ``theta_phys``; ``fine`` = (grid, scheme) of a finer-grid check."""
-        grid, solver = self.grid, self.solver
-        if fine is not None:
-            grid, solver = fine[0], (fine[1],) + self.solver[1:]
+        """The solve of ``theta_phys``; ``fine`` = (Grid, Solver) of a finer-grid check."""
+        grid, solver = (self.grid, self.solver) if fine is None else fine
         return (self.spec.apply(self.scene, theta_phys[:self.n_scene]), grid, solver,
                 self.symmetry)
 
@@ -217,12 +214,11 @@ class Forward:
     # ------------------------------------------------------------------ least squares
     def evaluate(self, theta, fine=None, stage="residual"):
         """(residual vector, solved, seen, coefficients) at ``theta`` (optionally on the
-        finer grid and scheme ``fine``)."""
+        finer grid and Solver ``fine``)."""
         theta = np.asarray(theta, float)
         self._check_budget()
         start = time.perf_counter()
-        key = (theta[:self.n_scene].tobytes(), None if fine is None else
-               (fine[0].to_dict(), fine[1]))
+        key = (theta[:self.n_scene].tobytes(), fine)
         reused = self._solved is not None and self._solved[0] == key
         solved = self._solved[1] if reused else solve_task(self.task(theta[:self.n_phys], fine))
         self._solved = (key, solved)

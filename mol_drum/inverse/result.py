@@ -6,7 +6,8 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 ``fit.json``               values, standard errors, covariance, correlation, chi^2/dof
                            (in all and per record), solves, wall time and timings,
                            warnings, settings
-``scene_fitted.toml``      the fitted scene (with the fit's grid and scheme):
+``scene_fitted.toml``      the fitted scene (with the grid and whole Solver of the
+                           polish, else of the fit):
                            ``python -m mol_drum run scene_fitted.toml`` repeats it
 ``model_diagram.csv``      the fitted model as the camera sees it (mol_drum's diagram
                            format)
@@ -20,6 +21,7 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 from dataclasses import dataclass, field
@@ -254,11 +256,8 @@ def write_fit_files(res: FitResult, folder: Path) -> None:
     """Write :data:`FILES` (and :data:`SECTION_FILES` for a joint fit) into the existing
     ``folder`` (what :meth:`FitResult.save` writes)."""
     folder = Path(folder)
-    s = res.settings
-    grid = Grid(**s["polish"]) if s.get("polish") else Grid(**s["grid"])
-    scheme = s.get("polish_scheme") or s["scheme"]
-    write_scene_file(folder / "scene_fitted.toml", res.scene, grid, Solver(scheme=scheme),
-                     name="fitted")
+    grid, solver = fitted_method(res.settings)
+    write_scene_file(folder / "scene_fitted.toml", res.scene, grid, solver, name="fitted")
     write_json(folder / "fit.json", res.to_json())
     res.model.to_csv(folder / "model_diagram.csv")
     res.residuals.to_csv(folder / "residuals.csv")
@@ -266,6 +265,22 @@ def write_fit_files(res: FitResult, folder: Path) -> None:
         res.section_model.to_csv(folder / SECTION_FILES[0])
         res.section_residuals.to_csv(folder / SECTION_FILES[1])
     res.figure().savefig(folder / "fit.png", dpi=120)
+
+
+def fitted_method(settings: dict) -> tuple[Grid, Solver]:
+    """The grid and whole Solver the fitted values hold for: the polish's when the fit was
+    polished, else the fit's (settings of fits saved before the Solver was kept whole
+    have only its scheme and rtol)."""
+    s = settings
+    solver = Solver.from_dict(s["solver"]) if isinstance(s.get("solver"), dict) else \
+        Solver(scheme=s.get("scheme", "kappa"), rtol=s.get("rtol", 1e-3))
+    if s.get("polish"):
+        check = s.get("check") or {}
+        if isinstance(check.get("solver"), dict):
+            return Grid(**s["polish"]), Solver.from_dict(check["solver"])
+        return Grid(**s["polish"]), dataclasses.replace(
+            solver, scheme=s.get("polish_scheme") or solver.scheme)
+    return Grid(**s["grid"]), solver
 
 
 def load_fit(folder) -> FitResult:

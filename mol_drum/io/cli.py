@@ -28,7 +28,7 @@ from pathlib import Path
 from .. import __version__
 from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID
-from ..numerics.integrators import IntegrationError, get_integrator
+from ..numerics.integrators import IntegrationError
 from ..numerics.method import Solver
 from ..numerics.schemes import DEFAULT_SCHEME
 from ..run.budget import (
@@ -175,7 +175,7 @@ def _run(args, argv) -> int:
                        provenance=Provenance("run", ["python", "-m", "mol_drum", *argv],
                                              inputs=[args.scene]))
     estimate = estimate_memory(spec.scene, grid, half=None, outputs=True,
-                               integrator=get_integrator(solver.integrator),
+                               integrator=solver.build_integrator(),
                                figures=not args.no_figures)
     check_memory(estimate, memory_limit)
     check_steps(spec.scene, grid, solver.build_integrator())
@@ -196,7 +196,7 @@ def _run(args, argv) -> int:
                            memory_limit=memory_limit)
     finally:
         progress.close()
-    options = dict(name=name, integrator=solver.integrator)
+    options = dict(name=name)
     files = out.write(functools.partial(write_run_files, result, figures=not args.no_figures,
                                         **options),
                       rescue_write=functools.partial(write_run_files, result, figures=False,

@@ -10,7 +10,7 @@ Files written into a run folder (all floats with ``repr``, so they re-read exact
 ``result.npz``              every array of the Result (:func:`save`)
 ``scene.toml``              the scene, grid and solver of the run: ``python -m mol_drum run
                             scene.toml`` repeats it
-``run.json``                grid, scheme, integrator, tolerances, solver statistics, wall time
+``run.json``                grid, solver statistics, wall time (the solver is scene.toml's)
 ``*.png``                   the paper's figures (:func:`write_png`, :mod:`mol_drum.plot`)
 ``provenance.json``         command, versions, inputs, timing, and the manifest of the files
                             written (:mod:`mol_drum.io.provenance`), which decides what
@@ -21,11 +21,14 @@ from __future__ import annotations
 
 import functools
 import logging
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..model.velocity import velocity_profiles
+from ..numerics.integrators import canonical_name
+from ..numerics.method import Solver
 from ..run.result import Result
 from .provenance import Provenance, clean_text, write_json
 from .reading import ARRAYS
@@ -60,7 +63,7 @@ def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool 
     figures : bool
         Also draw the PNG figures (default True).
     name, integrator
-        As for :func:`save`.
+        As for :func:`save` (``integrator`` is deprecated).
     provenance : Provenance, optional
         The record for provenance.json (default: the Python API's).
 
@@ -174,8 +177,9 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
          ) -> list[Path]:
     """Save ``result`` to ``folder`` so that :func:`load` gives it back.
 
-    Writes result.npz (all arrays), scene.toml (scene, grid, solver: a scene file that
-    repeats the run) and run.json (:func:`run_info`).
+    Writes result.npz (all arrays), scene.toml (scene, grid and the whole
+    :class:`~mol_drum.numerics.method.Solver`, its integrator options included: a scene file
+    that repeats the run) and run.json (:func:`run_info`).
 
     Parameters
     ----------
@@ -185,9 +189,8 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
-        The registry name of the integrator used (:data:`mol_drum.INTEGRATORS`), e.g. the
-        alias the user typed; checked by ``result.solver.repeatable``
-        (:meth:`mol_drum.numerics.method.Solver.repeatable`), whose name is the default.
+        Deprecated (``result.solver`` names the integrator): when given, it must name the
+        integrator of ``result.solver`` (an alias of it is fine).
 
     Returns
     -------
@@ -196,13 +199,13 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     Raises
     ------
     ValueError
-        The scene has a callable initial condition, or the integrator cannot be named in
-        scene.toml (:meth:`mol_drum.numerics.method.Solver.repeatable`); nothing is written.
+        The scene has a callable initial condition, the run was not made by a
+        :class:`~mol_drum.numerics.method.Solver` (the explicit baseline), or an integrator
+        option cannot be written to TOML; nothing is written.
     """
     from .scenefile import scene_file_text
 
-    solver = result.solver.repeatable(integrator)
-    integrator = solver.integrator
+    solver = _saved_solver(result, integrator)
     name = None if name is None else clean_text(name)
     scene_file_text(result.scene, result.grid, solver, name)    # fails before any write
     folder = Path(folder)
@@ -213,8 +216,24 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     np.savez_compressed(folder / "result.npz", snapshot_times=times, snapshots=stack,
                         **{k: getattr(result, k) for k in ARRAYS})
     write_scene_file(folder / "scene.toml", result.scene, result.grid, solver, name)
-    write_json(folder / "run.json", run_info(result, integrator=integrator))
+    write_json(folder / "run.json", run_info(result))
     return [folder / "result.npz", folder / "scene.toml", folder / "run.json"]
+
+
+def _saved_solver(result: Result, integrator: str | None) -> Solver:
+    """``result.solver``, which scene.toml holds; checks the deprecated ``integrator=``."""
+    solver = result.solver
+    if not isinstance(solver, Solver):
+        raise ValueError("this run was not made by a mol_drum.Solver (e.g. the explicit "
+                         "baseline), so a saved scene.toml could not repeat it; refusing to "
+                         "save")
+    if integrator is not None:
+        warnings.warn("save(integrator=) is deprecated: Result.solver names the integrator",
+                      DeprecationWarning, stacklevel=3)
+        if canonical_name(integrator) != solver.integrator:
+            raise ValueError(f"integrator {integrator!r} is not the integrator of this run, "
+                             f"{solver.integrator!r}; refusing to save it")
+    return solver
 
 
 def snapshot_filenames(times) -> dict:
@@ -231,28 +250,20 @@ def snapshot_filenames(times) -> dict:
 
 
 def run_info(result: Result, integrator: str | None = None) -> dict:
-    """What run.json records: how the run was made and what it cost (the versions and the
-    command are in provenance.json, :mod:`mol_drum.io.provenance`).
+    """What run.json records: what the run cost (the method is scene.toml's ``[solver]``,
+    written once; the versions and the command are in provenance.json,
+    :mod:`mol_drum.io.provenance`). ``integrator`` is ignored (deprecated).
 
     Returns
     -------
     dict
-        ``grid``, ``unknowns``, ``scheme``, ``integrator`` (registry name), ``method`` (the
-        integrator and its options), ``rtol``, ``atol``, ``duration_h``, ``wall_s``,
-        ``stats``, ``tracer_drift``, ``success`` and ``message``.
+        ``grid``, ``unknowns``, ``duration_h``, ``wall_s``, ``stats`` and ``tracer_drift``.
     """
     return {
         "grid": result.grid.to_dict(),
         "unknowns": result.stats.get("n", result.grid.n),
-        "scheme": result.scheme,
-        "integrator": integrator or result.integrator or None,
-        "method": result.method,
-        "rtol": result.rtol,
-        "atol": result.atol,
         "duration_h": result.scene.duration,
         "wall_s": result.stats.get("wall_s"),
         "stats": result.stats,
         "tracer_drift": result.mass_drift,
-        "success": result.success,
-        "message": result.message,
     }

@@ -15,11 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import require_number
 from ..numerics.grid import Grid
-from ..numerics.integrators import INTEGRATORS
-from ..numerics.method import Solver
-from ..numerics.schemes import SCHEMES
 from ..run.result import Result
 from .scenefile import read_scene_file
 
@@ -28,13 +24,11 @@ __all__ = ["load", "ARRAYS"]
 #: The arrays of result.npz besides ``snapshot_times`` and ``snapshots``.
 ARRAYS = ("x", "r", "diagram_times", "diagram", "mass_times", "mass")
 
-#: run.json keys that load needs -> (check, what it must be).
+#: run.json keys that load needs -> (check, what it must be). The method is scene.toml's
+#: ``[solver]``; the flat scheme/integrator/rtol/atol/method/success/message of folders
+#: written before 2026-12-24 are not read.
 _INFO = {
-    "scheme": (lambda v: v in SCHEMES, f"one of {sorted(SCHEMES)}"),
-    "method": (lambda v: isinstance(v, str), "a string"),
     "stats": (lambda v: isinstance(v, dict), "a table of solver statistics"),
-    "success": (lambda v: isinstance(v, bool), "true or false"),
-    "message": (lambda v: isinstance(v, str), "a string"),
 }
 
 
@@ -42,11 +36,12 @@ def load(folder) -> Result:
     """The Result saved in ``folder`` by :func:`mol_drum.io.export.save` (or ``python -m
     mol_drum run``).
 
-    Checks: the three files exist and parse (scene.toml as a scene file, run.json as JSON
-    with the keys a run writes, the scheme and integrator in their registries and the
-    tolerances in (0, 1), result.npz as an uncorrupted archive of finite float arrays
-    without pickles); the shapes match the grid in scene.toml (and run.json), and the
-    diagram, snapshot and tracer times match the duration and observe table of scene.toml.
+    Checks: the three files exist and parse (scene.toml as a scene file with its
+    ``[grid]`` and ``[solver]``, the method of the run, checked as every scene file is;
+    run.json as JSON with the keys a run writes; result.npz as an uncorrupted archive of
+    finite float arrays without pickles); the shapes match the grid in scene.toml (and
+    run.json), and the diagram, snapshot and tracer times match the duration and observe
+    table of scene.toml.
 
     Raises
     ------
@@ -60,18 +55,15 @@ def load(folder) -> Result:
             raise ValueError(f"{folder} does not hold a saved mol_drum run: "
                              f"{needed} is missing")
     spec = read_scene_file(folder / "scene.toml")
-    if spec.grid is None:
-        raise _damaged(folder / "scene.toml", "it has no [grid] table")
+    for table in ("grid", "solver"):
+        if getattr(spec, table) is None:
+            raise _damaged(folder / "scene.toml", f"it has no [{table}] table")
     info = _read_info(folder / "run.json", spec.grid, spec.scene.duration)
     arrays, times, stack = _read_arrays(folder / "result.npz")
     _check_shapes(folder / "result.npz", spec, arrays, times, stack)
     stats = {k: tuple(v) if isinstance(v, list) else v for k, v in info["stats"].items()}
-    integrator = info.get("integrator") or (spec.solver or Solver()).integrator
-    solver = Solver(scheme=info["scheme"], integrator=integrator, rtol=info["rtol"],
-                    atol=info["atol"])
     return Result(**arrays, snapshots={float(t): s for t, s in zip(times, stack)},
-                  scene=spec.scene, grid=spec.grid, solver=solver, method=info["method"],
-                  stats=stats, success=info["success"], message=info["message"])
+                  scene=spec.scene, grid=spec.grid, solver=spec.solver, stats=stats)
 
 
 def _damaged(path: Path, what: str) -> ValueError:
@@ -92,14 +84,6 @@ def _read_info(path: Path, grid: Grid, duration: float) -> dict:
             raise _damaged(path, f"the key {key!r} is missing")
         if not ok(info[key]):
             raise _damaged(path, f"{key} must be {want}, got {info[key]!r}")
-    for key in ("rtol", "atol"):
-        try:
-            info[key] = require_number(key, info.get(key), 0, 1, lo_open=True, hi_open=True)
-        except ValueError as exc:
-            raise _damaged(path, str(exc)) from None
-    if info.get("integrator") not in (None, "", *INTEGRATORS):
-        raise _damaged(path, f"integrator must be one of {sorted(INTEGRATORS)}, "
-                             f"got {info['integrator']!r}")
     if "grid" in info and info["grid"] != grid.to_dict():
         raise _damaged(path, f"its grid {info['grid']} differs from scene.toml's "
                              f"{grid.to_dict()}")

@@ -33,6 +33,7 @@ import dataclasses
 import json
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -247,6 +248,7 @@ _TOML_TYPES = {
     "bool": (lambda v: isinstance(v, bool), "true or false"),
     "tuple[float]": (lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
                      "an array of numbers"),
+    "table": (lambda v: isinstance(v, dict), "a table (options = {name = value})"),
 }
 
 
@@ -301,12 +303,20 @@ def _toml_value(value):
         return json.dumps(value, ensure_ascii=False)
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):          # an inline table, e.g. [solver] options
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}"
+                               for k, v in value.items()) + "}"
     raise ValueError(f"cannot write {value!r} ({type(value).__name__}) to a scene file")
+
+
+def _toml_key(key: str) -> str:
+    return key if key.replace("_", "").replace("-", "").isalnum() and key.isascii() \
+        else json.dumps(key, ensure_ascii=False)
 
 
 #: The TOML type of each metadata kind, in the words of the documentation.
 _TYPE_WORDS = {"float": "number", "int": "integer", "str": "string", "bool": "true/false",
-               "tuple[float]": "array of numbers"}
+               "tuple[float]": "array of numbers", "table": "table"}
 
 _DOC_INTRO = """\
 # Scene files

@@ -34,12 +34,13 @@ import numpy as np
 from .._checks import require_number
 from . import paths
 
-__all__ = ["KINDS", "Range", "ParamInfo", "ParameterError", "param", "info_of", "infos",
-           "param_info", "axis_label", "scene_params", "validate"]
+__all__ = ["KINDS", "Range", "ParamInfo", "ParameterError", "Table", "param", "info_of",
+           "infos", "param_info", "axis_label", "scene_params", "validate"]
 
-#: The value types a parameter may have ("optional" ones also take None).
+#: The value types a parameter may have ("optional" ones also take None; a "table" is a
+#: :class:`Table` of keyword -> value, e.g. an integrator's options).
 KINDS = ("float", "int", "str", "bool", "tuple[float]",
-         "optional float", "optional tuple[float]", "optional str")
+         "optional float", "optional tuple[float]", "optional str", "table")
 
 #: Metadata every parameter field carries (:func:`param` fills the optional ones with None).
 REQUIRED = ("kind", "unit", "meaning", "label", "bounds")
@@ -61,6 +62,44 @@ class ParameterError(ValueError):
 
     def __reduce__(self):           # pickles across process pools with its key
         return type(self), (str(self), self.key)
+
+
+class Table(Mapping):
+    """A read-only, hashable mapping of names to values, sorted by name: the value of a
+    parameter of kind ``"table"`` (so that the frozen dataclass holding it stays hashable).
+
+    ``Table({"krylov_dim": 10}) == {"krylov_dim": 10}``; values must be hashable.
+    """
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items=()):
+        self._items = dict(sorted(dict(items).items()))
+
+    def __getitem__(self, key):
+        return self._items[key]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def __len__(self):
+        return len(self._items)
+
+    def __hash__(self):
+        return hash(tuple(self._items.items()))
+
+    def __eq__(self, other):
+        return isinstance(other, Mapping) and self._items == dict(other.items())
+
+    def __repr__(self):
+        return repr(self._items)
+
+    def __reduce__(self):
+        return type(self), (self._items,)
+
+    def to_dict(self) -> dict:
+        """A plain (mutable) dict copy."""
+        return dict(self._items)
 
 
 @dataclass(frozen=True)
@@ -271,6 +310,8 @@ def _check(kind, bounds, choices, unit, name, value):
             return _numbers(name, value, b, unit)
     except ValueError as exc:
         raise ParameterError(str(exc), name) from None
+    if kind == "table":
+        return _table(name, value)
     if kind == "bool":
         if not isinstance(value, (bool, np.bool_)):
             raise ParameterError(f"{name} must be True or False, got {value!r}", name)
@@ -280,6 +321,19 @@ def _check(kind, bounds, choices, unit, name, value):
                 if choices is not None else "a string")
         raise ParameterError(f"{name} must be {want}, got {value!r}", name)
     return value
+
+
+def _table(name, value) -> Table:
+    """A mapping with string keys and hashable values as a :class:`Table`."""
+    if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+        raise ParameterError(f"{name} must be a table of name = value, got {value!r}", name)
+    try:
+        out = Table(value)
+        hash(out)
+    except TypeError:
+        raise ParameterError(f"{name} must hold numbers, strings or booleans, got "
+                             f"{value!r}", name) from None
+    return out
 
 
 def _scene_classes() -> dict:

@@ -25,10 +25,10 @@ Main names:
    ~mol_drum.numerics.initial.initial_field
    ~mol_drum.numerics.edges.edges_from_centres
 
-:class:`Solver` (scheme, integrator, rtol, atol) is the one value of "how to solve"; the
-grid (:class:`Grid`, cell counts) is the other half of a run's numerics. Geometry lives in
-the mesh's face areas and volumes; face fluxes come from the stream function, so the
-operator is divergence-free by construction.
+:class:`Solver` (scheme, integrator, rtol, atol, options) is the one value of "how to
+solve"; the grid (:class:`Grid`, cell counts) is the other half of a run's numerics.
+Geometry lives in the mesh's face areas and volumes; face fluxes come from the stream
+function, so the operator is divergence-free by construction.
 
 How to extend:
 

@@ -1,14 +1,18 @@
-"""How to solve a scene: the scheme, the integrator and its tolerances, as one value.
+"""How to solve a scene: the scheme, the integrator with its options and its tolerances, as
+one value.
 
 :class:`Solver` is what ``solve(solver=)``, ``sweep(solver=)``, ``fit(solver=)``, the
-``[solver]`` table of a scene file and ``Result.solver`` hold.
+``[solver]`` table of a scene file and ``Result.solver`` hold. It is the whole method: a
+registry name and the options of its factory (scipy's ``solve_ivp(method=, **options)``,
+kept as a value), so that a saved run reruns from it and nothing searches the registry.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import warnings
+from dataclasses import dataclass
 
-from ..model.meta import ParameterError, Range, param, validate
+from ..model.meta import ParameterError, Range, Table, param, validate
 from ..model.params import _DictRoundTrip
 from .integrators import (
     DEFAULT_ATOL,
@@ -16,6 +20,7 @@ from .integrators import (
     DEFAULT_RTOL,
     INTEGRATORS,
     Integrator,
+    canonical_name,
     get_integrator,
     integrator_spec,
 )
@@ -32,12 +37,19 @@ class Solver(_DictRoundTrip):
     ----------
     scheme : str
         Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default "rational3").
-    integrator : str or Integrator
+    integrator : str
         Time integrator, one of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default
-        "cvode"), or an :class:`~mol_drum.numerics.integrators.Integrator` instance (a
-        configuration beyond the registered names; a scene file cannot hold it).
+        "cvode"); an alias is stored as its canonical name ("cvode-gmres-radial" is
+        "cvode"). An :class:`~mol_drum.numerics.integrators.Integrator` instance is
+        deprecated: it is stored as the name and options it was built from, and refused
+        when no registered name builds it.
     rtol, atol : float
         Integrator tolerances, 0 < tol < 1 (defaults 1e-3 and 1e-6; phi is dimensionless).
+    options : mapping, optional
+        Keyword options of the integrator's factory (``{"krylov_dim": 10}``), checked by
+        building the integrator; held as a read-only, hashable
+        :class:`~mol_drum.model.meta.Table`. A scene file writes them as
+        ``options = {krylov_dim = 10}`` (or a ``[solver.options]`` table).
     """
 
     scheme: str = param(DEFAULT_SCHEME, kind="str", unit="", label="scheme",
@@ -51,67 +63,61 @@ class Solver(_DictRoundTrip):
     atol: float = param(DEFAULT_ATOL, kind="float", unit="", label="atol",
                         bounds=Range(0, 1, lo_open=True, hi_open=True),
                         meaning="absolute tolerance of the integrator; phi is dimensionless")
+    options: Table = param(Table(), kind="table", unit="", label="options",
+                           meaning="options of the integrator's factory, e.g. "
+                                   "{krylov_dim = 10}",
+                           constraint="keywords the integrator takes")
 
     def __post_init__(self):
         if isinstance(self.integrator, Integrator):
-            validate(self, names=("scheme", "rtol", "atol"))
-        else:
-            validate(self)
-        if self.integrator_name == "expm" and not SCHEMES[self.scheme].is_linear:
+            self._from_instance()
+        validate(self)
+        object.__setattr__(self, "integrator", canonical_name(self.integrator))
+        if self.options:
+            try:
+                get_integrator(self.integrator, **self.options)
+            except ValueError as exc:
+                raise ParameterError(f"options of integrator {self.integrator!r}: {exc}",
+                                     "options") from None
+        if self.integrator == "expm" and not SCHEMES[self.scheme].is_linear:
             linear = sorted(k for k, v in SCHEMES.items() if v.is_linear)
             raise ParameterError(f"integrator 'expm' (exp(A t) phi_0) needs a linear scheme, "
                                  f"one of {linear}; got scheme {self.scheme!r}", "integrator")
 
+    def _from_instance(self):
+        """The deprecated ``integrator=<Integrator instance>``: its name and options."""
+        warnings.warn("Solver(integrator=<Integrator instance>) is deprecated: give the "
+                      "registry name and its options, Solver(integrator=name, options={...})",
+                      DeprecationWarning, stacklevel=4)
+        spec = integrator_spec(self.integrator)
+        if spec is None:
+            raise ParameterError(f"the integrator {self.integrator!r} is not built by any "
+                                 "entry of mol_drum.INTEGRATORS, so a Solver cannot name it "
+                                 "(a saved run could not be repeated); register its class "
+                                 "in mol_drum.numerics.integrators.INTEGRATORS", "integrator")
+        if self.options:
+            raise ParameterError("options cannot be given with an Integrator instance",
+                                 "options")
+        object.__setattr__(self, "integrator", spec[0])
+        object.__setattr__(self, "options", spec[1])
+
     @property
     def integrator_name(self) -> str:
-        """The registry name of :attr:`integrator` ("" for an unregistered instance)."""
-        if isinstance(self.integrator, Integrator):
-            spec = integrator_spec(self.integrator)
-            return spec[0] if spec else ""
+        """The registry name of :attr:`integrator` (the same value; kept for old code)."""
         return self.integrator
 
     def build_integrator(self, **options) -> Integrator:
-        """The integrator instance (``options`` go to its factory; none with an instance)."""
-        return get_integrator(self.integrator, **options)
+        """The integrator instance, ``INTEGRATORS[integrator](**self.options)``.
 
-    def recorded(self, integrator: Integrator) -> "Solver":
-        """This Solver as a run records it, having used ``integrator``: by its registry
-        name when that rebuilds it (an alias becomes its canonical name), else the
-        instance itself."""
-        spec = integrator_spec(integrator)
-        if spec is not None and not spec[1]:
-            return replace(self, integrator=spec[0])
-        return replace(self, integrator=integrator)
-
-    def repeatable(self, name: str | None = None) -> "Solver":
-        """This Solver with an integrator a scene file can hold: a registry name.
-
-        Parameters
-        ----------
-        name : str, optional
-            A registry name to write instead (e.g. the alias the user typed); it must have
-            the same configuration as :attr:`integrator`.
-
-        Raises
-        ------
-        ValueError
-            The integrator is not registered, needs options besides its name, or is not
-            the one ``name`` builds: a saved scene.toml would rerun another method.
+        ``options`` (deprecated: put them in :attr:`options`) are added to those.
         """
-        spec = integrator_spec(get_integrator(self.integrator))
-        if spec is None:
-            raise ValueError(f"the integrator of this run, {self.integrator!r}, is not one "
-                             "of mol_drum.INTEGRATORS, so a saved scene.toml could not "
-                             "repeat it; refusing to save")
-        if spec[1]:
-            raise ValueError(f"the integrator of this run is {spec[0]!r} with options "
-                             f"{spec[1]}, which the [solver] table of scene.toml cannot hold "
-                             "(it names the integrator only), so a rerun would use another "
-                             "method; refusing to save (solve with a registered integrator "
-                             "without options to save the run)")
-        if name is None or name == spec[0]:
-            return replace(self, integrator=spec[0])
-        if integrator_spec(get_integrator(name)) != spec:
-            raise ValueError(f"integrator {name!r} is not the integrator of this run, "
-                             f"{spec[0]!r} ({self.integrator!r}); refusing to save it")
-        return replace(self, integrator=name)
+        if options:
+            warnings.warn("Solver.build_integrator(**options) is deprecated: use "
+                          "Solver(options=...)", DeprecationWarning, stacklevel=2)
+        return get_integrator(self.integrator, **{**self.options, **options})
+
+    def to_dict(self) -> dict:
+        """The fields as plain values (``options`` as a dict), for JSON and scene files."""
+        out = super().to_dict()
+        out["options"] = dict(self.options)
+        return out

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..model.scene import Scene
 from ..numerics.grid import Grid
-from ..numerics.integrators import integrator_spec
 from ..numerics.method import Solver
 
 __all__ = ["Result"]
@@ -37,16 +37,12 @@ class Result:
     scene : Scene
     grid : Grid
     solver : Solver
-        How the run was solved: scheme, integrator (its registry name, or the instance when
-        no name rebuilds it), rtol, atol. A run not made by :func:`~mol_drum.run.solve.solve`
-        (the explicit baseline) holds an object with the same four attributes.
-    method : str
-        The integrator (and its options) that made the run, as text.
+        How the run was solved, the whole method: scheme, integrator (registry name) and
+        its options, rtol, atol. A run not made by :func:`~mol_drum.run.solve.solve` (the
+        explicit baseline) holds an object with the same attributes.
     stats : dict
         Work and size: ``n`` unknowns, ``bandwidth`` (lband, uband), ``steps``, ``nfev``,
         ``njev``, ``wall_s`` and what else the integrator reports.
-    success : bool
-    message : str
     x_faces : ndarray, shape (n_x + 1,)
         Axial cell faces (mm), the edges of ``x``.
     r_faces : ndarray, shape (n_r + 1,)
@@ -69,10 +65,7 @@ class Result:
     scene: Scene
     grid: Grid
     solver: Solver
-    method: str
     stats: dict = field(default_factory=dict)
-    success: bool = True
-    message: str = "completed"
     x_faces: np.ndarray | None = None
     r_faces: np.ndarray | None = None
     volumes: np.ndarray | None = None
@@ -101,21 +94,35 @@ class Result:
 
     @property
     def integrator(self) -> str:
-        """The registered name of the integrator (a key of ``mol_drum.INTEGRATORS``); ""
-        when the integrator is not a registered one."""
-        name = self.solver.integrator
-        if isinstance(name, str):
-            return name
-        spec = integrator_spec(name)
-        return spec[0] if spec else ""
+        """The registered name of the integrator (``solver.integrator``, a key of
+        ``mol_drum.INTEGRATORS``)."""
+        return self.solver.integrator
 
     @property
     def integrator_options(self) -> dict:
-        """The options that, given to ``INTEGRATORS[integrator]``, rebuild the integrator
-        (empty for a registered configuration as it is)."""
-        name = self.solver.integrator
-        spec = None if isinstance(name, str) else integrator_spec(name)
-        return dict(spec[1]) if spec else {}
+        """The options given to ``INTEGRATORS[integrator]`` (``solver.options``)."""
+        return dict(getattr(self.solver, "options", {}))
+
+    @property
+    def method(self) -> str:
+        """Deprecated: the method as text; read :attr:`solver`."""
+        warnings.warn("Result.method is deprecated: read Result.solver", DeprecationWarning,
+                      stacklevel=2)
+        return _method_text(self.solver)
+
+    @property
+    def success(self) -> bool:
+        """Deprecated: always True (a failed run raises instead of returning a Result)."""
+        warnings.warn("Result.success is deprecated: a failed run raises IntegrationError",
+                      DeprecationWarning, stacklevel=2)
+        return True
+
+    @property
+    def message(self) -> str:
+        """Deprecated: always "completed" (a failed run raises instead)."""
+        warnings.warn("Result.message is deprecated: a failed run raises IntegrationError",
+                      DeprecationWarning, stacklevel=2)
+        return "completed"
 
     @property
     def is_surface(self) -> np.ndarray:
@@ -170,7 +177,7 @@ class Result:
         half = (" (half drum, mirror plane at L/2)"
                 if str(s.get("domain", "")).startswith("half") else "")
         lines = [
-            f"mol_drum run: {self.scheme} advection, {self.method}",
+            f"mol_drum run: {self.scheme} advection, {_method_text(self.solver)}",
             f"  grid      nx={self.grid.nx}, n_inner={self.grid.n_inner}, "
             f"n_surface={self.grid.n_surface}: {s.get('n', '?')} unknowns"
             f"{half}"
@@ -188,7 +195,18 @@ class Result:
         return "\n".join(lines)
 
     def __repr__(self):
-        return (f"Result(scheme={self.scheme!r}, method={self.method!r}, n={self.stats.get('n')}, "
+        return (f"Result(solver={self.solver!r}, n={self.stats.get('n')}, "
                 f"diagram={self.diagram.shape}, snapshots={sorted(self.snapshots)}, "
                 f"mass_drift={self.mass_drift:.2e}, wall_s={self.stats.get('wall_s', 0):.2f})")
 
+
+
+def _method_text(solver) -> str:
+    """``cvode (krylov_dim=10), rtol 0.001, atol 1e-06``: the integrator part of a Solver
+    (the explicit baseline's method holds its own ``description``)."""
+    text = getattr(solver, "description", None)
+    if text:
+        return text
+    options = ", ".join(f"{k}={v!r}" for k, v in getattr(solver, "options", {}).items())
+    return (f"{solver.integrator}{f' ({options})' if options else ''}, "
+            f"rtol {solver.rtol:g}, atol {solver.atol:g}")

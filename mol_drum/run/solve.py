@@ -19,7 +19,7 @@ from .observers import Observers
 from .progress import Progress, as_progress
 from .result import Result
 
-__all__ = ["solve", "scene_and_grid", "solver_of"]
+__all__ = ["solve", "scene_and_grid", "solver_of", "SHORTHANDS"]
 
 log = logging.getLogger(__name__)
 
@@ -38,17 +38,17 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     grid : Grid, optional
         Default :data:`mol_drum.numerics.grid.DEFAULT_GRID`, 600 x (28 + 21) cells.
     solver : Solver, optional
-        How to solve (:class:`~mol_drum.numerics.method.Solver`), default ``Solver()``. The
-        four keywords below are shorthands: each given one overrides that field of
-        ``solver``; ``Result.solver`` is what was used.
+        How to solve (:class:`~mol_drum.numerics.method.Solver`: scheme, integrator and its
+        options, tolerances), default ``Solver()``. The four keywords below and
+        ``**integrator_options`` are shorthands: each given one overrides that field (or
+        option) of ``solver``; ``Result.solver`` is what was used.
     scheme : str
         Advection scheme, one of :data:`mol_drum.numerics.schemes.SCHEMES` (default
         "rational3", a smooth bounded limiter: the fastest to the benchmark's targets).
-    integrator : str or Integrator
+    integrator : str
         A name of :data:`mol_drum.numerics.integrators.INTEGRATORS` (default "cvode": CVODE
-        BDF with GMRES preconditioned by the radial lines) or an instance.
-        ``Result.integrator`` is its registry name either way
-        (:func:`~mol_drum.numerics.integrators.integrator_spec`).
+        BDF with GMRES preconditioned by the radial lines). An Integrator instance is
+        deprecated (:class:`~mol_drum.numerics.method.Solver`).
     rtol, atol : float
         Integrator tolerances, defaults 1e-3 and 1e-6 (phi is dimensionless).
     symmetry : bool or None
@@ -66,7 +66,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
         (:mod:`mol_drum.run.budget`) exceeds it. Default: the memory available now
         (/proc/meminfo); ``math.inf`` turns the check off.
     **integrator_options
-        Passed to the integrator's factory (e.g. ``krylov_dim=10``).
+        Options of the integrator's factory (e.g. ``krylov_dim=10``): a shorthand for
+        ``Solver(options=...)``, added to ``solver.options``.
 
     Returns
     -------
@@ -81,8 +82,9 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
         The integrator failed; carries its message and the time reached.
     """
     scene, grid = scene_and_grid(scene, grid)
-    solver = solver_of(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
-    method = solver.build_integrator(**integrator_options)
+    solver = solver_of(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol,
+                       **integrator_options)
+    method = solver.build_integrator()
     progress = as_progress(progress, unit="h")
 
     half = _use_half_domain(scene, grid, symmetry)
@@ -116,31 +118,35 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     stats = {"n": mesh.n, "bandwidth": (op.lband, op.uband), "nnz": int(op.A.nnz),
              "domain": "half (mirror plane at L/2)" if half else "whole", **stats,
              "assemble_s": assembled - start, "wall_s": time.perf_counter() - start}
-    return obs.result(scene, grid, solver=solver.recorded(method), method=repr(method),
-                      stats=stats)
+    return obs.result(scene, grid, solver=solver, stats=stats)
 
 
-def solver_of(solver: Solver | None = None, **shorthands) -> Solver:
-    """``solver`` (default ``Solver()``) with the given shorthands (``scheme``,
-    ``integrator``, ``rtol``, ``atol``; None: not given) replacing its fields.
+#: The fields of a Solver that solve, sweep and fit also take as keywords.
+SHORTHANDS = ("scheme", "integrator", "rtol", "atol")
+
+
+def solver_of(solver: Solver | None = None, *, scheme: str | None = None,
+              integrator: str | None = None, rtol: float | None = None,
+              atol: float | None = None, **integrator_options) -> Solver:
+    """``solver`` (default ``Solver()``) with the given shorthands replacing its fields
+    (None: not given) and ``integrator_options`` added to its ``options``.
 
     Raises
     ------
     ValueError
-        ``solver`` is not a Solver, or a field is out of range (naming it).
+        ``solver`` is not a Solver, or a field or option is out of range (naming it).
     """
     if solver is None:
         solver = Solver()
     if not isinstance(solver, Solver):
         raise ValueError(f"solver must be a mol_drum.Solver, got {type(solver).__name__}")
-    unknown = sorted(set(shorthands) - {"scheme", "integrator", "rtol", "atol"})
-    if unknown:
-        raise ValueError(f"unknown solver field(s) {unknown}; allowed: scheme, integrator, "
-                         "rtol, atol")
-    given = {k: v for k, v in shorthands.items() if v is not None}
+    given = {k: v for k, v in dict(scheme=scheme, integrator=integrator, rtol=rtol,
+                                   atol=atol).items() if v is not None}
     for k in ("rtol", "atol"):
         if k in given:
             given[k] = float(require_number(k, given[k], 0, 1, lo_open=True, hi_open=True))
+    if integrator_options:
+        given["options"] = {**solver.options, **integrator_options}
     return dataclasses.replace(solver, **given) if given else solver
 
 

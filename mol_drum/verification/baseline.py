@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -176,17 +176,16 @@ def stability_limits(coef: Stencil) -> dict:
 
 @dataclass(frozen=True)
 class ExplicitMethod:
-    """``Result.solver`` of a baseline run: the four attributes of a Solver, with no error
-    control (the scheme is the paper's upwind finite differences)."""
+    """``Result.solver`` of a baseline run: the attributes of a Solver, with no error
+    control (the scheme is the paper's upwind finite differences); not a Solver, so such a
+    run cannot be saved as a scene file."""
 
     scheme: str = "upwind-fd"
     integrator: str = ""
     rtol: float = float("nan")
     atol: float = float("nan")
-
-    def repeatable(self, name=None):
-        raise ValueError("a run of the explicit baseline cannot be repeated from a scene "
-                         "file (its method is not a mol_drum.Solver)")
+    options: tuple = ()
+    description: str = "explicit finite differences, forward Euler"
 
 
 EXPLICIT = ExplicitMethod()
@@ -270,10 +269,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
 
     stats = {"n": mesh.n, "dt_h": dt, "dt_limit_h": limits, "safety": float(safety),
              "steps": steps, "nfev": steps, "njev": 0, "setup_s": setup - start}
-    res = obs.result(scene, grid, solver=EXPLICIT,
-                     method=f"explicit finite differences, forward Euler, dt = {dt:.4g} h",
-                     stats=stats,
-                     message=f"completed in {steps} steps")
+    method = replace(EXPLICIT, description=f"{EXPLICIT.description}, dt = {dt:.4g} h")
+    res = obs.result(scene, grid, solver=method, stats=stats)
     stats.update(mass_drift=res.mass_drift, wall_s=time.perf_counter() - start)
     return res
 

@@ -325,3 +325,19 @@ def test_a_tied_free_source_is_bounded_where_its_target_is_valid():
     lo, hi = param_info("geometry.surface_thickness").fit_range(scene)
     assert (spec.lower[0], spec.upper[0]) == (lo, hi)
     assert np.isfinite(hi) and lo > -1e8
+
+
+def test_scene_fitted_keeps_the_whole_solver_of_the_fit_or_its_polish(tmp_path, data):
+    from mol_drum import Solver
+    from mol_drum.io.scenefile import read_scene_file
+
+    solver = Solver(scheme="upwind", options={"krylov_dim": 7})
+    short = data.window(t=(0, 0.25))
+    for polish, expected in ((None, solver),
+                             (Grid(86, 3, 2), solver.replace(scheme="vanleer"))):
+        res = fit(short, TRUTH, free=("diffusion.surface_axial",), start="scene",
+                  photometry=Photometry(blur_mm=1.5), polish=polish, polish_steps=0,
+                  max_nfev=2, basins=False, solver=solver)
+        res.save(tmp_path / str(polish))
+        saved = read_scene_file(tmp_path / str(polish) / "scene_fitted.toml")
+        assert saved.solver == expected

@@ -215,14 +215,14 @@ def test_progress_protocol_and_solver(run_1h):
     data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2).window(t=(0, 0.5))
     rec = _Recorder()
     res = _two(data, solver=Solver(scheme="upwind", rtol=1e-3), progress=rec)
-    assert res.settings["scheme"] == "upwind" and res.settings["solver"]["scheme"] == "upwind"
+    assert res.settings["solver"] == Solver(scheme="upwind", rtol=1e-3).to_dict()
     done = [c[0] for c in rec.calls]
     assert done == sorted(done) and done[-1] == res.n_solves
     assert all(t >= d for d, t, _ in rec.calls)
     assert {c[2]["unit"] for c in rec.calls} == {"solves"}
     assert {"start", "residual", "jacobian"} <= {c[2]["stage"] for c in rec.calls}
     assert rec.closed == 1
-    assert _two(data, scheme="upwind", max_nfev=1).settings["scheme"] == "upwind"
-    assert _two(data, max_nfev=1).settings["scheme"] == "kappa"      # the fit's default
+    assert _two(data, scheme="upwind", max_nfev=1).settings["solver"]["scheme"] == "upwind"
+    assert _two(data, max_nfev=1).settings["solver"]["scheme"] == "kappa"   # the default
     with pytest.raises(ValueError, match="progress"):
         _two(data, progress=print)

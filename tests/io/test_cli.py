@@ -96,7 +96,8 @@ def test_flags_override_the_scene_file(tmp_path):
                  "--scheme", "upwind", "--out", "o"]) == 0
     info = json.loads((tmp_path / "o" / "run.json").read_text())
     assert info["grid"] == {"nx": 11, "n_inner": 2, "n_surface": 1}
-    assert info["scheme"] == "upwind" and info["rtol"] == 1e-5
+    solver = read_scene_file(tmp_path / "o" / "scene.toml").solver
+    assert solver.scheme == "upwind" and solver.rtol == 1e-5
     assert info["duration_h"] == 0.5
     assert read_scene_file(tmp_path / "o" / "scene.toml").name == "s"
 

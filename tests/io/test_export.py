@@ -14,6 +14,7 @@ from mol_drum.io.export import save, snapshot_filenames, write_png, write_run
 from mol_drum.io.provenance import DEPENDENCIES
 from mol_drum.io.reading import load
 from mol_drum.io.runfolder import OutputFolder
+from mol_drum.io.scenefile import read_scene_file
 from mol_drum.model.velocity import velocity_profiles
 
 #: The PNGs of a run folder, in mol_drum.plot.run_figures order.
@@ -69,8 +70,7 @@ def test_save_load_round_trip(tmp_path, result):
     assert sorted(back.snapshots) == sorted(result.snapshots)
     for t in result.snapshots:
         np.testing.assert_array_equal(back.snapshots[t], result.snapshots[t])
-    for name in ("scene", "grid", "scheme", "method", "rtol", "atol", "stats", "success",
-                 "message"):
+    for name in ("scene", "grid", "solver", "stats"):
         assert getattr(back, name) == getattr(result, name), name
 
 
@@ -78,8 +78,8 @@ def test_run_json_records_method_and_cost_and_provenance_the_versions(tmp_path, 
     write_run(result, tmp_path / "r", figures=False)
     info = json.loads((tmp_path / "r" / "run.json").read_text())
     assert info["grid"] == {"nx": 23, "n_inner": 3, "n_surface": 2}
-    assert info["integrator"] == "cvode" and info["scheme"] == result.scheme == "rational3"
-    assert (info["rtol"], info["atol"]) == (result.rtol, result.atol)
+    assert not {"scheme", "integrator", "rtol", "atol", "method"} & set(info)   # scene.toml's
+    assert read_scene_file(tmp_path / "r" / "scene.toml").solver == result.solver
     assert info["stats"]["steps"] == result.stats["steps"] > 0
     assert info["wall_s"] == result.stats["wall_s"]
     record = json.loads((tmp_path / "r" / "provenance.json").read_text())

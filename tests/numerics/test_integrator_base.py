@@ -28,17 +28,26 @@ class Frozen(Integrator):
         return {"steps": len(state["calls"]), "nfev": 0, "njev": 0}
 
 
-def test_backend_with_only_start_advance_stats_fulfils_the_contract(tiny_grid):
+@pytest.fixture
+def frozen(monkeypatch):
+    """Frozen registered as "frozen", the way a backend is added."""
+    from mol_drum.numerics.integrators import INTEGRATORS, IntegratorSpec
+
+    monkeypatch.setitem(INTEGRATORS, "frozen", IntegratorSpec(Frozen))
+    return "frozen"
+
+
+def test_backend_with_only_start_advance_stats_fulfils_the_contract(tiny_grid, frozen):
     scene = Scene(duration=0.5, observe=Observe(diagram_every=0.1, snapshots=(0.25, 0.5)))
-    res = solve(scene, tiny_grid, integrator=Frozen())
+    res = solve(scene, tiny_grid, integrator=frozen)
     assert res.stats["steps"] == 6               # 0.1 ... 0.5 and the snapshot at 0.25
     np.testing.assert_array_equal(res.diagram, np.repeat(res.diagram[:1], 6, axis=0))
     assert sorted(res.snapshots) == [0.25, 0.5]
 
 
-def test_non_finite_state_is_refused_with_the_time(tiny_grid):
+def test_non_finite_state_is_refused_with_the_time(tiny_grid, frozen):
     with pytest.raises(IntegrationError, match="frozen returned non-finite") as info:
-        solve(Scene(duration=0.5), tiny_grid, integrator=Frozen(bad_after=3))
+        solve(Scene(duration=0.5), tiny_grid, integrator=frozen, bad_after=3)
     assert info.value.t_reached == pytest.approx(4 / 120)     # the 4th sample after t = 0
 
 

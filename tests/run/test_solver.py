@@ -40,10 +40,35 @@ def test_saved_run_round_trips_its_solver(tiny_grid, tmp_path):
     assert load(tmp_path / "run").solver == res.solver
 
 
-def test_an_instance_with_options_is_kept_in_the_solver(tiny_grid):
+def test_integrator_options_are_kept_in_the_solver(tiny_grid):
     res = solve(SCENE, tiny_grid, integrator="cvode-band", max_step=0.01)
-    assert isinstance(res.solver.integrator, CVODEIntegrator)
+    assert res.solver == Solver(integrator="cvode-band", options={"max_step": 0.01})
     assert (res.integrator, res.integrator_options) == ("cvode-band", {"max_step": 0.01})
+    by_value = solve(SCENE, tiny_grid, solver=res.solver)
+    np.testing.assert_array_equal(by_value.diagram, res.diagram)
+
+
+def test_solver_options_are_checked_against_the_factory_and_frozen():
+    with pytest.raises(ValueError, match="krylov"):
+        Solver(options={"krylov": 3})
+    with pytest.raises(ValueError, match="krylov_dim"):
+        Solver(options={"krylov_dim": 0})
+    with pytest.raises(ValueError, match="options"):
+        Solver(options=[("krylov_dim", 3)])
+    s = Solver(options={"krylov_dim": 10, "max_step": 0.5})
+    assert hash(s) == hash(Solver(options={"max_step": 0.5, "krylov_dim": 10}))
+    assert Solver.from_dict(s.to_dict()) == s and s.to_dict()["options"] == s.options
+    with pytest.raises(TypeError):
+        s.options["krylov_dim"] = 3
+
+
+def test_result_method_success_message_are_deprecated(tiny_grid):
+    res = solve(SCENE, tiny_grid)
+    for name, value in (("success", True), ("message", "completed")):
+        with pytest.warns(DeprecationWarning, match=name):
+            assert getattr(res, name) == value
+    with pytest.warns(DeprecationWarning, match="method"):
+        assert "cvode" in res.method
 
 
 def test_get_integrator_stamps_its_spec_and_solve_builds_one_integrator(tiny_grid,
@@ -71,6 +96,21 @@ def test_sweep_takes_the_solver(tiny_grid):
     for ra, rb in zip(a.results, b.results):
         assert ra.solver == rb.solver == Solver(scheme="kappa")
         np.testing.assert_array_equal(ra.diagram, rb.diagram)
+    c = sweep(SCENE, vary, tiny_grid, scheme="kappa", krylov_dim=7, measure="result")
+    assert c.results[0].solver == Solver(scheme="kappa", options={"krylov_dim": 7})
+
+
+def test_store_key_holds_the_integrator_options():
+    from mol_drum.batch.store import point_key
+    from mol_drum.numerics.grid import Grid
+
+    def key(**options):
+        return point_key(SCENE, Grid(20, 3, 2), options, len)
+
+    assert key() == key(solver=Solver()) == key(integrator="cvode-gmres-radial")
+    assert key(krylov_dim=7) == key(solver=Solver(options={"krylov_dim": 7})) != key()
+    with pytest.raises(ValueError, match="krylov"):
+        key(krylov=7)
 
 
 def test_companion_run_keeps_the_solver(tiny_grid):

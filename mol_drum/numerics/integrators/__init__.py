@@ -2,10 +2,10 @@
 
 ``INTEGRATORS`` maps a name to an :class:`IntegratorSpec`, a class and the options that
 configure it; the contract a backend fulfils is the docstring of
-:class:`~mol_drum.numerics.integrators.base.Integrator`. An integrator's identity is its
-*spec* (:func:`integrator_spec`): the registry name and the options beyond that name's
-configuration, what a saved run must record to be repeated. :func:`get_integrator` stamps it
-on the instance it builds (``instance.spec``), so a solve never searches for it.
+:class:`~mol_drum.numerics.integrators.base.Integrator`. An integrator's identity is a
+registry name and the options given to its factory: exactly what
+:class:`~mol_drum.numerics.method.Solver` holds (``integrator``, ``options``) and a saved run
+records, so nothing ever searches the registry for a name.
 
 To add a backend: a module beside ``cvode.py`` with an ``Integrator`` subclass, and one entry
 here, ``"name": IntegratorSpec(MyIntegrator, {...options...})``.
@@ -22,9 +22,9 @@ from .expm import ExpmIntegrator
 from .scipy_bdf import ScipyBDFIntegrator
 
 __all__ = ["INTEGRATORS", "IntegratorSpec", "DEFAULT_INTEGRATOR", "DEFAULT_RTOL",
-           "DEFAULT_ATOL", "get_integrator", "integrator_spec", "Integrator",
-           "IntegrationError", "CVODEIntegrator", "ScipyBDFIntegrator", "ExpmIntegrator",
-           "superlu_available"]
+           "DEFAULT_ATOL", "get_integrator", "canonical_name", "factory_options",
+           "integrator_spec", "Integrator", "IntegrationError", "CVODEIntegrator",
+           "ScipyBDFIntegrator", "ExpmIntegrator", "superlu_available"]
 
 
 @dataclass(frozen=True)
@@ -60,78 +60,78 @@ DEFAULT_INTEGRATOR = "cvode"
 DEFAULT_RTOL = 1e-3
 DEFAULT_ATOL = 1e-6
 
-_CONFIGS: dict = {}         # name -> config of INTEGRATORS[name]() (None: cannot be built)
-
-
-def _config_of(name: str) -> dict | None:
-    """The configuration a registered name builds, computed once per process."""
-    if name not in _CONFIGS:
-        try:
-            _CONFIGS[name] = INTEGRATORS[name]().config()
-        except ValueError:              # e.g. cvode-sparse without SuperLU_MT
-            _CONFIGS[name] = None
-    return _CONFIGS[name]
-
-
-def get_integrator(name: str | Integrator = DEFAULT_INTEGRATOR, **options) -> Integrator:
-    """An integrator instance: a registered name (with options) or an Integrator as is.
-
-    A built instance carries its :func:`integrator_spec` as ``instance.spec``.
-
-    Raises
-    ------
-    ValueError
-        Unknown name, a bad option, or options given with an instance.
-    """
-    if isinstance(name, Integrator):
-        if options:
-            raise ValueError("options cannot be given with an Integrator instance")
-        return name
+def canonical_name(name: str) -> str:
+    """The registry name a run records for ``name``: an alias's canonical entry, else
+    ``name`` itself (ValueError for a name that is not registered)."""
     try:
         spec = INTEGRATORS[name]
     except (KeyError, TypeError):
         raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
                          f"got {name!r}") from None
-    allowed = [p for p, s in inspect.signature(spec.cls).parameters.items()
-               if s.kind is s.KEYWORD_ONLY or s.kind is s.POSITIONAL_OR_KEYWORD]
+    return spec.alias_of or name
+
+
+def get_integrator(name: str | Integrator = DEFAULT_INTEGRATOR, **options) -> Integrator:
+    """An integrator instance: ``INTEGRATORS[name](**options)``, checked.
+
+    A built instance carries ``instance.spec = (canonical name, options)``: what it was
+    built from, which is what a :class:`~mol_drum.numerics.method.Solver` holds. An
+    Integrator instance given as ``name`` is returned as is (deprecated: give a name and
+    options).
+
+    Raises
+    ------
+    ValueError
+        Unknown name, an unknown or bad option, or options given with an instance.
+    """
+    if isinstance(name, Integrator):
+        if options:
+            raise ValueError("options cannot be given with an Integrator instance")
+        return name
+    canonical = canonical_name(name)
+    spec = INTEGRATORS[name]
+    allowed = factory_options(name)
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ValueError(f"unknown option(s) {unknown} of integrator {name!r}; "
                          f"allowed: {allowed or 'none'}")
     instance = spec(**options)
-    instance.spec = _search(instance)
+    instance.spec = (canonical, dict(options))
     return instance
 
 
-def integrator_spec(integrator: Integrator) -> tuple[str, dict] | None:
-    """The registry name and options that rebuild ``integrator``'s configuration, or None.
+def factory_options(name: str) -> list[str]:
+    """The keyword options the factory of ``INTEGRATORS[name]`` takes."""
+    return [p for p, s in inspect.signature(INTEGRATORS[name].cls).parameters.items()
+            if s.kind is s.KEYWORD_ONLY or s.kind is s.POSITIONAL_OR_KEYWORD]
 
-    The stamp of :func:`get_integrator` when there is one; otherwise the configuration
-    (:meth:`Integrator.config`) is matched against the registered names of the same class:
-    the one needing the fewest options wins, the first registered on a tie, aliases never.
-    So an instance built by hand, ``CVODEIntegrator(linsolver="band")``, is
-    ``("cvode-band", {})``. None when no registered name builds the class (a backend that
-    is not in :data:`INTEGRATORS`) or the instance does not keep its options as attributes.
+
+def integrator_spec(integrator: Integrator) -> tuple[str, dict] | None:
+    """The registry name and options an integrator instance was built from, or None.
+
+    The stamp of :func:`get_integrator`. An instance built by hand has none; it is read as
+    the first registered name of its class whose entry sets no options, with the options
+    of :meth:`Integrator.config` that differ from the class's defaults
+    (``CVODEIntegrator(linsolver="band")`` is ``("cvode", {"linsolver": "band"})``); None
+    for a class that is not registered or that does not keep its options as attributes.
+    Only the deprecated ``Solver(integrator=<instance>)`` needs this: a Solver holds the
+    name and options themselves.
     """
     spec = getattr(integrator, "spec", None)
     if spec is not None:
         return spec
-    return _search(integrator)
-
-
-def _search(integrator: Integrator) -> tuple[str, dict] | None:
+    name = next((n for n, s in INTEGRATORS.items() if s.cls is type(integrator)
+                 and not s.options and s.alias_of is None), None)
     try:
         config = integrator.config()
     except AttributeError:
         return None
-    best = None
-    for name, spec in INTEGRATORS.items():
-        if spec.alias_of is not None or spec.cls is not type(integrator):
-            continue
-        base = _config_of(name)
-        if base is None:
-            continue
-        options = {k: v for k, v in config.items() if base.get(k) != v}
-        if best is None or len(options) < len(best[1]):
-            best = (name, options)
-    return best
+    if name is None:
+        return None
+    defaults = {p: s.default for p, s in inspect.signature(type(integrator)).parameters.items()}
+    options = {k: v for k, v in config.items() if defaults.get(k) != v}
+    for key in list(options):           # drop what the others imply (band: no preconditioner)
+        fewer = {k: v for k, v in options.items() if k != key}
+        if type(integrator)(**fewer).config() == config:
+            options = fewer
+    return name, options

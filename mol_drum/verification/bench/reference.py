@@ -78,7 +78,7 @@ def make_reference(scene: Scene, level: int, scheme: str, integrator: str = "cvo
     from ... import __version__
     phi_min, phi_max = res.phi_range
     meta = {"grid": asdict(cand.grid), "n": cand.grid.n, "level": level, "scheme": scheme,
-            "integrator": integrator, "method": res.method, "rtol": rtol, "atol": atol,
+            "integrator": integrator, "method": repr(res.solver), "rtol": rtol, "atol": atol,
             "wall_s": wall, "steps": res.stats.get("steps"), "nfev": res.stats.get("nfev"),
             "peak_rss_mb": peak_rss_mb(), "phi_min": phi_min, "phi_max": phi_max,
             "mass_drift": float(res.mass_drift),

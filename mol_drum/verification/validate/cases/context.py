@@ -14,6 +14,8 @@ of successive errors under halving of every spacing.
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -23,7 +25,6 @@ from ....model.params import SurfaceFlow
 from ....model.scene import Scene
 from ....numerics import operator
 from ....numerics.grid import Grid, Mesh
-from ....numerics.integrators import DEFAULT_INTEGRATOR, Integrator, get_integrator
 from ....run.result import Result
 from ....run.solve import solve
 from ... import baseline
@@ -229,10 +230,8 @@ class Context:
         """:func:`mol_drum.solve` of the arguments, computed once."""
         key = ("mol", scene, grid, scheme, tuple(sorted(options.items())))
         if key not in self.runs:
-            if self.operator_hook is not None:
-                inner = get_integrator(options.pop("integrator", DEFAULT_INTEGRATOR))
-                options["integrator"] = _Hooked(inner, self.operator_hook)
-            self.runs[key] = solve(scene, grid, scheme=scheme, **options)
+            with _hooked(self.operator_hook):
+                self.runs[key] = solve(scene, grid, scheme=scheme, **options)
         return self.runs[key]
 
     def fd(self, scene: Scene, grid: Grid) -> Result:
@@ -259,25 +258,22 @@ class Context:
         return self.runs[key]
 
 
-class _Hooked(Integrator):
-    """``inner`` integrating ``hook(op)`` instead of ``op``."""
-
-    def __init__(self, inner: Integrator, hook: Callable):
-        self.inner, self.hook = inner, hook
-        self.name = f"{inner.name} (operator hooked)"
-
-    def _start(self, op, *args):
-        return self.inner._start(self.hook(op), *args)
-
-    def _advance(self, state, t):
-        return self.inner._advance(state, t)
-
-    def _advance_all(self, state, times, y0):
-        # a backend's _start may set up for its one-call path only (cvode's small runs)
-        return self.inner._advance_all(state, times, y0)
-
-    def _stats(self, state):
-        return self.inner._stats(state)
+@contextlib.contextmanager
+def _hooked(hook: Callable | None):
+    """Within the block, :func:`mol_drum.solve` integrates ``hook(op)`` instead of the
+    operator ``op`` it assembled (nothing changes when ``hook`` is None). The Result still
+    names the Solver it was asked for: the hook is the checker's perturbation, not a
+    method. The cases run one at a time in a process, so a module attribute is enough."""
+    if hook is None:
+        yield
+        return
+    solve_module = sys.modules[solve.__module__]      # mol_drum.run.solve
+    real = solve_module.assemble
+    solve_module.assemble = lambda *args, **kwargs: hook(real(*args, **kwargs))
+    try:
+        yield
+    finally:
+        solve_module.assemble = real
 
 
 # ---------------------------------------------------------------------------- helpers
