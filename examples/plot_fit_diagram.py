@@ -12,7 +12,7 @@ through ``Diagram.from_image`` (docs/inverse.md).
 """
 
 from mol_drum import Grid, Scene, solve
-from mol_drum.inverse import Photometry, camera_diagram, fit
+from mol_drum.inverse import Photometry, Polish, camera_diagram, fit
 
 truth = Scene.paper().replace(**{"diffusion.surface_axial": 36.0,
                                  "diffusion.surface_radial": 36.0,
@@ -27,7 +27,7 @@ print(data)
 # itself. The polish re-checks the optimum on a finer grid.
 res = fit(data, Scene.paper(),
           free=("diffusion.surface_axial", "flow.A", "geometry.surface_thickness"),
-          photometry=Photometry(blur_mm=1.5), polish=Grid(240, 8, 6))
+          photometry=Photometry(blur_mm=1.5), polish=Polish(Grid(240, 8, 6)))
 print(res.summary())
 
 # %%

@@ -1,11 +1,14 @@
 """One number check everywhere (mol_drum._checks.require_number): bools and strings refused,
 numpy scalars accepted, every refusal a ValueError naming the parameter and its range."""
 
+import contextlib
+
 import numpy as np
 import pytest
 
 from mol_drum import Diffusion, Geometry, Grid, Observe, Pulses, Scene, SurfaceFlow, solve
 from mol_drum._checks import require_number
+from mol_drum.inverse.settings import FitLimits, Polish
 from mol_drum.numerics.integrators import get_integrator
 from mol_drum.numerics.method import Solver
 
@@ -151,10 +154,25 @@ def test_fit_checks_its_options_before_solving(kw, name, monkeypatch):
     from mol_drum.inverse import fit
     monkeypatch.setattr("mol_drum.inverse.forward.Forward.__init__",
                         lambda *a, **k: pytest.fail("solved"))
+    from mol_drum.inverse.settings import FLAT
     d = Diagram(np.linspace(1, 344, 8), np.linspace(0, 0.2, 3), np.full((3, 8), 0.5),
                 sigma=0.01)
-    with pytest.raises(ValueError, match=name):
+    flat = set(kw) & set(FLAT)          # the former flat keywords: deprecated, still checked
+    with pytest.warns(DeprecationWarning) if flat else contextlib.nullcontext(), \
+            pytest.raises(ValueError, match=name):
         fit(d, Scene(duration=0.2), **kw)
+
+
+@pytest.mark.parametrize("make, name", [
+    (lambda: Solver(rtol="1e-3"), "rtol"), (lambda: Solver(scheme=1), "scheme"),
+    (lambda: FitLimits(max_nfev=True), "max_nfev"), (lambda: FitLimits(max_nfev=2.0), "max_nfev"),
+    (lambda: FitLimits(time_budget_s=-1), "time_budget_s"),
+    (lambda: FitLimits(basins=1), "basins"), (lambda: Polish(steps="2"), "polish_steps"),
+    (lambda: Polish(grid=(1, 2, 3)), "grid"), (lambda: Polish(solver="vanleer"), "solver"),
+])
+def test_the_fit_s_parts_check_themselves(make, name):
+    with pytest.raises(ValueError, match=name):
+        make()
 
 
 def test_solve_symmetry_is_a_flag():

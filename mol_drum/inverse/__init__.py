@@ -18,6 +18,9 @@ Main names:
    :nosignatures:
 
    ~mol_drum.inverse.fit.fit
+   ~mol_drum.inverse.settings.Polish
+   ~mol_drum.inverse.settings.FitLimits
+   ~mol_drum.inverse.settings.FitSettings
    ~mol_drum.inverse.result.FitResult
    ~mol_drum.inverse.result.load_fit
    ~mol_drum.inverse.photometry.Photometry
@@ -26,7 +29,9 @@ Main names:
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
-:mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
+``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
+:mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 
@@ -41,6 +46,8 @@ camera effect is a field of :class:`Photometry` applied in ``Camera``.
 from .fit import fit
 from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
+from .settings import FitLimits, FitSettings, Polish
 from .synthetic import camera_diagram
 
-__all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view"]
+__all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
+           "Polish", "FitLimits", "FitSettings"]

@@ -1,6 +1,6 @@
-"""From the optimum to a :class:`~mol_drum.inverse.result.FitResult`: values, error bars
-(pixel correlation and grid term, :mod:`.uncertainty`), chi^2 per record, and the model and
-residual of each record."""
+"""From the optimum to the fields of a :class:`~mol_drum.inverse.result.FitResult`: values,
+error bars (pixel correlation and grid term, :mod:`.uncertainty`), chi^2 per record, and
+the model and residual of each record."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import numpy as np
 
 from ..analysis.cross_section import CrossSection
 from .diagnose import conditioning
-from .result import FitResult
 from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
 
 __all__ = ["build_result", "CORRELATED_INFLATION", "GRID_WARN_SD"]
@@ -19,10 +18,13 @@ CORRELATED_INFLATION = 1.2
 GRID_WARN_SD = 0.5
 
 
-def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> FitResult:
-    """The FitResult at ``theta`` with the final residual ``r`` and linear coefficients
-    ``coefs`` (fine grid when polished) and the coarse optimum's Jacobian ``J_full``
-    (:meth:`Forward.full_jacobian`)."""
+def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings) -> dict:
+    """The fields of a :class:`~mol_drum.inverse.result.FitResult` at ``theta`` with the
+    final residual ``r`` and linear coefficients ``coefs`` (fine grid when polished) and the
+    coarse optimum's Jacobian ``J_full`` (:meth:`Forward.full_jacobian`): values, error
+    bars, chi^2 per record, the model and residual of each record. Adds the error model to
+    ``diagnostics`` (and the check's shifts in sd to ``check``) and what it finds to
+    ``warnings``."""
     names = fwd.full_names()
     p = len(names)
     full = np.r_[theta[:fwd.n_phys], np.concatenate(
@@ -43,35 +45,43 @@ def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> Fit
         rhos[rec.prefix] = {"lags": list(rho.shape), "rho_first": float(prof_t[1])
                             if prof_t.size > 1 else 0.0,
                             "rho_second": float(prof_x[1]) if prof_x.size > 1 else 0.0}
+    cov_total, se, corr = _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics,
+                                      warnings)
+    table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
+                       for i, a in enumerate(names)}
+    model_d, resid_d = _record_images(fwd, 0, r)
+    data = fwd.records[0].data
+    fitted = fwd.spec.apply(fwd.scene, theta[:fwd.n_scene])
+    fitted = fitted.replace(duration=_covering_duration(fitted, fwd.user_observe, data.t),
+                            observe=fwd.user_observe)
+    fields = dict(
+        scene=fitted, values=dict(zip(names, map(float, full))),
+        stderr=dict(zip(names, map(float, se))), covariance=table(cov_total),
+        correlation=table(corr), chi2_dof=chi2_dof,
+        noise_sigma=float(np.mean(fwd.records[0].sigma)), data=data,
+        model=data.with_values(model_d), residuals=data.with_values(resid_d),
+        chi2_dof_records=per_record)
+    if len(fwd.records) > 1:
+        cs = fwd.records[1].data
+        m, e = _record_images(fwd, 1, r)
+        mask = fwd.records[1].valid
+        diagnostics["cross_section_sigma"] = float(np.mean(fwd.records[1].sigma))
+        fields.update(section_data=cs, section_model=CrossSection(
+            cs.x, cs.r, m, t_h=cs.t_h, kind="model", mask=mask),
+            section_residuals=CrossSection(cs.x, cs.r, e, t_h=cs.t_h, kind="model",
+                                           mask=mask))
+    return fields
+
+
+def _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics, warnings):
+    """(covariance, sd, correlation): the correlated-pixel covariance plus the polish
+    grid's systematic term (:mod:`.uncertainty`), with their warnings."""
+    p = len(names)
     cov, inflation = correlated_covariance(J_full, blocks)
     se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
     sys = np.zeros(p)
     if check:
-        shift = dict(zip(fwd.names, check["shift"]))
-        remain = dict(zip(fwd.names, check["remaining"]))
-        delta = np.array([shift.get(nm, 0.0) for nm in names])
-        sys = grid_systematic(delta)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            check["shift_sd"] = dict(zip(names, (delta / se_stat).tolist()))
-            left = {nm: remain.get(nm, 0.0) / se for nm, se in zip(names, se_stat)}
-        check["remaining_sd"] = left
-        physical = np.arange(p) < fwd.n_phys
-        moved = np.where(physical & (se_stat > 0), np.abs(delta) / np.where(se_stat > 0,
-                                                                          se_stat, 1), 0.0)
-        if moved.max() > GRID_WARN_SD:
-            order = np.argsort(-moved)
-            top = ", ".join(f"{names[i]} {delta[i] / se_stat[i]:+.2f} sd" for i in order[:3]
-                            if moved[i] > GRID_WARN_SD)
-            warnings.append(
-                f"the finer-grid check moved the parameters by more than {GRID_WARN_SD} sd "
-                f"({top}): the polish corrects the fit grid's bias, and the error bars "
-                f"include |shift| / 3 for the polish grid's own (up to "
-                f"{moved.max() / 3:.2g} sd); polish on a finer grid to shrink it")
-        big = [nm for nm, v in list(left.items())[:fwd.n_phys] if abs(v) > GRID_WARN_SD]
-        if big:
-            warnings.append(f"the polish did not converge: a further step would move "
-                            f"{', '.join(big)} by more than {GRID_WARN_SD} sd; raise "
-                            f"polish_steps")
+        sys = _grid_term(fwd, names, se_stat, check, warnings)
     cov_total = cov + np.diag(sys ** 2)
     se = np.sqrt(np.clip(np.diag(cov_total), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -86,37 +96,44 @@ def build_result(fwd, theta, r, coefs, J_full, check, settings, warnings) -> Fit
                         f"{np.sqrt(worst_inf):.2g}x from the residuals' measured "
                         "autocorrelation (a structured misfit counts as correlation too)")
     sv, weakest = conditioning(J_full, names)
-    settings.update(singular_values=sv, weakest_direction=weakest,
-                    error_model={"pixel_correlation": rhos,
-                                 "variance_inflation": dict(zip(names, inflation.tolist())),
-                                 "stderr_statistical": dict(zip(names, se_stat.tolist())),
-                                 "stderr_grid": dict(zip(names, sys.tolist())),
-                                 "grid_term": "|finer-grid shift| / 3" if check else None})
-    table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
-                       for i, a in enumerate(names)}
-    model_d, resid_d = _record_images(fwd, 0, r)
-    data = fwd.records[0].data
-    fitted = fwd.spec.apply(fwd.scene, theta[:fwd.n_scene])
-    fitted = fitted.replace(duration=_covering_duration(fitted, fwd.user_observe, data.t),
-                            observe=fwd.user_observe)
-    res = FitResult(
-        scene=fitted, values=dict(zip(names, map(float, full))),
-        stderr=dict(zip(names, map(float, se))), covariance=table(cov_total),
-        correlation=table(corr), chi2_dof=chi2_dof,
-        noise_sigma=float(np.mean(fwd.records[0].sigma)), data=data,
-        model=data.with_values(model_d), residuals=data.with_values(resid_d),
-        n_solves=fwd.n_solves, wall_s=0.0, settings=settings)
-    res.chi2_dof_records = per_record
-    if len(fwd.records) > 1:
-        cs = fwd.records[1].data
-        m, e = _record_images(fwd, 1, r)
-        mask = fwd.records[1].valid
-        res.section_data = cs
-        settings["cross_section_sigma"] = float(np.mean(fwd.records[1].sigma))
-        res.section_model = CrossSection(cs.x, cs.r, m, t_h=cs.t_h, kind="model", mask=mask)
-        res.section_residuals = CrossSection(cs.x, cs.r, e, t_h=cs.t_h, kind="model",
-                                             mask=mask)
-    return res
+    diagnostics.update(singular_values=sv, weakest_direction=weakest,
+                       error_model={"pixel_correlation": rhos,
+                                    "variance_inflation": dict(zip(names, inflation.tolist())),
+                                    "stderr_statistical": dict(zip(names, se_stat.tolist())),
+                                    "stderr_grid": dict(zip(names, sys.tolist())),
+                                    "grid_term": "|finer-grid shift| / 3" if check else None})
+    return cov_total, se, corr
+
+
+def _grid_term(fwd, names, se_stat, check, warnings) -> np.ndarray:
+    """The polish grid's systematic sd |shift| / 3 per parameter; the shifts and the
+    remaining step in sd go into ``check``."""
+    shift = dict(zip(fwd.names, check["shift"]))
+    remain = dict(zip(fwd.names, check["remaining"]))
+    delta = np.array([shift.get(nm, 0.0) for nm in names])
+    sys = grid_systematic(delta)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        check["shift_sd"] = dict(zip(names, (delta / se_stat).tolist()))
+        left = {nm: remain.get(nm, 0.0) / se for nm, se in zip(names, se_stat)}
+    check["remaining_sd"] = left
+    physical = np.arange(len(names)) < fwd.n_phys
+    moved = np.where(physical & (se_stat > 0), np.abs(delta) / np.where(se_stat > 0,
+                                                                      se_stat, 1), 0.0)
+    if moved.max() > GRID_WARN_SD:
+        order = np.argsort(-moved)
+        top = ", ".join(f"{names[i]} {delta[i] / se_stat[i]:+.2f} sd" for i in order[:3]
+                        if moved[i] > GRID_WARN_SD)
+        warnings.append(
+            f"the finer-grid check moved the parameters by more than {GRID_WARN_SD} sd "
+            f"({top}): the polish corrects the fit grid's bias, and the error bars "
+            f"include |shift| / 3 for the polish grid's own (up to "
+            f"{moved.max() / 3:.2g} sd); polish on a finer grid to shrink it")
+    big = [nm for nm, v in list(left.items())[:fwd.n_phys] if abs(v) > GRID_WARN_SD]
+    if big:
+        warnings.append(f"the polish did not converge: a further step would move "
+                        f"{', '.join(big)} by more than {GRID_WARN_SD} sd; raise "
+                        f"Polish.steps")
+    return sys
 
 
 def _record_images(fwd, k, r):

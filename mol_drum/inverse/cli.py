@@ -47,9 +47,11 @@ from ..model.meta import scene_params
 from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import StatusLine
+from ..run.solve import solver_of
 from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, TIME_BUDGET_S, fit
 from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import write_fit_files
+from .settings import FitLimits, Polish
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
 
@@ -190,8 +192,10 @@ def _fit(args) -> int:
         kwargs["tie"] = {} if args.tie == ["none"] else dict(_tie(t) for t in args.tie)
     grid = grid_from_args(args)
     solver = solver_from_args(args, Solver(scheme=FIT_SCHEME))
-    polish = None if (args.polish or "").lower() == "none" else (
-        parse_grid(args.polish, "--polish") if args.polish else POLISH_GRID)
+    polish = None if (args.polish or "").lower() == "none" else Polish(
+        parse_grid(args.polish, "--polish") if args.polish else POLISH_GRID,
+        solver_of(solver, scheme=args.polish_scheme), args.polish_steps)
+    limits = FitLimits(max_nfev=args.max_nfev, time_budget_s=args.time_budget)
     engine, _ = engine_from_args(args)
     out = _output(args, "fit")
     progress = None if args.quiet else _FitProgress()
@@ -200,9 +204,8 @@ def _fit(args) -> int:
     try:
         with engine as pool:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
-                      solver=solver, polish=polish, polish_scheme=args.polish_scheme,
-                      polish_steps=args.polish_steps, time_budget_s=args.time_budget,
-                      executor=pool, max_nfev=args.max_nfev, progress=progress, **kwargs)
+                      solver=solver, polish=polish, limits=limits, executor=pool,
+                      progress=progress, **kwargs)
     finally:
         if progress is not None:
             progress.close()

@@ -10,7 +10,7 @@ columns analytic, the solves mapped over ``executor``.
 
 Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
 runs on 172 x (6 + 4) cells with the linear ``kappa`` scheme, then the optimum is checked on
-345 x (16 + 12) ``vanleer``, where up to ``polish_steps`` Gauss-Newton steps reusing the
+345 x (16 + 12) ``vanleer``, where up to ``Polish.steps`` Gauss-Newton steps reusing the
 coarse Jacobian are kept while the fine-grid cost drops. The error bars
 (:mod:`.uncertainty`) are corrected for the residuals' measured pixel correlation and carry
 a systematic term for the polish grid's own bias; a profile over the layer thickness
@@ -19,36 +19,43 @@ a systematic term for the polish grid's own bias; a profile over the layer thick
 
 from __future__ import annotations
 
-import dataclasses
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from .._checks import require_choice, require_number
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
 from ..numerics.grid import Grid
-from ..numerics.method import Solver
-from ..numerics.schemes import SCHEMES
 from ..run.progress import as_progress
-from ..run.solve import solver_of
 from .assemble import build_result
 from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
-from .forward import CAMERA_PARAMETERS, BudgetExceeded, Forward, Record
+from .forward import BudgetExceeded, Forward, Record, camera_parameters
 from .parameters import ParameterSpec
 from .photometry import Photometry
 from .result import FitResult
+from .settings import (
+    FIT_GRID,
+    FIT_SCHEME,
+    FIT_SOLVER,
+    POLISH_GRID,
+    POLISH_SCHEME,
+    TIME_BUDGET_S,
+    FitLimits,
+    FitSettings,
+    Polish,
+    check_fit_options,
+    finite_or_none,
+    from_flat_keywords,
+)
 from .start import BASIN_CHI2, default_scene, explicit_centres, start_scene, thickness_basins
 
 __all__ = ["fit", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER",
-           "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
+           "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S", "Polish", "FitLimits"]
 
 DEFAULT_FREE = ("diffusion.surface_axial", "flow.A", "flow.B", "geometry.surface_thickness")
 DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
-FIT_GRID, FIT_SCHEME = Grid(172, 6, 4), "kappa"
-FIT_SOLVER = Solver(scheme=FIT_SCHEME, rtol=1e-3)
-POLISH_GRID, POLISH_SCHEME = Grid(345, 16, 12), "vanleer"
 
 #: Stopping tolerances of least_squares: a relative cost change of 1e-6 is about 0.1 of a
 #: chi^2 unit for a 5 h diagram, and a relative step of 1e-6 is far below any parameter's
@@ -58,22 +65,14 @@ FTOL = XTOL = 1e-6
 #: A polish step is taken only when Gauss-Newton predicts a cost drop above this.
 MIN_POLISH_GAIN = 0.25
 
-#: Default wall-time budget of a fit (s): a start so bad that every solve is stiff ends
-#: with a message instead of running for hours (a normal 12-parameter fit: 5-25 s).
-TIME_BUDGET_S = 600.0
-
 _DEFAULT_TIE = object()
 
 
 def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE,
         bounds=None, steps=None, photometry: Photometry = Photometry(), start="paper",
-        grid: Grid | None = None, solver: Solver | None = None, scheme: str | None = None,
-        integrator: str | None = None, rtol: float | None = None, atol: float | None = None,
-        polish: Grid | None = POLISH_GRID,
-        polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
-        cross_section_photometry: Photometry | None = None, basins: bool = True,
-        broyden: bool = True, time_budget_s: float | None = TIME_BUDGET_S, executor=None,
-        max_nfev: int = 30, progress=None) -> FitResult:
+        grid: Grid | None = None, solver=None, polish: Polish | None = Polish(),
+        cross_section=None, limits: FitLimits = FitLimits(), executor=None, progress=None,
+        **deprecated) -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
     Parameters
@@ -97,168 +96,190 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         Start values: the paper-style estimates of the diagram (checked against the tracks'
         speeds, :func:`~mol_drum.inverse.start.plausible_velocity`), the scene's values,
         another scene, or a dict path -> value over the scene.
-    grid, solver
-        The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``);
-        ``scheme``, ``integrator``, ``rtol``, ``atol`` override those fields of ``solver``.
-    polish, polish_scheme, polish_steps
-        The finer-grid check and polish (default 345 x (16 + 12), vanleer, 2 steps);
-        ``polish=None`` skips it (a warning says so).
-    cross_section : CrossSection, optional
-        A photo of phi(r, x) at ``cross_section.t_h`` (h), fitted jointly: its residuals
-        in its own noise units (``sigma``, else estimated) beside the diagram's.
-    cross_section_photometry : Photometry, optional
-        Its camera (default: no blur, offset and gain fitted).
-    basins : bool
-        Profile the cost over the layer thickness for a second basin (default True, when
-        the thickness is free: 5 coarse solves).
-    broyden : bool
-        The optimiser's Jacobians after the first are Broyden updates (no solves); the
-        error bars always use finite differences at the optimum.
-    time_budget_s : float or None
-        Wall time after which no new solve starts (default 600 s); the fit then ends, not
-        converged, with a message.
+    grid, solver : Grid, Solver
+        The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``).
+    polish : Polish or None
+        The finer-grid check and polish (default ``Polish()``: 345 x (16 + 12), the fit's
+        Solver with vanleer, 2 steps); None skips it (a warning says so).
+    cross_section : CrossSection or (CrossSection, Photometry), optional
+        A photo of phi(r, x) at its ``t_h`` (h) and its camera (default: no blur, offset
+        and gain fitted), fitted jointly: its residuals in its own noise units (``sigma``,
+        else estimated) beside the diagram's.
+    limits : FitLimits
+        Evaluations, wall time, the thickness profile and Broyden updates (default
+        ``FitLimits()``: 30, 600 s, both on).
     executor : concurrent.futures.Executor, optional
         Runs the Jacobian's solves (threads do not help: CVODE holds the GIL).
-    max_nfev : int
-        Residual evaluations of the optimiser.
     progress : Progress, optional
         ``update(done_solves, total_estimate, stage=..., cost=..., unit="solves")`` and
         ``close()`` (:mod:`mol_drum.run.progress`).
+    **deprecated
+        The former flat keywords (``scheme``, ``integrator``, ``rtol``, ``atol``,
+        ``polish_scheme``, ``polish_steps``, ``cross_section_photometry``, ``max_nfev``,
+        ``time_budget_s``, ``basins``, ``broyden``), mapped onto the objects above with a
+        DeprecationWarning (:func:`~mol_drum.inverse.settings.from_flat_keywords`).
 
     Returns
     -------
     FitResult
     """
-    t_start, cpu_start = time.perf_counter(), time.process_time()
-    grid = grid or FIT_GRID
-    solver = solver_of(FIT_SOLVER if solver is None else solver, scheme=scheme,
-                       integrator=integrator, rtol=rtol, atol=atol)
-    _check_options(diagram, photometry, solver.scheme, polish_scheme, polish, max_nfev,
-                   free=free, steps=steps, rtol=solver.rtol, polish_steps=polish_steps,
-                   executor=executor, progress=progress, time_budget_s=time_budget_s)
+    clock = (time.perf_counter(), time.process_time())
+    solver, polish, section, limits = from_flat_keywords(deprecated, solver, polish,
+                                                         cross_section, limits)
+    job = _prepare(diagram, scene, dict(free=free, tie=tie, bounds=bounds, steps=steps),
+                   photometry, start, grid or FIT_GRID, solver, polish, section, limits,
+                   executor, progress, clock[0])
+    return _finish(job, _optimise(job), clock)
+
+
+@dataclass
+class _Job:
+    """A prepared fit: the forward map, its start and bounds, and what is collected."""
+
+    diagram: Diagram
+    scene: Scene
+    spec: ParameterSpec
+    fwd: Forward
+    settings: FitSettings
+    theta0: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    progress: object
+    warnings: list = field(default_factory=list)
+    diagnostics: dict = field(default_factory=dict)
+
+
+def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, section,
+             limits, executor, progress, t_start) -> _Job:
+    """Checks, the free parameters and their start, the records and the forward map."""
+    free, tie = names["free"], names["tie"]
+    check_fit_options(diagram, photometry, free=free, steps=names["steps"], executor=executor,
+                   progress=progress)
     progress = as_progress(progress)
     warnings: list[str] = []
     scene = default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    names = (free,) if isinstance(free, str) else tuple(free)
-    camera_names = [n for n in names if n in CAMERA_PARAMETERS]
-    scene_names = [n for n in names if n not in CAMERA_PARAMETERS]
-    if "cross_section.blur_mm" in camera_names and cross_section is None:
+    free = (free,) if isinstance(free, str) else tuple(free)
+    cameras = camera_parameters()
+    camera_names = [n for n in free if n in cameras]
+    scene_names = [n for n in free if n not in cameras]
+    if "cross_section.blur_mm" in camera_names and section is None:
         raise ValueError("free names cross_section.blur_mm but no cross_section= is given")
     scene = explicit_centres(scene, scene_names)
     if tie is _DEFAULT_TIE:
         tie = {t: s for t, s in DEFAULT_TIE.items() if t not in set(scene_names)}
-    spec = ParameterSpec.build(scene, scene_names, tie, bounds, steps)
+    spec = ParameterSpec.build(scene, scene_names, tie, names["bounds"], names["steps"])
     scene = start_scene(diagram, scene, spec, start, warnings)
-    records = _records(diagram, photometry, cross_section, cross_section_photometry, scene)
-    deadline = None if time_budget_s is None else t_start + time_budget_s
+    records = _records(diagram, photometry, section, scene)
+    deadline = None if limits.time_budget_s is None else t_start + limits.time_budget_s
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
                   deadline, total=5 * (len(spec.names) + 1) + 8)
-    fwd.broyden = bool(broyden)
+    fwd.broyden = limits.broyden
     theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
                                         for n in camera_names if n.startswith(r.prefix)]]
-    lo = np.r_[spec.lower, [CAMERA_PARAMETERS[n][0][0] for n in camera_names]]
-    hi = np.r_[spec.upper, [CAMERA_PARAMETERS[n][0][1] for n in camera_names]]
-    settings = {"free": list(spec.names) + camera_names, "tie": spec.tie,
-                "bounds": {nm: [_finite(a), _finite(b)] for nm, a, b in
-                           zip(fwd.names, lo, hi)},
-                "photometry": photometry.to_dict(), "grid": grid.to_dict(),
-                "solver": solver.to_dict(),
-                "polish": polish.to_dict() if polish else None,
-                "polish_scheme": polish_scheme if polish else None,
-                "polish_steps": int(polish_steps), "time_budget_s": time_budget_s,
-                "start": dict(zip(fwd.names, map(float, theta0)))}
-    if cross_section is not None:
-        settings["cross_section_photometry"] = records[1].photometry.to_dict()
-        settings["cross_section_t_h"] = float(cross_section.t_h)
-    ran_out = False
+    lo = np.r_[spec.lower, [cameras[n].fit_range(scene)[0] for n in camera_names]]
+    hi = np.r_[spec.upper, [cameras[n].fit_range(scene)[1] for n in camera_names]]
+    settings = FitSettings(
+        free=tuple(spec.names) + tuple(camera_names), tie=dict(spec.tie),
+        bounds={nm: (finite_or_none(a), finite_or_none(b))
+                for nm, a, b in zip(fwd.names, lo, hi)},
+        start=dict(zip(fwd.names, map(float, theta0))), photometry=photometry, grid=grid,
+        solver=solver, polish=polish, limits=limits,
+        section_photometry=None if section is None else records[1].photometry,
+        section_t_h=None if section is None else float(section[0].t_h))
+    return _Job(diagram, scene, spec, fwd, settings, theta0, lo, hi, progress, warnings)
+
+
+@dataclass
+class _Found:
+    """Where the optimiser ended, and the final (polished) point."""
+
+    theta: np.ndarray           # the coarse optimum
+    theta_final: np.ndarray     # after the polish
+    r_fit: np.ndarray
+    r_final: np.ndarray
+    c_final: list
+    J: np.ndarray               # in the optimiser's parameters, at theta
+    J_full: np.ndarray          # with every record's linear coefficients
+    check: dict | None
+    status: int
+    message: str
+    active: np.ndarray
+    ran_out: bool = False
+
+
+def _optimise(job: _Job) -> _Found:
+    """The local fit, the second basin, and the finer-grid check and polish; or, when the
+    time budget runs out, the best point reached."""
+    fwd, limits, polish = job.fwd, job.settings.limits, job.settings.polish
     try:
-        x0 = _linear_start(fwd, theta0)
-        lo, hi = (np.r_[v, np.full(fwd.n_affine, s)] for v, s in ((lo, -np.inf), (hi, np.inf)))
-        sol = _minimise(fwd, x0, lo, hi, max_nfev)
-        if basins:
-            sol = _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings)
-        theta, status, message = sol.x, sol.status, str(sol.message)
-        settings.update(coarse=dict(zip(fwd.names, map(float, theta))), nfev=int(sol.nfev),
-                        njev=int(sol.njev or 0), broyden_updates=fwd.n_broyden)
+        x0 = _linear_start(fwd, job.theta0)
+        lo, hi = (np.r_[v, np.full(fwd.n_affine, s)] for v, s in
+                  ((job.lo, -np.inf), (job.hi, np.inf)))
+        sol = _minimise(fwd, x0, lo, hi, limits.max_nfev)
+        if limits.basins:
+            sol = _second_basin(fwd, sol, lo, hi, limits.max_nfev, job.warnings,
+                                job.diagnostics)
+        theta = sol.x
+        job.diagnostics.update(coarse=dict(zip(fwd.names, map(float, theta))),
+                               nfev=int(sol.nfev), njev=int(sol.njev or 0),
+                               broyden_updates=fwd.n_broyden)
         J = fwd.jacobian(theta)
         J_full = fwd.full_jacobian(theta)
         _, _, s_fit, c_fit = fwd.at(theta)
         r_fit = fwd.w * (fwd.model(s_fit, c_fit) - fwd.d)
-        fine = None if polish is None else (polish, dataclasses.replace(
-            solver, scheme=polish_scheme))
+        fine = None if polish is None else (polish.grid, polish.solver)
         check, theta_f, r_final, c_final = _polish(fwd, theta, J, r_fit, c_fit, fine,
-                                                   polish_steps, lo, hi)
-        active = sol.active_mask
+                                                   0 if polish is None else polish.steps,
+                                                   lo, hi)
+        return _Found(theta, theta_f, r_fit, r_final, c_final, J, J_full, check,
+                      sol.status, str(sol.message), sol.active_mask)
     except BudgetExceeded:
-        fwd.deadline, ran_out = None, True      # the result needs the best point's Jacobian
-        theta = theta_f = fwd.best[1]
+        fwd.deadline = None         # the result needs the best point's Jacobian
+        theta = fwd.best[1]
         J = fwd.jacobian(theta)
         J_full = fwd.full_jacobian(theta)
         _, _, s_fit, c_final = fwd.at(theta)
-        r_fit = r_final = fwd.w * (fwd.model(s_fit, c_final) - fwd.d)
-        check, status, active = None, 0, np.zeros(theta.size)
-        message = (f"time budget of {time_budget_s:g} s exhausted after {fwd.n_solves} "
-                   f"solves; the values are the best point reached, not an optimum")
-        warnings.append(message)
-    if polish is None:
+        r = fwd.w * (fwd.model(s_fit, c_final) - fwd.d)
+        message = (f"time budget of {limits.time_budget_s:g} s exhausted after "
+                   f"{fwd.n_solves} solves; the values are the best point reached, not an "
+                   "optimum")
+        job.warnings.append(message)
+        return _Found(theta, theta, r, r, c_final, J, J_full, None, 0, message,
+                      np.zeros(theta.size), ran_out=True)
+
+
+def _finish(job: _Job, found: _Found, clock) -> FitResult:
+    """The error bars, the diagnostics and warnings, the timings: the FitResult, built
+    once."""
+    fwd, diagnostics, warnings = job.fwd, job.diagnostics, job.warnings
+    if job.settings.polish is None:
         warnings.append("no finer-grid check (polish=None): the coarse grid's bias is unknown")
-    settings["check"] = check
-    res = build_result(fwd, theta_f, r_final, c_final, J_full, check, settings,
-                       warnings)
-    res.settings["structure"] = structure = residual_structure(
-        *_first_record_residual(fwd, r_final))
-    if not ran_out:
-        _record_warnings(warnings, diagram, spec, active, fwd, theta, J_full, r_fit, res,
-                         structure, scene)
-        if status == 0:
-            warnings.append(f"the optimiser stopped after max_nfev = {max_nfev} evaluations "
-                            "without converging")
-    res.warnings = warnings
-    res.converged, res.message = bool(status > 0), message
-    progress.close()
-    res.wall_s = time.perf_counter() - t_start
-    res.timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
-    res.timings["other_s"] = res.wall_s - res.timings["residual_s"] - res.timings["jacobian_s"]
-    res.timings["cpu_s"] = time.process_time() - cpu_start        # this process only
-    res.n_solves = fwd.n_solves
-    return res
+    diagnostics["check"] = check = found.check
+    fields = build_result(fwd, found.theta_final, found.r_final, found.c_final,
+                          found.J_full, check, diagnostics, warnings)
+    diagnostics["structure"] = structure = residual_structure(
+        *_first_record_residual(fwd, found.r_final))
+    if not found.ran_out:
+        _record_warnings(warnings, job.diagram, job.spec, found.active, fwd, found.theta,
+                         found.J_full, found.r_fit, fields["chi2_dof"], diagnostics,
+                         structure, job.scene)
+        if found.status == 0:
+            warnings.append(f"the optimiser stopped after max_nfev = "
+                            f"{job.settings.limits.max_nfev} evaluations without converging")
+    job.progress.close()
+    wall_s = time.perf_counter() - clock[0]
+    timings = dict(fwd.timings, polish_s=check.pop("polish_s", 0.0) if check else 0.0)
+    timings["other_s"] = wall_s - timings["residual_s"] - timings["jacobian_s"]
+    timings["cpu_s"] = time.process_time() - clock[1]        # this process only
+    return FitResult(**fields, n_solves=fwd.n_solves, wall_s=wall_s, timings=timings,
+                     converged=bool(found.status > 0), message=found.message,
+                     warnings=tuple(warnings), settings=job.settings,
+                     diagnostics=diagnostics)
 
 
-def _check_options(diagram, photometry, scheme, polish_scheme, polish, max_nfev, *,
-                   free=(), steps=None, rtol=1e-3, polish_steps=2, executor=None,
-                   progress=None, time_budget_s=None):
-    """The fit's options, before any solve: each refusal a ValueError naming the option."""
-    if not isinstance(diagram, Diagram):
-        raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
-    if not isinstance(photometry, Photometry):
-        raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
-    for name, s in (("scheme", scheme), ("polish_scheme", polish_scheme)):
-        require_choice(name, s, SCHEMES)
-    if polish is not None and not isinstance(polish, Grid):
-        raise ValueError(f"polish must be a Grid or None, got {type(polish).__name__}")
-    require_number("max_nfev", max_nfev, 1, integer=True)
-    require_number("rtol", rtol, 0, 1, lo_open=True, hi_open=True)
-    require_number("polish_steps", polish_steps, 0, integer=True)
-    if steps is not None and not isinstance(steps, dict):
-        raise ValueError(f"steps must be a dict {{path: absolute step}}, got {steps!r}")
-    for path, h in (steps or {}).items():
-        require_number(f"steps[{path!r}]", h, 0, lo_open=True)
-    if executor is not None and not callable(getattr(executor, "submit", None)):
-        raise ValueError(f"executor must be None or a concurrent.futures.Executor (with "
-                         f"submit), got {type(executor).__name__}")
-    for path in (free,) if isinstance(free, str) else (free or ()):
-        if isinstance(path, str) and (path.split(".")[0] == "observe"
-                                      or path in ("duration", "initial.count")):
-            raise ValueError(f"free = {path!r} is not a physical parameter of the drum: a fit "
-                             "frees geometry, flow, diffusion or the initial pulses' "
-                             "positions and widths, not what is observed or for how long")
-    if time_budget_s is not None:
-        require_number("time_budget_s", time_budget_s, 0, lo_open=True, unit="s")
-
-
-def _records(diagram, photometry, cs, cs_photometry, scene):
+def _records(diagram, photometry, section, scene):
     L = scene.geometry.length
     sigma = diagram.sigma if diagram.sigma is not None else diagram.noise_sigma()
     if not np.all(np.asarray(sigma) > 0):
@@ -266,16 +287,13 @@ def _records(diagram, photometry, cs, cs_photometry, scene):
                          "the Diagram")
     out = [Record("diagram", diagram, sigma, photometry,
                   (float(diagram.x_edges[0]), float(diagram.x_edges[-1])))]
-    if cs is None:
+    if section is None:
         return out
+    cs, cs_photometry = section
     for attr in ("x", "r", "values", "t_h"):
         if not hasattr(cs, attr):
             raise ValueError(f"cross_section must be a CrossSection (x, r, values, mask, "
                              f"sigma, t_h), got {type(cs).__name__} without {attr!r}")
-    cs_photometry = cs_photometry or Photometry()
-    if not isinstance(cs_photometry, Photometry):
-        raise ValueError("cross_section_photometry must be a Photometry, got "
-                         f"{type(cs_photometry).__name__}")
     s_cs = cs.sigma if cs.sigma is not None else _section_sigma(cs)
     if not s_cs > 0:
         raise ValueError("the cross-section's noise level is 0: pass it a sigma")
@@ -333,14 +351,14 @@ def _minimise(fwd, x0, lo, hi, max_nfev):
     return sol
 
 
-def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):
+def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, diagnostics):
     """The thickness profile; a local fit from the best other basin when its first-order
     profile cost comes within :data:`BASIN_CHI2` of the optimum (or below)."""
     J = fwd.jacobian(sol.x)
     found = thickness_basins(fwd, sol.x, J, sol.cost, lo, hi)
     if not found:
         return sol
-    settings["basins"] = [{"thickness_mm": h, "profile_cost": c} for h, c in found]
+    diagnostics["basins"] = [{"thickness_mm": h, "profile_cost": c} for h, c in found]
     h_alt, c_alt = min(found, key=lambda hc: hc[1])
     if c_alt > sol.cost + BASIN_CHI2 / 2:
         return sol
@@ -350,7 +368,7 @@ def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, settings):
     alt = _minimise(fwd, x0, lo, hi, max_nfev)
     best, other = (alt, sol) if alt.cost < sol.cost else (sol, alt)
     gap = 2 * (other.cost - best.cost)
-    settings["second_basin"] = {"thickness_mm": float(other.x[i]), "delta_chi2": gap}
+    diagnostics["second_basin"] = {"thickness_mm": float(other.x[i]), "delta_chi2": gap}
     if gap < BASIN_CHI2 and abs(other.x[i] - best.x[i]) > 0.05 * best.x[i]:
         warnings.append(f"another basin of geometry.surface_thickness at "
                         f"{other.x[i]:.3g} mm is within {gap:.2g} chi2 units of the best "
@@ -396,8 +414,8 @@ def _first_record_residual(fwd, r):
     return img, rec.valid
 
 
-def _record_warnings(warnings, diagram, spec, active, fwd, theta, J, r, res, structure,
-                     scene):
+def _record_warnings(warnings, diagram, spec, active, fwd, theta, J, r, chi2_dof, diagnostics,
+                     structure, scene):
     span = float(diagram.t[-1] - diagram.t[0])
     if "geometry.surface_thickness" in spec.names and span < SHORT_RECORD_H \
             and len(fwd.records) == 1:
@@ -405,13 +423,9 @@ def _record_warnings(warnings, diagram, spec, active, fwd, theta, J, r, res, str
                         f"geometry.surface_thickness: it shows mainly once tracer has gone "
                         f"round through the bulk (study: sd 1.6 mm from 15 min, 0.06 mm from "
                         f"2 h); fix it, add a cross_section, or use a longer record")
-    res.settings["candidates"] = chi2_warnings(warnings, fwd, spec, theta, J, r,
-                                               res.chi2_dof, scene, structure)
+    diagnostics["candidates"] = chi2_warnings(warnings, fwd, spec, theta, J, r, chi2_dof,
+                                              scene, structure)
     hit = [nm for nm, a in zip(fwd.names, active[:fwd.n_phys]) if a != 0]
     if hit:
         warnings.append(f"the fit stopped on a bound of {', '.join(hit)}: widen the bounds "
                         "or fix the parameter")
-
-
-def _finite(v):
-    return float(v) if np.isfinite(v) else None

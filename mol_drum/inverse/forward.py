@@ -13,24 +13,44 @@ the same whatever runs them: CVODE is deterministic and the cameras are applied 
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import warnings
 
 import numpy as np
 
 from ..batch.executor import map_values
+from ..model.meta import ParamInfo, info_of
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..run.solve import solve
 from .parameters import ParameterSpec
+from .photometry import Photometry
 from .records import Record
 
 __all__ = ["solve_task", "map_solves", "Forward", "Record", "model_times", "BudgetExceeded",
-           "CAMERA_PARAMETERS"]
+           "camera_parameters"]
 
-#: Free parameters of a camera rather than the scene: (bounds mm, finite-difference step).
-CAMERA_PARAMETERS = {"photometry.blur_mm": ((0.0, 20.0), 0.05),
-                     "cross_section.blur_mm": ((0.0, 20.0), 0.05)}
+#: The records' prefixes of a camera's free parameters (``"photometry.blur_mm"``).
+CAMERA_PREFIXES = ("photometry", "cross_section")
+
+
+def camera_parameters() -> dict[str, ParamInfo]:
+    """The free parameters of a camera rather than the scene, ``"photometry.blur_mm"`` and
+    ``"cross_section.blur_mm"``, with their metadata as :class:`Photometry` declares them
+    (``model.meta.param``: fit bounds, finite-difference step, unit)."""
+    blur = next(f for f in dataclasses.fields(Photometry) if f.name == "blur_mm")
+    return {f"{p}.blur_mm": info_of(blur, p + ".") for p in CAMERA_PREFIXES}
+
+
+def __getattr__(name):
+    if name == "CAMERA_PARAMETERS":        # deprecated: the table became the declarations
+        warnings.warn("inverse.forward.CAMERA_PARAMETERS is deprecated: use "
+                      "camera_parameters() (Photometry's meta.param declarations)",
+                      DeprecationWarning, stacklevel=2)
+        return {n: (i.fit_range(None), i.step(0.0)) for n, i in camera_parameters().items()}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 #: A Broyden update replaces the finite differences only for a step of at most this many
@@ -103,7 +123,7 @@ class Forward:
     spec : ParameterSpec
         The free scene parameters.
     camera_names : sequence of str
-        Free camera parameters (:data:`CAMERA_PARAMETERS`), after the scene's in theta.
+        Free camera parameters (:func:`camera_parameters`), after the scene's in theta.
     grid : Grid
     solver : Solver
     executor : concurrent.futures.Executor or None
@@ -291,8 +311,10 @@ class Forward:
 
     def fd_steps(self, phys):
         hs = self.spec.fd_steps(phys[:self.n_scene])
-        hc = np.array([CAMERA_PARAMETERS[n][1] for n in self.camera_names])
-        back = phys[self.n_scene:] + hc > np.array([CAMERA_PARAMETERS[n][0][1]
+        infos = camera_parameters()
+        hc = np.array([infos[n].step(v) for n, v in zip(self.camera_names,
+                                                         phys[self.n_scene:])])
+        back = phys[self.n_scene:] + hc > np.array([infos[n].fit_range(self.scene)[1]
                                                     for n in self.camera_names])
         hc[back] = -hc[back]
         return np.r_[hs, hc]

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
-from .._checks import require_choice
+from ..model.meta import ParameterError, Range, param, validate
 
 __all__ = ["Photometry", "Camera", "SectionCamera", "AFFINE_MODES", "ILLUMINATIONS",
            "EXPOSURES", "linear_names", "camera_view"]
@@ -64,30 +64,25 @@ class Photometry:
         ``affine="fit"``; the diagram only).
     """
 
-    blur_mm: float = 0.0
-    affine: str = "fit"
-    offset: float = 0.0
-    gain: float = 1.0
-    illumination: str = "uniform"
-    exposure: str = "uniform"
+    blur_mm: float = param(0.0, kind="float", unit="mm", label="blur",
+                           meaning="standard deviation of the camera's Gaussian blur",
+                           bounds=Range(0, None), fit_step=(0.0, 0.05), fit_bounds=(0.0, 20.0))
+    affine: str = param("fit", kind="str", unit="", label="affine", choices=AFFINE_MODES,
+                        meaning="how offset and gain are found")
+    offset: float = param(0.0, kind="float", unit="", label="offset",
+                          meaning="intensity of phi = 0 (start value, or the value if fixed)")
+    gain: float = param(1.0, kind="float", unit="", label="gain", constraint="non-zero",
+                        meaning="intensity per unit phi (start value, or the value if fixed)")
+    illumination: str = param("uniform", kind="str", unit="", label="illumination",
+                              choices=ILLUMINATIONS, meaning="flat field along x")
+    exposure: str = param("uniform", kind="str", unit="", label="exposure", choices=EXPOSURES,
+                          constraint="\"row\" needs affine \"fit\"",
+                          meaning="one exposure, or a factor per row")
 
     def __post_init__(self):
-        for name in ("blur_mm", "offset", "gain"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(v):
-                raise ValueError(f"{name} must be a finite number, got {v!r}")
-            object.__setattr__(self, name, float(v))
-        if self.blur_mm < 0:
-            raise ValueError(f"blur_mm = {self.blur_mm!r} is out of range: need >= 0 mm")
-        require_choice("affine", self.affine, AFFINE_MODES)
+        validate(self)
         if self.gain == 0:
-            raise ValueError("gain must be non-zero")
-        if self.illumination not in ILLUMINATIONS:
-            raise ValueError(f"illumination must be one of {tuple(ILLUMINATIONS)}, got "
-                             f"{self.illumination!r}")
-        if self.exposure not in EXPOSURES:
-            raise ValueError(f"exposure must be one of {EXPOSURES}, got {self.exposure!r}")
+            raise ParameterError("gain must be non-zero, got 0.0", "gain")
         if self.exposure == "row" and self.affine != "fit":
             raise ValueError("exposure='row' needs affine='fit' (the row factors are solved "
                              "given the fitted offset and gain)")

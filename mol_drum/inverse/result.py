@@ -21,9 +21,9 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,9 +37,8 @@ from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file, write_scene_file
 from ..model.scene import Scene
 from ..numerics.edges import edges_from_centres
-from ..numerics.grid import Grid
-from ..numerics.method import Solver
 from .photometry import Photometry
+from .settings import FitSettings
 
 __all__ = ["FitResult", "load_fit", "FILES", "SECTION_FILES"]
 
@@ -47,9 +46,10 @@ FILES = ("fit.json", "scene_fitted.toml", "model_diagram.csv", "residuals.csv", 
 SECTION_FILES = ("section_model.csv", "section_residuals.csv")
 
 
-@dataclass
+@dataclass(frozen=True)
 class FitResult:
-    """A finished fit (see :func:`mol_drum.inverse.fit`).
+    """A finished fit (see :func:`mol_drum.inverse.fit`), built once and frozen
+    (``dataclasses.replace`` makes a variant).
 
     Attributes
     ----------
@@ -75,14 +75,17 @@ class FitResult:
         cpu_s (CPU time of this process; worker processes not included).
     converged : bool
     message : str
-    warnings : list of str
-    settings : dict
-        free, tie, bounds, photometry, grid, scheme, polish grid and scheme, start values,
-        the coarse optimum, the finer-grid check (costs before and after the polish, each
-        parameter's shift in sd), ``error_model`` (measured pixel correlation, variance
-        inflation, statistical and grid parts of each sd), the thickness profile
-        (``basins``), and ``singular_values`` / ``weakest_direction``: of the Jacobian with
-        unit columns, and the least constrained combination of parameters.
+    warnings : tuple of str
+    settings : FitSettings
+        What was asked (:class:`~mol_drum.inverse.settings.FitSettings`): free, tie,
+        bounds, start values, photometry, grid, Solver, Polish, FitLimits.
+    diagnostics : dict
+        What the fit found: the coarse optimum (``coarse``), ``nfev``, the finer-grid
+        check (``check``: costs before and after the polish, each parameter's shift in
+        sd), ``error_model`` (measured pixel correlation, variance inflation, statistical
+        and grid parts of each sd), the thickness profile (``basins``,
+        ``second_basin``), and ``singular_values`` / ``weakest_direction``: of the Jacobian
+        with unit columns, and the least constrained combination of parameters.
     chi2_dof_records : dict
         chi^2/dof of each record: ``"photometry"`` (the diagram) and ``"cross_section"``.
     section_data, section_model, section_residuals : CrossSection or None
@@ -102,15 +105,25 @@ class FitResult:
     residuals: Diagram
     n_solves: int
     wall_s: float
+    settings: FitSettings
     timings: dict = field(default_factory=dict)
     converged: bool = True
     message: str = ""
-    warnings: list = field(default_factory=list)
-    settings: dict = field(default_factory=dict)
+    warnings: tuple = ()
+    diagnostics: dict = field(default_factory=dict)
     chi2_dof_records: dict = field(default_factory=dict)
     section_data: object = None
     section_model: object = None
     section_residuals: object = None
+
+    def __post_init__(self):
+        if isinstance(self.settings, dict):         # the former untyped settings
+            warnings.warn("FitResult(settings=dict) is deprecated: a FitSettings, with what "
+                          "the fit found in diagnostics=", DeprecationWarning, stacklevel=3)
+            settings, found = FitSettings.split(self.settings)
+            object.__setattr__(self, "settings", settings)
+            object.__setattr__(self, "diagnostics", {**found, **self.diagnostics})
+        object.__setattr__(self, "warnings", tuple(self.warnings))
 
     @property
     def n_data(self) -> int:
@@ -129,7 +142,7 @@ class FitResult:
         width = max(len(n) for n in self.values)
         for n, v in self.values.items():
             lines.append(f"  {n:<{width}}  {v:12.5g} ± {self.stderr[n]:.3g}")
-        em = self.settings.get("error_model")
+        em = self.diagnostics.get("error_model")
         if em:
             worst = max(em["variance_inflation"].values(), default=1.0)
             lines.append("  error bars: least squares with the residuals' measured pixel "
@@ -137,7 +150,7 @@ class FitResult:
                                             if worst > 1.0001 else "none found") + ")"
                          + ("; plus a grid term |finer-grid shift| / 3 in quadrature"
                             if em.get("grid_term") else "; no grid term (no finer-grid check)"))
-        check = self.settings.get("check")
+        check = self.diagnostics.get("check")
         if check:
             moved = {n: v for n, v in check.get("shift_sd", {}).items()
                      if np.isfinite(v) and not n.startswith(("photometry.", "cross_section."))}
@@ -146,13 +159,13 @@ class FitResult:
                          f"{check['cost_at_fit']:.6g} at the coarse optimum, "
                          f"{check['cost_final']:.6g} after {check['steps_accepted']} polish "
                          "step(s); moved " + ", ".join(f"{n} {moved[n]:+.2f} sd" for n in top))
-        basin = self.settings.get("second_basin")
+        basin = self.diagnostics.get("second_basin")
         if basin:
             lines.append(f"  thickness profile: the other basin at {basin['thickness_mm']:.3g}"
                          f" mm is {basin['delta_chi2']:.3g} chi2 units above the best")
-        weak = self.settings.get("weakest_direction")
+        weak = self.diagnostics.get("weakest_direction")
         if weak:
-            sv = self.settings["singular_values"]
+            sv = self.diagnostics["singular_values"]
             top = sorted(weak.items(), key=lambda kv: -abs(kv[1]))[:3]
             lines.append(f"  weakest direction (singular value {sv[-1]:.2g} of 1): "
                          + " ".join(f"{v:+.2f} {n}" for n, v in top))
@@ -171,7 +184,7 @@ class FitResult:
     def fitted_photometry(self) -> Photometry:
         """The diagram's camera with the fitted blur, offset and gain (the flat field's
         higher terms are not carried)."""
-        p = dict(self.settings.get("photometry") or {})
+        p = self.settings.photometry.to_dict()
         p.update(affine="fixed", illumination="uniform")
         for key in ("blur_mm", "offset", "gain"):
             if f"photometry.{key}" in self.values:
@@ -184,7 +197,8 @@ class FitResult:
                 "noise_sigma": self.noise_sigma, "n_data": self.n_data,
                 "n_solves": self.n_solves, "wall_s": self.wall_s, "timings": self.timings,
                 "converged": self.converged, "message": self.message,
-                "warnings": self.warnings, "settings": self.settings,
+                "warnings": list(self.warnings), "settings": self.settings.to_dict(),
+                "diagnostics": self.diagnostics,
                 "chi2_dof_records": self.chi2_dof_records,
                 "data": {"kind": self.data.kind, "sigma": jsonable(self.data.sigma)},
                 **({"section": {"kind": self.section_data.kind,
@@ -211,7 +225,7 @@ class FitResult:
             ax.set_ylim(te[-1], te[0])
         if two:
             cs = self.section_data
-            sig = self.settings.get("cross_section_sigma") or np.nanstd(
+            sig = self.diagnostics.get("cross_section_sigma") or np.nanstd(
                 self.section_residuals.values)
             _three(fig, grid[1], cs.x_edges, cs.r_edges, np.asarray(cs.values, float),
                    self.section_model.values, self.section_residuals.values, sig,
@@ -256,7 +270,7 @@ def write_fit_files(res: FitResult, folder: Path) -> None:
     """Write :data:`FILES` (and :data:`SECTION_FILES` for a joint fit) into the existing
     ``folder`` (what :meth:`FitResult.save` writes)."""
     folder = Path(folder)
-    grid, solver = fitted_method(res.settings)
+    grid, solver = res.settings.fitted_method()
     write_scene_file(folder / "scene_fitted.toml", res.scene, grid, solver, name="fitted")
     write_json(folder / "fit.json", res.to_json())
     res.model.to_csv(folder / "model_diagram.csv")
@@ -265,22 +279,6 @@ def write_fit_files(res: FitResult, folder: Path) -> None:
         res.section_model.to_csv(folder / SECTION_FILES[0])
         res.section_residuals.to_csv(folder / SECTION_FILES[1])
     res.figure().savefig(folder / "fit.png", dpi=120)
-
-
-def fitted_method(settings: dict) -> tuple[Grid, Solver]:
-    """The grid and whole Solver the fitted values hold for: the polish's when the fit was
-    polished, else the fit's (settings of fits saved before the Solver was kept whole
-    have only its scheme and rtol)."""
-    s = settings
-    solver = Solver.from_dict(s["solver"]) if isinstance(s.get("solver"), dict) else \
-        Solver(scheme=s.get("scheme", "kappa"), rtol=s.get("rtol", 1e-3))
-    if s.get("polish"):
-        check = s.get("check") or {}
-        if isinstance(check.get("solver"), dict):
-            return Grid(**s["polish"]), Solver.from_dict(check["solver"])
-        return Grid(**s["polish"]), dataclasses.replace(
-            solver, scheme=s.get("polish_scheme") or solver.scheme)
-    return Grid(**s["grid"]), solver
 
 
 def load_fit(folder) -> FitResult:
@@ -342,11 +340,27 @@ def _read_fit(folder: Path) -> FitResult:
         raise _Damaged(f"scene_fitted.toml: {exc}") from None
     fields = {k: info[k] for k in ("values", "stderr", "covariance", "correlation",
                                    "chi2_dof", "noise_sigma", "n_solves", "wall_s",
-                                   "timings", "converged", "message", "warnings", "settings",
-                                   "chi2_dof_records")}
+                                   "timings", "converged", "message", "chi2_dof_records")}
+    fields["warnings"] = tuple(info["warnings"])
+    fields["settings"], fields["diagnostics"] = _settings(info)
     if "section" in info:
         fields.update(_read_section(folder, info["section"]))
     return FitResult(scene=scene, data=data, model=model, residuals=residuals, **fields)
+
+
+def _settings(info: dict) -> tuple[FitSettings, dict]:
+    """fit.json's settings and diagnostics; a fit saved before FitSettings kept both in one
+    dict, whose keys beyond the settings' are its diagnostics."""
+    d = info["settings"]
+    try:
+        settings = FitSettings.from_dict(d)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise _Damaged(f"settings: {exc}") from None
+    if "diagnostics" in info:
+        if not isinstance(info["diagnostics"], dict):
+            raise _Damaged(f"diagnostics must be a dict, got {info['diagnostics']!r}")
+        return settings, info["diagnostics"]
+    return FitSettings.split(d)
 
 
 def _read_section(folder: Path, about: dict) -> dict:

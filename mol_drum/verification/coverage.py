@@ -74,9 +74,9 @@ def replicate(truth_run, seed: int, executor=None) -> dict:
     """One replicate: per free parameter (true, fitted, sd, independent-pixel sd)."""
     data = camera_file_diagram(truth_run, seed)
     res = fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5), executor=executor)
-    em = res.settings["error_model"]
+    em = res.diagnostics["error_model"]
     rows = {}
-    for n in res.settings["free"]:
+    for n in res.settings.free:
         stat = em["stderr_statistical"][n]
         naive = stat / np.sqrt(max(em["variance_inflation"][n], 1e-300))
         rows[n] = {"true": float(paths.get(TRUTH, n)), "fitted": res.values[n],

@@ -55,7 +55,7 @@ def recovery_check(quick: bool) -> tuple[float, str, bool, str]:
     grid = Grid(345, 16, 12) if quick else Grid(460, 20, 15)
     data = camera_diagram(solve(TRUTH, grid, scheme="vanleer"), **CAMERA)
     res = fit(data, Scene.paper(), photometry=Photometry(blur_mm=CAMERA["blur_mm"]))
-    errors = {n: res.values[n] - paths.get(TRUTH, n) for n in res.settings["free"]}
+    errors = {n: res.values[n] - paths.get(TRUTH, n) for n in res.settings.free}
     value = max(abs(e) / tolerance(n) for n, e in errors.items())
     photometry_ok = (abs(res.values["photometry.offset"] / CAMERA["offset"] - 1) <= 0.02
                      and abs(res.values["photometry.gain"] / CAMERA["gain"] - 1) <= 0.02)
@@ -102,7 +102,7 @@ def main(argv=None) -> int:
     print(res.summary())
     print(f"truth solve {truth_s:.1f} s; fit {res.n_solves} solves, {res.wall_s:.1f} s wall "
           f"({', '.join(f'{k} {v:.1f} s' for k, v in res.timings.items())})")
-    for n in res.settings["free"]:
+    for n in res.settings.free:
         e = res.values[n] - paths.get(TRUTH, n)
         print(f"  {n:28s} true {paths.get(TRUTH, n):8.3f}  error {e:+.4f}  "
               f"({e / res.stderr[n]:+.1f} sd, tolerance {tolerance(n)})")

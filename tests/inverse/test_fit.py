@@ -19,6 +19,7 @@ import pytest
 from mol_drum import Grid, Scene, solve
 from mol_drum.analysis.diagram import Diagram
 from mol_drum.inverse import FitResult, Photometry, camera_diagram, fit, load_fit
+from mol_drum.inverse.fit import POLISH_GRID, FitLimits, Polish
 from mol_drum.model import paths
 from mol_drum.verification.inverse_recovery import CAMERA, TRUTH
 from mol_drum.verification.inverse_recovery import tolerance as _tol
@@ -47,7 +48,7 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     # the one warning: the finer-grid check moved parameters by more than 0.5 sd
     assert res.converged
     assert [w for w in res.warnings if "finer-grid check moved" not in w] == []
-    for name, tol in ((n, _tol(n)) for n in res.settings["free"]):
+    for name, tol in ((n, _tol(n)) for n in res.settings.free):
         assert abs(res.values[name] - paths.get(TRUTH, name)) < tol, name
     assert res.values["photometry.offset"] == pytest.approx(0.15, rel=0.02)
     assert res.values["photometry.gain"] == pytest.approx(0.70, rel=0.02)
@@ -63,13 +64,13 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     # the optimiser's Jacobians after the first are Broyden updates (no solves): two
     # finite-difference Jacobians of 10 solves, one solve per residual, the thickness
     # profile, the check and the polish (51 solves without the updates)
-    assert res.settings["broyden_updates"] >= 1
-    assert 20 + res.settings["nfev"] <= res.n_solves < 45
+    assert res.diagnostics["broyden_updates"] >= 1
+    assert 20 + res.diagnostics["nfev"] <= res.n_solves < 45
 
 
 @pytest.mark.slow
 def test_polish_lowers_the_fine_grid_cost(recovered):
-    check = recovered.settings["check"]
+    check = recovered.diagnostics["check"]
     assert check["cost_final"] <= check["cost_at_fit"]
     assert check["steps_accepted"] >= 1
 
@@ -81,9 +82,9 @@ def test_basin_hard_start_reaches_the_same_optimum(data, recovered):
             "geometry.surface_thickness": 6.0}
     res = fit(data, Scene.paper(), photometry=Photometry(blur_mm=1.5), start=hard,
               polish=None)
-    assert res.settings["start"]["diffusion.surface_axial"] == 82.0
+    assert res.settings.start["diffusion.surface_axial"] == 82.0
     assert any("polish=None" in w for w in res.warnings)
-    for name, v in recovered.settings["coarse"].items():
+    for name, v in recovered.diagnostics["coarse"].items():
         assert res.values[name] == pytest.approx(v, rel=1e-3, abs=2e-3), name
 
 
@@ -181,7 +182,7 @@ def test_pickling_and_saving(tmp_path, data, truth_run):
 def test_short_record_warns_for_a_free_thickness(data):
     short = data.window(t=(0, 0.5))
     res = fit(short, TRUTH, free=("geometry.surface_thickness",), start="scene",
-              photometry=Photometry(blur_mm=1.5), polish=None, max_nfev=3)
+              photometry=Photometry(blur_mm=1.5), polish=None, limits=FitLimits(max_nfev=3))
     assert any("short for a free geometry.surface_thickness" in w for w in res.warnings)
     assert res.stderr["geometry.surface_thickness"] > 0.1      # study: 0.56 mm from 30 min
 
@@ -191,7 +192,7 @@ def test_bound_hit_warns(data):
     res = fit(short, TRUTH, free=("diffusion.surface_axial",),
               start={"diffusion.surface_axial": 22.0},
               bounds={"diffusion.surface_axial": (20.0, 25.0)}, polish=None,
-              photometry=Photometry(blur_mm=1.5), max_nfev=5)
+              photometry=Photometry(blur_mm=1.5), limits=FitLimits(max_nfev=5))
     assert res.values["diffusion.surface_axial"] == pytest.approx(25.0)
     assert any("bound of diffusion.surface_axial" in w for w in res.warnings)
 
@@ -207,13 +208,49 @@ def test_bound_hit_warns(data):
     (dict(free=("diffusion.surface_radial",), tie={"diffusion.surface_radial":
                                                    "diffusion.surface_axial"}),
      "free and tied"),
-    (dict(scheme="nope"), "scheme"),
+    (dict(solver="kappa"), "solver"),
     (dict(photometry="blur"), "photometry"),
-    (dict(max_nfev=0), "max_nfev"),
+    (dict(polish=POLISH_GRID.to_dict()), "polish"),
+    (dict(limits=(30, 600)), "limits"),
 ])
 def test_bad_inputs(data, kw, word):
     with pytest.raises(ValueError, match=word):
         fit(data.window(t=(0, 0.1)), TRUTH, **kw)
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(scheme="nope"), "scheme"), (dict(max_nfev=0), "max_nfev"),
+    (dict(polish_steps=-1), "polish_steps"), (dict(time_budget_s=0), "time_budget_s"),
+])
+def test_the_former_flat_keywords_warn_and_are_checked(data, kw, word):
+    with pytest.warns(DeprecationWarning, match=f"{next(iter(kw))}= -> "), \
+            pytest.raises(ValueError, match=word):
+        fit(data.window(t=(0, 0.1)), TRUTH, **kw)
+    with pytest.raises(TypeError, match="polish_grid"):
+        fit(data.window(t=(0, 0.1)), TRUTH, polish_grid=POLISH_GRID)
+
+
+def test_the_flat_keywords_map_onto_the_component_objects():
+    from mol_drum import Solver
+    from mol_drum.analysis.cross_section import CrossSection
+    from mol_drum.inverse.settings import from_flat_keywords
+
+    section = CrossSection(np.arange(3.0), np.arange(2.0), np.zeros((2, 3)), t_h=1.0)
+    camera = Photometry(blur_mm=0.5)
+    old = dict(scheme="upwind", rtol=1e-4, polish_scheme="koren", polish_steps=1,
+               cross_section_photometry=camera, max_nfev=9, time_budget_s=5.0,
+               basins=False, broyden=False)
+    with pytest.warns(DeprecationWarning):
+        got = from_flat_keywords(old, None, Grid(40, 3, 2), section, None)
+    fit_solver = Solver(scheme="upwind", rtol=1e-4)
+    assert got == (fit_solver, Polish(Grid(40, 3, 2), fit_solver.replace(scheme="koren"), 1),
+                   (section, camera), FitLimits(9, 5.0, basins=False, broyden=False))
+    new = from_flat_keywords({}, fit_solver, Polish(Grid(40, 3, 2),
+                                                    fit_solver.replace(scheme="koren"), 1),
+                             (section, camera), FitLimits(9, 5.0, False, False))
+    assert new == got
+    assert from_flat_keywords({}, None, Polish(), None, None)[1].solver \
+        == Solver(scheme="vanleer")             # the fit's Solver, scheme vanleer
 
 
 def test_noise_free_data_needs_sigma(truth_run):
@@ -260,9 +297,9 @@ def test_jacobian_columns(data):
 def test_identifiability_report(recovered):
     """The study: columns scaled to unit norm span 1 -> 0.18, and the weakest direction is
     D against offset and gain (the photometric calibration trades against diffusion)."""
-    sv = recovered.settings["singular_values"]
+    sv = recovered.diagnostics["singular_values"]
     assert sv[0] == pytest.approx(1.0) and 0.01 < sv[-1] < 0.5
-    weak = recovered.settings["weakest_direction"]
+    weak = recovered.diagnostics["weakest_direction"]
     top = sorted(weak, key=lambda n: -abs(weak[n]))[:3]
     assert set(top) >= {"photometry.offset", "photometry.gain"}
     assert "weakest direction" in recovered.summary()
@@ -334,10 +371,32 @@ def test_scene_fitted_keeps_the_whole_solver_of_the_fit_or_its_polish(tmp_path, 
     solver = Solver(scheme="upwind", options={"krylov_dim": 7})
     short = data.window(t=(0, 0.25))
     for polish, expected in ((None, solver),
-                             (Grid(86, 3, 2), solver.replace(scheme="vanleer"))):
+                             (Polish(Grid(86, 3, 2), steps=0), solver.replace(scheme="vanleer"))):
         res = fit(short, TRUTH, free=("diffusion.surface_axial",), start="scene",
-                  photometry=Photometry(blur_mm=1.5), polish=polish, polish_steps=0,
-                  max_nfev=2, basins=False, solver=solver)
+                  photometry=Photometry(blur_mm=1.5), polish=polish,
+                  limits=FitLimits(max_nfev=2, basins=False), solver=solver)
         res.save(tmp_path / str(polish))
         saved = read_scene_file(tmp_path / str(polish) / "scene_fitted.toml")
         assert saved.solver == expected
+
+
+def test_photometry_declares_its_parameters_with_meta_param():
+    import dataclasses
+
+    from mol_drum.inverse import forward
+    from mol_drum.model.meta import infos
+
+    info = {i.name: i for i in infos(Photometry)}
+    assert list(info) == [f.name for f in dataclasses.fields(Photometry)]
+    assert info["blur_mm"].unit == "mm" and info["affine"].allowed == ("fit", "varpro", "fixed")
+    cams = forward.camera_parameters()
+    assert set(cams) == {"photometry.blur_mm", "cross_section.blur_mm"}
+    assert cams["cross_section.blur_mm"].fit_range(None) == (0.0, 20.0)
+    assert cams["photometry.blur_mm"].step(3.0) == 0.05
+    with pytest.warns(DeprecationWarning, match="CAMERA_PARAMETERS"):
+        assert forward.CAMERA_PARAMETERS["photometry.blur_mm"] == ((0.0, 20.0), 0.05)
+    for kw, word in ((dict(blur_mm=-1.0), "blur_mm"), (dict(gain=0.0), "gain"),
+                     (dict(exposure="row", affine="varpro"), "exposure"),
+                     (dict(illumination="cubic"), "illumination")):
+        with pytest.raises(ValueError, match=word):
+            Photometry(**kw)

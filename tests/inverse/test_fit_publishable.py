@@ -13,6 +13,7 @@ from mol_drum import Grid, Observe, solve
 from mol_drum.analysis.compare import compare
 from mol_drum.analysis.cross_section import CrossSection
 from mol_drum.inverse import Photometry, camera_diagram, camera_view, fit
+from mol_drum.inverse.fit import FitLimits
 from mol_drum.numerics.method import Solver
 from mol_drum.verification.coverage import camera_file_diagram
 from mol_drum.verification.inverse_recovery import TRUTH
@@ -44,7 +45,7 @@ def test_correlated_pixels_widen_the_error_bars_and_are_named(correlated_fit):
     widened by the measured correlation, a warning says so, and the chi2 warning blames
     the noise model, not a model parameter."""
     res = correlated_fit
-    em = res.settings["error_model"]
+    em = res.diagnostics["error_model"]
     assert em["variance_inflation"]["diffusion.surface_axial"] > 2.0
     assert any("pixels are correlated" in w for w in res.warnings)
     chi2 = [w for w in res.warnings if w.startswith("chi2/dof")]
@@ -54,7 +55,7 @@ def test_correlated_pixels_widen_the_error_bars_and_are_named(correlated_fit):
 
 def test_white_noise_error_bars_are_the_least_squares_ones(run_1h):
     res = _two(camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2))
-    inflation = res.settings["error_model"]["variance_inflation"]
+    inflation = res.diagnostics["error_model"]["variance_inflation"]
     assert all(v == pytest.approx(1.0, abs=1e-9) for v in inflation.values())
     assert not any("correlated" in w for w in res.warnings)
 
@@ -63,10 +64,10 @@ def test_white_noise_error_bars_are_the_least_squares_ones(run_1h):
 def test_finer_grid_shift_is_reported_in_sd_and_enters_the_error_bars(run_1h):
     res = _two(camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2),
                polish=Grid(345, 16, 12))
-    check, em = res.settings["check"], res.settings["error_model"]
+    check, em = res.diagnostics["check"], res.diagnostics["error_model"]
     D = "diffusion.surface_axial"
     stat, grid = em["stderr_statistical"][D], em["stderr_grid"][D]
-    shift = res.values[D] - res.settings["coarse"][D]
+    shift = res.values[D] - res.diagnostics["coarse"][D]
     assert check["shift_sd"][D] == pytest.approx(shift / stat, rel=1e-6)
     assert grid == pytest.approx(abs(shift) / 3, rel=1e-6) and grid > 0
     assert res.stderr[D] == pytest.approx(np.hypot(stat, grid), rel=1e-9)
@@ -76,7 +77,7 @@ def test_finer_grid_shift_is_reported_in_sd_and_enters_the_error_bars(run_1h):
 # ---------------------------------------------------------------- time budget, start
 def test_time_budget_ends_the_fit_with_a_message(run_1h):
     data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2)
-    res = _two(data, time_budget_s=1e-3)
+    res = _two(data, limits=FitLimits(time_budget_s=1e-3))
     assert not res.converged and "time budget" in res.message
     assert any("time budget" in w for w in res.warnings)
     assert np.isfinite(res.values["diffusion.surface_axial"])
@@ -170,10 +171,10 @@ def test_second_thickness_basin_is_searched():
     kw = dict(free=free, start={"geometry.surface_thickness": 9.1}, polish=None,
               photometry=Photometry(blur_mm=1.5))
     h = "geometry.surface_thickness"
-    assert fit(data, truth, basins=False, **kw).values[h] > 7
+    assert fit(data, truth, limits=FitLimits(basins=False), **kw).values[h] > 7
     res = fit(data, truth, **kw)
     assert abs(res.values[h] - 4.2) < 0.15
-    assert res.settings["second_basin"]["delta_chi2"] > 100
+    assert res.diagnostics["second_basin"]["delta_chi2"] > 100
 
 
 # ---------------------------------------------------------------- camera view, duration
@@ -215,14 +216,15 @@ def test_progress_protocol_and_solver(run_1h):
     data = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2).window(t=(0, 0.5))
     rec = _Recorder()
     res = _two(data, solver=Solver(scheme="upwind", rtol=1e-3), progress=rec)
-    assert res.settings["solver"] == Solver(scheme="upwind", rtol=1e-3).to_dict()
+    assert res.settings.solver.to_dict() == Solver(scheme="upwind", rtol=1e-3).to_dict()
     done = [c[0] for c in rec.calls]
     assert done == sorted(done) and done[-1] == res.n_solves
     assert all(t >= d for d, t, _ in rec.calls)
     assert {c[2]["unit"] for c in rec.calls} == {"solves"}
     assert {"start", "residual", "jacobian"} <= {c[2]["stage"] for c in rec.calls}
     assert rec.closed == 1
-    assert _two(data, scheme="upwind", max_nfev=1).settings["solver"]["scheme"] == "upwind"
-    assert _two(data, max_nfev=1).settings["solver"]["scheme"] == "kappa"   # the default
+    one = FitLimits(max_nfev=1)
+    assert _two(data, solver=Solver("upwind"), limits=one).settings.solver.scheme == "upwind"
+    assert _two(data, limits=one).settings.solver.scheme == "kappa"   # the default
     with pytest.raises(ValueError, match="progress"):
         _two(data, progress=print)

@@ -64,7 +64,7 @@ def test_fit_polish_steps_and_a_fit_that_did_not_converge_exits_1(tmp_path, run_
     assert "did not converge" in capsys.readouterr().err
     info = json.loads((out / "fit.json").read_text())
     assert info["settings"]["polish_steps"] == 0 and not info["converged"]
-    assert info["settings"]["check"]["steps_accepted"] == 0
+    assert info["diagnostics"]["check"]["steps_accepted"] == 0
 
 
 @pytest.mark.parametrize("extra, word", [

@@ -22,7 +22,15 @@ def saved(tmp_path_factory):
     residuals = Diagram(x, t, rng.normal(0, 0.01, (5, 12)))
     data = Diagram(x, t, model.values + residuals.values)
     cov = {a: {b: (1e-2 if a == b else 1e-3) for b in NAMES} for a in NAMES}
-    res = FitResult(scene=Scene.paper(), values={NAMES[0]: 31.0, NAMES[1]: 20.5},
+    with pytest.warns(DeprecationWarning, match="settings=dict"):      # the former dict
+        res = _result(data, model, residuals, cov)
+    folder = tmp_path_factory.mktemp("fits") / "fit"
+    res.save(folder)
+    return folder, res
+
+
+def _result(data, model, residuals, cov):
+    return FitResult(scene=Scene.paper(), values={NAMES[0]: 31.0, NAMES[1]: 20.5},
                     stderr={NAMES[0]: 0.1, NAMES[1]: 0.1}, covariance=cov, correlation=cov,
                     chi2_dof=1.02, noise_sigma=0.01, data=data, model=model,
                     residuals=residuals, n_solves=12, wall_s=3.5,
@@ -30,9 +38,6 @@ def saved(tmp_path_factory):
                     warnings=["a note"],
                     settings={"grid": {"nx": 40, "n_inner": 3, "n_surface": 2},
                               "scheme": "kappa"})
-    folder = tmp_path_factory.mktemp("fits") / "fit"
-    res.save(folder)
-    return folder, res
 
 
 def test_a_saved_fit_reads_back(saved):
@@ -187,3 +192,40 @@ def test_damaged_joint_fit_folder_is_one_value_error_naming_the_file(saved_joint
     with pytest.raises(ValueError, match=str(folder)) as info:
         load_fit(folder)
     assert words in str(info.value)
+
+
+def test_settings_round_trip_typed_and_a_result_is_frozen(saved):
+    import dataclasses
+
+    from mol_drum import Grid, Solver
+    from mol_drum.inverse.settings import FitSettings
+
+    folder, res = saved
+    back = load_fit(folder)
+    assert isinstance(back.settings, FitSettings) and back.settings == res.settings
+    assert back.settings.grid == Grid(40, 3, 2) and back.settings.solver == Solver("kappa")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        back.wall_s = 1.0
+    assert dataclasses.replace(back, wall_s=1.0).wall_s == 1.0
+
+
+def test_a_fit_folder_of_before_with_the_settings_dict_loads(saved, tmp_path):
+    from mol_drum import Solver
+
+    folder = tmp_path / "old"
+    shutil.copytree(saved[0], folder)
+    info = json.loads((folder / "fit.json").read_text())
+    info["settings"] = {"free": list(NAMES), "grid": {"nx": 40, "n_inner": 3, "n_surface": 2},
+                        "scheme": "upwind", "rtol": 1e-4, "photometry": {"blur_mm": 1.5},
+                        "polish": {"nx": 80, "n_inner": 4, "n_surface": 3},
+                        "polish_scheme": "vanleer", "polish_steps": 1,
+                        "check": {"steps_accepted": 1}, "nfev": 7}
+    del info["diagnostics"]
+    (folder / "fit.json").write_text(json.dumps(info))
+    back = load_fit(folder)
+    assert back.settings.free == NAMES and back.settings.photometry.blur_mm == 1.5
+    assert back.settings.polish.solver == Solver(scheme="vanleer", rtol=1e-4)
+    assert back.settings.polish.steps == 1
+    assert back.diagnostics == {"check": {"steps_accepted": 1}, "nfev": 7}
+    with pytest.warns(DeprecationWarning, match="FitSettings"):
+        assert back.settings["free"] == list(NAMES)
