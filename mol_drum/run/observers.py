@@ -108,8 +108,7 @@ class Observers:
         scene : Scene
         grid : Grid
         **run
-            The other fields of :class:`Result`: ``scheme``, ``method``, ``rtol``, ``atol``,
-            ``stats``, and optionally ``message``, ``integrator``, ``integrator_options``.
+            The other fields of :class:`Result`: ``solver`` and ``stats``.
 
         Returns
         -------

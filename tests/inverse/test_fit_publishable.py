@@ -13,7 +13,7 @@ from mol_drum import Grid, Observe, solve
 from mol_drum.analysis.compare import compare
 from mol_drum.analysis.cross_section import CrossSection
 from mol_drum.inverse import Photometry, camera_diagram, camera_view, fit
-from mol_drum.inverse.fit import FitLimits
+from mol_drum.inverse.fit import FitLimits, Polish
 from mol_drum.numerics.method import Solver
 from mol_drum.verification.coverage import camera_file_diagram
 from mol_drum.verification.inverse_recovery import TRUTH
@@ -63,7 +63,7 @@ def test_white_noise_error_bars_are_the_least_squares_ones(run_1h):
 @pytest.mark.slow
 def test_finer_grid_shift_is_reported_in_sd_and_enters_the_error_bars(run_1h):
     res = _two(camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2),
-               polish=Grid(345, 16, 12))
+               polish=Polish(Grid(345, 16, 12)))
     check, em = res.diagnostics["check"], res.diagnostics["error_model"]
     D = "diffusion.surface_axial"
     stat, grid = em["stderr_statistical"][D], em["stderr_grid"][D]
