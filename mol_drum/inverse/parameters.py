@@ -30,22 +30,12 @@ def expand(scene: Scene, names) -> list[str]:
     ValueError
         An unknown path (listing the allowed ones), or a path that is not numeric.
     """
-    if isinstance(names, str):
-        names = (names,)
-    out = []
-    for name in names:
-        value = paths.get(scene, name)            # unknown path -> ValueError naming it
-        if isinstance(value, tuple) and paths._is_numeric(value):
-            out.extend(f"{name}[{k}]" for k in range(len(value)))
-        elif paths._is_numeric(value):
-            out.append(name)
-        else:
-            raise ValueError(f"parameter path {name!r} is not numeric ({value!r}): a fit can "
-                             "free only numbers; numeric paths: "
-                             f"{', '.join(paths.numeric_paths(scene))}")
-    if len(set(out)) != len(out):
-        raise ValueError(f"free parameters repeat: {out}")
-    return out
+    try:
+        return paths.scalar_paths(scene, names)
+    except ValueError as exc:
+        if str(exc).startswith("parameters repeat"):
+            raise ValueError(f"free {exc}") from None
+        raise
 
 
 def default_step(name: str, value: float) -> float:

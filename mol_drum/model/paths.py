@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .scene import Scene
 
-__all__ = ["PARTS", "paths", "numeric_paths", "get", "replace", "split", "check_ties",
-           "apply_ties"]
+__all__ = ["PARTS", "paths", "numeric_paths", "scalar_paths", "get", "replace", "split",
+           "check_ties", "apply_ties"]
 
 #: The parameter parts of a Scene that paths reach into (``observe`` holds no physics, but
 #: its fields are addressable too so that scene files and sweeps can vary them).
@@ -57,6 +57,34 @@ def paths(scene: "Scene") -> list[str]:
 def numeric_paths(scene: "Scene") -> list[str]:
     """The paths whose value is a real number or a tuple of them: what a fit can free."""
     return [p for p in paths(scene) if _is_numeric(get(scene, p))]
+
+
+def scalar_paths(scene: "Scene", names, *, what: str = "a fit can free") -> list[str]:
+    """The scalar paths of ``names`` (a path or a sequence of them): a tuple field given
+    whole (``"flow.A"``) becomes its entries ``flow.A[k]``. ``what`` says in the message
+    who needs numbers.
+
+    Raises
+    ------
+    ValueError
+        An unknown path (listing the allowed ones), a path that is not numeric, or a
+        repeated one.
+    """
+    if isinstance(names, str):
+        names = (names,)
+    out = []
+    for name in names:
+        value = get(scene, name)            # unknown path -> ValueError naming it
+        if isinstance(value, tuple) and _is_numeric(value):
+            out.extend(f"{name}[{k}]" for k in range(len(value)))
+        elif _is_numeric(value):
+            out.append(name)
+        else:
+            raise ValueError(f"parameter path {name!r} is not numeric ({value!r}): {what} "
+                             f"only numbers; numeric paths: {', '.join(numeric_paths(scene))}")
+    if len(set(out)) != len(out):
+        raise ValueError(f"parameters repeat: {out}")
+    return out
 
 
 def get(scene: "Scene", path: str) -> Any:

@@ -33,7 +33,8 @@ try:        # scipy's own CSR kernel, the one ``A @ v`` calls, without its per-c
 except ImportError:     # pragma: no cover - a scipy that moved it: fall back to ``A @ v``
     _csr_matvec = None
 
-__all__ = ["Operator", "assemble", "face_fluxes"]
+__all__ = ["Operator", "assemble", "face_fluxes", "conductances", "face_stencil",
+           "stencil_matrix"]
 
 
 @dataclass(frozen=True)
@@ -121,31 +122,11 @@ def assemble(mesh: Mesh, scene: Scene, scheme: str = DEFAULT_SCHEME) -> Operator
     """
     adv = get_scheme(scheme)
     Qx, Qr = face_fluxes(mesh, scene)
-    Gx, Gr = _conductances(mesh, scene)
+    Gx, Gr = conductances(mesh, scene)
     # Axial faces: lines are the radial rows j; cells along a line are k = 0..nx-1.
-    axial = _face_triplets(adv, Qx.T, Gx.T, mesh.x_faces, None)
     # Radial faces: lines are the axial columns k; cells along a line are j = 0..nr-1.
-    radial = _face_triplets(adv, Qr, Gr, mesh.r_faces, mesh.n_inner - 1)
-    vol = mesh.volumes
-
-    def to_matrix(trip, along_x):
-        f, cell, line, w = trip
-        if along_x:   # (position along line, line) = (k, j)
-            km, kp, kc = f, f + 1, cell
-            jm = jp = jc = line
-        else:         # (position along line, line) = (j, k)
-            jm, jp, jc = f, f + 1, cell
-            km = kp = kc = line
-        rows = mesh.index(np.concatenate([jm, jp]), np.concatenate([km, kp]))
-        cols = mesh.index(np.concatenate([jc, jc]), np.concatenate([kc, kc]))
-        vals = np.concatenate([-w / vol[jm, km], w / vol[jp, kp]])
-        # Repeated (row, col) pairs (every face adds to two diagonals) are summed by the
-        # CSR conversion in _csr32.
-        return _csr32(sp.coo_matrix((vals, (rows, cols)), shape=(mesh.n, mesh.n)))
-
-    A_ax = to_matrix(axial, True)
-    A_rad = to_matrix(radial, False)
-    A = _csr32(A_ax + A_rad)
+    A = stencil_matrix(mesh, face_stencil(adv, Qx.T, Gx.T, mesh.x_faces, None),
+                       face_stencil(adv, Qr, Gr, mesh.r_faces, mesh.n_inner - 1))
     lband, uband = _bandwidth(A)
     correction = None
     if not adv.is_linear and (np.any(Qx) or np.any(Qr)):
@@ -173,7 +154,7 @@ def face_fluxes(mesh: Mesh, scene: Scene):
     return Qx, Qr
 
 
-def _conductances(mesh: Mesh, scene: Scene):
+def conductances(mesh: Mesh, scene: Scene):
     """Diffusive conductances G (mm^3/h) of the interior faces, shapes as in face_fluxes.
 
     Axial: D_x A_f / Delta x. Radial: D_f A_f / (h_m + h_p) with D_f from
@@ -191,26 +172,60 @@ def _conductances(mesh: Mesh, scene: Scene):
     return Gx, np.broadcast_to(Gr, (mesh.n_r - 1, mesh.n_x))
 
 
-def _face_triplets(adv: AdvectionScheme, Q, G, faces, interface):
-    """(face, cell, line, weight) of F_f = sum_s w_s phi_s along lines of cells.
+def face_stencil(adv: AdvectionScheme, Q, G, faces, interface) -> dict:
+    """The weights ``{offset: w}`` of F_f = sum_s w_s phi_{f + s} on the faces along lines.
 
-    ``Q`` and ``G`` have shape (n - 1, m): n cells per line, m lines; ``faces`` (n + 1,);
-    ``interface`` the index of the face on r_b, or None.
-    A stencil cell one past a wall is mapped to its mirror image, the wall cell itself.
+    ``Q`` and ``G`` (mm^3/h) have shape (n - 1, m): n cells per line, m lines; ``faces``
+    (n + 1,) the face coordinates (mm); ``interface`` the index of the face on r_b, or None.
+    The advective weights are the scheme's (:attr:`AdvectionScheme.weights`); diffusion,
+    F = -G (phi_p - phi_m), adds +G on the minus cell and -G on the plus cell.
     """
-    n_f, m = Q.shape
-    n = n_f + 1
+    n_f = Q.shape[0]
     stencil = dict(adv.weights(Q, faces, interface)) if n_f and np.any(Q) else {}
-    # Diffusion: F = -G (phi_p - phi_m) -> +G on the minus cell, -G on the plus cell.
     stencil[0] = stencil.get(0, 0.0) + G
     stencil[1] = stencil.get(1, 0.0) - G
+    return stencil
+
+
+def stencil_matrix(mesh: Mesh, axial: dict, radial: dict) -> sp.csr_matrix:
+    """The operator (1/h, CSR with int32 indices) of the face stencils of
+    :func:`face_stencil` on the axial faces (lines: radial rows, shape (n_x - 1, n_r)) and
+    the radial faces (lines: axial columns, shape (n_r - 1, n_x)): each face flux adds
+    -w_s/V_m to row m and +w_s/V_p to row p."""
+    vol = mesh.volumes
+
+    def to_matrix(stencil, n, m, along_x):
+        f, cell, line, w = _face_triplets(stencil, n - 1, m)
+        if along_x:   # (position along line, line) = (k, j)
+            km, kp, kc = f, f + 1, cell
+            jm = jp = jc = line
+        else:         # (position along line, line) = (j, k)
+            jm, jp, jc = f, f + 1, cell
+            km = kp = kc = line
+        rows = mesh.index(np.concatenate([jm, jp]), np.concatenate([km, kp]))
+        cols = mesh.index(np.concatenate([jc, jc]), np.concatenate([kc, kc]))
+        vals = np.concatenate([-w / vol[jm, km], w / vol[jp, kp]])
+        # Repeated (row, col) pairs (every face adds to two diagonals) are summed by the
+        # CSR conversion in _csr32.
+        return _csr32(sp.coo_matrix((vals, (rows, cols)), shape=(mesh.n, mesh.n)))
+
+    return _csr32(to_matrix(axial, mesh.n_x, mesh.n_r, True)
+                  + to_matrix(radial, mesh.n_r, mesh.n_x, False))
+
+
+def _face_triplets(stencil: dict, n_f: int, m: int):
+    """(face, cell, line, weight) of a face stencil over ``n_f`` faces on ``m`` lines.
+
+    A stencil cell one past a wall is mapped to its mirror image, the wall cell itself.
+    """
+    n = n_f + 1
     f_idx, line = np.meshgrid(np.arange(n_f), np.arange(m), indexing="ij")
     out = [[], [], [], []]
     for offset, w in stencil.items():
         w = np.broadcast_to(w, (n_f, m))
         cell = f_idx + offset
         if np.any((w != 0) & ((cell < -1) | (cell > n))):
-            raise AssertionError(f"scheme {adv.name} reaches more than one cell past a wall")
+            raise AssertionError("the scheme reaches more than one cell past a wall")
         cell = np.clip(cell, 0, n - 1)          # mirror ghosts: -1 -> 0, n -> n - 1
         keep = w != 0
         for lst, arr in zip(out, (f_idx, cell, line, w)):
@@ -238,6 +253,7 @@ class _LimitedCorrection:
 
     def __init__(self, mesh: Mesh, Qx, Qr, limiter):
         self.limiter = limiter
+        self.keep = (Qx.T != 0, Qr != 0)            # the faces kept, in the order of self.Q
         nr, nx = mesh.n_r, mesh.n_x
         parts = [_limited_faces(Qx.T, mesh.x_faces, lambda pos, line: mesh.index(line, pos)),
                  _limited_faces(Qr, mesh.r_faces, lambda pos, line: mesh.index(pos, line))]
@@ -250,9 +266,17 @@ class _LimitedCorrection:
             shape=(nr * nx, self.Q.size))
 
     def __call__(self, y):
-        inc = limited_increment(y[self.uu], y[self.u], y[self.d], self.limiter,
-                                self.g_a, self.g_r)
-        return self.scatter @ (self.Q * inc)
+        return self.scatter @ (self.Q * self.increments(y))
+
+    def increments(self, y):
+        """phi_f - phi_U of the limited reconstruction on every kept face, at state ``y``."""
+        return limited_increment(y[self.uu], y[self.u], y[self.d], self.limiter,
+                                 self.g_a, self.g_r)
+
+    def on_faces(self, Qx, Qr):
+        """Face arrays shaped like :func:`face_fluxes`' (e.g. their derivative in a
+        parameter) taken on the kept faces, in the order of ``self.Q``."""
+        return np.concatenate([Qx.T[self.keep[0]], Qr[self.keep[1]]])
 
 
 def _limited_faces(Q, faces, flat):

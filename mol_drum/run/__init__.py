@@ -10,6 +10,7 @@ Main names:
    :nosignatures:
 
    ~mol_drum.run.solve.solve
+   ~mol_drum.run.blocks.solve_many
    ~mol_drum.run.result.Result
    ~mol_drum.run.progress.Progress
    ~mol_drum.run.progress.TextProgress
@@ -35,7 +36,7 @@ How to extend:
 from .._lazy import lazy_exports
 
 _EXPORTS = {
-    "solve": ".solve", "Result": ".result", "Progress": ".progress",
+    "solve": ".solve", "solve_many": ".blocks", "Result": ".result", "Progress": ".progress",
     "NoProgress": ".progress", "TextProgress": ".progress", "as_progress": ".progress",
     "estimate_memory": ".budget", "check_memory": ".budget",
     "solve_from_below": ".companion", "from_below_scene": ".companion",

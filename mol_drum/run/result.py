@@ -53,6 +53,11 @@ class Result:
         Radial cell faces (mm), the edges of ``r``; r_b is one of them.
     volumes : ndarray, shape (n_r, n_x)
         Cell volumes pi (r_{j+1}^2 - r_j^2) dx_k (mm^3), the weights of a field's integral.
+    sensitivities : dict of str -> ndarray, shape (n_t, n_x)
+        d diagram / d p for every parameter path of ``solve(..., sensitivities=...)``
+        (1/unit of p); empty otherwise.
+    sensitivity_snapshots : dict of str -> dict of float -> ndarray, shape (n_r, n_x)
+        d phi(r, x) / d p at the snapshot times, per parameter path.
 
     ``scheme``, ``rtol``, ``atol``, ``integrator`` and ``integrator_options`` read
     ``solver``. A Result made without ``x_faces``, ``r_faces`` or ``volumes`` (e.g. loaded from a
@@ -76,6 +81,8 @@ class Result:
     x_faces: np.ndarray | None = None
     r_faces: np.ndarray | None = None
     volumes: np.ndarray | None = None
+    sensitivities: dict = field(default_factory=dict)
+    sensitivity_snapshots: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.x_faces is None or self.r_faces is None or self.volumes is None:

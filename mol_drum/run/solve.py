@@ -28,7 +28,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
           scheme: str | None = None, integrator=None, rtol: float | None = None,
           atol: float | None = None, symmetry: bool | None = None,
           progress: Progress | None = None, memory_limit: float | None = None,
-          **integrator_options) -> Result:
+          sensitivities=None, **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
     Parameters
@@ -65,6 +65,11 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
         Bytes the run may use; refused before anything is built when the estimate
         (:mod:`mol_drum.run.budget`) exceeds it. Default: the memory available now
         (/proc/meminfo); ``math.inf`` turns the check off.
+    sensitivities : str or sequence of str, optional
+        Also integrate the forward sensitivities to these parameters (dotted paths of
+        ``flow``, ``diffusion``, ``geometry``, ``initial``; ``"flow.A"`` for all its entries)
+        in the same run (:mod:`mol_drum.run.blocks`): ``Result.sensitivities[path]``,
+        d diagram / d p, shaped like ``Result.diagram``.
     **integrator_options
         Passed to the integrator's factory (e.g. ``krylov_dim=10``).
 
@@ -84,6 +89,10 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     solver = solver_of(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
     method = solver.build_integrator(**integrator_options)
     progress = as_progress(progress, unit="h")
+    if sensitivities is not None:
+        from .blocks import solve_sensitivities
+        return solve_sensitivities(scene, grid, sensitivities, solver, method, symmetry=symmetry,
+                                   progress=progress, memory_limit=memory_limit)
 
     half = _use_half_domain(scene, grid, symmetry)
     if memory_limit is not None and memory_limit != float("inf"):

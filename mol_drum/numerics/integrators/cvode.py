@@ -155,7 +155,8 @@ class CVODEIntegrator(Integrator):
 
         options, band = self._options(op, counts, rtol, atol)
         clock = None
-        if len(times) >= 2 and len(times) * op.n * 8 <= BLOCK_BYTES:
+        # a block system (numerics.blocks) allows one solve's block per block
+        if len(times) >= 2 and len(times) * op.n * 8 <= getattr(op, "block_bytes", BLOCK_BYTES):
             clock = _StepClock(times, self.max_steps)
             options.update(eventsfn=clock, num_events=1)
         with warnings.catch_warnings():

@@ -68,8 +68,11 @@ def radial_preconditioner(op, counts: dict):
     """The left preconditioner P = I - gamma A_r for ``sksundae.cvode.CVODE``.
 
     ``counts["npsetup"]`` and ``counts["npsolve"]`` count the factorisations and solves.
+    An operator with its own ``radial_diagonals()`` (a block system,
+    :class:`~mol_drum.numerics.blocks.BlockOperator`) gives the diagonals itself.
     """
-    lower, diag, upper = radial_diagonals(op)
+    own = getattr(op, "radial_diagonals", None)
+    lower, diag, upper = own() if own is not None else radial_diagonals(op)
     state = {"gamma": None, "lu": None}
 
     def setupfn(t, y, yp, jok, jnew, gamma):
