@@ -71,7 +71,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         polish_scheme: str = POLISH_SCHEME, polish_steps: int = 2, cross_section=None,
         cross_section_photometry: Photometry | None = None, basins: bool = True,
         broyden: bool = True, time_budget_s: float | None = TIME_BUDGET_S, executor=None,
-        max_nfev: int = 30, progress=None) -> FitResult:
+        max_nfev: int = 30, progress=None, jacobian: str = "sensitivities") -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
     Parameters
@@ -122,6 +122,10 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     progress : Progress, optional
         ``update(done_solves, total_estimate, stage=..., cost=..., unit="solves")`` and
         ``close()`` (:mod:`mol_drum.run.progress`).
+    jacobian : {"sensitivities", "fd"}
+        The scene parameters' Jacobian columns: from one solve with forward sensitivities
+        (:mod:`.jacobian`, default; ``cvode-band`` falls back to differences), or by
+        forward differences, one solve per parameter (the reference).
 
     Returns
     -------
@@ -151,7 +155,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     records = _records(diagram, photometry, cross_section, cross_section_photometry, scene)
     deadline = None if time_budget_s is None else t_start + time_budget_s
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
-                  deadline, total=5 * (len(spec.names) + 1) + 8)
+                  deadline, total=5 * (len(spec.names) + 1) + 8, jacobian=jacobian)
     fwd.broyden = bool(broyden)
     theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
                                         for n in camera_names if n.startswith(r.prefix)]]

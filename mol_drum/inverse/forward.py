@@ -17,11 +17,13 @@ import time
 
 import numpy as np
 
+from .._checks import require_choice
 from ..batch.executor import map_values
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..numerics.grid import Grid
 from ..run.solve import solve
+from .jacobian import JACOBIANS, sensitivity_columns, supports_sensitivities
 from .parameters import ParameterSpec
 from .records import Record
 
@@ -113,10 +115,19 @@ class Forward:
     deadline : float or None
         ``time.perf_counter()`` after which no new solve starts (:class:`BudgetExceeded`),
         once a first residual has been evaluated.
+    jacobian : {"sensitivities", "fd"}
+        The scene parameters' columns: from one solve with forward sensitivities
+        (:mod:`.jacobian`; default, except with ``cvode-band``, which cannot integrate
+        them), or by forward differences, one solve per parameter.
     """
 
     def __init__(self, records, scene: Scene, spec: ParameterSpec, camera_names,
-                 grid: Grid, solver, executor, progress, deadline=None, total=50):
+                 grid: Grid, solver, executor, progress, deadline=None, total=50,
+                 jacobian: str = "sensitivities"):
+        jacobian = require_choice("jacobian", jacobian, JACOBIANS)
+        tied = [*spec.names, *spec.tie]
+        self.jacobian_method = (jacobian if supports_sensitivities(solver.integrator, tied)
+                                else "fd")
         diagram = records[0].data
         every, duration = model_times(diagram.t)
         snaps = ()
@@ -270,13 +281,18 @@ class Forward:
                 self.n_broyden += 1
                 return S
         start = time.perf_counter()
-        tasks = []
-        for j in range(self.n_scene):
-            th = phys.copy()
-            th[j] += h[j]
-            tasks.append(self.task(th))
-        outs = self.solve_batch(tasks, "jacobian") if tasks else []
-        cols = [(self.seen(out, phys) - s0) / hj for out, hj in zip(outs, h)]
+        if self.jacobian_method == "sensitivities" and self.n_scene:
+            self._check_budget()
+            cols = list(sensitivity_columns(self, phys, self.executor).T)
+            self._count(1, "jacobian")
+        else:
+            tasks = []
+            for j in range(self.n_scene):
+                th = phys.copy()
+                th[j] += h[j]
+                tasks.append(self.task(th))
+            outs = self.solve_batch(tasks, "jacobian") if tasks else []
+            cols = [(self.seen(out, phys) - s0) / hj for out, hj in zip(outs, h)]
         for j in range(self.n_scene, self.n_phys):
             th = phys.copy()
             th[j] += h[j]

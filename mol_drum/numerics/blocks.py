@@ -24,8 +24,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from .integrators.cvode import BLOCK_BYTES
-from .integrators.preconditioners import radial_diagonals
 from .operator import Operator, _bandwidth, _csr32, _csr_matvec
+
+try:        # scipy's kernel of A @ (n, k) dense, as operator's csr_matvec
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:     # pragma: no cover
+    _csr_matvecs = None
 from .sensitivity import ParameterDerivative, directional_correction
 
 __all__ = ["BlockOperator", "sensitivity_system", "batch_system", "initial_blocks"]
@@ -52,12 +56,27 @@ class BlockOperator:
             raise ValueError("the blocks of a block system must have the same number of cells")
         B = len(blocks)
         grid = [[blocks[i].A if i == j else None for j in range(B)] for i in range(B)]
+        self.diagonal = _csr32(sp.bmat(grid, format="csr"))
         for (i, j), M in (coupling or {}).items():
             grid[i][j] = M
         self.A = _csr32(sp.bmat(grid, format="csr"))
         self.blocks = list(blocks)
         self.n_blocks = B
         self.block_n = n
+        #: every diagonal block is the same operator (a sensitivity system): products and
+        #: preconditioner solves then treat the blocks as columns of one (n, B) matrix
+        self.identical_blocks = B if all(b is blocks[0] for b in blocks) else 1
+        # the coupling of the first block column, stacked: rows n.. of dY/dt get C @ y_0
+        cols = [(i, M) for (i, j), M in (coupling or {}).items() if j == 0 and i > 0]
+        if any(j != 0 for (_, j) in (coupling or {})):
+            raise ValueError("a block system couples only to the first block")
+        self._column = None
+        if cols:
+            stacked = [None] * (B - 1)
+            for i, M in cols:
+                stacked[i - 1] = M
+            zero = sp.csr_matrix((n, n))
+            self._column = _csr32(sp.vstack([zero if M is None else M for M in stacked]))
         self.nonlinear = nonlinear
         self.volumes = np.concatenate([b.volumes for b in blocks])
         self.lband, self.uband = _bandwidth(self.A)
@@ -65,8 +84,10 @@ class BlockOperator:
         self.scheme = blocks[0].scheme
         self.Qr = np.concatenate([b.Qr.ravel() for b in blocks])
         self.Gr = np.concatenate([np.ravel(b.Gr) for b in blocks])
-        #: the integrators may return all samples at once up to this size (bytes): that of
-        #: one solve per block
+        #: the integrators return all samples of a run at once only up to one solve's
+        #: size (cvode.BLOCK_BYTES): a larger block of samples cost more in copies than the
+        #: Python calls it saves (16 blocks of 860 cells: 0.43 s in one call, 0.25 s sample
+        #: by sample)
         self.block_bytes = BLOCK_BYTES
 
     @property
@@ -83,31 +104,40 @@ class BlockOperator:
         return self.nonlinear
 
     def matvec(self, v: np.ndarray, out: np.ndarray) -> None:
-        """``out = A @ v`` in place (see :meth:`Operator.matvec`)."""
-        Operator.matvec(self, v, out)
+        """``out`` = the block-diagonal part of the Jacobian times ``v`` (in place): the
+        Newton matrix of CVODES' simultaneous corrector, which leaves the coupling dA/dp
+        phi out (the rhs keeps it: :meth:`rhs`). Identical blocks are one sparse product
+        with B columns (3x cheaper than the block matrix's product on 12 blocks)."""
+        B, n = self.n_blocks, self.block_n
+        out.fill(0.0)
+        if self.identical_blocks > 1 and _csr_matvecs is not None:
+            A = self.blocks[0].A
+            cols = np.ascontiguousarray(v.reshape(B, n).T)
+            prod = np.zeros((n, B))
+            _csr_matvecs(n, n, B, A.indptr, A.indices, A.data, cols.ravel(), prod.ravel())
+            out.reshape(B, n)[:] = prod.T
+            return
+        D = self.diagonal
+        if _csr_matvec is None:
+            out[:] = D @ v
+        else:
+            _csr_matvec(D.shape[0], D.shape[1], D.indptr, D.indices, D.data, v, out)
 
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
-        """Fill ``out`` with dY/dt at ``y`` (in place)."""
-        A = self.A
-        if _csr_matvec is None:
-            out[:] = A @ y
-        else:
-            out.fill(0.0)
-            _csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, y, out)
+        """Fill ``out`` with dY/dt at ``y`` (in place): the diagonal blocks, the coupling
+        of the first block, the nonlinear part."""
+        self.matvec(y, out)
+        C = self._column
+        if C is not None:
+            n = self.block_n
+            if _csr_matvec is None:
+                out[n:] += C @ y[:n]
+            else:       # csr_matvec adds to its output
+                _csr_matvec(C.shape[0], C.shape[1], C.indptr, C.indices, C.data, y[:n],
+                            out[n:])
         if self.nonlinear is not None:
             shape = (self.n_blocks, self.block_n)
             self.nonlinear(y.reshape(shape), out.reshape(shape))
-
-    def radial_diagonals(self):
-        """(lower, diag, upper) of the block-diagonal radial-line preconditioner matrix: each
-        block's :func:`~.integrators.preconditioners.radial_diagonals`, uncoupled."""
-        lows, diags, ups = [], [], []
-        for b in self.blocks:
-            lower, diag, upper = radial_diagonals(b)
-            lows.append(np.r_[0.0, lower])
-            diags.append(diag)
-            ups.append(np.r_[upper, 0.0])
-        return np.concatenate(lows)[1:], np.concatenate(diags), np.concatenate(ups)[:-1]
 
     def split(self, Y: np.ndarray) -> list:
         """The block views of a state (or of rows of states, last axis B n)."""
