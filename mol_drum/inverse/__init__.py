@@ -26,6 +26,7 @@ Main names:
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
+:mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.

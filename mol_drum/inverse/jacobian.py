@@ -3,8 +3,8 @@
 One solve with ``sensitivities=`` (:mod:`mol_drum.run.blocks`) gives d diagram / d p and
 d snapshot / d p for every free scene parameter (and every tied target, whose columns are
 added to their source's: the fit moves a target with its source). The cameras are linear in
-the solve's rows and snapshot (interpolation in t, x and r, then the blur:
-:class:`~mol_drum.inverse.photometry.Camera`, ``SectionCamera``), so d phi_seen / d p is
+the solve's rows and snapshot (interpolation in t, x and r, then the blur: ``Camera``,
+``SectionCamera``), so d phi_seen / d p is
 the camera applied to the sensitivity, on the same model coordinates as the residual's.
 
 This replaces the fit's n forward-difference solves by one solve with n sensitivities;

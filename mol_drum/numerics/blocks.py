@@ -2,9 +2,11 @@
 
 A :class:`BlockOperator` stacks B vectors of n cells each, Y = (y_0, ..., y_{B-1}), and
 behaves as an :class:`~mol_drum.numerics.operator.Operator` of B n unknowns for the
-integrators: ``rhs``, ``matvec`` (the block matrix: diagonal blocks A_b plus the coupling
-blocks), ``A``, ``volumes`` and the radial-line preconditioner of every diagonal block
-(:meth:`radial_diagonals`). Two uses (:mod:`mol_drum.run.blocks`):
+integrators: ``rhs`` (diagonal blocks A_b, the coupling blocks, the nonlinear part),
+``matvec`` (the block-diagonal Newton matrix), ``A`` (the whole block matrix, for the
+direct solvers), ``volumes``, and the blocks themselves, from which
+:func:`~mol_drum.numerics.integrators.preconditioners.block_preconditioner` builds the
+radial-line preconditioner of every block. Two uses (:mod:`mol_drum.run.blocks`):
 
 - **forward sensitivities**: every diagonal block is the scene's A, the coupling blocks
   p_bar dA/dp sit in the first block column (d s_p/dt = A s_p + dA/dp phi), and for a

@@ -177,7 +177,7 @@ def face_stencil(adv: AdvectionScheme, Q, G, faces, interface) -> dict:
 
     ``Q`` and ``G`` (mm^3/h) have shape (n - 1, m): n cells per line, m lines; ``faces``
     (n + 1,) the face coordinates (mm); ``interface`` the index of the face on r_b, or None.
-    The advective weights are the scheme's (:attr:`AdvectionScheme.weights`); diffusion,
+    The advective weights are the scheme's (``AdvectionScheme.weights``); diffusion,
     F = -G (phi_p - phi_m), adds +G on the minus cell and -G on the plus cell.
     """
     n_f = Q.shape[0]

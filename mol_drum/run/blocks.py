@@ -34,8 +34,10 @@ from .solve import _use_half_domain, scene_and_grid, solver_of
 __all__ = ["solve_sensitivities", "solve_many", "SYMMETRIC_PATHS"]
 
 #: Path prefixes whose sensitivity keeps a mirror-symmetric scene symmetric (so the half
-#: drum serves): B_k and the pulse centres break the symmetry.
-SYMMETRIC_PATHS = ("diffusion.", "flow.A", "geometry.", "initial.width", "initial.edge")
+#: drum serves): B_k and the pulse centres break the symmetry, and so does the length
+#: (explicit centres stay where they are).
+SYMMETRIC_PATHS = ("diffusion.", "flow.A", "geometry.surface_thickness", "geometry.r_",
+                   "initial.width", "initial.edge")
 
 
 def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method, *,
@@ -158,10 +160,9 @@ def _check_method(method, what: str) -> None:
 def _check_run(scene, grid, method, half, blocks, memory_limit) -> None:
     """The solve's checks, with the memory of ``blocks`` solves."""
     one = estimate_memory(scene, grid, half=half, integrator=method)
-    times = blocks if blocks > 1 else 1
     scaled = MemoryEstimate(
-        {k: (b * times, f"{t} x {blocks} blocks") for k, (b, t) in one.solver.items()},
-        {k: (b * times, f"{t} x {blocks} blocks") for k, (b, t) in one.records.items()})
+        {k: (b * blocks, f"{t} x {blocks} blocks") for k, (b, t) in one.solver.items()},
+        {k: (b * blocks, f"{t} x {blocks} blocks") for k, (b, t) in one.records.items()})
     check_memory(scaled, memory_limit)
     check_steps(scene, grid, method)
     for note in layer_warnings(scene):

@@ -139,3 +139,19 @@ def test_bad_requests():
         solve(scene, GRID, integrator="cvode-band", sensitivities="flow.A[0]")
     with pytest.raises(ValueError, match="symmetry=True"):
         solve(scene, GRID, symmetry=True, sensitivities="flow.B[0]")
+
+
+@pytest.mark.parametrize("integrator", ["cvode-gmres", "cvode-sparse", "scipy-bdf", "expm"])
+def test_every_integrator_but_the_band_one(integrator):
+    from mol_drum.numerics.integrators import superlu_available
+
+    if integrator == "cvode-sparse" and not superlu_available():
+        pytest.skip("this scikit-sundae has no SuperLU_MT")
+    scene, grid = _scene(duration=0.5), Grid(40, 3, 2)
+    names = ["flow.A[0]", "diffusion.surface_axial"]
+    tight = dict(scheme="kappa", rtol=1e-6, atol=1e-9, sensitivities=names)
+    ref = solve(scene, grid, **tight)
+    r = solve(scene, grid, integrator=integrator, **tight)
+    for n in names:
+        assert np.linalg.norm(r.sensitivities[n] - ref.sensitivities[n]) \
+            <= 1e-4 * np.linalg.norm(ref.sensitivities[n])
