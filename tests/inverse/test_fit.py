@@ -60,11 +60,12 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     assert 0.005 < res.stderr["geometry.surface_thickness"] < 0.05
     assert res.correlation["diffusion.surface_axial"]["diffusion.surface_axial"] == \
         pytest.approx(1.0)
-    # the optimiser's Jacobians after the first are Broyden updates (no solves): two
-    # finite-difference Jacobians of 10 solves, one solve per residual, the thickness
-    # profile, the check and the polish (51 solves without the updates)
+    # the optimiser's Jacobians after the first are Broyden updates (no solves): at least
+    # two Jacobians, each one solve with the 10 scene parameters' sensitivities (10 solves
+    # each with jacobian="fd": 40 solves in all), one solve per residual, the thickness
+    # profile, the check and the polish (13 solves measured)
     assert res.settings["broyden_updates"] >= 1
-    assert 20 + res.settings["nfev"] <= res.n_solves < 45
+    assert 2 + res.settings["nfev"] <= res.n_solves < 20
 
 
 @pytest.mark.slow
