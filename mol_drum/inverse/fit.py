@@ -73,7 +73,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         bounds=None, steps=None, photometry: Photometry = Photometry(), start="paper",
         grid: Grid | None = None, solver=None, polish: Polish | None = Polish(),
         cross_section=None, limits: FitLimits = FitLimits(), executor=None, progress=None,
-        **deprecated) -> FitResult:
+        jacobian: str = "sensitivities", **deprecated) -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
     Parameters
@@ -114,6 +114,10 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     progress : Progress, optional
         ``update(done_solves, total_estimate, stage=..., cost=..., unit="solves")`` and
         ``close()`` (:mod:`mol_drum.run.progress`).
+    jacobian : {"sensitivities", "fd"}
+        The scene parameters' Jacobian columns: from one solve with forward sensitivities
+        (:mod:`.jacobian`, default; ``cvode-band`` falls back to differences), or by
+        forward differences, one solve per parameter (the reference).
     **deprecated
         The former flat keywords (``scheme``, ``integrator``, ``rtol``, ``atol``,
         ``polish_scheme``, ``polish_steps``, ``cross_section_photometry``, ``max_nfev``,
@@ -129,7 +133,7 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                                                          cross_section, limits)
     job = _prepare(diagram, scene, dict(free=free, tie=tie, bounds=bounds, steps=steps),
                    photometry, start, grid or FIT_GRID, solver, polish, section, limits,
-                   executor, progress, clock[0])
+                   executor, progress, clock[0], jacobian)
     return _finish(job, _optimise(job), clock)
 
 
@@ -151,7 +155,7 @@ class _Job:
 
 
 def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, section,
-             limits, executor, progress, t_start) -> _Job:
+             limits, executor, progress, t_start, jacobian="sensitivities") -> _Job:
     """Checks, the free parameters and their start, the records and the forward map."""
     free, tie = names["free"], names["tie"]
     check_fit_options(diagram, photometry, free=free, steps=names["steps"], executor=executor,
@@ -177,7 +181,7 @@ def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, sec
                   geometry=scene.geometry)
     deadline = None if limits.time_budget_s is None else t_start + limits.time_budget_s
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
-                  deadline, total=5 * (len(spec.names) + 1) + 8)
+                  deadline, total=5 * (len(spec.names) + 1) + 8, jacobian=jacobian)
     fwd.broyden = limits.broyden
     theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
                                         for n in camera_names if n.startswith(r.prefix)]]

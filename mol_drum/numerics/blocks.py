@@ -1,0 +1,190 @@
+"""Block systems of many operators integrated in one run: sensitivities and batched scenes.
+
+A :class:`BlockOperator` stacks B vectors of n cells each, Y = (y_0, ..., y_{B-1}), and
+behaves as an :class:`~mol_drum.numerics.operator.Operator` of B n unknowns for the
+integrators: ``rhs`` (diagonal blocks A_b, the coupling blocks, the nonlinear part),
+``matvec`` (the block-diagonal Newton matrix), ``A`` (the whole block matrix, for the
+direct solvers), ``volumes``, and the blocks themselves, from which
+:func:`~mol_drum.numerics.integrators.preconditioners.block_preconditioner` builds the
+radial-line preconditioner of every block. Two uses (:mod:`mol_drum.run.blocks`):
+
+- **forward sensitivities**: every diagonal block is the scene's A, the coupling blocks
+  p_bar dA/dp sit in the first block column (d s_p/dt = A s_p + dA/dp phi), and for a
+  limited scheme the nonlinear part adds c(phi) to the state and dc/dphi s_p + dc/dp to
+  each sensitivity (:mod:`.sensitivity`);
+- **batched solves**: one operator per scene on the diagonal, no coupling.
+
+CVODE controls the error of the whole block vector, so every block is integrated to the
+tolerances of one solve (CVODES' ``errconS = True``).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from .integrators.cvode import BLOCK_BYTES
+from .operator import Operator, _bandwidth, _csr32, _csr_matvec
+
+try:        # scipy's kernel of A @ (n, k) dense, as operator's csr_matvec
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:     # pragma: no cover
+    _csr_matvecs = None
+from .sensitivity import ParameterDerivative, directional_correction
+
+__all__ = ["BlockOperator", "sensitivity_system", "batch_system", "initial_blocks"]
+
+
+class BlockOperator:
+    """B blocks of n unknowns as one operator (see the module docstring).
+
+    Parameters
+    ----------
+    blocks : list of Operator
+        The diagonal blocks, all with the same number of cells n.
+    coupling : dict, optional
+        ``{(row block, column block): csr (n, n)}``, off-diagonal blocks of the linear part.
+    nonlinear : callable, optional
+        ``nonlinear(Y, out)`` with ``Y`` and ``out`` of shape (B, n): adds the nonlinear
+        part of dY/dt to ``out``. None: the system is linear, dY/dt = A Y.
+    """
+
+    def __init__(self, blocks: list, coupling: dict | None = None,
+                 nonlinear: Callable | None = None):
+        n = blocks[0].n
+        if any(b.n != n for b in blocks):
+            raise ValueError("the blocks of a block system must have the same number of cells")
+        B = len(blocks)
+        grid = [[blocks[i].A if i == j else None for j in range(B)] for i in range(B)]
+        self.diagonal = _csr32(sp.bmat(grid, format="csr"))
+        for (i, j), M in (coupling or {}).items():
+            grid[i][j] = M
+        self.A = _csr32(sp.bmat(grid, format="csr"))
+        self.blocks = list(blocks)
+        self.n_blocks = B
+        self.block_n = n
+        #: every diagonal block is the same operator (a sensitivity system): products and
+        #: preconditioner solves then treat the blocks as columns of one (n, B) matrix
+        self.identical_blocks = B if all(b is blocks[0] for b in blocks) else 1
+        # the coupling of the first block column, stacked: rows n.. of dY/dt get C @ y_0
+        cols = [(i, M) for (i, j), M in (coupling or {}).items() if j == 0 and i > 0]
+        if any(j != 0 for (_, j) in (coupling or {})):
+            raise ValueError("a block system couples only to the first block")
+        self._column = None
+        if cols:
+            stacked = [None] * (B - 1)
+            for i, M in cols:
+                stacked[i - 1] = M
+            zero = sp.csr_matrix((n, n))
+            self._column = _csr32(sp.vstack([zero if M is None else M for M in stacked]))
+        self.nonlinear = nonlinear
+        self.volumes = np.concatenate([b.volumes for b in blocks])
+        self.lband, self.uband = _bandwidth(self.A)
+        self.mesh = blocks[0].mesh
+        self.scheme = blocks[0].scheme
+        self.Qr = np.concatenate([b.Qr.ravel() for b in blocks])
+        self.Gr = np.concatenate([np.ravel(b.Gr) for b in blocks])
+        #: the integrators return all samples of a run at once only up to one solve's
+        #: size (cvode.BLOCK_BYTES): a larger block of samples cost more in copies than the
+        #: Python calls it saves (16 blocks of 860 cells: 0.43 s in one call, 0.25 s sample
+        #: by sample)
+        self.block_bytes = BLOCK_BYTES
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def is_linear(self) -> bool:
+        """True when dY/dt = A Y exactly."""
+        return self.nonlinear is None
+
+    @property
+    def correction(self):
+        return self.nonlinear
+
+    def matvec(self, v: np.ndarray, out: np.ndarray) -> None:
+        """``out`` = the block-diagonal part of the Jacobian times ``v`` (in place): the
+        Newton matrix of CVODES' simultaneous corrector, which leaves the coupling dA/dp
+        phi out (the rhs keeps it: :meth:`rhs`). Identical blocks are one sparse product
+        with B columns (3x cheaper than the block matrix's product on 12 blocks)."""
+        B, n = self.n_blocks, self.block_n
+        out.fill(0.0)
+        if self.identical_blocks > 1 and _csr_matvecs is not None:
+            A = self.blocks[0].A
+            cols = np.ascontiguousarray(v.reshape(B, n).T)
+            prod = np.zeros((n, B))
+            _csr_matvecs(n, n, B, A.indptr, A.indices, A.data, cols.ravel(), prod.ravel())
+            out.reshape(B, n)[:] = prod.T
+            return
+        D = self.diagonal
+        if _csr_matvec is None:
+            out[:] = D @ v
+        else:
+            _csr_matvec(D.shape[0], D.shape[1], D.indptr, D.indices, D.data, v, out)
+
+    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
+        """Fill ``out`` with dY/dt at ``y`` (in place): the diagonal blocks, the coupling
+        of the first block, the nonlinear part."""
+        self.matvec(y, out)
+        C = self._column
+        if C is not None:
+            n = self.block_n
+            if _csr_matvec is None:
+                out[n:] += C @ y[:n]
+            else:       # csr_matvec adds to its output
+                _csr_matvec(C.shape[0], C.shape[1], C.indptr, C.indices, C.data, y[:n],
+                            out[n:])
+        if self.nonlinear is not None:
+            shape = (self.n_blocks, self.block_n)
+            self.nonlinear(y.reshape(shape), out.reshape(shape))
+
+    def split(self, Y: np.ndarray) -> list:
+        """The block views of a state (or of rows of states, last axis B n)."""
+        n = self.block_n
+        return [Y[..., b * n:(b + 1) * n] for b in range(self.n_blocks)]
+
+
+def sensitivity_system(op: Operator, derivatives: list) -> BlockOperator:
+    """The state and its sensitivities (p_bar s_p) as one :class:`BlockOperator`.
+
+    Parameters
+    ----------
+    op : Operator
+        The scene's operator.
+    derivatives : list of ParameterDerivative
+    """
+    coupling = {(i + 1, 0): d.dA for i, d in enumerate(derivatives)}
+    nonlinear = None
+    corr = op.correction
+    limited = [(i + 1, d.dcorrection) for i, d in enumerate(derivatives)
+               if d.dcorrection is not None]
+    if corr is not None or limited:
+        def nonlinear(Y, out):
+            y = Y[0]
+            if corr is not None:
+                out[0] += corr(y)
+                for i in range(1, Y.shape[0]):
+                    out[i] += directional_correction(corr, y, Y[i])
+            for i, dc in limited:
+                out[i] += dc(y)
+    return BlockOperator([op] * (len(derivatives) + 1), coupling, nonlinear)
+
+
+def batch_system(ops: list) -> BlockOperator:
+    """Independent operators (one per scene, the same number of cells) as one
+    :class:`BlockOperator`."""
+    limited = [(i, o.correction) for i, o in enumerate(ops) if o.correction is not None]
+    nonlinear = None
+    if limited:
+        def nonlinear(Y, out):
+            for i, c in limited:
+                out[i] += c(Y[i])
+    return BlockOperator(list(ops), None, nonlinear)
+
+
+def initial_blocks(y0: np.ndarray, derivatives: list[ParameterDerivative]) -> np.ndarray:
+    """The initial block vector (phi0, p_bar dphi0/dp, ...)."""
+    return np.concatenate([y0, *(d.ds0 for d in derivatives)])
