@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from .._checks import require_flag
+from .._checks import require_flag, require_number
 from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 from .images import CHANNELS, read_image
@@ -63,6 +63,12 @@ class Diagram(Lattice):
         True marks pixels to ignore (as :mod:`numpy.ma`); only they may be NaN.
     valid : array_like of bool, shape (n_t, n_x), optional
         The complement: True marks the pixels used (give ``mask`` or ``valid``, not both).
+    inverted : float, optional
+        The level c of a record read with ``invert`` (values = c - raw light; c = 1 for the
+        package's readers: the full scale, or the exposure card's level): the fit's row
+        exposure then multiplies the raw light c - values
+        (:class:`~mol_drum.inverse.photometry.Photometry`). ``None``: the values are the
+        light as read.
 
     Raises
     ------
@@ -72,9 +78,10 @@ class Diagram(Lattice):
     """
 
     ROWS, ROW_HEADER, NOISE_AXIS = "t", "time_h", 0
+    _EQ = ("kind", "inverted")
 
     def __init__(self, x, t, values, *, kind: str = "phi", sigma=None, mask=None,
-                 valid=None):
+                 valid=None, inverted=None):
         x = vector("x", x)
         t = vector("t", t)
         if t[0] < 0:
@@ -87,6 +94,8 @@ class Diagram(Lattice):
         sigma = check_sigma(sigma, values.shape, mask)
         self.x, self.t, self.values = x, t, values
         self.kind, self.sigma, self.mask = kind, sigma, mask
+        self.inverted = None if inverted is None else require_number("inverted", inverted,
+                                                                     0.0, lo_open=True)
         for a in (self.x, self.t, self.values):
             a.setflags(write=False)
 
@@ -110,11 +119,12 @@ class Diagram(Lattice):
         sigma = self.sigma if self.sigma is None or np.ndim(self.sigma) == 0 \
             else self.sigma[pick]
         return Diagram(self.x[cols], self.t[rows], self.values[pick], kind=self.kind,
-                       sigma=sigma, mask=None if self.mask is None else self.mask[pick])
+                       sigma=sigma, mask=None if self.mask is None else self.mask[pick],
+                       inverted=self.inverted)
 
     def _replace(self, **changes) -> "Diagram":
         args = dict(x=self.x, t=self.t, values=self.values, kind=self.kind, sigma=self.sigma,
-                    mask=self.mask) | changes
+                    mask=self.mask, inverted=self.inverted) | changes
         if "valid" in changes:
             args["mask"] = None
         return Diagram(args.pop("x"), args.pop("t"), args.pop("values"), **args)
@@ -139,16 +149,26 @@ class Diagram(Lattice):
         """Read a ``diagram.csv`` of a mol_drum run folder (or of :meth:`to_csv`) exactly.
 
         The first line is ``time_h,x_1,x_2,...`` (x in mm), each further line a time (h) and
-        the row's values. Empty fields and ``nan`` are masked.
+        the row's values. Empty fields and ``nan`` are masked; a comment line
+        ``# inverted=c`` (:meth:`to_csv` of a record read with ``invert``) sets ``inverted``.
 
         Raises
         ------
         ValueError
             Naming the file: no ``time_h`` first column, unreadable numbers, ragged rows.
         """
-        _, t, x, values, mask = cls._read_csv(path, "a diagram table (mol_drum's "
-                                                    "diagram.csv)")
-        return cls(x, t, values, kind=kind, sigma=sigma, mask=mask)
+        notes, t, x, values, mask = cls._read_csv(path, "a diagram table (mol_drum's "
+                                                        "diagram.csv)")
+        level = [n.split("=", 1)[1] for n in notes if n.startswith("inverted=")]
+        try:
+            inverted = float(level[0]) if level else None
+        except ValueError:
+            raise ValueError(f"{path}: the comment line 'inverted=' must hold a number, got "
+                             f"{level[0]!r}") from None
+        return cls(x, t, values, kind=kind, sigma=sigma, mask=mask, inverted=inverted)
+
+    def _csv_meta(self) -> list[str]:
+        return [] if self.inverted is None else [f"inverted={self.inverted!r}"]
 
     @classmethod
     def from_image(cls, path, *, x_mm, t_h, channel: str | Callable = "luma",
@@ -180,14 +200,15 @@ class Diagram(Lattice):
         Returns
         -------
         Diagram
-            ``kind="intensity"``, values in [0, 1].
+            ``kind="intensity"``, values in [0, 1]; ``inverted=1.0`` with ``invert``.
         """
         invert = require_flag("invert", invert)
         x0, x1 = calibration("x_mm", x_mm)
         t0, t1 = calibration("t_h", t_h)
         values, valid = read_image(path, channel=channel, invert=invert, crop=crop)
-        return cls.on_pixels(values, valid, x_mm=(x0, x1), t_h=(t0, t1), sigma=sigma,
-                             mask=mask)
+        out = cls.on_pixels(values, valid, x_mm=(x0, x1), t_h=(t0, t1), sigma=sigma,
+                            mask=mask)
+        return out._replace(inverted=1.0) if invert else out
 
     @classmethod
     def on_pixels(cls, values, valid=None, *, x_mm, t_h, sigma=None, mask=None) -> "Diagram":
@@ -261,7 +282,8 @@ class Diagram(Lattice):
         out = np.where(empty, np.nan, num / np.where(empty, 1.0, den))
         sigma = self.sigma if self.sigma is None or np.ndim(self.sigma) == 0 else None
         return Diagram(0.5 * (xe[1:] + xe[:-1]), 0.5 * (te[1:] + te[:-1]), out, kind=self.kind,
-                       sigma=sigma, mask=empty if empty.any() else None)
+                       sigma=sigma, mask=empty if empty.any() else None,
+                       inverted=self.inverted)
 
 
 def _select(axis, bounds, name):

@@ -128,7 +128,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     Returns
     -------
     Diagram
-        ``kind="intensity"``; columns whose band pixels are all transparent are masked.
+        ``kind="intensity"``; columns whose band pixels are all transparent are masked;
+        ``inverted=1.0`` with ``invert`` (1 - the light, full scale or the card's level 1).
 
     Raises
     ------
@@ -194,7 +195,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     nan = np.isnan(values)
     n_x = c1 - c0
     x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
-    return Diagram(x, times[kept], values, kind="intensity", mask=nan if nan.any() else None)
+    return Diagram(x, times[kept], values, kind="intensity", mask=nan if nan.any() else None,
+                   inverted=1.0 if invert else None)
 
 
 def _flat(pixels, crop, channel, box, name):

@@ -15,8 +15,17 @@ becomes the diagram a camera would record in three linear steps:
    along x, the lamp brighter on one side; the review measured +-2 % across a figure, which
    shifted B_2 by 30 sd when not modelled). The coefficients enter linearly.
 4. Optionally (``exposure="row"``) a factor e_t per row, mean 1, for a flickering or drifting
-   exposure: I = e_t (offset(x) + gain(x) phi_seen), the factors solved in closed form at
-   every evaluation (:meth:`Photometry.row_exposure`).
+   exposure, the factors solved in closed form at every evaluation
+   (:meth:`Photometry.row_exposure`). A lamp's or a shutter's flicker scales the light that
+   reaches the sensor, before a reader's ``invert``: with ``flicker="raw"`` (the default)
+   the factor multiplies the raw light. A record read with ``invert`` holds
+   I = c - R (``Diagram.inverted`` = c, 1 for the package's readers), so the camera's raw
+   model is R_t = e_t (c - m), m = offset(x) + gain(x) phi_seen, and
+   I_t = c - e_t (c - m); for a record as read (``inverted`` None) R = I and
+   I_t = e_t m. ``flicker="signal"`` is the model before it, I_t = e_t m whatever the
+   record: on an inverted record it turns the raw flicker into a change of the tracer's
+   amplitude, which biases D (docs/inverse.md). Either way dI_t/dm = e_t, so the
+   Jacobian columns keep their form.
 
 Offset and gain are never silently fixed (the feasibility study measured a D-gain
 correlation of 0.73): ``affine="fit"`` makes them two more least-squares parameters (with
@@ -36,7 +45,7 @@ from ..analysis.cross_section import CrossSection
 from ..analysis.observe import Camera, SectionCamera, seen
 
 __all__ = ["Photometry", "Camera", "SectionCamera", "AFFINE_MODES", "ILLUMINATIONS",
-           "EXPOSURES", "linear_names", "camera_view"]
+           "EXPOSURES", "FLICKERS", "linear_names", "camera_view"]
 
 #: How offset and gain are determined.
 AFFINE_MODES = ("fit", "varpro", "fixed")
@@ -44,6 +53,8 @@ AFFINE_MODES = ("fit", "varpro", "fixed")
 ILLUMINATIONS = {"uniform": 0, "linear": 1, "quadratic": 2}
 #: Exposure models: one for the whole diagram, or a factor per row.
 EXPOSURES = ("uniform", "row")
+#: Where the row factors act: the raw light (before a reader's invert) or the signal.
+FLICKERS = ("raw", "signal")
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,10 @@ class Photometry:
     exposure : {"uniform", "row"}
         One exposure for the whole diagram, or a factor per row (mean 1; needs
         ``affine="fit"``; the diagram only).
+    flicker : {"raw", "signal"}
+        Where the row factors multiply (``exposure="row"``): the raw light, c - I for a
+        record read with ``invert`` (``Diagram.inverted`` = c), I otherwise; or the signal
+        I whatever the record (the model of earlier releases; module docstring).
     """
 
     blur_mm: float = 0.0
@@ -72,6 +87,7 @@ class Photometry:
     gain: float = 1.0
     illumination: str = "uniform"
     exposure: str = "uniform"
+    flicker: str = "raw"
 
     def __post_init__(self):
         for name in ("blur_mm", "offset", "gain"):
@@ -90,6 +106,7 @@ class Photometry:
                              f"{self.illumination!r}")
         if self.exposure not in EXPOSURES:
             raise ValueError(f"exposure must be one of {EXPOSURES}, got {self.exposure!r}")
+        require_choice("flicker", self.flicker, FLICKERS)
         if self.exposure == "row" and self.affine != "fit":
             raise ValueError("exposure='row' needs affine='fit' (the row factors are solved "
                              "given the fitted offset and gain)")
@@ -113,7 +130,7 @@ class Photometry:
     def to_dict(self) -> dict:
         return {"blur_mm": self.blur_mm, "affine": self.affine, "offset": self.offset,
                 "gain": self.gain, "illumination": self.illumination,
-                "exposure": self.exposure}
+                "exposure": self.exposure, "flicker": self.flicker}
 
     @staticmethod
     def row_exposure(m, d, w, rows, n_rows) -> np.ndarray:
@@ -128,6 +145,14 @@ class Photometry:
             return np.ones(n_rows)
         lam = (np.mean(a[seen] / b[seen]) - 1) / np.mean(1 / b[seen])
         return np.where(seen, (a - lam) / np.where(seen, b, 1.0), 1.0)
+
+    def flicker_level(self, record) -> float | None:
+        """The level c of the raw light c - I in which the row factors multiply, for a
+        record (a Diagram): its ``inverted`` with ``flicker="raw"``, else None (the factors
+        multiply the values themselves)."""
+        if self.flicker == "signal":
+            return None
+        return getattr(record, "inverted", None)
 
 
 def linear_names(prefix: str, photometry: Photometry) -> list[str]:

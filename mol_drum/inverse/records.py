@@ -40,6 +40,8 @@ class Record:
         x = np.broadcast_to(np.asarray(data.x, float)[None, :], valid.shape).ravel()[flat]
         self.basis = photometry.basis(x, walls)
         self.flicker = kind == "diagram" and photometry.exposure == "row"
+        # c of the raw light c - I the row factors multiply (None: they multiply I)
+        self.level = photometry.flicker_level(data) if self.flicker else None
         self.rows = np.nonzero(valid)[0] if kind == "diagram" else None
         self.linear_names = linear_names(self.prefix, photometry)
         self._cameras = {}
@@ -83,25 +85,36 @@ class Record:
     def gain_at_pixels(self, c) -> np.ndarray:
         return self.basis @ c[self.basis.shape[1]:]
 
+    def lit(self, m):
+        """(model, data) of the light the row factors multiply: c - m and c - d for a raw
+        flicker on an inverted record (c = :attr:`level`), else m and d."""
+        if self.level is None:
+            return m, self.d
+        return self.level - m, self.level - self.d
+
     def exposure(self, m) -> np.ndarray:
-        """Per-pixel exposure factors for the camera model m (ones without flicker)."""
+        """Per-pixel exposure factors for the camera model m (ones without flicker): the
+        least-squares factors of the light :meth:`lit`, mean 1. dI/dm is this factor in
+        both domains (I = e m, or I = c - e (c - m))."""
         if not self.flicker:
             return np.ones_like(m)
-        e = Photometry.row_exposure(m, self.d, self.w, self.rows, self.shape[0])
+        q, target = self.lit(m)
+        e = Photometry.row_exposure(q, target, self.w, self.rows, self.shape[0])
         return e[self.rows]
 
     def intensity(self, s, c) -> np.ndarray:
         m = self.design(s) @ c
-        return self.exposure(m) * m
+        e = self.exposure(m)
+        return e * m if self.level is None else self.level - e * (self.level - m)
 
     def project_rows(self, J, s, c) -> np.ndarray:
         """J with the directions of the row factors (mean fixed) projected out (variable
-        projection): J - Pi_U J + y (y^T J) / (y^T y), U the rows' columns w m, y = sum
-        u_i / b_i."""
+        projection): J - Pi_U J + y (y^T J) / (y^T y), U the rows' columns u, y = sum
+        u_i / b_i, with u = w times the light the factors multiply (:meth:`lit`)."""
         if not self.flicker:
             return J
         m = self.design(s) @ c
-        u = self.w * m
+        u = self.w * self.lit(m)[0]     # the residual's derivative in e_t (up to sign)
         n = self.shape[0]
         b = np.bincount(self.rows, u * u, n)
         b = np.where(b > 0, b, np.inf)
