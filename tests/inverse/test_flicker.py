@@ -52,6 +52,10 @@ def test_readers_record_invert_and_csv_keeps_it(tmp_path):
     plain = Diagram.from_csv(img._replace(inverted=None).to_csv(tmp_path / "p.csv"),
                              kind="intensity")
     assert plain.inverted is None
+    bad = tmp_path / "bad.csv"
+    bad.write_text((tmp_path / "d.csv").read_text().replace("inverted=1.0", "inverted=white"))
+    with pytest.raises(ValueError, match="inverted="):
+        Diagram.from_csv(bad)
     with pytest.raises(ValueError, match="inverted"):
         Diagram(inv.x, inv.t, inv.values, inverted=-1.0)
     with pytest.raises(ValueError, match="flicker"):
