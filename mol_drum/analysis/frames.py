@@ -109,7 +109,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     Returns
     -------
     Diagram
-        ``kind="intensity"``; columns whose band pixels are all transparent are masked.
+        ``kind="intensity"``; columns whose band pixels are all transparent are masked;
+        ``inverted=1.0`` with ``invert`` (1 - the light, full scale or the card's level 1).
 
     Raises
     ------
@@ -169,7 +170,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     values = np.array(out_rows)
     nan = np.isnan(values)
     x = x0 + (np.arange(c1 - c0) + 0.5) * (x1 - x0) / (c1 - c0)
-    return Diagram(x, t[kept], values, kind="intensity", mask=nan if nan.any() else None)
+    return Diagram(x, t[kept], values, kind="intensity", mask=nan if nan.any() else None,
+                   inverted=1.0 if invert else None)
 
 
 def _majority(paths):
