@@ -27,6 +27,7 @@ Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters 
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.data_model` (the fit's records in phi, its figure),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 

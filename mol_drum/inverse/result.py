@@ -11,7 +11,8 @@ A fit folder (:meth:`FitResult.save`, :func:`load_fit`):
 ``model_diagram.csv``      the fitted model as the camera sees it (mol_drum's diagram
                            format)
 ``residuals.csv``          data - model, same format
-``fit.png``                data | model | residual (both records in a joint fit)
+``fit.png``                data | model | residual in phi, data and model on one scale
+                           (both records in a joint fit; :meth:`FitResult.figure`)
 ``section_model.csv``      with a cross-section in the fit: its fitted model through its
                            camera (:meth:`mol_drum.CrossSection.to_csv` format)
 ``section_residuals.csv``  and its data - model, same format
@@ -34,7 +35,6 @@ from ..io.provenance import jsonable, write_json
 from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file, write_scene_file
 from ..model.scene import Scene
-from ..numerics.edges import edges_from_centres
 from ..numerics.grid import Grid
 from ..numerics.method import Solver
 from .photometry import Photometry
@@ -189,37 +189,17 @@ class FitResult:
                                 "sigma": self.section_data.sigma}}
                    if self.section_model is not None else {})}
 
-    def figure(self):
-        """matplotlib Figure: data | model | residual (x across, time downward), and below
-        the same for the cross-section when it was fitted too."""
-        from matplotlib.figure import Figure
+    def figure(self, run=None, **style):
+        """matplotlib Figure of the fit in phi: the measured diagram through the inverse of
+        the fitted camera (offset, gain, flat field; row exposure factors divided out), the
+        model as the camera sees it and the residual, data and model on one colour scale,
+        and below the same for the cross-section when it was fitted too, r_b marked
+        (:func:`mol_drum.inverse.data_model.fit_figure`; ``run`` and ``style``: ``cmap``,
+        ``norm``, ``title`` are passed on). With row factors the fitted scene is solved once
+        unless ``run`` (``solve(self.scene, ...)``) is given."""
+        from .data_model import fit_figure
 
-        two = self.section_model is not None
-        fig = Figure(figsize=(11.0, 6.6 if two else 4.2), layout="constrained")
-        grid = fig.subplots(2 if two else 1, 3, squeeze=False,
-                            gridspec_kw={"height_ratios": [2, 1]} if two else None)
-        e, t = self.data.x_edges, self.data.t
-        te = edges_from_centres(t, ends="half")
-        res = np.where(self.data.valid, self.residuals.values, np.nan)
-        _three(fig, grid[0], e, te, self.data.values, self.model.values, res,
-               self.noise_sigma, f"diagram, chi2/dof "
-               f"{self.chi2_dof_records.get('photometry', self.chi2_dof):.3f}")
-        grid[0][0].set_ylabel("t (h)")
-        for ax in grid[0]:
-            ax.set_ylim(te[-1], te[0])
-        if two:
-            cs = self.section_data
-            sig = self.settings.get("cross_section_sigma") or np.nanstd(
-                self.section_residuals.values)
-            _three(fig, grid[1], cs.x_edges, cs.r_edges, np.asarray(cs.values, float),
-                   self.section_model.values, self.section_residuals.values, sig,
-                   f"cross-section at {cs.t_h:g} h, chi2/dof "
-                   f"{self.chi2_dof_records.get('cross_section', float('nan')):.3f}")
-            grid[1][0].set_ylabel("r (mm)")
-        fig.suptitle(f"fit: chi2/dof {self.chi2_dof:.3f}, " + ", ".join(
-            f"{n.split('.')[-1]} {v:.4g}" for n, v in list(self.values.items())[:4]),
-            fontsize=9)
-        return fig
+        return fit_figure(self, run, **style)
 
     def save(self, folder, *, overwrite: bool = False, provenance=None) -> list[Path]:
         """Write :data:`FILES` (and provenance.json) into ``folder``, all or nothing
@@ -234,20 +214,6 @@ class FitResult:
         """
         return OutputFolder(folder, force=overwrite, what="fit", provenance=provenance
                             ).write(functools.partial(write_fit_files, self))
-
-
-def _three(fig, axes, xe, ye, data, model, res, sigma, label):
-    """data | model | residual panels of one record."""
-    lo, hi = np.nanpercentile(data, [0.5, 99.5])
-    lim = 4 * sigma if sigma and sigma > 0 else np.nanmax(np.abs(res))
-    panels = [(f"data ({label})", data, "gray", lo, hi), ("model", model, "gray", lo, hi),
-              ("residual (data - model)", res, "RdBu_r", -lim, lim)]
-    for ax, (title, v, cmap, a, b) in zip(axes, panels):
-        img = ax.pcolormesh(xe, ye, v, cmap=cmap, vmin=a, vmax=b, shading="flat",
-                            rasterized=True)
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("x (mm)")
-        fig.colorbar(img, ax=ax, location="bottom", shrink=0.8, pad=0.02)
 
 
 def write_fit_files(res: FitResult, folder: Path) -> None:

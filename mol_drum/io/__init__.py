@@ -25,6 +25,7 @@ Modules: :mod:`~mol_drum.io.scenefile` (TOML scene files: scene, ``[grid]``, ``[
 trusts nothing), :mod:`~mol_drum.io.tables` (the one CSV writer and reader),
 :mod:`~mol_drum.io.plot` (the paper's figures, also ``mol_drum.plot``),
 :mod:`~mol_drum.io.figures` (the house style every layer's figures share),
+:mod:`~mol_drum.io.data_model` (a record in phi against its model, on one scale),
 :mod:`~mol_drum.io.movie` (the animation), :mod:`~mol_drum.io.cli` (``python -m mol_drum``).
 
 How to extend:

@@ -173,7 +173,7 @@ def add_colorbar(fig, mappable, cax, ax, label):
     if isinstance(norm, PowerNorm) and norm.vmin is not None and norm.vmax is not None:
         # a power scale crowds the ticks near 0: on a short bar (a stretched cross-section,
         # about an inch tall) keep four so that the labels do not overlap
-        height_in = bar.ax.get_position().height * fig.get_size_inches()[1]
+        height_in = bar.ax.get_position().height * fig.figure.get_size_inches()[1]
         choice = ((0, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0) if height_in > 2.5
                   else (0, 0.1, 0.4, 1.0))
         ticks = [t for t in choice if norm.vmin <= t <= norm.vmax]
