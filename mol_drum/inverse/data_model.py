@@ -144,6 +144,7 @@ def fit_figure(fit, run: Result | None = None, *, cmap: str = "gray_r", norm=Non
     top, bottom = fig.subfigures(2, 1, height_ratios=(4.6, 5.2)) if two else (fig, None)
     chi = fit.chi2_dof_records
     data_model(phi.data, phi.model, phi.residual, sigma=phi.noise, cmap=cmap, norm=norm,
+               row_exposure=phi.row_exposure,
                ax=top.subplots(1, 3, sharex=True, sharey=True),
                title=f"diagram, chi2/dof {chi.get('photometry', fit.chi2_dof):.3f}"
                if two else None)

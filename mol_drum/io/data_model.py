@@ -34,8 +34,8 @@ __all__ = ["data_model", "residual_limit", "RESIDUAL_SD"]
 RESIDUAL_SD = 4.0
 
 
-def data_model(data, model, residual=None, *, r_b=None, sigma=None, ax=None,
-               cmap: str = "gray_r", norm=None, residual_max=None, title=None):
+def data_model(data, model, residual=None, *, r_b=None, sigma=None, row_exposure=None,
+               ax=None, cmap: str = "gray_r", norm=None, residual_max=None, title=None):
     """Measured | model | residual of one record in phi, data and model on one colour scale.
 
     Parameters
@@ -52,6 +52,9 @@ def data_model(data, model, residual=None, *, r_b=None, sigma=None, ax=None,
         cross-section (ignored for a diagram).
     sigma : float, optional
         The noise sd in phi: the residual scale is then +-:data:`RESIDUAL_SD` sd.
+    row_exposure : array (n_t,), optional
+        The row exposure factors already divided out of a diagram's data: their range is
+        named in the data panel's title.
     ax : sequence of three Axes, optional
         Draw into these (data, model, residual) and return their figure; the colour bars
         take their room from them, and a ``title`` string becomes the suptitle of the
@@ -87,8 +90,12 @@ def data_model(data, model, residual=None, *, r_b=None, sigma=None, ax=None,
                               rasterized=True)
     what = "data − model" + (f" (±{RESIDUAL_SD:g} noise sd)" if sigma and residual_max is None
                              else "")
-    for a, label in zip(axes, ("measured, through the fitted camera", "model, as the camera "
-                               "sees it", f"residual, {what}")):
+    measured = "measured, through the fitted camera"
+    if row_exposure is not None and np.ptp(np.asarray(row_exposure, float)) > 0:
+        e = np.asarray(row_exposure, float)
+        measured += f"\n(row factors {e.min():.3g}-{e.max():.3g} divided out)"
+    for a, label in zip(axes, (measured, "model, as the camera sees it",
+                               f"residual, {what}")):
         a.set_title(label, fontsize=9)
         a.set_xlim(xe[0], xe[-1])
     host = axes[0].figure          # the (sub)figure that holds the panels

@@ -5,6 +5,8 @@ straight lines in x, a factor per row), so the expected phi is the run's own, no
 the figure is checked on its artists (shared norm, symmetric residual scale, r_b line).
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from matplotlib.collections import QuadMesh
@@ -73,9 +75,8 @@ def test_the_data_in_phi_inverts_a_known_camera(run, flicker):
 
 def test_one_exposure_needs_no_solve(run, monkeypatch):
     res, phi = _known_camera_fit(run, np.ones(31))
-    settings = dict(res.settings, photometry=Photometry(
-        blur_mm=BLUR, illumination="linear").to_dict())
-    res.settings = settings
+    res = replace(res, settings=dict(res.settings, photometry=Photometry(
+        blur_mm=BLUR, illumination="linear").to_dict()))     # FitResult may be frozen
 
     def no_solve(*a, **k):
         raise AssertionError("in_phi solved with one exposure")
