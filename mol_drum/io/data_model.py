@@ -101,9 +101,6 @@ def data_model(data, model, residual=None, *, r_b=None, sigma=None, row_exposure
     host = axes[0].figure          # the (sub)figure that holds the panels
     if section:
         _section_axes(axes, ye, r_b)
-        add_colorbar(host, img[0], None, list(axes[:2]), r"tracer $\phi$")
-        host.colorbar(rimg, ax=axes[2], label=r"residual $\Delta\phi$", pad=0.02,
-                      extend="both")
     else:
         for a in axes:
             a.set_ylim(ye[-1], ye[0])
@@ -111,9 +108,9 @@ def data_model(data, model, residual=None, *, r_b=None, sigma=None, row_exposure
         axes[0].set_ylabel(r"time $t$ (h)")
         for a in axes[1:]:
             a.tick_params(labelleft=False)
-        add_colorbar(host, img[0], None, list(axes[:2]), r"tracer $\phi$ at the outer wall")
-        host.colorbar(rimg, ax=axes[2], label=r"residual $\Delta\phi$", pad=0.02,
-                      extend="both")
+    add_colorbar(host, img[0], None, list(axes[:2]),
+                 r"tracer $\phi$" + ("" if section else " at the outer wall"))
+    host.colorbar(rimg, ax=axes[2], label=r"residual $\Delta\phi$", pad=0.02, extend="both")
     if not own:         # the panels carry their titles: the record's goes above them
         if isinstance(title, str):
             host.suptitle(title, fontsize=10)
