@@ -12,7 +12,10 @@ Main names:
 
    ~mol_drum.batch.sweep.sweep
    ~mol_drum.batch.table.Sweep
-   ~mol_drum.batch.sweep.points_of
+   ~mol_drum.batch.spec.plan_sweep
+   ~mol_drum.batch.spec.SweepPlan
+   ~mol_drum.batch.sweep.run_plan
+   ~mol_drum.batch.spec.points_of
    ~mol_drum.batch.executor.map_ordered
    ~mol_drum.batch.executor.map_values
    ~mol_drum.batch.executor.open_executor
@@ -39,8 +42,10 @@ from .executor import (
                        open_executor,
 )
 from .malloc import tune_malloc
-from .sweep import points_of, sweep
+from .spec import SweepPlan, plan_sweep, points_of
+from .sweep import run_plan, sweep
 from .table import Sweep
 
-__all__ = ["sweep", "Sweep", "points_of", "map_ordered", "map_values", "open_executor",
-           "Outcome", "Failure", "BatchError", "PointProgress", "tune_malloc"]
+__all__ = ["sweep", "Sweep", "plan_sweep", "SweepPlan", "run_plan", "points_of", "map_ordered",
+           "map_values", "open_executor", "Outcome", "Failure", "BatchError", "PointProgress",
+           "tune_malloc"]

@@ -1,37 +1,48 @@
-"""A sweep's specification checked before its first point.
+"""A sweep checked once, into the plan that :func:`~mol_drum.batch.sweep.sweep` executes.
 
-:func:`check_sweep` refuses at once, with one ``ValueError`` naming the parameter, what
+:func:`plan_sweep` expands the points once (:func:`points_of`), builds each point's scene
+and grid (:func:`grid_for`) and returns a :class:`SweepPlan` (:func:`check_sweep`: the same
+without the plan). It refuses at once, with one ``ValueError`` naming the parameter, what
 would otherwise fail point by point (on a cluster: a thousand failed tasks) or grind:
 
 - options that are the same for every point: the solve options after defaults
   (:func:`mol_drum.batch.store.resolve_options`), the grid or cell sizes, ``zip``,
-  ``observe``, ``executor``, ``progress``, ``out``;
+  ``measure``, ``executor``, ``progress``, ``out``, ``tie``;
 - a varied value that no point can use (``initial.count = 1.5``, an unknown
   ``diffusion.interface``): refused naming the path and the value, while values that are
   bad only in some combinations stay per-point failures;
-- a sweep larger than :data:`MAX_POINTS`, or one whose memory (the points being solved at
-  once, the table of every point, kept Results) exceeds the memory available, before the
-  list of points is even built.
+- a sweep larger than :data:`MAX_POINTS` (before its points are built), or one whose
+  memory (the points solved at once, the table of every point, kept Results) exceeds the
+  memory available.
 """
 
 from __future__ import annotations
 
+import builtins
+import itertools
 import math
 import numbers
 import os
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from .._checks import require_flag, require_number
+from ..analysis.observables import summaries
 from ..model import paths as _paths
+from ..model.params import Geometry
 from ..model.scene import Scene
-from ..numerics.grid import Grid
+from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.integrators import DEFAULT_INTEGRATOR, get_integrator
 from ..run.budget import BASE_BYTES, MemoryEstimate, check_memory, estimate_memory
+from ..run.progress import Progress, as_progress
+from ..run.solve import solver_of
+from .executor import Failure
 from .store import resolve_options
 
-__all__ = ["MAX_POINTS", "TABLE_BYTES_PER_POINT", "check_sweep", "sweep_memory",
-           "value_range"]
+__all__ = ["MAX_POINTS", "TABLE_BYTES_PER_POINT", "SweepPlan", "plan_sweep", "check_sweep",
+           "points_of", "grid_for", "sweep_memory", "value_range"]
 
 #: Points of one sweep: above this, split it (the executor holds a future per point).
 MAX_POINTS = 10**6
@@ -45,45 +56,171 @@ _SAMPLED = 200
 _CHECKED_VALUES = 1000
 
 
-def check_sweep(scene, vary, grid=None, *, zip=False, observe=None, executor=None,
-                progress=None, out=None, solve_options=None) -> None:
-    """Refuse a sweep that cannot run, before any point is solved (see the module).
+@dataclass(frozen=True)
+class SweepPlan:
+    """A checked sweep, ready to run: what :func:`plan_sweep` returns and
+    :func:`~mol_drum.batch.sweep.sweep` executes.
 
-    Parameters are those of :func:`mol_drum.batch.sweep`.
+    Attributes
+    ----------
+    scene, names, zipped, tie : Scene, tuple of str, bool, dict
+        The base scene, the varied paths, ``zip`` and the checked ties (target -> source).
+    points : list of dict
+        ``{path: value}`` of every point, in the sweep's order (expanded once).
+    tasks : list
+        Per point, ``(scene, grid)`` to solve (ties applied, the grid counted on the point's
+        geometry), or the :class:`~mol_drum.batch.executor.Failure` of an invalid point.
+    solve_options : dict
+        The keywords of every point's :func:`mol_drum.solve`, with the whole ``solver``.
+    measure, keep : callable or None, bool
+        Run on the worker on each Result (None: the Result is sent back and kept).
+    executor, out : concurrent.futures.Executor or None, path-like or None
+        Where the points are solved, and the resumable store's folder.
+    progress : Progress
+        The reporter, already through :func:`~mol_drum.run.progress.as_progress`.
+    memory : MemoryEstimate
+        The whole sweep's memory, checked against the memory available.
+    """
+
+    scene: Scene
+    names: tuple
+    points: list
+    zipped: bool
+    tasks: list
+    tie: dict
+    solve_options: dict
+    measure: Callable | None
+    keep: bool
+    executor: object
+    out: object
+    progress: Progress
+    memory: MemoryEstimate
+
+
+def plan_sweep(scene, vary, grid=None, *, zip=False, tie=None, measure=None, solver=None,
+               executor=None, out=None, progress=None, **solve_options) -> SweepPlan:
+    """Check a sweep and plan it: the points expanded once, each point's scene and grid.
+
+    Parameters are those of :func:`mol_drum.batch.sweep.sweep` (without ``observe``).
+    Nothing is solved and nothing is written.
 
     Raises
     ------
     ValueError
-        Naming the parameter (``scene``, ``vary``, ``grid``, ``zip``, ``observe``,
+        Naming the parameter (``scene``, ``vary``, ``grid``, ``zip``, ``tie``, ``measure``,
         ``executor``, ``progress``, ``out`` or the solve option) and what is allowed.
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
     require_flag("zip", zip)
-    if not (observe is None or observe == "result" and isinstance(observe, str)
-            or callable(observe)):
-        raise ValueError(f"measure must be None, \"result\" or a callable Result -> dict | "
-                         f"array, got {observe!r}")
+    fn, keep = _measurer(measure)
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor must be None or a concurrent.futures.Executor (with "
                          f"submit), got {type(executor).__name__}")
-    if progress is not None and not callable(getattr(progress, "update", None)):
-        raise ValueError(f"progress must be None or have a callable update, got "
-                         f"{type(progress).__name__}")
+    reporter = as_progress(progress, unit="points")
     if out is not None and not isinstance(out, (str, os.PathLike)):
         raise ValueError(f"out must be None or a folder path, got {type(out).__name__}")
-    options = resolve_options({} if solve_options is None else solve_options)
+    shorthands = {k: solve_options.pop(k) for k in ("scheme", "integrator", "rtol", "atol")
+                  if k in solve_options}
+    solve_options["solver"] = solver_of(solver, **shorthands)
+    options = resolve_options(solve_options)
     _check_grid(grid)
     count = _count(vary, zip)
     if count is not None and count > MAX_POINTS:
         raise ValueError(f"vary gives {count:,} points, more than {MAX_POINTS:,}: split the "
                          "sweep (fewer values per path, or --zip)")
-    from .sweep import _grid_for, points_of
-
-    _, points = points_of(scene, vary, zip)
+    names, points = points_of(scene, vary, zip)
     _check_values(scene, points)
-    check_memory(sweep_memory(scene, points, grid, _grid_for, options, solve_options or {},
-                              observe=observe, executor=executor), what="this sweep")
+    tie = _paths.check_ties(scene, tie, varied=names)
+    tasks = []
+    for point in points:
+        try:
+            point_scene = _paths.apply_ties(scene.replace(**point), tie)
+            tasks.append((point_scene, grid_for(point_scene, grid)))
+        except ValueError as exc:
+            tasks.append(Failure(type(exc).__name__, str(exc)))
+    memory = _memory(points, tasks, options, solve_options, keep=keep, executor=executor)
+    check_memory(memory, what="this sweep")
+    return SweepPlan(scene, tuple(names), points, zip, tasks, tie, solve_options, fn, keep,
+                     executor, out, reporter, memory)
+
+
+def check_sweep(scene, vary, grid=None, *, zip=False, observe=None, executor=None,
+                progress=None, out=None, solve_options=None) -> None:
+    """Refuse a sweep that cannot run, before any point is solved: :func:`plan_sweep`
+    without the plan.
+
+    Parameters are those of :func:`mol_drum.batch.sweep.sweep` (``observe`` is its
+    ``measure``; ``solve_options`` its other keywords, ``solver`` among them).
+
+    Raises
+    ------
+    ValueError
+        As :func:`plan_sweep`.
+    """
+    plan_sweep(scene, vary, grid, zip=zip, measure=observe, executor=executor,
+               progress=progress, out=out, **dict(solve_options or {}))
+
+
+def points_of(scene, vary: dict, zip: bool = False) -> tuple[list[str], list[dict]]:
+    """The varied paths and the list of points ``{path: value}`` of a sweep.
+
+    The outer product of the values (the last path varying fastest), or the values paired
+    in order when ``zip`` is true. Every bad entry is named in one ``ValueError``: unknown
+    paths (with the allowed ones), values that are not a non-empty sequence, and for
+    ``zip`` sequences of unequal length.
+    """
+    if not isinstance(vary, dict) or not vary:
+        raise ValueError(f"vary must be a non-empty dict {{path: values}}, got {vary!r}")
+    problems, columns = [], {}
+    for path, values in vary.items():
+        try:
+            _paths.get(scene, path)
+        except ValueError as exc:
+            problems.append(str(exc))
+            continue
+        if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__"):
+            problems.append(f"vary[{path!r}] = {values!r} must be a sequence of values")
+            continue
+        values = [v.item() if isinstance(v, np.generic) else v for v in values]
+        if not values:
+            problems.append(f"vary[{path!r}] is empty: need at least one value")
+            continue
+        columns[path] = values
+    if zip and not problems and len({len(v) for v in columns.values()}) > 1:
+        lengths = ", ".join(f"{p}: {len(v)}" for p, v in columns.items())
+        problems.append(f"zip=True needs values of one length, got {lengths}")
+    if problems:
+        raise ValueError("bad vary: " + "; ".join(problems))
+    names = list(columns)
+    combos = (builtins.zip(*columns.values()) if zip
+              else itertools.product(*columns.values()))
+    return names, [dict(builtins.zip(names, c)) for c in combos]
+
+
+def grid_for(scene, grid) -> Grid:
+    """The grid of one point: a Grid as is; a spacing (mm) re-counted on its geometry
+    (see ``grid`` of :func:`mol_drum.batch.sweep.sweep`)."""
+    _check_grid(grid)
+    if grid is None:
+        return DEFAULT_GRID
+    if isinstance(grid, Grid):
+        return grid
+    if isinstance(grid, str):
+        return Grid.from_spacing(scene.geometry, *DEFAULT_GRID.spacing(Geometry()))
+    return Grid.from_spacing(scene.geometry, *grid)
+
+
+def _measurer(measure):
+    """(function run on the worker, or None for the Result itself; keep Results?)."""
+    if measure is None:
+        return summaries, False
+    if isinstance(measure, str) and measure == "result":
+        return None, True
+    if isinstance(measure, str) or not callable(measure):
+        raise ValueError(f"measure must be None, \"result\" or a callable Result -> dict | "
+                         f"array, got {measure!r}")
+    return measure, False
 
 
 def value_range(a, b, n, name: str = "vary") -> list[float]:
@@ -207,19 +344,34 @@ def sweep_memory(scene, points, grid, grid_for, options: dict, solve_options: di
 
     The largest point is found among all points (an even sample of :data:`_SAMPLED` of a
     larger sweep); points whose scene is invalid are skipped (they fail, costing nothing).
+    ``grid_for(scene, grid)`` gives a point's grid (:func:`grid_for`); a
+    :class:`SweepPlan` carries this estimate as ``memory``.
     """
+    step = max(1, len(points) // _SAMPLED)
+    tasks = [None] * len(points)
+    for i in range(0, len(points), step):
+        try:
+            point_scene = scene.replace(**points[i])
+            tasks[i] = (point_scene, grid_for(point_scene, grid))
+        except ValueError as exc:
+            tasks[i] = Failure(type(exc).__name__, str(exc))
+    keep = observe == "result" and isinstance(observe, str)
+    return _memory(points, tasks, options, solve_options, keep=keep, executor=executor)
+
+
+def _memory(points, tasks, options, solve_options, *, keep, executor) -> MemoryEstimate:
+    """:func:`sweep_memory` of the points' planned ``(scene, grid)`` tasks."""
     extra = {k: v for k, v in solve_options.items()
              if k not in ("scheme", "integrator", "rtol", "atol", "symmetry", "solver",
                           "progress", "memory_limit")}
     method = get_integrator(_integrator_name(solve_options), **extra)
     step = max(1, len(points) // _SAMPLED)
     largest, kept = None, 0
-    for point in points[::step]:
+    for point, task in builtins.zip(points[::step], tasks[::step]):
+        if isinstance(task, Failure):
+            continue
         try:
-            point_scene = scene.replace(**point)
-            point_grid = grid_for(point_scene, grid)
-            est = estimate_memory(point_scene, point_grid, half=options["symmetry"],
-                                  integrator=method)
+            est = estimate_memory(*task, half=options["symmetry"], integrator=method)
         except ValueError:
             continue
         if largest is None or est.total > largest[1].total:
@@ -227,8 +379,8 @@ def sweep_memory(scene, points, grid, grid_for, options: dict, solve_options: di
         kept = max(kept, sum(b for b, _ in est.records.values()))
     n = len(points)
     records = {"sweep table": (TABLE_BYTES_PER_POINT * n, f"vary ({n:,} points)")}
-    if observe == "result" and isinstance(observe, str):
-        records["kept Results"] = (kept * n, f"observe = \"result\" keeps {n:,} Results "
+    if keep:
+        records["kept Results"] = (kept * n, f"measure = \"result\" keeps {n:,} Results "
                                              "(their diagrams and snapshots)")
     solver = {}
     if largest is not None:

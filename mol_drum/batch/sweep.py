@@ -9,28 +9,20 @@
 
 from __future__ import annotations
 
-import builtins
-import itertools
 import time
 import warnings
 from typing import Any, Callable
 
-import numpy as np
-
 from ..analysis.observables import summaries
-from ..model import paths as _paths
-from ..model.params import Geometry
-from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.method import Solver
-from ..run.progress import as_progress
 from ..run.result import Result
-from ..run.solve import solve, solver_of
+from ..run.solve import solve
 from .executor import Failure, Outcome, map_ordered
-from .spec import check_sweep
+from .spec import SweepPlan, plan_sweep, points_of
 from .store import PointStore, point_key
 from .table import Sweep
 
-__all__ = ["sweep", "points_of"]
+__all__ = ["sweep", "run_plan", "points_of"]
 
 
 class _Point:
@@ -46,72 +38,6 @@ class _Point:
         result = solve(scene, grid, **self.solve_options)
         result.stats["cpu_s"] = time.process_time() - start
         return result if self.measure is None else self.measure(result)
-
-
-def points_of(scene, vary: dict, zip: bool = False) -> tuple[list[str], list[dict]]:
-    """The varied paths and the list of points ``{path: value}`` of a sweep.
-
-    The outer product of the values (the last path varying fastest), or the values paired
-    in order when ``zip`` is true. Every bad entry is named in one ``ValueError``: unknown
-    paths (with the allowed ones), values that are not a non-empty sequence, and for
-    ``zip`` sequences of unequal length.
-    """
-    if not isinstance(vary, dict) or not vary:
-        raise ValueError(f"vary must be a non-empty dict {{path: values}}, got {vary!r}")
-    problems, columns = [], {}
-    for path, values in vary.items():
-        try:
-            _paths.get(scene, path)
-        except ValueError as exc:
-            problems.append(str(exc))
-            continue
-        if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__"):
-            problems.append(f"vary[{path!r}] = {values!r} must be a sequence of values")
-            continue
-        values = [v.item() if isinstance(v, np.generic) else v for v in values]
-        if not values:
-            problems.append(f"vary[{path!r}] is empty: need at least one value")
-            continue
-        columns[path] = values
-    if zip and not problems and len({len(v) for v in columns.values()}) > 1:
-        lengths = ", ".join(f"{p}: {len(v)}" for p, v in columns.items())
-        problems.append(f"zip=True needs values of one length, got {lengths}")
-    if problems:
-        raise ValueError("bad vary: " + "; ".join(problems))
-    names = list(columns)
-    combos = (builtins.zip(*columns.values()) if zip
-              else itertools.product(*columns.values()))
-    return names, [dict(builtins.zip(names, c)) for c in combos]
-
-
-def _grid_for(scene, grid):
-    """The grid of one point: a Grid as is; a spacing (mm) re-counted on its geometry."""
-    if grid is None:
-        return DEFAULT_GRID
-    if isinstance(grid, Grid):
-        return grid
-    if isinstance(grid, str) and grid == "spacing":
-        return Grid.from_spacing(scene.geometry, *DEFAULT_GRID.spacing(Geometry()))
-    if isinstance(grid, (tuple, list)) and len(grid) == 3:
-        return Grid.from_spacing(scene.geometry, *grid)
-    raise ValueError(f"grid must be None, a Grid, \"spacing\" or a cell-size tuple "
-                     f"(dx, dr_inner, dr_surface) in mm, got {grid!r}")
-
-
-def _measurer(measure):
-    """(function run on the worker or None for the Result itself, its name for the store
-    key, keep Results?)."""
-    if measure is None:
-        return summaries, "mol_drum.summaries", False
-    if isinstance(measure, str):
-        if measure == "result":
-            return None, "result", True
-        raise ValueError(f"measure = {measure!r}: need None (the default summaries), "
-                         "\"result\" or a callable Result -> dict | array")
-    if not callable(measure):
-        raise ValueError(f"measure must be None, \"result\" or a callable, got {measure!r}")
-    name = getattr(measure, "__qualname__", type(measure).__qualname__)
-    return measure, f"{getattr(measure, '__module__', '?')}.{name}", False
 
 
 def _key_options(solve_options: dict) -> dict:
@@ -187,32 +113,34 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         warnings.warn("sweep(observe=) is now sweep(measure=)", DeprecationWarning,
                       stacklevel=2)
         measure = observe
-    shorthands = {k: solve_options.pop(k) for k in ("scheme", "integrator", "rtol", "atol")
-                  if k in solve_options}
-    solve_options["solver"] = solver_of(solver, **shorthands)
-    check_sweep(scene, vary, grid, zip=zip, observe=measure, executor=executor,
-                progress=progress, out=out, solve_options=solve_options)
-    names, points = points_of(scene, vary, zip)
-    tie = _paths.check_ties(scene, tie, varied=names)
-    fn, observer, keep = _measurer(measure)
-    store = None if out is None else PointStore(out)
+    plan = plan_sweep(scene, vary, grid, zip=zip, tie=tie, measure=measure, solver=solver,
+                      executor=executor, out=out, progress=progress, **solve_options)
+    return run_plan(plan, start=start)
+
+
+def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
+    """Execute a :class:`~mol_drum.batch.spec.SweepPlan`: reuse the points in its store,
+    solve the others on its executor, and gather them into a :class:`Sweep`.
+
+    ``start`` is the :func:`time.perf_counter` the wall time is counted from (default now).
+    """
+    start = time.perf_counter() if start is None else start
+    points, fn, keep = plan.points, plan.measure, plan.keep
+    store = None if plan.out is None else PointStore(plan.out)
     values: list[Any] = [None] * len(points)
     results: list[Result | None] = [None] * len(points)
     errors: dict[int, Failure] = {}
     todo, keys = [], {}
-    for i, point in enumerate(points):
-        try:
-            point_scene = _paths.apply_ties(scene.replace(**point), tie)
-            point_grid = _grid_for(point_scene, grid)
-        except ValueError as exc:
-            errors[i] = Failure(type(exc).__name__, str(exc))
+    for i, task in enumerate(plan.tasks):
+        if isinstance(task, Failure):
+            errors[i] = task
             continue
-        keys[i] = point_key(point_scene, point_grid, solve_options, fn) if store else None
+        keys[i] = point_key(*task, plan.solve_options, fn) if store else None
         stored = store.get(keys[i], with_result=keep) if store is not None else None
         if stored is not None:
             values[i], results[i] = stored
             continue
-        todo.append((i, (point_scene, point_grid)))
+        todo.append((i, task))
 
     def arrived(k: int, outcome: Outcome):
         i = todo[k][0]
@@ -229,16 +157,15 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
             except (TypeError, ValueError, OSError) as exc:
                 errors[i] = Failure(type(exc).__name__, f"not stored: {exc}")
 
-    progress = _Offset(as_progress(progress, unit="points"), len(points) - len(todo),
-                       len(errors), len(points))
-    map_ordered(_Point(fn, solve_options), [item for _, item in todo], executor,
+    progress = _Offset(plan.progress, len(points) - len(todo), len(errors), len(points))
+    map_ordered(_Point(fn, plan.solve_options), [item for _, item in todo], plan.executor,
                 progress=progress, on_result=arrived)
     stats = {"points": len(points), "solved": len(todo), "reused": len(keys) - len(todo),
              "failed": len(errors), "wall_s": time.perf_counter() - start}
-    return Sweep(vary=tuple(names), points_list=points, values=values,
+    return Sweep(vary=plan.names, points_list=points, values=values,
                  errors=dict(sorted(errors.items())),
-                 results=results if keep else None, zipped=bool(zip), stats=stats,
-                 tie=tie)
+                 results=results if keep else None, zipped=bool(plan.zipped), stats=stats,
+                 tie=plan.tie)
 
 
 class _Offset:

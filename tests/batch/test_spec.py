@@ -8,9 +8,10 @@ import time
 import pytest
 
 from mol_drum import Grid, Observe, Scene
-from mol_drum.batch import sweep
+from mol_drum.batch import spec, sweep
 from mol_drum.batch.cli import main, parse_vary
-from mol_drum.batch.spec import MAX_POINTS, sweep_memory
+from mol_drum.batch.spec import MAX_POINTS, check_sweep, grid_for, plan_sweep, sweep_memory
+from mol_drum.batch.sweep import run_plan
 
 sweep_module = importlib.import_module("mol_drum.batch.sweep")
 GRID = Grid(40, 3, 2)
@@ -64,17 +65,36 @@ def test_value_out_of_range_in_some_points_stays_a_point_failure(no_solve):
     assert len(no_solve) == 3 and "surface_thickness" in s.errors[1].message
 
 
+def test_a_sweep_expands_its_points_once_into_the_plan_it_runs(no_solve, monkeypatch):
+    """F6: check_sweep expanded every point and sweep expanded them again."""
+    calls = []
+    expand = spec.points_of
+    monkeypatch.setattr(spec, "points_of", lambda *a: calls.append(a) or expand(*a))
+    vary = {"geometry.surface_thickness": [3.6, 25.0], "diffusion.surface_axial": [20.0]}
+    sweep(Scene(duration=0.1), vary, (1.0, 1.0, 0.5), measure=lambda r: {})
+    assert len(calls) == 1
+    plan = plan_sweep(Scene(duration=0.1), vary, (1.0, 1.0, 0.5), measure=lambda r: {},
+                      tie={"diffusion.surface_radial": "diffusion.surface_axial"})
+    assert len(calls) == 2 and plan.names == tuple(vary) and len(plan.tasks) == 2
+    scene, grid = plan.tasks[0]
+    assert scene.diffusion.surface_radial == 20.0                  # the tie applied
+    assert grid == Grid.from_spacing(scene.geometry, 1.0, 1.0, 0.5)
+    assert "surface_thickness" in plan.tasks[1].message              # invalid: a failure
+    s = run_plan(plan)
+    assert len(no_solve) == 2 and s.errors[1] is plan.tasks[1] and s.stats["points"] == 2
+    assert check_sweep(Scene(duration=0.1), vary) is None and len(calls) == 3
+
+
 def test_whole_sweep_memory_counts_workers_table_and_kept_results():
     scene = Scene(duration=1.0, observe=Observe(diagram_every=0.001))
     points = [{"diffusion.surface_axial": float(v)} for v in range(1, 1001)]
     from mol_drum.batch.store import resolve_options
-    from mol_drum.batch.sweep import _grid_for
 
     options = resolve_options({})
-    serial = sweep_memory(scene, points, GRID, _grid_for, options, {})
+    serial = sweep_memory(scene, points, GRID, grid_for, options, {})
     with cf.ThreadPoolExecutor(4) as pool:
-        four = sweep_memory(scene, points, GRID, _grid_for, options, {}, executor=pool)
-    kept = sweep_memory(scene, points, GRID, _grid_for, options, {}, observe="result")
+        four = sweep_memory(scene, points, GRID, grid_for, options, {}, executor=pool)
+    kept = sweep_memory(scene, points, GRID, grid_for, options, {}, observe="result")
     point = serial.solver["points being solved"][0]
     assert four.solver["points being solved"][0] == 4 * point
     assert serial.records["sweep table"][0] >= 1000 * 1400          # measured 1.4 KB/point
