@@ -36,7 +36,7 @@ def _reached(*args, **kwargs):
 
 #: Where each command's work starts (patched to raise Reached).
 WORK = ["mol_drum.io.cli.solve", "mol_drum.io.plot.run_figures", "mol_drum.batch.sweep.solve",
-        "mol_drum.inverse.fit.Forward", "mol_drum.inverse.cli.paper_estimates",
+        "mol_drum.inverse.fit.Forward", "mol_drum.analysis.cli.paper_estimates",
         "mol_drum.analysis.compare.compare", "mol_drum.io.movie.write_movie"]
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.options import parse_numbers
-from ..io.provenance import Provenance, write_json
+from ..io.provenance import Provenance, jsonable, write_json
 from ..io.runfolder import OutputFolder
 from ..run.progress import TextProgress
 from .cross_section import CrossSection
@@ -33,18 +33,27 @@ from .diffusivity import paper_estimates
 from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
 from .images import CHANNELS
 
-__all__ = ["register", "main", "read_input", "write_report"]
+__all__ = ["register", "add_options", "input_options", "main", "read_input", "write_report",
+           "estimates_dict"]
 
 
 def register(subparsers) -> None:
     """Add ``analyse`` to ``subparsers``; its handler returns an exit status."""
-    p = subparsers.add_parser("analyse", help="the paper's analysis of frames, a diagram image "
-                              "or figure, and a cross-section photo")
+    add_options(subparsers.add_parser("analyse", help="the paper's analysis of frames, a "
+                                      "diagram image or figure, and a cross-section photo"))
+
+
+def input_options(p) -> None:
+    """The options of INPUT (what :func:`read_input` reads) on the parser ``p``: ``analyse``
+    and ``fit`` take the same."""
     p.add_argument("input", metavar="INPUT", help="frames folder, glob, video, image, "
                    "figure, diagram.csv or run folder")
-    p.add_argument("--out", required=True, metavar="DIR", help="new report folder")
     p.add_argument("--figure", action="store_true", help="INPUT is a published figure: "
                    "find its axes frame")
+    p.add_argument("--image", action="store_true", help="INPUT is an image, whatever its "
+                   "suffix")
+    p.add_argument("--kind", choices=("phi", "intensity"), default=None,
+                   help="what a CSV's values are (default phi)")
     p.add_argument("--x-mm", metavar="LEFT,RIGHT", help="x of the outer pixel edges (frames, "
                    "image) or the axis limits (figure), mm")
     p.add_argument("--t-h", metavar="TOP,BOTTOM", help="image/figure: times of the top and "
@@ -64,6 +73,13 @@ def register(subparsers) -> None:
                    "search the axes here")
     p.add_argument("--rebin", metavar="NT,NX", help="average the diagram onto NT x NX cells "
                    "(a figure's native lattice)")
+
+
+def add_options(p) -> None:
+    """The options and handler of ``analyse`` on the parser ``p`` (the deprecated ``track``
+    has the same)."""
+    input_options(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="new report folder")
     p.add_argument("--section", metavar="PHOTO|CSV", help="the cut cross-section")
     p.add_argument("--section-x-mm", metavar="LEFT,RIGHT", help="photo: x of the outer edges")
     p.add_argument("--section-r-mm", metavar="TOP,BOTTOM", default="40,20",
@@ -91,10 +107,14 @@ def main(argv=None) -> int:
 
 
 def _analyse(args) -> int:
+    command = getattr(args, "command", "analyse")
+    if command == "track":
+        warnings.warn("the command track is now analyse (the same options, the whole "
+                      "report)", DeprecationWarning, stacklevel=2)
     inputs = [q for q in (args.input, args.section, args.flat) if q and Path(q).is_file()]
     out = OutputFolder(args.out, force=args.force, what="analysis", rescue=True,
                        label="--out folder", provenance=Provenance(
-                           "analyse", ["python", "-m", "mol_drum", *getattr(args, "argv", [])],
+                           command, ["python", "-m", "mol_drum", *getattr(args, "argv", [])],
                            inputs=inputs))          # checked before any frame is read
     for note in out.notes:
         print(f"mol_drum: {note}", file=sys.stderr)
@@ -116,23 +136,30 @@ def _analyse(args) -> int:
     for n in notes:
         print(f"  warning: {n}")
     print(f"  output    {', '.join(f.name for f in files)} in {out.shown}")
+    if command == "track":          # after the work: a refusal stays one line
+        print("mol_drum: warning: track is deprecated: it is now analyse (the same options, "
+              "the whole report)", file=sys.stderr)
     return 0
 
 
 def read_input(args, progress=None) -> Diagram:
-    """The Diagram named by the command line's INPUT and options (ValueError naming them)."""
+    """The Diagram named by the command line's INPUT and options (:func:`input_options`;
+    ``args.sigma``, where given, is the noise level of a CSV or an image); ValueError naming
+    the bad option."""
     src = args.input
     p = Path(src)
-    if args.x_mm is None and not (p.suffix.lower() == ".csv" or (p.is_dir() and (
-            p / "diagram.csv").is_file())):
+    image = getattr(args, "image", False)
+    table = p / "diagram.csv" if p.is_dir() and (p / "diagram.csv").is_file() else p
+    sigma = getattr(args, "sigma", None)
+    if table.suffix.lower() == ".csv" and not image:
+        if not table.is_file():
+            raise ValueError(f"INPUT {src} does not exist")
+        return Diagram.from_csv(table, kind=args.kind or "phi", sigma=sigma)
+    if args.x_mm is None:
         raise ValueError("--x-mm LEFT,RIGHT is needed: the axial positions (mm) of the outer "
                          "pixel edges (frames, image) or the x axis limits (figure)")
-    if p.is_dir() and (p / "diagram.csv").is_file():
-        return Diagram.from_csv(p / "diagram.csv")
-    if p.suffix.lower() == ".csv":
-        return Diagram.from_csv(p)
-    frames = p.is_dir() or any(ch in src for ch in "*?[") \
-        or p.suffix.lower() in VIDEO_SUFFIXES
+    frames = not image and (p.is_dir() or any(ch in src for ch in "*?[")
+                            or p.suffix.lower() in VIDEO_SUFFIXES)
     if frames:
         if args.cols is None or args.rows is None or args.every_h is None:
             raise ValueError("frames need --cols C0,C1 (the drum's pixel columns), --rows R0,R1"
@@ -155,8 +182,8 @@ def read_input(args, progress=None) -> Diagram:
         common = dict(x_mm=parse_numbers("--x-mm", args.x_mm, 2),
                       t_h=parse_numbers("--t-h", args.t_h, 2), channel=args.channel,
                       invert=args.invert, crop=crop)
-        d = Diagram.from_figure(src, **common) if args.figure else Diagram.from_image(src,
-                                                                                     **common)
+        d = Diagram.from_figure(src, **common) if args.figure else Diagram.from_image(
+            src, **common, sigma=sigma)
     if args.rebin:
         nt, nx = parse_numbers("--rebin", args.rebin, 2, int)
         if args.figure:          # onto the axis limits: the kept pixels stop short of them
@@ -270,20 +297,5 @@ def estimates_dict(est) -> dict:
     if est.inner_pulses is not None:
         out["inner_pulses_mm"] = est.inner_pulses.x
     out["route_notes"] = list(est.notes)
-    return _plain(out)
+    return jsonable(out)
 
-
-def _plain(v):
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _plain(v.tolist())
-    if isinstance(v, (float, np.floating)):
-        return float(v) if np.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.bool_):
-        return bool(v)
-    return v

@@ -1,19 +1,20 @@
-"""Command line of the inverse problem: ``track`` (the paper's analysis) and ``fit``.
+"""Command line of the inverse problem: ``fit`` (and ``track``, a deprecated alias of
+``analyse``).
 
-  python -m mol_drum track DIAGRAM [--image --x-mm A,B --t-h A,B --channel C --invert
-                                    --crop R0,R1,C0,C1] --out DIR
-  python -m mol_drum fit DIAGRAM [--scene S.toml] [--free D,A,B,h] [--tie T=S | --tie none]
-                                 [--blur-mm B] [--affine fit|varpro|fixed] [--sigma S]
-                                 [--grid NX,NI,NS] [--scheme S] [--polish NX,NI,NS|none]
-                                 [--workers N] [--max-nfev N] [--quiet] --out DIR
+  python -m mol_drum fit INPUT [--scene S.toml] [--free D,A,B,h] [--tie T=S | --tie none]
+                               [--blur-mm B] [--affine fit|varpro|fixed] [--sigma S]
+                               [--grid NX,NI,NS] [--scheme S] [--polish NX,NI,NS|none]
+                               [--workers N] [--max-nfev N] [--quiet] --out DIR
 
-DIAGRAM is a ``diagram.csv`` (mol_drum's format), a run folder holding one, or an image
-(PNG/TIFF/JPEG, or ``--image``) with its calibration ``--x-mm`` and ``--t-h`` (outer pixel
-edges). ``track`` writes tracks.csv, velocity_fit.json, diffusivity.json and tracks.png;
-``fit`` writes fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv and fit.png.
-Both check DIR before any work and write it as ``run`` writes its folder
-(:mod:`mol_drum.io.runfolder`: new, empty or with ``--force`` a folder mol_drum wrote; all or
-nothing; a finished result that cannot be written is rescued), with provenance.json.
+INPUT and its options are those of ``analyse`` (:func:`mol_drum.analysis.cli.input_options`,
+read by :func:`mol_drum.analysis.cli.read_input`): a ``diagram.csv`` (mol_drum's format), a
+run folder holding one, an image (PNG/TIFF/JPEG, or ``--image``) or a figure with its
+calibration ``--x-mm`` and ``--t-h``, or camera frames. ``fit`` writes fit.json,
+scene_fitted.toml, model_diagram.csv, residuals.csv and fit.png; it checks DIR before any
+work and writes it as ``run`` writes its folder (:mod:`mol_drum.io.runfolder`: new, empty or
+with ``--force`` a folder mol_drum wrote; all or nothing; a finished result that cannot be
+written is rescued), with provenance.json. ``track`` is ``analyse`` under its former name
+(the same options and report folder, with a deprecation note).
 
 :func:`register` adds both commands to an ``argparse`` sub-parser set (handlers return an exit
 status; errors are mapped by :func:`mol_drum.io.cli.main`: 0 done, 1 failed, 2 bad input,
@@ -22,25 +23,26 @@ status; errors are mapped by :func:`mol_drum.io.cli.main`: 0 done, 1 failed, 2 b
 
 from __future__ import annotations
 
+import argparse
 import functools
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.diagram import CHANNELS, Diagram
-from ..analysis.diffusivity import paper_estimates
+from ..analysis import cli as analysis_cli
+from ..analysis.diagram import Diagram
 from ..batch.cli import add_engine_options, engine_from_args
 from ..io.options import (
     add_grid_options,
     add_method_options,
     grid_from_args,
     parse_grid,
-    parse_numbers,
     solver_from_args,
 )
-from ..io.provenance import Provenance, write_json
+from ..io.provenance import Provenance
 from ..io.runfolder import OutputFolder
 from ..io.scenefile import read_scene_file
 from ..model.meta import scene_params
@@ -56,16 +58,20 @@ __all__ = ["register", "main", "ALIASES", "read_diagram"]
 #: Short names accepted by --free and --tie: the ``alias`` of each parameter's metadata.
 ALIASES = {i.alias: i.path for i in scene_params() if i.alias}
 
-_IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg"}
-
 
 def register(subparsers) -> None:
-    """Add ``track`` and ``fit`` to ``subparsers`` (from ``parser.add_subparsers()``)."""
-    track = subparsers.add_parser("track", help="the paper's analysis: pulse tracks, Eq. (3), D")
-    _input_options(track)
-    track.set_defaults(handler=_track)
-    p = subparsers.add_parser("fit", help="fit the model's parameters to a diagram")
-    _input_options(p)
+    """Add ``track`` (deprecated: ``analyse``) and ``fit`` to ``subparsers`` (from
+    ``parser.add_subparsers()``)."""
+    analysis_cli.add_options(subparsers.add_parser(
+        "track", help="deprecated: the former name of analyse (the paper's analysis)"))
+    # INPUT as analyse reads it; fit's own --exposure (the photometry's) replaces the frames'
+    p = subparsers.add_parser("fit", help="fit the model's parameters to a diagram",
+                              conflict_handler="resolve")
+    analysis_cli.input_options(p)
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder: new, empty, or with --force a previous output")
+    p.add_argument("--force", action="store_true",
+                   help="replace a folder mol_drum wrote (only its own files)")
     p.add_argument("--scene", metavar="S.toml", help="scene of the fixed parameters "
                    "(default: the paper scene with the pulse centres of the first row)")
     p.add_argument("--free", default=",".join(DEFAULT_FREE), metavar="P,P,...",
@@ -89,7 +95,7 @@ def register(subparsers) -> None:
                    help="Gauss-Newton polish steps on the finer grid (default 2)")
     p.add_argument("--illumination", default="uniform", choices=tuple(ILLUMINATIONS),
                    help="flat field along x: offset and gain constant, linear or quadratic")
-    p.add_argument("--exposure", default="uniform", choices=EXPOSURES,
+    p.add_argument("--exposure", dest="row_exposure", default="uniform", choices=EXPOSURES,
                    help="one exposure, or a factor per row (flicker, a drifting lamp)")
     p.add_argument("--time-budget", type=float, default=TIME_BUDGET_S, metavar="S",
                    help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
@@ -106,46 +112,32 @@ def main(argv=None) -> int:
     return cli_main(sys.argv[1:] if argv is None else list(argv), extra=(register,))
 
 
-def _input_options(p):
-    p.add_argument("diagram", metavar="DIAGRAM",
-                   help="diagram.csv, a run folder, or an image (PNG/TIFF/JPEG)")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="output folder: new, empty, or with --force a previous output")
-    p.add_argument("--force", action="store_true",
-                   help="replace a folder mol_drum wrote (only its own files)")
-    p.add_argument("--image", action="store_true", help="DIAGRAM is an image")
-    p.add_argument("--x-mm", metavar="LEFT,RIGHT", help="image: x of the outer pixel edges")
-    p.add_argument("--t-h", metavar="TOP,BOTTOM", help="image: t of the outer pixel edges")
-    p.add_argument("--channel", default="luma", choices=CHANNELS, help="image channel")
-    p.add_argument("--invert", action="store_true", help="image: tracer dark on light")
-    p.add_argument("--crop", metavar="R0,R1,C0,C1", help="image: keep these pixels")
-    p.add_argument("--kind", choices=("phi", "intensity"), default=None,
-                   help="what a CSV's values are (default phi)")
+def _read(args) -> Diagram:
+    """The Diagram of ``args`` by :func:`mol_drum.analysis.cli.read_input` (the one reader of
+    INPUT); ``analyse``'s options that ``args`` lacks take their defaults."""
+    parser = argparse.ArgumentParser(add_help=False)
+    analysis_cli.input_options(parser)
+    full = parser.parse_args([str(args.input)])
+    vars(full).update(vars(args))
+    return analysis_cli.read_input(full)
 
 
 def read_diagram(args) -> Diagram:
-    """The Diagram named on the command line (ValueError naming the bad option)."""
-    path = Path(args.diagram)
-    sigma = getattr(args, "sigma", None)
-    if path.is_dir():
-        path = path / "diagram.csv"
-    if not path.exists():
-        raise ValueError(f"DIAGRAM {path} does not exist")
-    if args.image or path.suffix.lower() in _IMAGE_SUFFIXES:
-        if args.x_mm is None or args.t_h is None:
-            raise ValueError("an image needs its calibration: --x-mm LEFT,RIGHT and "
-                             "--t-h TOP,BOTTOM (positions of the outer pixel edges)")
-        return Diagram.from_image(path, x_mm=parse_numbers("--x-mm", args.x_mm, 2),
-                                  t_h=parse_numbers("--t-h", args.t_h, 2),
-                                  channel=args.channel, invert=args.invert,
-                                  crop=parse_numbers("--crop", args.crop, 4, int) if args.crop
-                                  else None, sigma=sigma)
-    return Diagram.from_csv(path, kind=args.kind or "phi", sigma=sigma)
+    """Deprecated: :func:`mol_drum.analysis.cli.read_input` is the one reader of INPUT.
+
+    ``args`` may name the input ``diagram`` (the former positional) or ``input``.
+    """
+    warnings.warn("mol_drum.inverse.cli.read_diagram is now "
+                  "mol_drum.analysis.cli.read_input", DeprecationWarning, stacklevel=2)
+    given = argparse.Namespace(**vars(args))
+    if not hasattr(given, "input"):
+        given.input = given.diagram
+    return _read(given)
 
 
 def _output(args, what: str) -> OutputFolder:
     """The --out folder, checked before any work (:mod:`mol_drum.io.runfolder`)."""
-    inputs = [args.diagram, getattr(args, "scene", None)]
+    inputs = [args.input, getattr(args, "scene", None)]
     return OutputFolder(args.out, force=args.force, what=what, rescue=True,
                         label="--out folder",
                         provenance=Provenance(args.command, ["python", "-m", "mol_drum",
@@ -154,35 +146,8 @@ def _output(args, what: str) -> OutputFolder:
                                                       Path(p).is_file()]))
 
 
-def _track(args) -> int:
-    diagram = read_diagram(args)
-    out = _output(args, "track")
-    est = paper_estimates(diagram, background=diagram.kind == "intensity")
-
-    def write(folder: Path) -> None:
-        est.tracks.to_csv(folder / "tracks.csv")
-        v, d = est.velocity, est.diffusivity
-        write_json(folder / "velocity_fit.json", {
-            "A": v.A, "B": v.B, "stderr_A": v.stderr_A, "stderr_B": v.stderr_B,
-            "covariance": v.covariance, "n_samples": int(v.v.size),
-            "residual_rms_mm_per_h": v.residual_rms, "length_mm": v.length})
-        write_json(folder / "diffusivity.json", {
-            "naive": d.naive, "naive_stderr": d.naive_stderr,
-            "naive_per_pulse": d.naive_per_pulse, "corrected": d.corrected,
-            "corrected_stderr": d.corrected_stderr, "corrected_per_pulse": d.corrected_per_pulse,
-            "window_h": list(d.window_h), "units": "mm^2/h",
-            "lost_at_h": est.tracks.lost_at, "lost_reason": list(est.tracks.reason)})
-        _tracks_figure(diagram, est).savefig(folder / "tracks.png", dpi=120)
-
-    out.write(write)
-    print(est.summary())
-    print(f"  output    tracks.csv, velocity_fit.json, diffusivity.json, tracks.png in "
-          f"{out.shown}")
-    return 0
-
-
 def _fit(args) -> int:
-    diagram = read_diagram(args)
+    diagram = _read(args)
     scene = read_scene_file(args.scene).scene if args.scene else None
     free = tuple(ALIASES.get(n.strip(), n.strip()) for n in args.free.split(",") if n.strip())
     kwargs = {}
@@ -196,7 +161,7 @@ def _fit(args) -> int:
     out = _output(args, "fit")
     progress = None if args.quiet else _FitProgress()
     photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine,
-                            illumination=args.illumination, exposure=args.exposure)
+                            illumination=args.illumination, exposure=args.row_exposure)
     try:
         with engine as pool:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
@@ -235,25 +200,6 @@ class _FitProgress(StatusLine):
         if np.isfinite(cost):
             text += f", cost {cost:.6g}"
         self.write_status(text, finished=False)
-
-
-def _tracks_figure(diagram, est):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.5, 5.0), layout="constrained")
-    ax = fig.subplots()
-    ax.pcolormesh(diagram.x_edges, np.r_[diagram.t, diagram.t[-1] + (diagram.t[-1] - diagram.t[-2]
-                                                                     if diagram.t.size > 1 else 1)],
-                  diagram.values, cmap="gray_r", shading="flat", rasterized=True)
-    for p in range(est.tracks.n_pulses):
-        ax.plot(est.tracks.centre[:, p], est.tracks.t, lw=1.0)
-    ax.set_ylim(diagram.t[-1], diagram.t[0])
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("t (h)")
-    ax.set_title(f"pulse tracks; Eq. (3) A1 = {est.velocity.A[0]:.2f} mm/h, D naive "
-                 f"{est.diffusivity.naive:.1f}, corrected {est.diffusivity.value:.1f} mm^2/h",
-                 fontsize=9)
-    return fig
 
 
 def _tie(text):

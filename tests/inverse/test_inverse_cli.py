@@ -1,4 +1,6 @@
-"""python -m mol_drum track|fit through mol_drum.inverse.cli.main (the lead wires them)."""
+"""python -m mol_drum track|fit through mol_drum.inverse.cli.main (the lead wires them);
+track is the deprecated name of analyse (F5 of the fourth architecture review: one reader,
+one JSON layout, one figure)."""
 
 import json
 
@@ -20,13 +22,15 @@ def run_folder(tmp_path_factory):
 @pytest.mark.slow
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
-    assert main(["track", str(run_folder), "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["diffusivity.json", "provenance.json",
-                                                     "tracks.csv", "tracks.png",
-                                                     "velocity_fit.json"]
-    vel = json.loads((out / "velocity_fit.json").read_text())
-    assert vel["A"][0] == pytest.approx(20, rel=0.05)
-    assert "D naive" in capsys.readouterr().out
+    with pytest.warns(DeprecationWarning, match="now analyse"):
+        assert main(["track", str(run_folder), "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"estimates.json", "tracks.csv", "diagram.png", "fig2b.png"} <= names
+    est = json.loads((out / "estimates.json").read_text())
+    assert est["surface_flow"]["A"][0] == pytest.approx(20, rel=0.05)
+    assert json.loads((out / "provenance.json").read_text())["command"] == "track"
+    captured = capsys.readouterr()
+    assert "D naive" in captured.out and "track is deprecated" in captured.err
 
 
 def test_existing_folder_is_refused_and_left_alone(tmp_path, run_folder, capsys):
@@ -99,8 +103,8 @@ def test_track_an_image(tmp_path, run_folder):
             f"--t-h={float(-dt / 2)!r},{float(d.t[-1] + dt / 2)!r}", "--invert",
             "--out", str(out)]
     assert main(argv) == 0
-    vel = json.loads((out / "velocity_fit.json").read_text())
-    assert vel["A"][0] == pytest.approx(20, rel=0.05)
+    est = json.loads((out / "estimates.json").read_text())
+    assert est["surface_flow"]["A"][0] == pytest.approx(20, rel=0.05)
 
 
 @pytest.mark.parametrize("command", ["track", "fit"])
@@ -114,7 +118,7 @@ def test_a_signal_is_reported_as_for_run(tmp_path, run_folder, monkeypatch, caps
     def interrupted(*args, **kwargs):
         raise Terminated() if signal_ == "SIGTERM" else KeyboardInterrupt()
 
-    monkeypatch.setattr("mol_drum.inverse.cli.paper_estimates", interrupted)
+    monkeypatch.setattr("mol_drum.analysis.cli.paper_estimates", interrupted)
     monkeypatch.setattr("mol_drum.inverse.cli.fit", interrupted)
     assert main([command, str(run_folder), "--out", str(tmp_path / "o")]) == code
     assert capsys.readouterr().err == f"mol_drum: {word}; nothing written\n"

@@ -47,7 +47,7 @@ def argv(command, inputs):
 
 
 WORK = {"run": "mol_drum.io.cli.solve", "sweep": "mol_drum.batch.cli.sweep",
-        "track": "mol_drum.inverse.cli.paper_estimates", "fit": "mol_drum.inverse.cli.fit",
+        "track": "mol_drum.analysis.cli.paper_estimates", "fit": "mol_drum.inverse.cli.fit",
         "compare": "mol_drum.analysis.compare.compare"}
 COMMANDS = list(WORK)
 
