@@ -127,3 +127,47 @@ def test_the_guard_catches_an_upward_edge(src, stmt, tmp_path):
     planted.write_text(f"def f():\n    {stmt}\n")
     edges = [(planted, lineno, src, dst) for lineno, dst in _imports(planted, src)]
     assert len(edges) == 1 and _violations(edges)
+
+
+def _private_names(path: Path, name: str | None = None):
+    """(lineno, module, name) for every ``from mol_drum.x import _name`` in ``path`` (a
+    private module-level name; dunders are not private)."""
+    name = name or _module_name(path)
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if not isinstance(node, ast.ImportFrom) or node.module is None:
+            continue
+        base = package[: len(package) - node.level + 1] if node.level else []
+        target = ".".join(base + [node.module])
+        if target.startswith("mol_drum"):
+            for alias in node.names:
+                if alias.name.startswith("_") and not alias.name.startswith("__"):
+                    yield node.lineno, target, alias.name
+
+
+def _private_violations(found):
+    """The private names taken across layers (a layer's own helpers stay inside it)."""
+    return [f"{path}:{lineno} {src} imports {dst}.{name}"
+            for path, src, (lineno, dst, name) in found if _layer(src) != _layer(dst)]
+
+
+def test_no_private_name_is_imported_across_layers():
+    """A layer's ``_name`` is its own: another layer uses only public names (the fourth
+    architecture review: ``model.params._DictRoundTrip`` in numerics, now ``DictRoundTrip``)."""
+    found = [(path, _module_name(path), hit) for path in sorted(PACKAGE.rglob("*.py"))
+             for hit in _private_names(path)]
+    bad = _private_violations(found)
+    assert not bad, "private names imported across layers:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("src, stmt, refused", [
+    ("mol_drum.numerics.grid", "from ..model.params import _DictRoundTrip", True),
+    ("mol_drum.numerics.grid", "from mol_drum.model.params import _DictRoundTrip", True),
+    ("mol_drum.analysis.frames", "from .diagram import _calibration", False),     # one layer
+    ("mol_drum.numerics.grid", "from ..model.params import DictRoundTrip as _D", False),
+])
+def test_the_guard_catches_a_private_import(src, stmt, refused, tmp_path):
+    planted = tmp_path / "planted.py"
+    planted.write_text(f"def f():\n    {stmt}\n")
+    found = [(planted, src, hit) for hit in _private_names(planted, src)]
+    assert bool(_private_violations(found)) is refused

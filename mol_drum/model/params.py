@@ -20,7 +20,8 @@ import numpy as np
 
 from .meta import ParameterError, Range, param, validate
 
-__all__ = ["Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe", "INTERFACE_RULES"]
+__all__ = ["DictRoundTrip", "Geometry", "SurfaceFlow", "Diffusion", "Pulses", "Observe",
+           "INTERFACE_RULES"]
 
 #: Face-diffusivity rules at the layer boundary r_b (see :class:`Diffusion`).
 INTERFACE_RULES = ("harmonic", "arithmetic")
@@ -47,8 +48,10 @@ _D = {"bounds": Range(0.0, MAX_DIFFUSIVITY), "fit_step": (0.02, 0.1),
       "fit_bounds": (0.0, math.inf)}
 
 
-class _DictRoundTrip:
-    """``to_dict``/``from_dict`` for the parameter dataclasses (tuples become lists)."""
+class DictRoundTrip:
+    """``to_dict``/``from_dict`` for the parameter dataclasses (tuples become lists); the
+    base of every parameter group, and of :class:`~mol_drum.numerics.grid.Grid` and
+    :class:`~mol_drum.numerics.method.Solver`."""
 
     def to_dict(self) -> dict[str, Any]:
         out = {}
@@ -74,8 +77,12 @@ class _DictRoundTrip:
         return dataclasses.replace(self, **changes)
 
 
+#: The former, private name of :class:`DictRoundTrip` (for one release).
+_DictRoundTrip = DictRoundTrip
+
+
 @dataclass(frozen=True)
-class Geometry(_DictRoundTrip):
+class Geometry(DictRoundTrip):
     """Coaxial drum; all lengths in mm.
 
     Parameters
@@ -126,7 +133,7 @@ class Geometry(_DictRoundTrip):
 
 
 @dataclass(frozen=True)
-class SurfaceFlow(_DictRoundTrip):
+class SurfaceFlow(DictRoundTrip):
     """Fourier coefficients of the surface axial velocity, Eq. (3); mm/h.
 
     .. math:: v_x^s(x) = \\sum_k A_k \\sin(2k\\pi\\tilde x) + B_k \\cos((2k-1)\\pi\\tilde x),
@@ -160,7 +167,7 @@ class SurfaceFlow(_DictRoundTrip):
 
 
 @dataclass(frozen=True)
-class Diffusion(_DictRoundTrip):
+class Diffusion(DictRoundTrip):
     """Diffusivities per layer and direction (mm^2/h) and the rule at the layer boundary.
 
     Parameters
@@ -247,7 +254,7 @@ class Diffusion(_DictRoundTrip):
 
 
 @dataclass(frozen=True)
-class Pulses(_DictRoundTrip):
+class Pulses(DictRoundTrip):
     """Coloured pulses spanning the whole depth r_i..r_s (Fig. 1a).
 
     .. math:: \\phi_0(x) = \\sum_k \\tfrac12\\left[\\tanh\\frac{x-c_k+w/2}{\\delta}
@@ -319,7 +326,7 @@ class Pulses(_DictRoundTrip):
 
 
 @dataclass(frozen=True)
-class Observe(_DictRoundTrip):
+class Observe(DictRoundTrip):
     """What a run keeps (and computes): nothing else is stored.
 
     Parameters

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.meta import Range, param, validate
-from ..model.params import Geometry, _DictRoundTrip
+from ..model.params import DictRoundTrip, Geometry
 
 __all__ = ["Grid", "Mesh", "DEFAULT_GRID"]
 
 
 @dataclass(frozen=True)
-class Grid(_DictRoundTrip):
+class Grid(DictRoundTrip):
     """Cell counts of a mesh; build it on a geometry with :meth:`build`.
 
     Parameters

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..model.meta import ParameterError, Range, param, validate
-from ..model.params import _DictRoundTrip
+from ..model.params import DictRoundTrip as _DictRoundTrip
 from .integrators import (
     DEFAULT_ATOL,
     DEFAULT_INTEGRATOR,
