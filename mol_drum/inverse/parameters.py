@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model import paths
 from ..model.meta import param_info
 from ..model.scene import Scene
@@ -115,9 +116,7 @@ class ParameterSpec:
             for t in expand(scene, key):
                 if t not in names:
                     raise ValueError(f"steps given for {t!r}, which is not free")
-                if not (np.isfinite(h) and h > 0):
-                    raise ValueError(f"steps[{key!r}] = {h!r} is out of range: need > 0")
-                step[names.index(t)] = float(h)
+                step[names.index(t)] = require_number(f"steps[{key!r}]", h, 0, lo_open=True)
         return cls(names, tie, lower, upper, step)
 
     def values(self, scene: Scene) -> np.ndarray:

@@ -15,11 +15,11 @@ GIF through Pillow (installed with matplotlib); MP4 when the path ends in ``.mp4
 from __future__ import annotations
 
 import functools
-import math
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -43,9 +43,7 @@ def frame_times(result: Result, max_frames: int = 150) -> np.ndarray:
     """The times (h) of the frames of ``result``: the kept diagram rows (the snapshot times
     for a run without a diagram), thinned evenly to at most ``max_frames``, first and last
     always included."""
-    if isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) \
-            or max_frames < 1:
-        raise ValueError(f"max_frames = {max_frames!r} is out of range: need an integer >= 1")
+    require_number("max_frames", max_frames, 1, integer=True)
     times = result.diagram_times if result.diagram.size else \
         np.array(sorted(result.snapshots), dtype=float)
     if times.size == 0:
@@ -85,8 +83,7 @@ def write_movie(result: Result, path, *, fps: float = 10.0, max_frames: int = 15
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"movie file must end in .gif or .mp4, got {path.name!r}")
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps = {fps!r} is out of range: need a number > 0")
+    fps = require_number("fps", fps, 0, lo_open=True)
     if suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise ValueError("an .mp4 movie needs ffmpeg on PATH; write a .gif instead")
     dpi = require_number("dpi", dpi, 10, 1200, integer=True)
@@ -131,6 +128,37 @@ def _frames(result, times, dpi, cmap, norm, name):
     composed from those two pixel buffers, the diagram's rows up to time t from the full one,
     with a red line at t, so a frame costs no matplotlib drawing.
     """
+    c = _figure(result, dpi, cmap, norm, name)
+    snap_times = np.array(sorted(result.snapshots), dtype=float)
+    states = {}                 # latest snapshot shown -> (render with, without diagram)
+
+    def render(shown):
+        if shown not in states:
+            c.section.set_data(result.x, result.r, c.blank if shown is None else
+                               c.cmap(c.norm(result.snapshots[shown]), bytes=True))
+            c.label.set_text("cross-section at " + (f"t = {shown:g} h" if shown is not None
+                                                    else "–: no snapshot kept yet"))
+            pair = []
+            for full in ((True, False) if c.has_diagram else (True,)):
+                if c.has_diagram:
+                    c.diag.set_data(result.x, c.t_all, c.colours if full else
+                                    np.broadcast_to(c.empty, c.colours.shape))
+                c.fig.canvas.draw()
+                c.fig.set_layout_engine("none")       # keep the first layout for all frames
+                pair.append(np.asarray(c.fig.canvas.buffer_rgba())[..., :3].copy())
+            states[shown] = pair
+        return states[shown]
+
+    for t in times:
+        kept = snap_times[snap_times <= t + 1e-12]
+        pair = render(kept[-1] if kept.size else None)
+        yield _compose(pair, t, c) if c.has_diagram else pair[0]
+
+
+def _figure(result, dpi, cmap, norm, name) -> SimpleNamespace:
+    """The movie's figure (the diagram over the cross-section, or the section alone) and
+    the handles :func:`_frames` redraws: ``fig``, ``ax`` (the diagram's axes), ``diag``,
+    ``section``, ``label``, the diagram's ``colours``, ``t_all`` and time ``edges``."""
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.cm import ScalarMappable
@@ -139,25 +167,24 @@ def _frames(result, times, dpi, cmap, norm, name):
 
     scene = result.scene
     g = scene.geometry
-    norm = tracer_norm(norm)
-    cmap = colormaps[cmap] if isinstance(cmap, str) else cmap
-    has_diagram = bool(result.diagram.size)
-    snap_times = np.array(sorted(result.snapshots), dtype=float)
-    fig = Figure(figsize=(WIDTH_IN, 6.0 if has_diagram else 3.0), dpi=dpi,
-                 layout="constrained")
+    c = SimpleNamespace(norm=tracer_norm(norm), has_diagram=bool(result.diagram.size),
+                        cmap=colormaps[cmap] if isinstance(cmap, str) else cmap)
+    norm, cmap = c.norm, c.cmap
+    c.fig = fig = Figure(figsize=(WIDTH_IN, 6.0 if c.has_diagram else 3.0), dpi=dpi,
+                         layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 1, height_ratios=(2.4, 1)) if has_diagram else [fig.add_subplot()]
+    axes = fig.subplots(2, 1, height_ratios=(2.4, 1)) if c.has_diagram else [fig.add_subplot()]
     xc = result.x
-    if has_diagram:
-        ax = axes[0]
-        t_all = result.diagram_times
-        edges = time_edges(t_all)
-        colours = cmap(norm(result.diagram), bytes=True)
-        empty = np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8)
-        diag = NonUniformImage(ax, interpolation="nearest",
-                               extent=(0.0, g.length, edges[-1], edges[0]))
-        diag.set_data(xc, t_all, colours)
-        ax.add_image(diag)
+    if c.has_diagram:
+        c.ax = ax = axes[0]
+        c.t_all = result.diagram_times
+        c.edges = edges = time_edges(c.t_all)
+        c.colours = cmap(norm(result.diagram), bytes=True)
+        c.empty = np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8)
+        c.diag = NonUniformImage(ax, interpolation="nearest",
+                                 extent=(0.0, g.length, edges[-1], edges[0]))
+        c.diag.set_data(xc, c.t_all, c.colours)
+        ax.add_image(c.diag)
         ax.set_xlim(0.0, g.length)
         ax.set_ylim(edges[-1], edges[0])
         ax.set_ylabel(r"time $t$ (h)")
@@ -165,57 +192,36 @@ def _frames(result, times, dpi, cmap, norm, name):
         fig.colorbar(ScalarMappable(norm, cmap), ax=ax, label=r"$\phi$ at the outer wall",
                      pad=0.01)
     sec_ax = axes[-1]
-    section = NonUniformImage(sec_ax, interpolation="nearest",
-                              extent=(0.0, g.length, g.r_inner, g.r_outer))
-    blank = np.broadcast_to(np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8),
-                            (result.r.size, result.x.size, 4))
-    section.set_data(xc, result.r, blank)
-    sec_ax.add_image(section)
+    c.section = NonUniformImage(sec_ax, interpolation="nearest",
+                                extent=(0.0, g.length, g.r_inner, g.r_outer))
+    c.blank = np.broadcast_to(np.array(cmap(norm(0.0), bytes=True), dtype=np.uint8),
+                              (result.r.size, result.x.size, 4))
+    c.section.set_data(xc, result.r, c.blank)
+    sec_ax.add_image(c.section)
     boundary_line(sec_ax, g.r_boundary)
     set_stretch(sec_ax, g)
     sec_ax.set_aspect("auto")
     fig.colorbar(ScalarMappable(norm, cmap), ax=sec_ax, label=r"$\phi$", pad=0.01)
-    label = sec_ax.set_title("", fontsize=9, loc="left")
+    c.label = sec_ax.set_title("", fontsize=9, loc="left")
     set_title(fig, sec_ax, True, None, f"mol_drum · {scene_label(scene, name)}")
-    states = {}                 # latest snapshot shown -> (render with, without diagram)
+    return c
 
-    def render(shown):
-        if shown not in states:
-            section.set_data(xc, result.r, blank if shown is None else
-                             cmap(norm(result.snapshots[shown]), bytes=True))
-            label.set_text("cross-section at " + (f"t = {shown:g} h" if shown is not None
-                                                  else "–: no snapshot kept yet"))
-            pair = []
-            for full in ((True, False) if has_diagram else (True,)):
-                if has_diagram:
-                    diag.set_data(xc, t_all, colours if full else
-                                  np.broadcast_to(empty, colours.shape))
-                fig.canvas.draw()
-                fig.set_layout_engine("none")       # keep the first layout for all frames
-                pair.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-            states[shown] = pair
-        return states[shown]
 
-    for t in times:
-        kept = snap_times[snap_times <= t + 1e-12]
-        pair = render(kept[-1] if kept.size else None)
-        if not has_diagram:
-            yield pair[0]
-            continue
-        # the two renders differ only inside the diagram's axes: the rows down to the one
-        # of time t (time runs downward) come from the full render, the rest from the
-        # empty one
-        frame = pair[1].copy()
-        height = frame.shape[0]
-        box = ax.get_window_extent()
-        top = int(round(height - box.y1))
-        below = edges[np.searchsorted(t_all, t - 1e-12) + 1]     # lower edge of row t
-        row = int(round(height - ax.transData.transform((0.0, below))[1]))
-        row = min(max(row, top), int(round(height - box.y0)))
-        frame[top:row] = pair[0][top:row]
-        x0, x1 = int(round(box.x0)), int(round(box.x1))
-        frame[max(row - 1, top):row + 1, x0:x1] = (214, 39, 40)      # C3: the time t
-        yield frame
+def _compose(pair, t, c):
+    """The frame at time ``t`` from the two renders of its snapshot (full, empty diagram)."""
+    # the two renders differ only inside the diagram's axes: the rows down to the one of
+    # time t (time runs downward) come from the full render, the rest from the empty one
+    frame = pair[1].copy()
+    height = frame.shape[0]
+    box = c.ax.get_window_extent()
+    top = int(round(height - box.y1))
+    below = c.edges[np.searchsorted(c.t_all, t - 1e-12) + 1]     # lower edge of row t
+    row = int(round(height - c.ax.transData.transform((0.0, below))[1]))
+    row = min(max(row, top), int(round(height - box.y0)))
+    frame[top:row] = pair[0][top:row]
+    x0, x1 = int(round(box.x0)), int(round(box.x1))
+    frame[max(row - 1, top):row + 1, x0:x1] = (214, 39, 40)      # C3: the time t
+    return frame
 
 
 def _write_gif(frames, path, fps):

@@ -31,7 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_choice, require_number
 from . import paths
 
 __all__ = ["KINDS", "Range", "ParamInfo", "ParameterError", "param", "info_of", "infos",
@@ -115,8 +115,7 @@ def param(default: Any, *, kind: str, unit: str, meaning: str, label: str,
     alias : str, optional
         Short name on the command line (``fit --free D``).
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    require_choice("kind", kind, KINDS)
     return dataclasses.field(default=default, metadata={
         "kind": kind, "unit": unit, "meaning": meaning, "label": label, "bounds": bounds,
         "choices": choices, "constraint": constraint, "title": title, "fit_step": fit_step,

@@ -6,6 +6,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Union
 
+from .._checks import require_number
 from . import paths
 from .meta import ParameterError, Range, param, validate
 from .params import Diffusion, Geometry, Observe, Pulses, SurfaceFlow
@@ -68,10 +69,12 @@ class Scene:
         if snaps.size and (snaps.min() < 0 or snaps.max() > duration * (1 + 1e-12)):
             raise ParameterError(f"snapshots {snaps.tolist()} are out of range: need times "
                                  f"in [0, duration = {duration}] h", "observe.snapshots")
-        if self.observe.diagram_every is not None and self.observe.diagram_every > duration:
-            raise ParameterError(f"diagram_every = {self.observe.diagram_every} h is out of "
-                                 f"range: need 0 < diagram_every <= duration = {duration} h",
-                                 "observe.diagram_every")
+        if self.observe.diagram_every is not None:
+            try:        # its own range (> 0) is Observe's; here: at most the duration
+                require_number("diagram_every", self.observe.diagram_every, 0, duration,
+                               lo_open=True, unit="h")
+            except ValueError as exc:
+                raise ParameterError(f"{exc} (the duration)", "observe.diagram_every") from None
         if isinstance(self.initial, Pulses):
             c = self.initial.centres_mm(self.geometry.length)
             if c.min() < 0 or c.max() > self.geometry.length:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._checks import require_choice
+
 __all__ = ["edges_from_centres", "ENDS"]
 
 #: What the outer edges are: the given walls, the outer centres themselves, or half a
@@ -51,8 +53,7 @@ def edges_from_centres(centres, lo: float | None = None, hi: float | None = None
     """
     if ends is None:
         ends = "walls" if lo is not None or hi is not None else "half"
-    if ends not in ENDS:
-        raise ValueError(f"ends must be one of {ENDS}, got {ends!r}")
+    require_choice("ends", ends, ENDS)
     c = np.asarray(centres, dtype=float)
     if c.ndim != 1 or c.size < 1 or np.any(np.diff(c) <= 0):
         raise ValueError("centres must be a non-empty increasing 1-d array")

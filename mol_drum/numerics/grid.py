@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model.meta import Range, param, validate
 from ..model.params import DictRoundTrip, Geometry
 
@@ -62,9 +63,7 @@ class Grid(DictRoundTrip):
         """
         sizes = {"dx": dx, "dr_inner": dr_inner, "dr_surface": dr_surface}
         for name, h in sizes.items():
-            if isinstance(h, bool) or not isinstance(h, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(h) or h <= 0:
-                raise ValueError(f"{name} = {h!r} is out of range: need a cell size > 0 mm")
+            require_number(name, h, 0, lo_open=True, unit="mm")     # a cell size
         inner = geometry.r_boundary - geometry.r_inner
         # a relative 1e-9 slack so that a spacing that divides a length exactly is not
         # rounded up by one cell through floating-point noise

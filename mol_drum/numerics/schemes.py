@@ -12,6 +12,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._checks import require_choice
+
 __all__ = ["AdvectionScheme", "SCHEMES", "DEFAULT_SCHEME", "get_scheme", "limited_increment",
            "mirror_extend"]
 
@@ -196,7 +198,4 @@ SCHEMES = {
 
 def get_scheme(name: str) -> AdvectionScheme:
     """The advection scheme registered as ``name``; ValueError listing the choices."""
-    try:
-        return SCHEMES[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}") from None
+    return SCHEMES[require_choice("scheme", name, sorted(SCHEMES))]

@@ -60,6 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from ..model.params import Pulses
 from ..model.scene import Scene
 from ..numerics.grid import Grid, Mesh
@@ -233,11 +234,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
         Non-finite values (which a step within the stability limit cannot produce).
     """
     scene, grid = scene_and_grid(scene, grid)
-    if isinstance(safety, bool) or not (isinstance(safety, (int, float)) and 0 < safety <= 1):
-        raise ValueError(f"safety = {safety!r} is out of range: need 0 < safety <= 1")
-    if isinstance(max_steps, bool) or not (isinstance(max_steps, (int, np.integer))
-                                           and max_steps >= 1):
-        raise ValueError(f"max_steps = {max_steps!r} is out of range: need an integer >= 1")
+    require_number("safety", safety, 0, 1, lo_open=True)
+    require_number("max_steps", max_steps, 1, integer=True)
     progress = as_progress(progress)
 
     start = time.perf_counter()
@@ -370,9 +368,7 @@ def _choose_step(dt, limits, safety, duration):
     limit = limits["combined"]
     if dt is None:
         return min(safety * limit, duration)
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) \
-            or not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} is out of range: need a finite step > 0 h")
+    dt = require_number("dt", dt, 0, lo_open=True, unit="h")
     if dt > limit:
         raise ValueError(f"dt = {dt:.6g} h is above the stability limit {limit:.6g} h of "
                          f"advection and diffusion together (CFL alone {limits['cfl']:.6g} h, "

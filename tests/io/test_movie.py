@@ -64,8 +64,9 @@ def test_bad_arguments(run_dir, tmp_path, monkeypatch):
     _, result = run_dir
     with pytest.raises(ValueError, match="gif or .mp4"):
         movie.write_movie(result, tmp_path / "m.avi")
-    with pytest.raises(ValueError, match="fps"):
-        movie.write_movie(result, tmp_path / "m.gif", fps=0)
+    for fps in (0, True, float("nan"), "5"):     # True was a frame rate of 1 (F10)
+        with pytest.raises(ValueError, match="fps"):
+            movie.write_movie(result, tmp_path / "m.gif", fps=fps)
     monkeypatch.setattr(movie.shutil, "which", lambda name: None)
     with pytest.raises(ValueError, match="ffmpeg"):
         movie.write_movie(result, tmp_path / "m.mp4")

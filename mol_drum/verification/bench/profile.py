@@ -7,6 +7,7 @@ import io
 import math
 import pstats
 
+from ..._checks import require_number
 from ...model.scene import Scene
 from .candidates import BASE_GRID, BASELINE, SOLVE_DEFAULTS, Candidate, ladder_grid
 from .measure import run_candidate
@@ -19,8 +20,7 @@ def profiled_candidate(nx: int, integrator: str = SOLVE_DEFAULTS["integrator"],
     """The candidate on the ladder grid nearest to ``nx`` axial cells (in powers of 2 from
     :data:`~.candidates.BASE_GRID`); the default scheme and rtol where not given, atol =
     1e-3 rtol; ``integrator="baseline"`` for the explicit baseline."""
-    if nx < 1:
-        raise ValueError(f"nx = {nx} is out of range: need an integer >= 1")
+    require_number("nx", nx, 1, integer=True)
     grid = ladder_grid(int(round(math.log2(nx / BASE_GRID.nx))))
     if integrator == BASELINE:
         return Candidate(BASELINE, "upwind", BASELINE, grid)
