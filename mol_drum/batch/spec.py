@@ -342,7 +342,7 @@ def sweep_memory(scene, points, grid, grid_for, options: dict, solve_options: di
     """The memory of a whole sweep on this machine: the largest point times the points
     solved at once, the table of every point, and the kept Results of ``observe="result"``.
 
-    The largest point is found among all points (an even sample of :data:`_SAMPLED` of a
+    The largest point is found among all points (an even sample of ``_SAMPLED`` = 200 of a
     larger sweep); points whose scene is invalid are skipped (they fail, costing nothing).
     ``grid_for(scene, grid)`` gives a point's grid (:func:`grid_for`); a
     :class:`SweepPlan` carries this estimate as ``memory``.

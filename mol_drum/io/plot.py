@@ -39,6 +39,8 @@ Grey scales follow the camera: coloured particles (phi = 1) are dark.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..run.result import Result
@@ -125,11 +127,11 @@ def diagram_pair(result: Result, below: Result | None = None, name: str | None =
     Parameters
     ----------
     result : Result
-    below : Result, optional
-        The companion run; by default it is solved here on the grid, scheme and tolerances
-        of ``result``. That costs more than ``result`` itself: a function initial condition
-        forgoes the half-drum symmetry (default scene and grid: 12 s against 3 s on a shared
-        2-core machine), so pass it when you already have it.
+    below : Result
+        The companion run, ``solve_from_below(result)``. Deprecated: without it the figure
+        solves it here (a figure that solves: it costs more than ``result`` itself, 12 s
+        against 3 s for the default scene and grid, since a function initial condition
+        forgoes the half-drum symmetry); ``below`` will be required.
     name : str, optional
     cmap, norm, title
         See the module docstring. The default norm of the companion panel is the power
@@ -144,6 +146,9 @@ def diagram_pair(result: Result, below: Result | None = None, name: str | None =
 
     scene, result = split(result, need_result="diagram_pair")
     if below is None:
+        warnings.warn("diagram_pair(result) solves the companion run: pass "
+                      "below=mol_drum.run.companion.solve_from_below(result) (it will be "
+                      "required)", DeprecationWarning, stacklevel=2)
         from ..run.companion import solve_from_below
         below = solve_from_below(result)
     fig = Figure(figsize=(11.0, 5.0), layout="constrained")

@@ -28,7 +28,8 @@ as ``"flow.A[1]"``, shared by scene files, sweeps and fits),
 How to extend:
 
 A new physical parameter is a field of the dataclass it belongs to in ``params.py``,
-validated in its ``__post_init__`` with ``_checks.require_number`` (bad input: a
+declared with :func:`~mol_drum.model.meta.param` (kind, unit, meaning, label, range; for a
+scene parameter its fit step, fit bounds and CLI alias), which validates it (bad input: a
 ``ValueError`` naming the parameter and its range); scene files, sweeps and fits reach it
 by its dotted path without further registration.
 """

@@ -170,7 +170,7 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
 
 #: The default scheme: the fastest to the benchmark's targets (2 % diagram, 20 %
 #: cross-section error) whose values stay in [0, 1] to 1e-9 (validation/benchmark/README.md,
-#: "Today's defaults"; vanleer before 2026-12-16).
+#: "Today's defaults").
 DEFAULT_SCHEME = "rational3"
 
 #: Advection schemes by name.

@@ -155,12 +155,12 @@ class Result:
         return self.snapshots[max(self.snapshots)]
 
     def to_csv(self, folder) -> list:
-        """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
+        """Write the CSV tables into ``folder``; see :func:`mol_drum.io.export.write_csv`."""
         from ..io.export import write_csv
         return write_csv(self, folder)
 
     def save(self, folder, **options) -> list:
-        """Save to ``folder`` for :func:`mol_drum.load`; see :func:`mol_drum.export.save`."""
+        """Save to ``folder`` for :func:`mol_drum.load`; see :func:`mol_drum.io.export.save`."""
         from ..io.export import save
         return save(self, folder, **options)
 

@@ -6,8 +6,8 @@ numerical method"); it shares with the method-of-lines solver only the model (sc
 velocity field) and the infrastructure (grid node positions, observers, Result), never the
 operator.
 
-Nodes sit at the cell centres (r_j, x_k) of the :class:`~mol_drum.grid.Mesh`; phi^n_{j,k} is
-the point value there. With v_x, v_r evaluated at the nodes from Eqs. (3), (5), (6),
+Nodes sit at the cell centres (r_j, x_k) of the :class:`~mol_drum.numerics.grid.Mesh`;
+phi^n_{j,k} is the point value there. With v_x, v_r evaluated at the nodes from Eqs. (3), (5), (6),
 
 .. math::
 
@@ -203,7 +203,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, dt: float | N
     scene : Scene, optional
         Default :meth:`Scene.paper`.
     grid : Grid, optional
-        Nodes at its cell centres; default :data:`mol_drum.grid.DEFAULT_GRID`.
+        Nodes at its cell centres; default :data:`mol_drum.numerics.grid.DEFAULT_GRID`.
     dt : float, optional
         Time step (h). Default ``safety`` times the stability limit. A step above the limit
         raises ``ValueError`` giving the limit.

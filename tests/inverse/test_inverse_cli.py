@@ -123,3 +123,18 @@ def test_a_signal_is_reported_as_for_run(tmp_path, run_folder, monkeypatch, caps
     assert main([command, str(run_folder), "--out", str(tmp_path / "o")]) == code
     assert capsys.readouterr().err == f"mol_drum: {word}; nothing written\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_read_diagram_is_analyses_reader_now(run_folder):
+    """F5: inverse.cli had a reader of its own; the name stays for a release, deprecated."""
+    import argparse
+
+    from mol_drum.analysis.diagram import Diagram
+    from mol_drum.inverse.cli import read_diagram
+
+    args = argparse.Namespace(diagram=str(run_folder), image=False, kind=None, sigma=0.02)
+    with pytest.warns(DeprecationWarning, match="read_input"):
+        d = read_diagram(args)
+    expected = Diagram.from_csv(run_folder / "diagram.csv")
+    np.testing.assert_array_equal(d.values, expected.values)
+    assert d.sigma == 0.02

@@ -186,6 +186,8 @@ def test_tracer_from_below_starts_only_below_r_b_and_is_drawn_beside_the_diagram
     np.testing.assert_array_equal(_meshes(b)[0].get_array().reshape(below.diagram.shape),
                                   below.diagram)
     assert "below" in b.get_title()
+    with pytest.warns(DeprecationWarning, match="below="):    # a figure that solves (F14)
+        plot.diagram_pair(result)
     with pytest.raises(ValueError, match="Pulses"):
         from_below_scene(scene)
 
