@@ -23,6 +23,7 @@ import itertools
 import math
 import numbers
 import os
+import warnings
 from dataclasses import dataclass
 from typing import Callable
 
@@ -145,20 +146,17 @@ def plan_sweep(scene, vary, grid=None, *, zip=False, tie=None, measure=None, sol
                      executor, out, reporter, memory)
 
 
-def check_sweep(scene, vary, grid=None, *, zip=False, observe=None, executor=None,
-                progress=None, out=None, solve_options=None) -> None:
-    """Refuse a sweep that cannot run, before any point is solved: :func:`plan_sweep`
-    without the plan.
-
-    Parameters are those of :func:`mol_drum.batch.sweep.sweep` (``observe`` is its
-    ``measure``; ``solve_options`` its other keywords, ``solver`` among them).
-
-    Raises
-    ------
-    ValueError
-        As :func:`plan_sweep`.
-    """
-    plan_sweep(scene, vary, grid, zip=zip, measure=observe, executor=executor,
+def check_sweep(scene, vary, grid=None, *, zip=False, measure=None, executor=None,
+                progress=None, out=None, solve_options=None, observe=None) -> None:
+    """Refuse a sweep that cannot run (the ``ValueError`` of :func:`plan_sweep`), before
+    any point is solved: :func:`plan_sweep` without the plan. Parameters are those of
+    :func:`mol_drum.batch.sweep.sweep` (``solve_options``: its other keywords, ``solver``
+    among them; ``observe``: deprecated, ``measure``)."""
+    if observe is not None:
+        warnings.warn("check_sweep(observe=) is now check_sweep(measure=)",
+                      DeprecationWarning, stacklevel=2)
+        measure = observe if measure is None else measure
+    plan_sweep(scene, vary, grid, zip=zip, measure=measure, executor=executor,
                progress=progress, out=out, **dict(solve_options or {}))
 
 

@@ -83,6 +83,9 @@ def test_a_sweep_expands_its_points_once_into_the_plan_it_runs(no_solve, monkeyp
     s = run_plan(plan)
     assert len(no_solve) == 2 and s.errors[1] is plan.tasks[1] and s.stats["points"] == 2
     assert check_sweep(Scene(duration=0.1), vary) is None and len(calls) == 3
+    with pytest.warns(DeprecationWarning, match="measure"), pytest.raises(ValueError,
+                                                                          match="measure"):
+        check_sweep(Scene(duration=0.1), vary, observe=5)
 
 
 def test_whole_sweep_memory_counts_workers_table_and_kept_results():
