@@ -1,7 +1,7 @@
 """``python -m mol_drum``: the command line (see :mod:`mol_drum.io.cli`).
 
-The commands of higher layers (``compare``, ``movie``, ``sweep``, ``track``, ``fit``)
-register themselves here, so that io never imports upward.
+The commands of higher layers (``compare``, ``movie``, ``sweep``, ``fit``, ``analyse`` and
+``track``, its deprecated name) register themselves here, so that io never imports upward.
 """
 
 import signal

@@ -298,4 +298,3 @@ def estimates_dict(est) -> dict:
         out["inner_pulses_mm"] = est.inner_pulses.x
     out["route_notes"] = list(est.notes)
     return jsonable(out)
-

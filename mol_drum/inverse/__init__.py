@@ -28,7 +28,7 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
-(``track`` and ``fit`` commands). See docs/inverse.md.
+(the ``fit`` command, and ``track``, the deprecated name of ``analyse``). See docs/inverse.md.
 
 How to extend:
 
