@@ -123,6 +123,7 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
     solve the others on its executor, and gather them into a :class:`Sweep`.
 
     ``start`` is the :func:`time.perf_counter` the wall time is counted from (default now).
+    A plan runs once: its progress is closed at the end (plan again to rerun).
     """
     start = time.perf_counter() if start is None else start
     points, fn, keep = plan.points, plan.measure, plan.keep
