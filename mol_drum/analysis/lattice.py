@@ -61,10 +61,8 @@ def calibration(name: str, pair) -> tuple[float, float]:
     if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
         raise ValueError(f"{name} must be two numbers (first edge, last edge), "
                          f"got {pair!r}")
-    a, b = (require_number(f"{name}[{k}]", v) for k, v in enumerate(pair))
-    if not (np.isfinite(a) and np.isfinite(b) and b > a):
-        raise ValueError(f"{name} = {pair!r} is out of range: need finite edges with "
-                         "last > first (a calibration of non-zero width)")
+    a = require_number(f"{name}[0]", pair[0])
+    b = require_number(f"{name}[1]", pair[1], a, lo_open=True)
     return a, b
 
 

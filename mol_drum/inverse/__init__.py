@@ -35,7 +35,7 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.data_model` (the fit's records in phi, its figure),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
-(``track`` and ``fit`` commands). See docs/inverse.md.
+(the ``fit`` command, and ``track``, the deprecated name of ``analyse``). See docs/inverse.md.
 
 How to extend:
 

@@ -13,7 +13,7 @@ import warnings
 from dataclasses import dataclass
 
 from ..model.meta import ParameterError, Range, Table, param, validate
-from ..model.params import _DictRoundTrip
+from ..model.params import DictRoundTrip
 from .integrators import (
     DEFAULT_ATOL,
     DEFAULT_INTEGRATOR,
@@ -30,7 +30,7 @@ __all__ = ["Solver"]
 
 
 @dataclass(frozen=True)
-class Solver(_DictRoundTrip):
+class Solver(DictRoundTrip):
     """How to solve a scene: the ``[solver]`` table of a scene file.
 
     Parameters

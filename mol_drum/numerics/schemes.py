@@ -12,6 +12,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._checks import require_choice
+
 __all__ = ["AdvectionScheme", "SCHEMES", "DEFAULT_SCHEME", "get_scheme", "limited_increment",
            "mirror_extend"]
 
@@ -168,7 +170,7 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
 
 #: The default scheme: the fastest to the benchmark's targets (2 % diagram, 20 %
 #: cross-section error) whose values stay in [0, 1] to 1e-9 (validation/benchmark/README.md,
-#: "Today's defaults"; vanleer before 2026-12-16).
+#: "Today's defaults").
 DEFAULT_SCHEME = "rational3"
 
 #: Advection schemes by name.
@@ -196,7 +198,4 @@ SCHEMES = {
 
 def get_scheme(name: str) -> AdvectionScheme:
     """The advection scheme registered as ``name``; ValueError listing the choices."""
-    try:
-        return SCHEMES[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}") from None
+    return SCHEMES[require_choice("scheme", name, sorted(SCHEMES))]

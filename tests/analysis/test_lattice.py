@@ -164,7 +164,7 @@ def test_csv_files_written_before_the_change_still_read(tmp_path):
 
 def test_calibration_helpers():
     assert calibration("x_mm", (0, 345)) == (0.0, 345.0)
-    with pytest.raises(ValueError, match="x_mm = .* is out of range"):
+    with pytest.raises(ValueError, match=r"x_mm\[1\] = 5 is out of range: need x_mm\[1\] > 5"):
         calibration("x_mm", (5, 5))
     with pytest.raises(ValueError, match="t_h must be two numbers"):
         calibration("t_h", "0,1")
