@@ -38,7 +38,7 @@ def main(argv=None) -> int:
         signal.signal(signal.SIGTERM, previous)
     tune_malloc()
     return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
-                                 inverse_cli.register, analysis_cli.register))
+                                 analysis_cli.register, inverse_cli.register))
 
 
 if __name__ == "__main__":

@@ -34,8 +34,8 @@ from .diffusivity import paper_estimates
 from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
 from .images import CHANNELS
 
-__all__ = ["register", "add_options", "input_options", "main", "read_input", "write_report",
-           "estimates_dict"]
+__all__ = ["register", "add_options", "input_options", "section_options", "main", "analyse",
+           "read_input", "read_section", "write_report", "estimates_dict"]
 
 
 def register(subparsers) -> None:
@@ -85,6 +85,18 @@ def add_options(p) -> None:
     has the same)."""
     input_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="new report folder")
+    section_options(p)
+    p.add_argument("--model", metavar="RUN", help="a run folder whose cross-section at the "
+                   "section's time is drawn beside the measured one")
+    p.add_argument("--force", action="store_true",
+                   help="replace a report mol_drum wrote in DIR (only its own files)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(handler=analyse)
+
+
+def section_options(p) -> None:
+    """The options of the cross-section (what :func:`read_section` reads) on the parser
+    ``p``: ``analyse`` and ``fit`` take the same."""
     p.add_argument("--section", metavar="PHOTO|CSV", help="the cut cross-section")
     p.add_argument("--section-x-mm", metavar="LEFT,RIGHT", help="photo: x of the outer edges")
     p.add_argument("--section-r-mm", metavar="TOP,BOTTOM", default="40,20",
@@ -94,12 +106,6 @@ def add_options(p) -> None:
     p.add_argument("--section-crop", metavar="R0,R1,C0,C1")
     p.add_argument("--section-channel", default="luma", choices=CHANNELS)
     p.add_argument("--section-invert", action="store_true", help="photo: tracer dark")
-    p.add_argument("--model", metavar="RUN", help="a run folder whose cross-section at the "
-                   "section's time is drawn beside the measured one")
-    p.add_argument("--force", action="store_true",
-                   help="replace a report mol_drum wrote in DIR (only its own files)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
-    p.set_defaults(handler=_analyse)
 
 
 def main(argv=None) -> int:
@@ -111,7 +117,10 @@ def main(argv=None) -> int:
     return cli_main(["analyse", *argv], extra=(register,))
 
 
-def _analyse(args) -> int:
+def analyse(args, then=None) -> int:
+    """The ``analyse`` command on parsed ``args``: read, analyse, write the report folder;
+    returns the exit status. ``then(diagram, section)``, where given, runs after the report
+    is written on what was read (the ``--fit`` of a higher layer) and gives the status."""
     command = getattr(args, "command", "analyse")
     if command == "track":
         warnings.warn("the command track is now analyse (the same options, the whole "
@@ -129,7 +138,7 @@ def _analyse(args) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             diagram = read_input(args, progress)
-            section = _read_section(args, diagram)
+            section = read_section(args, diagram)
             model = _read_model(args, section)
             est = paper_estimates(diagram, section,
                                   background=diagram.kind == "intensity")
@@ -145,7 +154,7 @@ def _analyse(args) -> int:
     if command == "track":          # after the work: a refusal stays one line
         print("mol_drum: warning: track is deprecated: it is now analyse (the same options, "
               "the whole report)", file=sys.stderr)
-    return 0
+    return 0 if then is None else then(diagram, section)
 
 
 def read_input(args, progress=None) -> Diagram:
@@ -220,7 +229,9 @@ def _clock_and_dark(args) -> dict:
     return {"times": getattr(args, "times", None), "dark": dark}
 
 
-def _read_section(args, diagram):
+def read_section(args, diagram):
+    """The CrossSection named by ``--section`` and its options (:func:`section_options`), or
+    None; refused when it does not fit the diagram (ValueError naming the option)."""
     section = _section_file(args, diagram)
     check_section(section, diagram=diagram, names={"x": "--section-x-mm", "r": "--section-r-mm",
                                                    "t": "--section-t-h"})

@@ -67,13 +67,24 @@ def register(subparsers) -> None:
     analysis_cli.add_options(subparsers.add_parser(
         "track", help="deprecated: the former name of analyse (the paper's analysis)"))
     # INPUT as analyse reads it; fit's own --exposure (the photometry's) replaces the frames'
-    p = subparsers.add_parser("fit", help="fit the model's parameters to a diagram",
-                              conflict_handler="resolve")
+    p = subparsers.add_parser("fit", help="fit the model's parameters to a diagram (and a "
+                              "cross-section)", conflict_handler="resolve")
     analysis_cli.input_options(p)
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder: new, empty, or with --force a previous output")
     p.add_argument("--force", action="store_true",
                    help="replace a folder mol_drum wrote (only its own files)")
+    analysis_cli.section_options(p)
+    p.add_argument("--section-photometry", metavar="KEY=VALUE,...", default=None,
+                   help="the cross-section's camera model, Photometry fields (e.g. "
+                        "blur_mm=0,illumination=linear; default Photometry())")
+    _fit_options(p)
+    p.set_defaults(handler=_fit)
+    _extend_analyse(subparsers)
+
+
+def _fit_options(p) -> None:
+    """The fit's own options (model, camera, grid, method, polish, limits) on ``p``."""
     p.add_argument("--scene", metavar="S.toml", help="scene of the fixed parameters "
                    "(default: the paper scene with the pulse centres of the first row)")
     p.add_argument("--free", default=",".join(DEFAULT_FREE), metavar="P,P,...",
@@ -103,7 +114,32 @@ def register(subparsers) -> None:
                    help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress output")
-    p.set_defaults(handler=_fit)
+
+
+def _extend_analyse(subparsers) -> None:
+    """``analyse ... --fit DIR``: the fit of what ``analyse`` read (the diagram, and the
+    section where given) with the fit's defaults, written into DIR; registered here, above
+    the analysis layer, on the ``analyse`` parser when it exists."""
+    p = subparsers.choices.get("analyse")
+    if p is None:
+        return
+    p.add_argument("--fit", metavar="DIR", default=None,
+                   help="also fit the model (fit's defaults) to what was read, into DIR")
+    p.set_defaults(handler=_analyse_and_fit)
+
+
+def _analyse_and_fit(args) -> int:
+    if not getattr(args, "fit", None):
+        return analysis_cli.analyse(args)
+    defaults = argparse.ArgumentParser(add_help=False, conflict_handler="resolve")
+    _fit_options(defaults)
+    fit_args = argparse.Namespace(**{**vars(defaults.parse_args([])), "out": args.fit,
+                                     "force": args.force, "quiet": args.quiet,
+                                     "input": args.input, "scene": None, "section_photometry":
+                                     None, "command": "fit", "argv": getattr(args, "argv", [])})
+    out = _output(fit_args, "fit")          # both folders checked before any work
+    return analysis_cli.analyse(args, then=lambda diagram, section: _fit_records(
+        fit_args, diagram, section, out))
 
 
 def main(argv=None) -> int:
@@ -139,7 +175,7 @@ def read_diagram(args) -> Diagram:
 
 def _output(args, what: str) -> OutputFolder:
     """The --out folder, checked before any work (:mod:`mol_drum.io.runfolder`)."""
-    inputs = [args.input, getattr(args, "scene", None)]
+    inputs = [args.input, getattr(args, "scene", None), getattr(args, "section", None)]
     return OutputFolder(args.out, force=args.force, what=what, rescue=True,
                         label="--out folder",
                         provenance=Provenance(args.command, ["python", "-m", "mol_drum",
@@ -149,7 +185,35 @@ def _output(args, what: str) -> OutputFolder:
 
 
 def _fit(args) -> int:
+    out = _output(args, "fit")              # checked before anything is read
     diagram = _read(args)
+    section = analysis_cli.read_section(args, diagram)
+    return _fit_records(args, diagram, section, out)
+
+
+def _section_photometry(spec) -> Photometry:
+    """``--section-photometry blur_mm=0,illumination=linear`` as a Photometry."""
+    if not spec:
+        return Photometry()
+    fields = {}
+    for item in spec.split(","):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--section-photometry must be KEY=VALUE,..., got {item!r}")
+        try:
+            fields[key.strip()] = float(value)
+        except ValueError:
+            fields[key.strip()] = value.strip()
+    known = Photometry.__dataclass_fields__
+    unknown = sorted(set(fields) - set(known))
+    if unknown:
+        raise ValueError(f"--section-photometry: unknown field(s) {', '.join(unknown)}; the "
+                         f"fields are {', '.join(known)}")
+    return Photometry(**fields)
+
+
+def _fit_records(args, diagram, section, out) -> int:
+    """Fit ``diagram`` (and ``section``) by the options ``args``; write into ``out``."""
     scene = read_scene_file(args.scene).scene if args.scene else None
     free = tuple(ALIASES.get(n.strip(), n.strip()) for n in args.free.split(",") if n.strip())
     kwargs = {}
@@ -162,7 +226,8 @@ def _fit(args) -> int:
         solver_of(solver, scheme=args.polish_scheme), args.polish_steps)
     limits = FitLimits(max_nfev=args.max_nfev, time_budget_s=args.time_budget)
     engine, _ = engine_from_args(args)
-    out = _output(args, "fit")
+    cross_section = None if section is None else (
+        section, _section_photometry(getattr(args, "section_photometry", None)))
     progress = None if args.quiet else _FitProgress()
     photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine,
                             illumination=args.illumination, exposure=args.row_exposure)
@@ -170,7 +235,7 @@ def _fit(args) -> int:
         with engine as pool:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                       solver=solver, polish=polish, limits=limits, executor=pool,
-                      progress=progress, **kwargs)
+                      progress=progress, cross_section=cross_section, **kwargs)
     finally:
         if progress is not None:
             progress.close()
