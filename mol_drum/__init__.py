@@ -11,7 +11,7 @@ by SUNDIALS CVODE.
 
 Everything a user needs is one import away: the scene (:class:`Scene` and its parts), how
 to discretise and solve it (:class:`Grid`, :class:`Solver`, :func:`solve`), the run
-(:class:`Result`, :func:`load`, :func:`read_scene`, :mod:`mol_drum.plot`), data and
+(:class:`Result`, :func:`load`, :func:`read_scene`, :mod:`mol_drum.io.plot`), data and
 analysis (:class:`Diagram`, :class:`CrossSection`, :func:`compare`), studies
 (:func:`sweep`, :func:`fit`) and progress reporters (:class:`Progress`,
 :class:`TextProgress`). The layers behind them introduce themselves: ``help(mol_drum.model)``,

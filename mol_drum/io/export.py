@@ -11,7 +11,7 @@ Files written into a run folder (all floats with ``repr``, so they re-read exact
 ``scene.toml``              the scene, grid and solver of the run: ``python -m mol_drum run
                             scene.toml`` repeats it
 ``run.json``                grid, solver statistics, wall time (the solver is scene.toml's)
-``*.png``                   the paper's figures (:func:`write_png`, :mod:`mol_drum.plot`)
+``*.png``                   the paper's figures (:func:`write_png`, :mod:`mol_drum.io.plot`)
 ``provenance.json``         command, versions, inputs, timing, and the manifest of the files
                             written (:mod:`mol_drum.io.provenance`), which decides what
                             ``--force`` may replace
