@@ -25,6 +25,9 @@ Main names:
    ~mol_drum.inverse.result.load_fit
    ~mol_drum.inverse.photometry.Photometry
    ~mol_drum.inverse.synthetic.camera_diagram
+   ~mol_drum.inverse.plan.plan
+   ~mol_drum.inverse.plan_result.Plan
+   ~mol_drum.inverse.plan_result.PlanComparison
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
@@ -33,8 +36,10 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
 :mod:`~mol_drum.inverse.result`,
-:mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
-(``track`` and ``fit`` commands). See docs/inverse.md.
+:mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.plan`
+and :mod:`~mol_drum.inverse.plan_result` (an experiment planned: the error bars a fit would
+report, from the Fisher information), :mod:`~mol_drum.inverse.cli` (``track`` and ``fit``
+commands). See docs/inverse.md.
 
 How to extend:
 
@@ -43,12 +48,14 @@ its default bounds and finite-difference step are looked up in ``parameters.py``
 camera effect is a field of :class:`Photometry` applied in ``Camera``.
 """
 
-# Imported eagerly: the function ``fit`` must win over its module of the same name.
+# Imported eagerly: the functions ``fit`` and ``plan`` must win over their modules' names.
 from .fit import fit
+from .plan import plan
+from .plan_result import Plan, PlanComparison
 from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
 from .synthetic import camera_diagram
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
-           "Polish", "FitLimits", "FitSettings"]
+           "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison"]
