@@ -50,9 +50,9 @@ camera effect is a field of :class:`Photometry` applied in ``Camera``.
 
 # Imported eagerly: the functions ``fit`` and ``plan`` must win over their modules' names.
 from .fit import fit
+from .photometry import Photometry, camera_view
 from .plan import plan
 from .plan_result import Plan, PlanComparison
-from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
 from .synthetic import camera_diagram

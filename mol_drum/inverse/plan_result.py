@@ -253,7 +253,7 @@ class PlanComparison:
             if target and n in target:
                 ax.axhline(target[n], color="0.4", ls="--", lw=1)
             ax.set_yscale("log")
-            ax.set_title(n, fontsize=9)
+            ax.set_title(_title(n), fontsize=8)
             ax.set_xlabel("duration (h)")
         axes[0].set_ylabel("predicted sd")
         for ax in axes[len(names):]:
@@ -262,6 +262,18 @@ class PlanComparison:
             fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center",
                        ncols=min(3, len(self.labels)), fontsize=7)
         return fig
+
+
+def _title(name: str) -> str:
+    """A panel's title: the path's last part and its unit (``surface_thickness (mm)``)."""
+    from ..model.meta import param_info
+
+    try:
+        unit = param_info(name).unit
+    except (KeyError, ValueError):
+        unit = "mm" if name.endswith("blur_mm") else ""
+    last = name.split(".", 1)[-1]
+    return f"{last} ({unit})" if unit else last
 
 
 def _text(value) -> str:
