@@ -151,7 +151,9 @@ class Experiment:
             gain = require_number("gain", gain)
             if gain == 0:
                 raise ValueError("gain must be non-zero (None: a record in phi units)")
-        if cross_section_at is not None and cross_section_at != "end":
+        if isinstance(cross_section_at, str):
+            cross_section_at = require_choice("cross_section_at", cross_section_at, ("end",))
+        elif cross_section_at is not None:
             cross_section_at = require_number("cross_section_at", cross_section_at, 0.0,
                                               lo_open=True, unit="h")
         cameras = camera_parameters()

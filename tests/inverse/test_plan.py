@@ -154,6 +154,7 @@ def test_compare_tabulates_variants():
     (dict(noise=0.0), "noise"), (dict(every_h=-1.0), "every_h"),
     (dict(illumination="wavy"), "illumination"), (dict(gain=0.0), "gain"),
     (dict(blur_mm=-1.0), "blur_mm"), (dict(cross_section_at=-2.0), "cross_section_at"),
+    (dict(cross_section_at="start"), "cross_section_at"),
     (dict(free=("cross_section.blur_mm",)), "cross_section.blur_mm"),
     (dict(free=("flow.Q",)), "flow.Q")])
 def test_bad_input_names_the_parameter(kwargs, name):
