@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import require_choice, require_flag, require_number
-from ..io.export import save
+from ..io.export import save_files
 from ..io.reading import load
 from .identity import observer_identity
 
@@ -207,7 +207,7 @@ class PointStore:
             folder = self.folder / f"point-{key}"
             tmp = self._tmp(folder.name)
             try:
-                save(result, tmp)
+                save_files(result, tmp)
                 if folder.exists():
                     shutil.rmtree(folder)   # an unreadable leftover of our own (point-<key>)
                 os.rename(tmp, folder)

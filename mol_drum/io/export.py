@@ -35,8 +35,8 @@ from .tables import write_array
 
 log = logging.getLogger(__name__)
 
-__all__ = ["write_run", "write_run_files", "write_csv", "write_png", "save",
-           "snapshot_filenames", "run_info"]
+__all__ = ["write_run", "write_run_files", "write_csv", "write_csv_files", "write_png", "save",
+           "save_files", "snapshot_filenames", "run_info"]
 
 
 def write_run(result: Result, folder, *, overwrite: bool = False, figures: bool = True,
@@ -89,27 +89,49 @@ def write_run_files(result: Result, folder, *, figures: bool = True, name: str |
     """Write the files of a run (:func:`save`, :func:`write_csv`, :func:`write_png`) into
     the existing ``folder``; the files written. :func:`write_run` is the safe way to make a
     run folder; this is what it (and the ``run`` command) writes inside it."""
-    files = save(result, folder, name=name, integrator=integrator)
-    files += write_csv(result, folder)
+    files = save_files(result, folder, name=name, integrator=integrator)
+    files += write_csv_files(result, folder)
     if figures:
         files += write_png(result, folder, name=name)
     return files
 
 
-def write_csv(result: Result, folder) -> list[Path]:
-    """Write the CSV tables of ``result`` into ``folder`` (created if missing).
+def write_csv(result: Result, folder, *, overwrite: bool = False,
+              provenance: Provenance | None = None) -> list[Path]:
+    """Write the CSV tables of ``result`` as a folder of kind "tables", all or nothing.
+
+    Through :class:`~mol_drum.io.runfolder.OutputFolder`, like :func:`save`: a folder
+    holding files mol_drum did not write is refused, a previous folder of tables is
+    replaced only with ``overwrite``, and ``provenance.json`` lists the files.
 
     Parameters
     ----------
     result : Result
     folder : str or path-like
+        New, empty, or (with ``overwrite``) a folder of tables mol_drum wrote.
+    overwrite : bool
+        Replace a previous folder of tables.
+    provenance : Provenance, optional
 
     Returns
     -------
     list of pathlib.Path
         The files written: diagram.csv (when the run kept a diagram), one
-        cross_section_<t>h.csv per snapshot, velocity.csv, mass.csv (when kept).
+        cross_section_<t>h.csv per snapshot, velocity.csv, mass.csv (when kept), and
+        provenance.json.
+
+    Raises
+    ------
+    ValueError
+        The folder is refused (:meth:`~mol_drum.io.runfolder.OutputFolder.check`).
     """
+    out = OutputFolder(folder, force=overwrite, what="tables", provenance=provenance)
+    return out.write(functools.partial(write_csv_files, result))
+
+
+def write_csv_files(result: Result, folder) -> list[Path]:
+    """Write the CSV tables of ``result`` into the existing ``folder`` (what
+    :func:`write_csv` and :func:`write_run_files` write inside their folder)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     x_header = [repr(v) for v in result.x.tolist()]
@@ -170,24 +192,31 @@ def write_png(result: Result, folder, name: str | None = None, dpi: int = 150,
     return written
 
 
-def save(result: Result, folder, *, name: str | None = None, integrator: str | None = None
-         ) -> list[Path]:
-    """Save ``result`` to ``folder`` so that :func:`load` gives it back.
+def save(result: Result, folder, *, overwrite: bool = False, name: str | None = None,
+         integrator: str | None = None, provenance: Provenance | None = None) -> list[Path]:
+    """Save ``result`` to ``folder`` so that :func:`load` gives it back, all or nothing.
 
     Writes result.npz (all arrays), scene.toml (scene, grid, solver: a scene file that
-    repeats the run) and run.json (:func:`run_info`).
+    repeats the run), run.json (:func:`run_info`) and provenance.json through
+    :class:`~mol_drum.io.runfolder.OutputFolder` (a folder of kind "run", as the ``run``
+    command writes, without the tables and figures: :func:`write_run` writes them all).
 
     Parameters
     ----------
     result : Result
     folder : str or path-like
-        Created if missing.
+        New, empty, or (with ``overwrite``) a run folder mol_drum wrote; a folder holding
+        files mol_drum did not write is refused.
+    overwrite : bool
+        Replace a previous run folder (only the files its manifest lists, unchanged).
     name : str, optional
         Scene name, stored in scene.toml.
     integrator : str, optional
         The registry name of the integrator used (:data:`mol_drum.INTEGRATORS`), e.g. the
         alias the user typed; checked by ``result.solver.repeatable``
         (:meth:`mol_drum.numerics.method.Solver.repeatable`), whose name is the default.
+    provenance : Provenance, optional
+        The record for provenance.json (default: the Python API's).
 
     Returns
     -------
@@ -196,9 +225,23 @@ def save(result: Result, folder, *, name: str | None = None, integrator: str | N
     Raises
     ------
     ValueError
-        The scene has a callable initial condition, or the integrator cannot be named in
-        scene.toml (:meth:`mol_drum.numerics.method.Solver.repeatable`); nothing is written.
+        The folder is refused, the scene has a callable initial condition, or the
+        integrator cannot be named in scene.toml
+        (:meth:`mol_drum.numerics.method.Solver.repeatable`); nothing is written.
     """
+    from .scenefile import scene_file_text
+
+    solver = result.solver.repeatable(integrator)
+    scene_file_text(result.scene, result.grid, solver,
+                    None if name is None else clean_text(name))   # fails before any write
+    out = OutputFolder(folder, force=overwrite, what="run", provenance=provenance)
+    return out.write(functools.partial(save_files, result, name=name, integrator=integrator))
+
+
+def save_files(result: Result, folder, *, name: str | None = None,
+               integrator: str | None = None) -> list[Path]:
+    """Write result.npz, scene.toml and run.json into the existing ``folder`` (what
+    :func:`save` and :func:`write_run_files` write inside their folder); the files."""
     from .scenefile import scene_file_text
 
     solver = result.solver.repeatable(integrator)

@@ -1,9 +1,16 @@
 """The manifest of an output folder, and single files added to a folder.
 
 Every output folder holds ``provenance.json`` (:mod:`mol_drum.io.provenance`); its
-``outputs`` list each file written (relative path -> size in bytes and SHA-256). A file is
-mol_drum's when it is listed and unchanged: that alone decides what ``--force`` may replace
+``outputs`` list each file written (relative path -> size in bytes and SHA-256, or, for a
+file too big to hash, size and modification time in ns recorded at writing). A file is
+mol_drum's when it is listed and unchanged (the same hash; without a hash, the same size and
+modification time): that alone decides what ``--force`` may replace
 (:class:`mol_drum.io.runfolder.OutputFolder`) and what :func:`add_files` may overwrite.
+
+A manifest is valid only when every entry is a plain relative path inside its folder: an
+entry that is absolute, holds ``..`` (or ``.``, or an empty part), names the manifest itself,
+or resolves outside the folder through a symbolic link makes the whole manifest invalid
+(:func:`manifest_problem` names it), and an invalid manifest vouches for nothing.
 """
 
 from __future__ import annotations
@@ -16,8 +23,9 @@ from pathlib import Path
 from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden
 from .provenance import Provenance, clean_text, dumps, file_digest
 
-__all__ = ["MANIFEST", "add_files", "foreign_entries", "read_manifest", "remove_written",
-           "write_manifest"]
+__all__ = ["MANIFEST", "add_files", "foreign_entries", "load_manifest", "manifest_problem",
+           "output_entry",
+           "read_manifest", "remove_written", "unchanged", "write_manifest"]
 
 #: The record in every output folder; its ``outputs`` are the manifest of written files.
 MANIFEST = "provenance.json"
@@ -68,7 +76,7 @@ def add_files(folder, writers: dict, *, provenance: Provenance | None = None) ->
         written.append(path)
     if manifest is not None:
         for path in written:
-            listed[path.name] = file_digest(path)
+            listed[path.name] = output_entry(path)
         record = (provenance or Provenance("python")).to_dict("update")
         manifest.setdefault("updates", []).append(
             {k: record[k] for k in ("command", "argv", "created")}
@@ -82,17 +90,55 @@ def add_files(folder, writers: dict, *, provenance: Provenance | None = None) ->
 
 def read_manifest(folder) -> dict | None:
     """The parsed ``provenance.json`` of ``folder`` if it is a valid manifest, else None."""
+    data, problem = load_manifest(folder)
+    return None if problem else data
+
+
+def load_manifest(folder) -> tuple[dict | None, str | None]:
+    """``(data, None)`` for a valid manifest of ``folder``; ``(data or None, why)`` else
+    (``why`` names the entry or the defect; data is None when there is no manifest)."""
     path = Path(folder) / MANIFEST
     try:
         if path.is_symlink() or not path.is_file():
-            return None
+            return None, f"no {MANIFEST}"
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError):
-        return None
-    if not (isinstance(data, dict) and isinstance(data.get("outputs"), dict)
-            and all(isinstance(v, dict) for v in data["outputs"].values())):
-        return None
-    return data
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return None, f"{MANIFEST} is not readable JSON"
+    return data, manifest_problem(folder, data)
+
+
+def manifest_problem(folder, data) -> str | None:
+    """Why ``data`` is not a valid manifest of ``folder`` (naming the entry), or None.
+
+    Every key of ``outputs`` must be a relative POSIX path of plain names (no ``..``, no
+    ``.``, no empty part, not the manifest) whose real path, links resolved, lies inside
+    the folder's real path; every value a dict.
+    """
+    if not (isinstance(data, dict) and isinstance(data.get("outputs"), dict)):
+        return f"{MANIFEST} has no \"outputs\" table"
+    root = os.path.realpath(folder)
+    for rel, entry in data["outputs"].items():
+        shown = clean_text(str(rel))[:200]
+        if not isinstance(entry, dict):
+            return f"the entry {shown!r} of {MANIFEST} is not a table"
+        parts = rel.split("/") if isinstance(rel, str) else [""]
+        if (not isinstance(rel, str) or rel.startswith("/") or "\\" in rel or "\0" in rel
+                or any(p in ("", ".", "..") for p in parts) or rel == MANIFEST):
+            return (f"the entry {shown!r} of {MANIFEST} is not a plain relative path inside "
+                    "the folder (absolute, or holding '..')")
+        real = os.path.realpath(os.path.join(root, rel))
+        if os.path.commonpath([root, real]) != root or real == root:
+            return f"the entry {shown!r} of {MANIFEST} resolves outside the folder (a link)"
+    return None
+
+
+def output_entry(path) -> dict:
+    """The manifest entry of a file just written: size and SHA-256, or (too big to hash,
+    :data:`~mol_drum.io.provenance.HASH_LIMIT`) size and modification time in ns."""
+    entry = file_digest(path)
+    if entry.get("sha256") is None:
+        entry["mtime_ns"] = os.stat(path).st_mtime_ns
+    return entry
 
 
 def write_manifest(folder: Path, provenance: Provenance, what: str) -> list[str]:
@@ -100,7 +146,7 @@ def write_manifest(folder: Path, provenance: Provenance, what: str) -> list[str]
     for path in sorted(_files(folder)):
         rel = path.relative_to(folder).as_posix()
         if rel != MANIFEST:
-            outputs[rel] = file_digest(path)
+            outputs[rel] = output_entry(path)
     (folder / MANIFEST).write_text(dumps(provenance.to_dict(what, outputs)),
                                    encoding="utf-8")
     return list(outputs)
@@ -113,15 +159,23 @@ def _files(folder: Path):
 
 
 def unchanged(path: Path, entry) -> bool:
-    """Whether ``path`` is a regular file matching its manifest ``entry``."""
+    """Whether ``path`` is a regular file matching its manifest ``entry``: the same size and
+    SHA-256, or, for an entry without a hash, the same size and modification time (ns)
+    recorded at writing. An entry with neither vouches for nothing."""
     if not isinstance(entry, dict) or path.is_symlink() or not path.is_file():
         return False
+    size, digest, mtime = entry.get("bytes"), entry.get("sha256"), entry.get("mtime_ns")
+    if not isinstance(size, int) or isinstance(size, bool):
+        return False
     try:
+        if digest is None:          # too big to hash at writing: size and mtime decide
+            st = path.stat()
+            return (isinstance(mtime, int) and not isinstance(mtime, bool)
+                    and st.st_size == size and st.st_mtime_ns == mtime)
         now = file_digest(path)
     except OSError:
         return False
-    return now["bytes"] == entry.get("bytes") and (
-        entry.get("sha256") is None or now["sha256"] == entry.get("sha256"))
+    return now["bytes"] == size and now["sha256"] == digest
 
 
 def foreign_entries(folder: Path, manifest: dict) -> list[str]:

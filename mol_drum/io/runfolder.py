@@ -32,9 +32,13 @@ Guarantees
   parent can be created and written (a probe folder is made and removed there).
 * **A manifest decides what ``force`` may replace**: every folder holds
   ``provenance.json`` (:mod:`mol_drum.io.provenance`) whose ``outputs`` list each file
-  written, with its size and SHA-256. ``force`` replaces a folder only if every entry in it
-  is such a file, unchanged; anything else (a user's file, a changed file, a link, a folder
-  without a manifest) is named and the command refuses. Nothing is removed recursively.
+  written, with its size and SHA-256 (size and modification time for a file too big to
+  hash), and whose ``what`` records the folder's kind. ``force`` replaces a folder only if
+  it is of the same kind (a run onto a run, a fit onto a fit ...) and every entry in it is
+  such a file, unchanged; anything else (another kind, a user's file, a changed file, a
+  link, a folder without a manifest or whose manifest records no kind, a manifest entry
+  that is absolute, holds ``..`` or leads outside the folder) is named and the command
+  refuses. Nothing is removed recursively.
 * **All or nothing**: everything is written into a hidden sibling, renamed into place with
   SIGINT and SIGTERM deferred (:func:`signals_deferred`), so an interruption leaves the
   previous folder or the new one, never a mixture. A link stays a link; its target receives
@@ -64,6 +68,7 @@ from .manifest import (
     MANIFEST,
     add_files,
     foreign_entries,
+    load_manifest,
     read_manifest,
     remove_written,
     write_manifest,
@@ -162,27 +167,42 @@ class OutputFolder:
         _probe(target, shown, self.label)
 
     def _check_replaceable(self, target: Path) -> None:
-        shown = self.shown
-        manifest = read_manifest(target)
+        shown, label = self.shown, self.label
+        manifest, problem = load_manifest(target)
         if manifest is None:
             if (target / "result.npz").is_file() and (target / "scene.toml").is_file():
                 # a run folder of a mol_drum from before the manifest (docs/reliability.md)
                 raise ValueError(
-                    f"{self.label} {shown} looks like a run folder of an older mol_drum "
+                    f"{label} {shown} looks like a run folder of an older mol_drum "
                     f"(result.npz and scene.toml, but no {MANIFEST} listing its files), so "
                     "--force cannot tell its files from yours and keeps them all: remove "
                     "the folder yourself, or choose another folder")
             raise ValueError(
-                f"{self.label} {shown} is not empty and holds no mol_drum output (no valid "
+                f"{label} {shown} is not empty and holds no mol_drum output (no valid "
                 f"{MANIFEST} listing its files): choose another folder")
-        kind = manifest.get("what", "output")
+        if problem:
+            raise ValueError(f"{label} {shown} holds a {MANIFEST} that is not a valid "
+                             f"manifest ({problem}), so nothing in it is replaced: remove "
+                             "the folder yourself, or choose another folder")
+        kind = manifest.get("what")
+        if not isinstance(kind, str) or not kind:
+            # every mol_drum manifest records its kind; one without is edited or foreign
+            raise ValueError(f"{label} {shown} holds a {MANIFEST} that records no kind of "
+                             f"folder (no \"what\"), so it is never replaced: remove the "
+                             "folder yourself, or choose another folder")
+        kind = clean_text(kind)[:40]
+        if kind != self.what:
+            raise ValueError(f"{label} {shown} holds a mol_drum {kind}, not a {self.what}: "
+                             f"--force replaces only a previous {self.what}; choose another "
+                             "folder")
         if not self.force:
-            raise ValueError(f"{self.label} {shown} already holds a mol_drum {kind}: use "
-                             "--force to replace it, or choose another folder")
+            raise ValueError(f"{label} {shown} already holds a mol_drum {kind}: use "
+                             "--force (overwrite=True in Python) to replace it, or choose "
+                             "another folder")
         foreign = foreign_entries(target, manifest)
         if foreign:
             raise ValueError(
-                f"{self.label} {shown} holds files that mol_drum did not write (or that "
+                f"{label} {shown} holds files that mol_drum did not write (or that "
                 f"changed since): {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}"
                 "; --force replaces only what mol_drum wrote: move them away or choose "
                 "another folder")

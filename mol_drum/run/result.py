@@ -154,10 +154,10 @@ class Result:
             raise ValueError("this run kept no snapshot (Observe(snapshots=()))")
         return self.snapshots[max(self.snapshots)]
 
-    def to_csv(self, folder) -> list:
+    def to_csv(self, folder, **options) -> list:
         """Write the CSV tables into ``folder``; see :func:`mol_drum.export.write_csv`."""
         from ..io.export import write_csv
-        return write_csv(self, folder)
+        return write_csv(self, folder, **options)
 
     def save(self, folder, **options) -> list:
         """Save to ``folder`` for :func:`mol_drum.load`; see :func:`mol_drum.export.save`."""

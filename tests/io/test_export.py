@@ -38,7 +38,7 @@ def test_csv_tables_re_read_exactly(tmp_path, result):
     files = result.to_csv(tmp_path)
     assert sorted(f.name for f in files) == sorted(
         ["diagram.csv", "cross_section_0.5h.csv", "cross_section_1h.csv", "velocity.csv",
-         "mass.csv"])
+         "mass.csv", "provenance.json"])
     header, table = read_csv(tmp_path / "diagram.csv")
     assert header[0] == "time_h"
     np.testing.assert_array_equal(np.array(header[1:], float), result.x)
@@ -166,7 +166,7 @@ def test_write_run_is_all_or_nothing(tmp_path, result, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("mol_drum.io.export.write_csv", broken)
+    monkeypatch.setattr("mol_drum.io.export.write_csv_files", broken)
     with pytest.raises(RuntimeError):
         write_run(result, out, overwrite=True, figures=False)
     assert sorted(p.name for p in out.iterdir()) == before      # old run untouched

@@ -42,12 +42,12 @@ if moment == "solve":
         return real_solve(*a, **k)
     cli.solve = solve
 elif moment == "writing":
-    real_csv = export.write_csv
+    real_csv = export.write_csv_files
     def write_csv(*a, **k):
         out = real_csv(*a, **k)
         kill()
         return out
-    export.write_csv = write_csv
+    export.write_csv_files = write_csv
 elif moment == "swap":
     real_swap = rf._swap_in
     def swap_in(*a, **k):
