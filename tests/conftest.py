@@ -1,3 +1,7 @@
+import os
+import signal
+import subprocess
+
 import matplotlib
 import numpy as np
 import pytest
@@ -11,6 +15,31 @@ from mol_drum import Grid, Observe, Scene  # noqa: E402
 def _strict_floats():
     with np.errstate(all="raise", under="ignore"):
         yield
+
+
+def _child_defaults():
+    """Run in a test's child process before it starts (``preexec_fn``): SIGINT and SIGTERM
+    at their default action (a shell that starts pytest in the background hands its
+    children SIGINT ignored, as POSIX asks, and the command line respects that) and umask
+    022, whatever the process that started pytest had."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.umask(0o022)
+
+
+@pytest.fixture
+def child():
+    """Keyword arguments for ``subprocess.run``/``Popen`` of a test's Python child that do
+    not depend on how pytest was started: default signal actions and umask
+    (:func:`_child_defaults`), UTF-8 text both ways, no terminal, this checkout first on
+    ``PYTHONPATH``."""
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[1])
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
+    env.update(PYTHONPATH=root, PYTHONUTF8="1", PYTHONIOENCODING="utf-8", TERM="dumb")
+    return {"preexec_fn": _child_defaults, "env": env, "encoding": "utf-8",
+            "stdin": subprocess.DEVNULL}
 
 
 @pytest.fixture

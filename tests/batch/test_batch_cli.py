@@ -166,22 +166,16 @@ sys.exit(main(sys.argv[1:]))
 
 
 @pytest.mark.slow
-def test_sigterm_during_a_pool_sweep_stores_the_finished_points(tmp_path, scene_file):
+def test_sigterm_during_a_pool_sweep_stores_the_finished_points(tmp_path, scene_file, child):
     """N11: SIGTERM was reported as "interrupted", exit 130, after the pool had drained; the
     points that had finished in the meantime were dropped."""
-    import os
     import subprocess
     import sys
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[2]
     args = ["sweep", str(scene_file), "--vary", "diffusion.surface_axial=10:60:8",
             "--workers", "2", "--quiet", "--store", "st", "--out", "o"]
     proc = subprocess.run([sys.executable, "-c", TERM_AFTER_TWO, *args], cwd=tmp_path,
-                          env={**os.environ, "PYTHONPATH": os.environ.get("PYTHONPATH",
-                                                                          str(root))},
-                          capture_output=True,
-                          text=True, timeout=120)
+                          capture_output=True, timeout=120, **child)
     assert proc.returncode == 143, proc.stderr
     assert proc.stderr.startswith("mol_drum: terminated; nothing written to --out")
     assert "--store st" in proc.stderr and "Traceback" not in proc.stderr

@@ -5,17 +5,14 @@ hidden leftover; the exit status is 130 (SIGINT) or 143 (SIGTERM) with a one-lin
 The runs are real subprocesses on an 11 x (2 + 1) grid. A signal at a given moment is sent by
 the process to itself from a wrapper around the step in question, so the moment is exact."""
 
-import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.slow      # every test starts and signals a child process
 
-ROOT = Path(__file__).resolve().parents[2]
 ARGS = ["run", "s.toml", "--grid", "11,2,1", "--quiet", "--no-figures", "--out", "r"]
 
 #: Runs mol_drum's command line with a self-signal at one moment: argv = SIGNAL MOMENT ARGS...
@@ -58,12 +55,12 @@ sys.exit(cli.main(args))
 """
 
 
-def run(tmp_path, *argv, driver=True):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def run(tmp_path, child, *argv, driver=True):
+    """The driver (or the command line) in a child process whose signals are at their
+    default action whatever the shell that started pytest did (the ``child`` fixture)."""
     cmd = [sys.executable, "-c", DRIVER, *argv] if driver else \
         [sys.executable, "-m", "mol_drum", *argv]
-    return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
-                          timeout=60)
+    return subprocess.run(cmd, cwd=tmp_path, capture_output=True, timeout=60, **child)
 
 
 @pytest.fixture
@@ -91,12 +88,12 @@ def listing(folder):
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
 @pytest.mark.parametrize("moment", ["solve", "writing"])
 @pytest.mark.parametrize("previous", [False, True])
-def test_interruption_leaves_the_previous_run_or_nothing(scene, previous_run, sig, code, moment,
-                                                        previous):
+def test_interruption_leaves_the_previous_run_or_nothing(scene, previous_run, child, sig, code,
+                                                        moment, previous):
     if previous:
         shutil.copytree(previous_run, scene / "r")
         before = {n: (scene / "r" / n).read_bytes() for n in listing(scene / "r")}
-    proc = run(scene, sig, moment, *ARGS, *(["--force"] if previous else []))
+    proc = run(scene, child, sig, moment, *ARGS, *(["--force"] if previous else []))
     assert proc.returncode == code, proc.stderr
     assert "nothing written" in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
@@ -109,11 +106,12 @@ def test_interruption_leaves_the_previous_run_or_nothing(scene, previous_run, si
 
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
 @pytest.mark.parametrize("previous", [False, True])
-def test_a_signal_during_the_swap_waits_for_it(scene, previous_run, sig, code, previous):
+def test_a_signal_during_the_swap_waits_for_it(scene, previous_run, child, sig, code,
+                                              previous):
     if previous:
         shutil.copytree(previous_run, scene / "r")
         before = (scene / "r" / "run.json").read_text()
-    proc = run(scene, sig, "swap", *ARGS, *(["--force"] if previous else []))
+    proc = run(scene, child, sig, "swap", *ARGS, *(["--force"] if previous else []))
     assert proc.returncode == code, proc.stderr
     assert "written to r" in proc.stderr and "Traceback" not in proc.stderr
     assert listing(scene) == ["r", "s.toml"] and (scene / "r" / "run.json").is_file()
@@ -141,10 +139,9 @@ runpy.run_module("mol_drum", run_name="__main__", alter_sys=True)
 
 @pytest.mark.parametrize("sig, code, word", [("SIGINT", 130, "interrupted"),
                                              ("SIGTERM", 143, "terminated")])
-def test_a_signal_during_the_imports_at_start_up(scene, sig, code, word):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-c", STARTUP, sig, *ARGS], cwd=scene, env=env,
-                          capture_output=True, text=True, timeout=60)
+def test_a_signal_during_the_imports_at_start_up(scene, child, sig, code, word):
+    proc = subprocess.run([sys.executable, "-c", STARTUP, sig, *ARGS], cwd=scene,
+                          capture_output=True, timeout=60, **child)
     assert proc.returncode == code, proc.stderr
     assert proc.stderr == f"mol_drum: {word}; nothing written\n"
     assert listing(scene) == ["s.toml"]
