@@ -47,6 +47,7 @@ from ..model.scene import Scene
 from ..numerics.grid import DEFAULT_GRID, Grid
 from .executor import PointProgress, open_executor
 from .spec import value_range
+from .store import PointStore
 from .sweep import sweep
 
 __all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
@@ -182,6 +183,8 @@ def _sweep(args) -> int:
                        provenance=Provenance("sweep", argv, inputs=[args.scene],
                                              extra_versions=("dask", "distributed")))
     _check_store(args.store, out.real)
+    if args.store is not None:
+        PointStore(args.store, label="--store")   # created (or refused) before any work
     for note in out.notes:
         print(f"mol_drum sweep: {note}", file=sys.stderr)
     start = time.perf_counter()

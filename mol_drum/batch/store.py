@@ -20,9 +20,16 @@ never hands back an answer computed under other conditions:
   guess.
 
 Each file is written to a temporary name and renamed, so an interrupted write leaves no half
-file. A file that does not parse, holds values of the wrong type, or whose key or format
-does not match its name is *reported* (a ``UserWarning`` naming the file, and
-:attr:`PointStore.problems`) and its point recomputed: it is never trusted.
+file. Each entry carries the SHA-256 of its content (key, parameters, observation), and
+the observation is checked against the observer's schema where it has one (the default
+summaries: exactly their names, each a real number). A file that does not parse, holds
+values of the wrong type, whose hash does not match (edited by hand), that does not fit the
+schema, or whose key or format does not match its name is *reported* (a ``UserWarning``
+naming the file, and :attr:`PointStore.problems`) and its point recomputed: it is never
+trusted, and never changes the sweep's columns.
+
+:meth:`PointStore.check_writable` probes the folder; a sweep calls it before its first
+point whenever a point is to be solved.
 
 Only successful points are stored: re-running retries the failed ones.
 """
@@ -50,7 +57,7 @@ from .identity import observer_identity
 
 __all__ = ["PointStore", "observer_identity", "point_key", "resolve_options"]
 
-_FORMAT = 2
+_FORMAT = 3
 
 
 def point_key(scene, grid, solve_options: dict, observe) -> str:
@@ -147,25 +154,58 @@ class PointStore:
     Parameters
     ----------
     folder : str or path-like
+    label : str
+        How messages name the store ("sweep store", "--store").
+
+    Raises
+    ------
+    ValueError
+        The folder is a file or cannot be created.
     """
 
-    def __init__(self, folder):
+    def __init__(self, folder, label: str = "sweep store"):
         self.folder = Path(folder)
+        self.label = label
         if self.folder.exists() and not self.folder.is_dir():
-            raise ValueError(f"out = {str(self.folder)!r} is a file, not a folder")
-        self.folder.mkdir(parents=True, exist_ok=True)
+            raise ValueError(f"{label} {self.folder} is a file, not a folder")
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"{label} {self.folder} cannot be created "
+                             f"({exc.strerror or exc}): choose another folder") from None
         #: Entries found damaged or foreign (file: why), each recomputed.
         self.problems: list[str] = []
 
     def _json(self, key: str) -> Path:
         return self.folder / f"point-{key}.json"
 
-    def get(self, key: str, with_result: bool = False):
+    def check_writable(self) -> None:
+        """Create and remove a hidden probe file; ValueError naming the store if it fails."""
+        probe = self._tmp("probe")
+        try:
+            os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+        except OSError as exc:
+            raise ValueError(f"{self.label} {self.folder} cannot be written "
+                             f"({exc.strerror or exc}), and points are to be solved: make it "
+                             "writable or choose another store") from None
+        probe.unlink(missing_ok=True)
+
+    def get(self, key: str, with_result: bool = False, schema=None):
         """``(observed, result)`` stored under ``key``, or None when missing or not trusted.
 
-        A file that cannot be read, does not parse, holds values of the wrong types, was
-        written by another store format or holds another key is reported (a UserWarning
-        naming it; :attr:`problems`) and treated as missing, so its point is recomputed.
+        A file that cannot be read, does not parse, holds values of the wrong types, whose
+        content hash does not match, that does not fit ``schema``, was written by another
+        store format or holds another key is reported (a UserWarning naming it;
+        :attr:`problems`) and treated as missing, so its point is recomputed.
+
+        Parameters
+        ----------
+        key : str
+        with_result : bool
+            Also load the saved Result.
+        schema : sequence of str, optional
+            The observation must be a dict of exactly these names, each a real number
+            (the default summaries); None: any observation :func:`_encode` can write.
         """
         path = self._json(key)
         if not path.exists():
@@ -183,8 +223,12 @@ class PointStore:
             for part in ("params", "observed"):
                 if part not in data:
                     raise ValueError(f"it has no {part!r}")
+            if data.get("sha256") != _digest(key, data["params"], data["observed"]):
+                raise ValueError("its content does not match its hash (edited by hand?)")
             _decode(data["params"])
             observed = _decode(data["observed"])
+            if schema is not None:
+                _check_schema(observed, schema)
             result = load(self.folder / f"point-{key}") if with_result else None
         except (OSError, ValueError, TypeError, KeyError, AttributeError,
                 RecursionError) as exc:
@@ -201,8 +245,10 @@ class PointStore:
     def put(self, key: str, params: dict, observed: Any, result=None) -> None:
         """Store one finished point (its Result too when given); nothing half-written is
         left when it fails (a full disk, an observation that cannot be stored)."""
-        text = json.dumps({"format": _FORMAT, "key": key, "params": _encode(params),
-                           "observed": _encode(observed)}, indent=1)
+        params, observed_ = _encode(params), _encode(observed)
+        text = json.dumps({"format": _FORMAT, "key": key, "params": params,
+                           "observed": observed_,
+                           "sha256": _digest(key, params, observed_)}, indent=1)
         if result is not None:
             folder = self.folder / f"point-{key}"
             tmp = self._tmp(folder.name)
@@ -224,6 +270,26 @@ class PointStore:
 
     def _tmp(self, name: str) -> Path:
         return self.folder / f".{name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+
+
+def _digest(key, params, observed) -> str:
+    """SHA-256 of an entry's content (its encoded key, parameters and observation)."""
+    text = json.dumps([key, params, observed], sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8", "surrogateescape")).hexdigest()
+
+
+def _check_schema(observed, names) -> None:
+    """ValueError unless ``observed`` is ``{name: real number}`` for exactly ``names``."""
+    if not isinstance(observed, dict):
+        raise ValueError(f"it holds a {type(observed).__name__}, not the summaries")
+    missing = [n for n in names if n not in observed]
+    extra = [str(n) for n in observed if n not in names]
+    if missing or extra:
+        raise ValueError(f"its summaries differ from the observer's (missing {missing[:3]}, "
+                         f"unexpected {extra[:3]})")
+    for name, value in observed.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"its {name} is {_short(value)}, not a number")
 
 
 def _encode(value):

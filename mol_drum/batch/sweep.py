@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..analysis.observables import summaries
+from ..analysis.observables import OBSERVABLES, summaries
 from ..model import paths as _paths
 from ..model.params import Geometry
 from ..numerics.grid import DEFAULT_GRID, Grid
@@ -196,6 +196,7 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
     tie = _paths.check_ties(scene, tie, varied=names)
     fn, observer, keep = _measurer(measure)
     store = None if out is None else PointStore(out)
+    schema = tuple(OBSERVABLES) if fn is summaries or keep else None
     values: list[Any] = [None] * len(points)
     results: list[Result | None] = [None] * len(points)
     errors: dict[int, Failure] = {}
@@ -208,11 +209,14 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
             errors[i] = Failure(type(exc).__name__, str(exc))
             continue
         keys[i] = point_key(point_scene, point_grid, solve_options, fn) if store else None
-        stored = store.get(keys[i], with_result=keep) if store is not None else None
+        stored = store.get(keys[i], with_result=keep, schema=schema) if store else None
         if stored is not None:
             values[i], results[i] = stored
             continue
         todo.append((i, (point_scene, point_grid)))
+    if store is not None and todo:
+        store.check_writable()          # before the first point, not after the last
+    unstored: list[str] = []
 
     def arrived(k: int, outcome: Outcome):
         i = todo[k][0]
@@ -227,14 +231,19 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
             try:
                 store.put(keys[i], points[i], value, results[i])
             except (TypeError, ValueError, OSError) as exc:
-                errors[i] = Failure(type(exc).__name__, f"not stored: {exc}")
+                unstored.append(f"point {i}: {exc}")    # its value is kept all the same
 
     progress = _Offset(as_progress(progress, unit="points"), len(points) - len(todo),
                        len(errors), len(points))
     map_ordered(_Point(fn, solve_options), [item for _, item in todo], executor,
                 progress=progress, on_result=arrived)
     stats = {"points": len(points), "solved": len(todo), "reused": len(keys) - len(todo),
-             "failed": len(errors), "wall_s": time.perf_counter() - start}
+             "failed": len(errors), "not_stored": len(unstored),
+             "wall_s": time.perf_counter() - start}
+    if unstored:
+        warnings.warn(f"sweep store: {len(unstored)} computed point(s) not stored in {out} "
+                      f"(kept in this sweep's table; a rerun solves them again): "
+                      f"{unstored[0]}", UserWarning, stacklevel=2)
     return Sweep(vary=tuple(names), points_list=points, values=values,
                  errors=dict(sorted(errors.items())),
                  results=results if keep else None, zipped=bool(zip), stats=stats,
