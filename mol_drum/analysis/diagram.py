@@ -376,6 +376,8 @@ def _calibration(name, pair):
     if not (np.isfinite(a) and np.isfinite(b) and b > a):
         raise ValueError(f"{name} = {pair!r} is out of range: need finite edges with "
                          "last > first (a calibration of non-zero width)")
+    # a width below 1e-9 of the unit (or of the edges) is a typo, and breaks the fits
+    require_number(f"{name}[1] - {name}[0]", b - a, 1e-9 * max(1.0, abs(a), abs(b)))
     return a, b
 
 

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_flag, require_number
 from ..run.progress import as_progress
 from .diagram import Diagram, _calibration
 from .images import channel_of, load_pixels
@@ -138,8 +138,7 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     r0, r1 = _pair("rows", rows)
     x0, x1 = _calibration("x_mm", x_mm)
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
-    if not isinstance(skip_bad, bool) or not isinstance(invert, bool):
-        raise ValueError("skip_bad and invert must be True or False")
+    skip_bad, invert = require_flag("skip_bad", skip_bad), require_flag("invert", invert)
     box = _exposure(exposure)
     flat_px = None if flat is None else load_pixels(flat)
     report = None if progress is None else as_progress(progress)
@@ -287,14 +286,18 @@ def _times(every_h, times_h, t0_h, n):
         raise ValueError("give exactly one of every_h (time between frames, h) and times_h "
                          "(one time per frame, h)")
     if times_h is not None:
-        t = np.array(times_h, dtype=float)
+        if isinstance(times_h, (str, bytes)) or not hasattr(times_h, "__len__"):
+            raise ValueError(f"times_h must be a sequence of times (h), got {times_h!r:.60}")
+        t = np.array([require_number(f"times_h[{i}]", v, 0.0, unit="h")
+                      for i, v in enumerate(times_h)], dtype=float)
         if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) \
                 or (t.size and t[0] < 0):
             raise ValueError("times_h must be increasing finite times >= 0 h, one per frame")
         if n is not None and t.size != n:
             raise ValueError(f"times_h has {t.size} times for {n} frames")
         return t
-    every_h = require_number("every_h", every_h, 0.0, lo_open=True, unit="h")
+    # a frame every 3.6 us to one every 1e6 h (the longest scene): beyond, a typo
+    every_h = require_number("every_h", every_h, 1e-9, 1e6, unit="h")
     return None if n is None else t0_h + every_h * np.arange(n)
 
 
@@ -316,10 +319,15 @@ def _exposure(exposure):
         raise ValueError(f"exposure must be None, one of {EXPOSURES} or a pixel box "
                          f"(row0, row1, col0, col1), got {exposure!r}")
     try:
-        box = tuple(int(v) for v in exposure)
-    except (TypeError, ValueError):
-        box = ()
-    if len(box) != 4 or not (0 <= box[0] < box[1] and 0 <= box[2] < box[3]):
+        values = tuple(exposure)
+    except TypeError:
+        values = ()
+    if len(values) != 4:
+        raise ValueError(f"exposure = {exposure!r} must be a pixel box (row0, row1, col0, "
+                         "col1) with row0 < row1 and col0 < col1")
+    box = tuple(require_number(f"exposure[{k}]", v, 0, integer=True)
+                for k, v in enumerate(values))
+    if not (box[0] < box[1] and box[2] < box[3]):
         raise ValueError(f"exposure = {exposure!r} must be a pixel box (row0, row1, col0, "
                          "col1) with row0 < row1 and col0 < col1")
     return box

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -102,13 +104,20 @@ def engine_from_args(args):
     """``(context manager yielding the executor, description)`` of :func:`add_engine_options`.
 
     The context manager is :func:`~mol_drum.batch.executor.open_executor`; ValueError for
-    ``--dask-workers`` without ``--dask local`` or a bad count.
+    ``--dask-workers`` without ``--dask local``, a count that is not an integer in
+    [1, 4 x the machine's cores], or a ``--dask`` port outside 1..65535.
     """
     if args.dask_workers is not None and args.dask != "local":
         raise ValueError("--dask-workers applies only to --dask local")
+    # more processes than 4 a core only add memory and start-up time (each holds a solver)
+    cap = 4 * (os.cpu_count() or 1)
     for option, value in (("--workers", args.workers), ("--dask-workers", args.dask_workers)):
         if value is not None:
-            require_number(option, value, 1, integer=True)
+            require_number(option, value, 1, cap, integer=True, unit=f"(4 x the {cap // 4} "
+                           "cores of this machine at most)")
+    port = re.search(r":(\d+)/?$", args.dask or "")
+    if args.dask not in (None, "local") and port:
+        require_number("the port of --dask", int(port[1]), 1, 65535, integer=True)
     workers = args.dask_workers if args.dask else args.workers
     engine = (f"dask {args.dask}" if args.dask else
               f"{args.workers} processes" if args.workers and args.workers > 1 else "serial")

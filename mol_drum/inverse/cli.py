@@ -56,7 +56,7 @@ __all__ = ["register", "main", "ALIASES", "read_diagram"]
 #: Short names accepted by --free and --tie: the ``alias`` of each parameter's metadata.
 ALIASES = {i.alias: i.path for i in scene_params() if i.alias}
 
-_IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg"}
+_IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".gif", ".bmp", ".webp"}
 
 
 def register(subparsers) -> None:

@@ -128,7 +128,11 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     FitResult
     """
     t_start, cpu_start = time.perf_counter(), time.process_time()
-    grid = grid or FIT_GRID
+    grid = FIT_GRID if grid is None else grid
+    for label, value in (("grid", grid), ("polish", polish)):
+        if value is not None and not isinstance(value, Grid):
+            raise ValueError(f"{label} must be a Grid, e.g. Grid(172, 6, 4), or None; got "
+                             f"{type(value).__name__} {value!r:.60}")
     solver = _solver(solver, scheme=scheme, integrator=integrator, rtol=rtol, atol=atol)
     _check_options(diagram, photometry, solver.scheme, polish_scheme, polish, max_nfev,
                    free=free, steps=steps, rtol=solver.rtol, polish_steps=polish_steps,

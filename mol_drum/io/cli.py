@@ -42,6 +42,7 @@ from ..run.budget import (
 from ..run.progress import NoProgress, TextProgress
 from ..run.solve import solve
 from .export import write_run_files
+from .manifest import check_add_files
 from .options import (
     add_grid_options,
     add_method_options,
@@ -70,7 +71,7 @@ def main(argv=None, extra=()) -> int:
     (a ``"mol_drum: ..."`` note on the interruption says what was kept).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    with _sigterm_as_interrupt():
+    with _sigterm_as_interrupt(), _warnings_as_lines():
         try:
             args = _parser(extra).parse_args(_glue_negative_grid(argv))
             args.argv = list(argv)
@@ -78,20 +79,19 @@ def main(argv=None, extra=()) -> int:
                 return args.handler(args)
             return {"run": _run, "scene": _scene, "plot": _plot}[args.command](args, argv)
         except ValueError as exc:
-            print(f"mol_drum: error: {exc}", file=sys.stderr)
-            return 2
+            return _error(exc, 2)
+        except RecursionError:
+            return _error("an input is nested too deeply (thousands of levels of arrays or "
+                          "tables) to be read", 2)
         except (IntegrationError, OSError) as exc:
-            print(f"mol_drum: error: {exc}", file=sys.stderr)
-            return 1
+            return _error(exc, 1)
         except RuntimeError as exc:
             if not type(exc).__module__.startswith("mol_drum."):
                 raise
-            print(f"mol_drum: error: {exc}", file=sys.stderr)     # a batch's BatchError
-            return 1
+            return _error(exc, 1)                               # a batch's BatchError
         except MemoryError as exc:
-            print(f"mol_drum: error: out of memory ({exc or 'MemoryError'}); use a coarser "
-                  "grid, fewer diagram rows or snapshots; nothing written", file=sys.stderr)
-            return 1
+            return _error(f"out of memory ({exc or 'MemoryError'}); use a coarser grid, "
+                          "fewer diagram rows or snapshots; nothing written", 1)
         except KeyboardInterrupt as exc:
             notes = [n.split(": ", 1)[1] for n in getattr(exc, "__notes__", ())
                      if n.startswith("mol_drum: ")]
@@ -99,6 +99,39 @@ def main(argv=None, extra=()) -> int:
             print(f"mol_drum: {what}; {notes[0] if notes else 'nothing written'}",
                   file=sys.stderr)
             return 143 if isinstance(exc, Terminated) else 130
+
+
+#: Longest error or warning line printed; a longer one (a 10⁶-entry value) is cut.
+MESSAGE_LIMIT = 1000
+
+
+def one_line(text, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` on one line (newlines as spaces), cut to ``limit`` characters."""
+    text = " ".join(clean_text(str(text)).split("\n"))
+    if len(text) > limit:
+        text = f"{text[:limit - 40]} ... ({len(text) - limit + 40} characters cut)"
+    return text
+
+
+def _error(exc, status: int) -> int:
+    print(f"mol_drum: error: {one_line(exc)}", file=sys.stderr)
+    return status
+
+
+@contextlib.contextmanager
+def _warnings_as_lines():
+    """Warnings reach the terminal as ``mol_drum: warning: ...``, one line, without
+    Python's ``file:line:`` and source line (the filters are left as they are)."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"mol_drum: warning: {one_line(message)}", file=file or sys.stderr)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
 
 
 class Terminated(KeyboardInterrupt):
@@ -190,8 +223,7 @@ def _run(args, argv) -> int:
               f"{solver.scheme} advection, {solver.integrator}", file=sys.stderr)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("always", UserWarning)
-            warnings.showwarning = _one_line_warning
+            warnings.simplefilter("always", UserWarning)    # shown by _warnings_as_lines
             result = solve(spec.scene, grid, solver=solver, progress=progress,
                            memory_limit=memory_limit)
     finally:
@@ -210,10 +242,6 @@ def _run(args, argv) -> int:
     print(f"  output    {len(files)} files ({size / 1e6:.1f} MB) in "
           f"{clean_text(str(out.real))}{'' if args.no_figures else ', figures *.png'}")
     return 0
-
-
-def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"mol_drum: warning: {message}", file=sys.stderr)
 
 
 def _method_warnings(solver: Solver) -> list[str]:
@@ -257,6 +285,7 @@ def _plot(args, argv) -> int:
     rows, nx = result.diagram.shape if result.diagram.size else (0, result.x.size)
     check_memory(MemoryEstimate(output=estimate_figures(
         rows, nx, result.r.size, shown, per_snapshot=shown > 1)), what="these figures")
+    check_add_files(folder, ())                 # a folder we cannot write: before drawing
     figures = plot.run_figures(result, name=name, times=args.t, per_snapshot=shown > 1)
     files = add_files(folder, {f: functools.partial(_savefig, fig) for f, fig in
                                figures.items()},

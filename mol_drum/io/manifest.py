@@ -23,9 +23,9 @@ from pathlib import Path
 from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden
 from .provenance import Provenance, clean_text, dumps, file_digest
 
-__all__ = ["MANIFEST", "add_files", "foreign_entries", "load_manifest", "manifest_problem",
-           "output_entry",
-           "read_manifest", "remove_written", "unchanged", "write_manifest"]
+__all__ = ["MANIFEST", "add_files", "check_add_files", "foreign_entries", "load_manifest",
+           "manifest_problem", "output_entry", "read_manifest", "remove_written", "unchanged",
+           "write_manifest"]
 
 #: The record in every output folder; its ``outputs`` are the manifest of written files.
 MANIFEST = "provenance.json"
@@ -53,13 +53,8 @@ def add_files(folder, writers: dict, *, provenance: Provenance | None = None) ->
         A file exists that mol_drum did not write (nothing is written then).
     """
     folder = Path(folder)
-    manifest = read_manifest(folder) if folder.is_dir() else None
+    manifest = check_add_files(folder, writers)
     listed = (manifest or {}).get("outputs", {})
-    for name in writers:
-        path = folder / name
-        if os.path.lexists(path) and not unchanged(path, listed.get(name)):
-            raise ValueError(f"{clean_text(str(path))} exists and was not written by mol_drum "
-                             "(or changed since): choose another file name, or move it away")
     folder.mkdir(parents=True, exist_ok=True)
     _remove_stale_files(folder, list(writers))
     written = []
@@ -69,6 +64,15 @@ def add_files(folder, writers: dict, *, provenance: Provenance | None = None) ->
         try:
             write(tmp)
             os.replace(tmp, path)
+        except (OSError, ValueError) as exc:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            # the user named path, not our hidden file: say so in their words
+            why = (getattr(exc, "strerror", None) if isinstance(exc, OSError) else None) \
+                or str(exc)
+            why = why.replace(str(tmp), str(path)).replace(tmp.name, Path(name).name)
+            kind = OSError if isinstance(exc, OSError) else ValueError
+            raise kind(f"{clean_text(str(path))}: {clean_text(why)}") from exc
         except BaseException:
             with contextlib.suppress(OSError):
                 tmp.unlink()
@@ -86,6 +90,42 @@ def add_files(folder, writers: dict, *, provenance: Provenance | None = None) ->
         tmp.write_text(dumps(manifest), encoding="utf-8")
         os.replace(tmp, folder / MANIFEST)
     return written
+
+
+def check_add_files(folder, names) -> dict | None:
+    """What :func:`add_files` checks before writing anything: no file of ``names`` in
+    ``folder`` that mol_drum did not write, and the folder can be created and written (a
+    hidden probe folder is made and removed). Returns the folder's valid manifest or None.
+
+    Raises
+    ------
+    ValueError
+        Naming the file or the folder, before any work (call it before drawing).
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder) if folder.is_dir() else None
+    listed = (manifest or {}).get("outputs", {})
+    for name in names:
+        path = folder / name
+        if os.path.lexists(path) and not unchanged(path, listed.get(name)):
+            raise ValueError(f"{clean_text(str(path))} exists and was not written by mol_drum "
+                             "(or changed since): choose another file name, or move it away")
+    base = folder
+    while not os.path.lexists(base) and base != base.parent:
+        base = base.parent
+    shown = clean_text(str(folder))
+    if not base.is_dir():
+        raise ValueError(f"cannot write into {shown}: {clean_text(str(base))} is "
+                         f"{'a broken link' if base.is_symlink() else 'a file'}, not a folder")
+    probe = hidden_path(base / "probe", "probe")
+    try:
+        probe.mkdir()
+    except OSError as exc:
+        raise ValueError(f"cannot write into {shown}: {clean_text(str(base))} is not "
+                         f"writable ({exc.strerror or exc})") from None
+    with contextlib.suppress(OSError):
+        probe.rmdir()
+    return manifest
 
 
 def read_manifest(folder) -> dict | None:

@@ -85,6 +85,8 @@ def _read_info(path: Path, grid: Grid, duration: float) -> dict:
         raise _damaged(path, "not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise _damaged(path, f"not valid JSON ({exc})") from None
+    except RecursionError:
+        raise _damaged(path, "JSON nested too deeply") from None
     if not isinstance(info, dict):
         raise _damaged(path, f"expected a JSON object, got {type(info).__name__}")
     for key, (ok, want) in _INFO.items():

@@ -192,9 +192,10 @@ class OutputFolder:
                              "folder yourself, or choose another folder")
         kind = clean_text(kind)[:40]
         if kind != self.what:
-            raise ValueError(f"{label} {shown} holds a mol_drum {kind}, not a {self.what}: "
-                             f"--force replaces only a previous {self.what}; choose another "
-                             "folder")
+            article = "an" if self.what[:1] in "aeiou" else "a"
+            raise ValueError(f"{label} {shown} holds a mol_drum {kind}, not {article} "
+                             f"{self.what}: --force replaces only a previous {self.what}; "
+                             "choose another folder")
         if not self.force:
             raise ValueError(f"{label} {shown} already holds a mol_drum {kind}: use "
                              "--force (overwrite=True in Python) to replace it, or choose "

@@ -135,6 +135,9 @@ def parse_scene_text(text: str, source: str = "<string>") -> SceneFile:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:      # tomllib recurses into nested arrays and inline tables
+        raise ValueError(f"{source}: arrays or inline tables nested too deeply (thousands "
+                         "of levels); a scene file needs at most two") from None
     top_keys = {"name", "duration"}
     for key in data:
         if key not in TABLES and key not in top_keys:
@@ -272,10 +275,20 @@ def _is_number(value):
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _describe(value):
+def _describe(value, limit: int = 120):
+    """``value`` as the file spelled it, for a message (at most about ``limit`` characters)."""
     kind = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array",
-            dict: "table"}.get(type(value), type(value).__name__)
-    return f"{kind} {_toml_value(value) if not isinstance(value, dict) else '{...}'}"
+            dict: "table"}.get(type(value), None)
+    if kind is None:                # TOML dates and times: read fine, but never a parameter
+        return f"a date/time {value}"
+    try:
+        text = _toml_value(value) if not isinstance(value, dict) else "{...}"
+    except (ValueError, RecursionError):
+        text = "[...]"
+    if len(text) > limit:
+        count = f" ({len(value)} entries)" if isinstance(value, list) else ""
+        text = f"{text[:limit - 20]} ...{count}"
+    return f"{kind} {text}"
 
 
 def _line(key, value, info):

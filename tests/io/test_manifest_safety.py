@@ -104,7 +104,7 @@ def test_an_unhashed_file_left_alone_is_replaced(tmp_path, result, monkeypatch):
                                             ("run", "analysis"), ("analysis", "run")])
 def test_force_replaces_only_a_folder_of_its_own_kind(tmp_path, found, writing):
     OutputFolder(tmp_path / "k", what=found).write(lambda f: (f / "a.txt").write_text("1"))
-    with pytest.raises(ValueError, match=f"holds a mol_drum {found}, not a"):
+    with pytest.raises(ValueError, match=f"holds a mol_drum {found}, not an? {writing}"):
         OutputFolder(tmp_path / "k", what=writing, force=True)
     assert (tmp_path / "k" / "a.txt").read_text() == "1"
     assert read_manifest(tmp_path / "k")["what"] == found
