@@ -350,6 +350,11 @@ def remove_stale(folder) -> list[str]:
     return notes
 
 
+#: Bytes kept for what a folder holds below its own path (a hidden sibling's name is as
+#: long, about 60; ``runs/0000/cross_section_<t>h.csv`` and the like).
+_INSIDE = 128
+
+
 def _check_name(folder: Path, shown: str, label: str) -> None:
     """Refuse a name longer than the file system allows (else a raw "[Errno 36]")."""
     parent = folder.parent
@@ -364,6 +369,18 @@ def _check_name(folder: Path, shown: str, label: str) -> None:
         if size > limit:
             raise ValueError(f"cannot create {label} {shown}: a name in it is {size} bytes "
                              f"long, more than the {limit} the file system allows")
+    try:
+        path_max = os.pathconf(parent, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        path_max = 4096
+    # the folder is written by its absolute path, and holds files and a runs/0000 level
+    size = len(os.fsencode(str(folder))) + _INSIDE
+    if size > path_max:
+        if len(shown) > 100:
+            shown = f"{shown[:45]}...{shown[-45:]}"
+        raise ValueError(f"cannot create {label} {shown}: its absolute path and the files "
+                         f"in it would be {size} bytes long, more than the {path_max} the "
+                         "system allows; choose a shorter path")
 
 
 def _probe(target: Path, shown: str, label: str) -> None:

@@ -163,3 +163,17 @@ def test_result_save_writes_a_manifest_and_replaces_only_with_overwrite(tmp_path
     assert "diagram.csv" in {f.name for f in tables}
     with pytest.raises(ValueError, match="not a run"):
         result.save(tmp_path / "t", overwrite=True)
+
+
+def test_a_path_too_long_as_an_absolute_path_is_refused_before_any_work(tmp_path, capsys,
+                                                                        monkeypatch):
+    """The relative path (4023 bytes) is below PATH_MAX, the absolute one is not: the
+    write after the solve failed ('File name too long') and the run was rescued."""
+    from mol_drum.io import cli
+    monkeypatch.setattr(cli, "solve", lambda *a, **k: pytest.fail("solved"))
+    deep = ("a" * 200 + "/") * 20 + "run"
+    assert cli.main(["run", "--grid", "11,2,1", "--quiet", "--no-figures",
+                     "--out", deep]) == 2
+    err = capsys.readouterr().err
+    assert "absolute path" in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
