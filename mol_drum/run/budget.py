@@ -54,6 +54,12 @@ BYTES_PER_QUAD = 140
 BYTES_PER_FIGURE = 2 * 2**20
 
 
+#: How much more steps per cell crossing the Krylov path took at most than at least
+#: (0.25 / 0.069, :mod:`mol_drum.numerics.integrators.cvode`): a step bound within this
+#: factor of max_steps is warned about.
+STEP_RATE_SPREAD = 0.25 / 0.069
+
+
 @dataclass(frozen=True)
 class MemoryEstimate:
     """Bytes a command needs, by part; each part maps a description to (bytes, the
@@ -290,14 +296,23 @@ def layer_warnings(scene) -> list[str]:
     return notes
 
 
-def check_steps(scene, grid, integrator) -> None:
-    """Refuse up front a run whose integrator cannot finish it within its step budget.
+def check_steps(scene, grid, integrator) -> list[str]:
+    """Refuse up front a run whose integrator cannot finish it within its step budget, and
+    describe one that will likely run out.
 
     The fastest surface speed of Eq. (3) on a fine lattice, the run's duration and the
-    axial cell length go to ``integrator.min_steps`` (a lower bound; 0 for a method that
-    knows none); a bound above ``integrator.max_steps`` is refused instead of grinding
-    through the budget first (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran
-    out of steps).
+    axial cell length go to ``integrator.min_steps`` (a lower bound: the fewest steps per
+    cell crossing measured; 0 for a method that knows none); a bound above
+    ``integrator.max_steps`` is refused instead of grinding through the budget first
+    (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran out of steps). A bound
+    within :data:`STEP_RATE_SPREAD` of the budget (the most steps per crossing measured
+    reach it) is returned as a note: :func:`mol_drum.solve` warns with it and names it as
+    the likely cause if the integrator then runs out of steps.
+
+    Returns
+    -------
+    list of str
+        The note for a run that will likely run out of steps (empty otherwise).
 
     Raises
     ------
@@ -306,18 +321,24 @@ def check_steps(scene, grid, integrator) -> None:
     """
     budget = getattr(integrator, "max_steps", None)
     if budget is None:
-        return
+        return []
     g = scene.geometry
     x = np.linspace(0.0, g.length, 513)        # a lower speed only lowers the bound
     speed = float(np.max(np.abs(surface_velocity(x, scene.flow, g.length))))
     dx = g.length / grid.nx
     need = integrator.min_steps(speed, scene.duration, dx)
-    if need > budget:
-        raise ValueError(
-            f"flow.A/flow.B give a surface speed of up to {speed:.3g} mm/h: a "
+    crossings = speed * scene.duration / dx
+    what = (f"flow.A/flow.B give a surface speed of up to {speed:.3g} mm/h: a "
             f"{scene.duration:g} h run on cells of {dx:.3g} mm crosses a cell "
-            f"{speed * scene.duration / dx:.3g} times, and {integrator.name} (GMRES) needs "
-            f"at least {need:.3g} steps, more than max_steps = {budget}; use "
-            "integrator='cvode-band' (CLI --integrator cvode-band), whose exact Jacobian is "
-            "not limited by the crossing time, a larger Krylov space (krylov_dim=50), a "
-            "slower flow, or a coarser grid")
+            f"{crossings:.3g} times, and {getattr(integrator, 'name', integrator)} (GMRES)")
+    advice = ("use integrator='cvode-band' (CLI --integrator cvode-band), whose exact "
+              "Jacobian is not limited by the crossing time, a larger Krylov space "
+              "(krylov_dim=50), a slower flow, or a coarser grid")
+    if need > budget:
+        raise ValueError(f"{what} needs at least {need:.3g} steps, more than max_steps = "
+                         f"{budget}; {advice}")
+    if need * STEP_RATE_SPREAD > budget:
+        return [f"{what} takes {need:.3g} to {need * STEP_RATE_SPREAD:.3g} steps by the "
+                f"rates measured, against max_steps = {budget}: it will likely run out; "
+                f"{advice}"]
+    return []

@@ -89,8 +89,7 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     if memory_limit is not None and memory_limit != float("inf"):
         require_number("memory_limit", memory_limit, 0, lo_open=True, unit="bytes")
     check_memory(estimate_memory(scene, grid, half=half, integrator=method), memory_limit)
-    check_steps(scene, grid, method)
-    layers = layer_warnings(scene)
+    layers = check_steps(scene, grid, method) + layer_warnings(scene)
     for note in layers:
         warnings.warn(note, stacklevel=2)
     start = time.perf_counter()

@@ -67,3 +67,31 @@ def test_cli_refuses_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "flow.A/flow.B" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_flow_the_fewest_measured_steps_cannot_finish_is_refused():
+    """0.05 steps a crossing let this run (3.5e6 crossings: 1.7e5 < 200,000 steps); the
+    fewest measured, 0.069, need 2.4e5."""
+    with pytest.raises(ValueError, match="max_steps = 200000"):
+        check_steps(Scene(duration=0.3).replace(**{"flow.A[0]": 1e8}), GRID,
+                    get_integrator("cvode"))
+
+
+def test_round_twos_reproducer_is_warned_and_its_failure_names_the_speed(monkeypatch):
+    """flow.A[0] = 1e8 over 0.2 h (2.3e6 crossings) took 0.13 steps a crossing and ran out
+    after 73 s, advising tolerances; now it is warned about up front, and the failure names
+    the flow speed."""
+    from mol_drum.numerics.integrators import IntegrationError
+    scene = Scene(duration=0.2).replace(**{"flow.A[0]": 1e8})
+    (note,) = check_steps(scene, GRID, get_integrator("cvode"))
+    assert "1e+08 mm/h" in note and "likely run out" in note and "cvode-band" in note
+    cls = type(get_integrator("cvode"))
+
+    def out_of_steps(self, *args, **kwargs):
+        raise IntegrationError("CVODE used its whole budget of max_steps = 200000 steps", 0.1)
+
+    monkeypatch.setattr(cls, "integrate", out_of_steps)
+    with pytest.warns(UserWarning, match="likely run out"), \
+            pytest.raises(IntegrationError, match=r"likely cause: flow\.A/flow\.B .*1e\+08"):
+        solve(scene, GRID)
+    assert check_steps(Scene(duration=0.2), GRID, get_integrator("cvode")) == []

@@ -49,9 +49,11 @@ def superlu_available() -> bool:
     return str(cfg.get("SUNDIALS_SUPERLUMT_ENABLED", "False")) == "True"
 
 
-#: Steps per cell-crossing time of the Krylov path, a lower bound (see
+#: Steps per cell-crossing time of the Krylov path, a lower bound: the fewest measured (see
 #: :meth:`CVODEIntegrator.min_steps`).
-KRYLOV_STEPS_PER_CROSSING = 0.05
+KRYLOV_STEPS_PER_CROSSING = 0.069
+#: The most measured: a run whose crossings times this exceed max_steps is warned about.
+KRYLOV_STEPS_PER_CROSSING_MAX = 0.25
 #: The largest Krylov dimension for which that bound was measured to hold (the default).
 KRYLOV_BOUND_MAX_DIM = 5
 
@@ -233,11 +235,13 @@ class CVODEIntegrator(Integrator):
         steps, because the preconditioner leaves the axial coupling out. Measured on the
         paper scene with A_1 = 1e3-1e6 mm/h, 40-160 cells along x, rtol 1e-4-1e-1, every
         scheme: steps = 0.069-0.25 x speed x duration / dx above 1e4 mm/h; the bound uses
-        0.05. That holds for the default Krylov dimension 5 (measured 1-10: 38,055 steps at 1,
-        3,064 at 10 for a bound of 2,899); a larger one spans the axial coupling (446 steps at
-        50), so no bound is claimed above :data:`KRYLOV_BOUND_MAX_DIM`. The band and sparse
-        solvers (exact Jacobian) are not limited either: A_1 = 1e8 mm/h took 591 steps with
-        ``cvode-band``."""
+        the fewest, 0.069 (:data:`KRYLOV_STEPS_PER_CROSSING`; reliability-3 R3-14: 0.05 let
+        A_1 = 1e8 over 0.2 h grind 73 s through 200,000 steps, 0.13 a crossing). That
+        holds for the default Krylov dimension 5 (measured 1-10: 38,055 steps at 1,
+        7,803 at 5, 3,064 at 10, for a bound of 4,000 at 0.069); a larger one spans the
+        axial coupling (446 steps at 50), so no bound is claimed above
+        :data:`KRYLOV_BOUND_MAX_DIM`. The band and sparse solvers (exact Jacobian) are not
+        limited either: A_1 = 1e8 mm/h took 591 steps with ``cvode-band``."""
         if self.linsolver != "gmres" or self.krylov_dim > KRYLOV_BOUND_MAX_DIM:
             return 0.0
         return KRYLOV_STEPS_PER_CROSSING * speed * duration / dx
