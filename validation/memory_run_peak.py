@@ -3,7 +3,8 @@
 Each case runs ``python -m mol_drum run`` in a fresh child; its peak RSS comes from
 ``resource.getrusage(RUSAGE_CHILDREN)`` of a small wrapper process that ran only that
 child. The estimate is what ``run`` prints (``memory    estimated``). Prints a table and
-writes validation/memory_run_peak.csv. Usage: python validation/memory_run_peak.py
+writes validation/memory_run_peak.csv (a case not rerun keeps its row). Usage:
+python validation/memory_run_peak.py [CASE ...]
 """
 
 import csv
@@ -30,6 +31,15 @@ CASES = {
                   + ", ".join(f"{0.004 * i:.3f}" for i in range(1, 41)) + "]\n",
                   "600,28,21", []),
     "unknowns": ("duration = 0.02\n[observe]\ndiagram_every = 0.01\n", "3000,40,30", []),
+    # reliability-3 R3-15: 20,000 snapshot times on a small grid (estimate / peak was 0.76)
+    "many snapshots, no figures": (
+        "duration = 1.0\n[observe]\ndiagram_every = 0.01\nsnapshots = ["
+        + ", ".join(repr(round(5e-5 * i, 6)) for i in range(1, 20001)) + "]\n",
+        "60,4,3", ["--no-figures"]),
+    "2,000 snapshots": (
+        "duration = 1.0\n[observe]\ndiagram_every = 0.01\nsnapshots = ["
+        + ", ".join(repr(round(5e-4 * i, 6)) for i in range(1, 2001)) + "]\n",
+        "60,4,3", []),
 }
 
 
@@ -61,10 +71,16 @@ def main(names=None):
             r = rows[-1]
             print(f"{r['case']:>18}  grid {r['grid']:>10}  peak {r['peak_MiB']:8.1f} MiB  "
                   f"estimate {r['estimate_MiB']:8.1f} MiB  ratio {r['estimate_over_peak']:.2f}")
-    with open(root / "validation" / "memory_run_peak.csv", "w", newline="") as f:
+    path = root / "validation" / "memory_run_peak.csv"
+    kept = {}
+    if path.exists():               # cases not rerun keep their last measurement
+        with open(path, newline="") as f:
+            kept = {r["case"]: r for r in csv.DictReader(f)}
+    kept.update({r["case"]: r for r in rows})
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, list(rows[0]))
         w.writeheader()
-        w.writerows(rows)
+        w.writerows(kept[name] for name in CASES if name in kept)
 
 
 if __name__ == "__main__":

@@ -50,8 +50,14 @@ BASE_BYTES = 150 * 2**20
 #: coordinates and colours, Agg's paths): 138 bytes fitted to two whole runs (module
 #: docstring), rounded up.
 BYTES_PER_QUAD = 140
-#: One figure's canvas and cached renderer at 150 dpi: 0.7 MiB fitted, rounded up.
-BYTES_PER_FIGURE = 2 * 2**20
+#: What one kept snapshot costs beside its values (the array object, its dict entry and
+#: time, the observer's bookkeeping): reliability-3 R3-15, 20,000 snapshots of 420 values
+#: peaked at 283.5 MiB where values and copies account for 3.5 kB each (module docstring).
+BYTES_PER_SNAPSHOT = 400
+#: One figure's canvas and cached renderer at 150 dpi: 3.3 MiB a figure fitted to a run
+#: with 2,000 snapshots (2,005 figures alive at once, peak 6,854 MiB; reliability-3 R3-15:
+#: 2 MiB gave estimate / peak 0.64), rounded up.
+BYTES_PER_FIGURE = 7 * 2**19
 
 
 #: How much more steps per cell crossing the Krylov path took at most than at least
@@ -146,13 +152,17 @@ def estimate_memory(scene, grid, *, half: bool | None = False, integrator=None,
                                    f"observe.diagram_every = {observe.diagram_every:g} h "
                                    f"over duration = {T:g} h ({rows:,} rows of {nx} values)")
     if snaps:
-        records["snapshots"] = (8 * snaps * (n_r * nx + 2),
+        records["snapshots"] = (snaps * (8 * (n_r * nx + 2) + BYTES_PER_SNAPSHOT),
                                 f"observe.snapshots ({snaps:,} times x {n_r * nx:,} values)")
     output = {}
     if outputs and rows:
         output["tables and observables"] = (
             2 * 8 * rows * (nx + 1), f"the diagram's CSV copy and its observables ({rows:,} "
             f"rows, observe.diagram_every = {observe.diagram_every:g} h)")
+    if outputs and snaps:
+        output["snapshot stack"] = (8 * snaps * n_r * nx,
+                                    f"result.npz's copy of the snapshots ({snaps:,} times, "
+                                    "observe.snapshots)")
     if figures:
         output.update(estimate_figures(rows, nx, n_r, snaps))
     return MemoryEstimate(solver, records, output)

@@ -126,9 +126,17 @@ print(p.stdout)
 """
 
 
+ROWS = "duration = 0.5\n[observe]\ndiagram_every = 0.0001\n"
+#: reliability-3 R3-15: 20,000 snapshot times were estimated at 0.76 of the peak.
+SNAPSHOTS = ("duration = 1.0\n[observe]\ndiagram_every = 0.01\nsnapshots = ["
+             + ", ".join(repr(round(5e-5 * i, 6)) for i in range(1, 20001)) + "]\n")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("flags", [[], ["--no-figures"]])
-def test_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, flags):
+@pytest.mark.parametrize("text, grid, flags", [(ROWS, "300,4,3", []),
+                                               (ROWS, "300,4,3", ["--no-figures"]),
+                                               (SNAPSHOTS, "60,4,3", ["--no-figures"])])
+def test_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, text, grid, flags):
     """Peak RSS of a whole `run` in a child process (getrusage(RUSAGE_CHILDREN) of a wrapper
     that ran only it) <= the estimate <= 1.5 x the peak."""
     import re
@@ -138,10 +146,10 @@ def test_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, flags):
 
     root = Path(__file__).resolve().parents[2]
     scene = tmp_path / "rows.toml"
-    scene.write_text("duration = 0.5\n[observe]\ndiagram_every = 0.0001\n", encoding="utf-8")
+    scene.write_text(text, encoding="utf-8")
     out = subprocess.run(
         [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "run", str(scene),
-         "--grid", "300,4,3", "--quiet", "--memory-limit", "none", "--out",
+         "--grid", grid, "--quiet", "--memory-limit", "none", "--out",
          str(tmp_path / "o"), *flags], capture_output=True, text=True, cwd=root,
         env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}, check=True).stdout
     rc, peak = map(int, out.split()[:2])
