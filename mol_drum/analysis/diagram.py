@@ -386,10 +386,14 @@ def _calibration(name, pair):
 def _new_edges(name, edges, src):
     if edges is None:
         return src
+    # rebin averages onto coarser cells: more cells than the source holds is a typo (and
+    # its overlap matrices would not fit: 1e8 x 1e8 asked for 135 GiB)
+    cells = src.size - 1
     if isinstance(edges, (int, np.integer)) and not isinstance(edges, bool):
-        if edges < 1:
-            raise ValueError(f"{name} = {edges} is out of range: need a number of cells >= 1")
-        return np.linspace(src[0], src[-1], int(edges) + 1)
+        n = require_number(f"{name} (a number of cells)", edges, 1, cells, integer=True)
+        return np.linspace(src[0], src[-1], n + 1)
+    if np.size(edges) - 1 > cells:
+        require_number(f"the cells of {name}", np.size(edges) - 1, 1, cells, integer=True)
     e = _vector(name, edges)
     if e.size < 2 or e[0] >= src[-1] or e[-1] <= src[0]:
         raise ValueError(f"{name} must be at least 2 increasing edges overlapping "

@@ -160,3 +160,13 @@ def test_engine_options_have_sane_limits(tmp_path, capsys, args, words):
     assert main(["sweep", "--vary", "flow.A[0]=20", "--grid", "11,2,1", "--quiet",
                  "--out", "s", *args]) == 2
     _one_line(capsys, *words)
+
+
+def test_rebin_onto_more_cells_than_the_diagram_has_is_refused():
+    """Diagram.rebin(10**7, 10**7) raised a bare MemoryError (135 GiB asked for)."""
+    d = Diagram(np.linspace(0, 345, 10), np.linspace(0, 1, 5), np.zeros((5, 10)))
+    with pytest.raises(ValueError, match=r"t_edges .*<= 5"):
+        d.rebin(10**7, 10**7)
+    with pytest.raises(ValueError, match=r"x_edges"):
+        d.rebin(None, np.linspace(0, 345, 10**6))
+    assert d.rebin(5, 10).values.shape == (5, 10)
