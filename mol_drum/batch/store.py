@@ -205,7 +205,7 @@ class PointStore:
             Also load the saved Result.
         schema : sequence of str, optional
             The observation must be a dict of exactly these names, each a real number
-            (the default summaries); None: any observation :func:`_encode` can write.
+            (the default summaries); None: any observation ``_encode`` can write.
         """
         path = self._json(key)
         if not path.exists():

@@ -174,7 +174,7 @@ def manifest_problem(folder, data) -> str | None:
 
 def output_entry(path) -> dict:
     """The manifest entry of a file just written: size and SHA-256, or (too big to hash,
-    :data:`~mol_drum.io.provenance.HASH_LIMIT`) size and modification time in ns."""
+    ``provenance.HASH_LIMIT``) size and modification time in ns."""
     entry = file_digest(path)
     if entry.get("sha256") is None:
         entry["mtime_ns"] = os.stat(path).st_mtime_ns

@@ -315,7 +315,7 @@ def check_steps(scene, grid, integrator) -> list[str]:
     cell crossing measured; 0 for a method that knows none); a bound above
     ``integrator.max_steps`` is refused instead of grinding through the budget first
     (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran out of steps). A bound
-    within :data:`STEP_RATE_SPREAD` of the budget (the most steps per crossing measured
+    within ``STEP_RATE_SPREAD`` of the budget (the most steps per crossing measured
     reach it) is returned as a note: :func:`mol_drum.solve` warns with it and names it as
     the likely cause if the integrator then runs out of steps.
 
