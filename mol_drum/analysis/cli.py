@@ -122,9 +122,6 @@ def analyse(args, then=None) -> int:
     returns the exit status. ``then(diagram, section)``, where given, runs after the report
     is written on what was read (the ``--fit`` of a higher layer) and gives the status."""
     command = getattr(args, "command", "analyse")
-    if command == "track":
-        warnings.warn("the command track is now analyse (the same options, the whole "
-                      "report)", DeprecationWarning, stacklevel=2)
     inputs = [q for q in (args.input, args.section, args.flat, getattr(args, "dark", None),
                           getattr(args, "times", None)) if q and Path(q).is_file()]
     out = OutputFolder(args.out, force=args.force, what="analysis", rescue=True,

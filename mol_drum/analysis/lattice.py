@@ -63,6 +63,8 @@ def calibration(name: str, pair) -> tuple[float, float]:
                          f"got {pair!r}")
     a = require_number(f"{name}[0]", pair[0])
     b = require_number(f"{name}[1]", pair[1], a, lo_open=True)
+    # a width below 1e-9 of the unit (or of the edges) is a typo, and breaks the fits
+    require_number(f"{name}[1] - {name}[0]", b - a, 1e-9 * max(1.0, abs(a), abs(b)))
     return a, b
 
 

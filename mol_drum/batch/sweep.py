@@ -13,7 +13,7 @@ import time
 import warnings
 from typing import Any, Callable
 
-from ..analysis.observables import summaries
+from ..analysis.observables import OBSERVABLES, summaries
 from ..numerics.method import Solver
 from ..run.result import Result
 from ..run.solve import solve
@@ -120,6 +120,7 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
     start = time.perf_counter() if start is None else start
     points, fn, keep = plan.points, plan.measure, plan.keep
     store = None if plan.out is None else PointStore(plan.out)
+    schema = tuple(OBSERVABLES) if fn is summaries or keep else None
     values: list[Any] = [None] * len(points)
     results: list[Result | None] = [None] * len(points)
     errors: dict[int, Failure] = {}
@@ -129,11 +130,14 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
             errors[i] = task
             continue
         keys[i] = point_key(*task, plan.solve_options, fn) if store else None
-        stored = store.get(keys[i], with_result=keep) if store is not None else None
+        stored = store.get(keys[i], with_result=keep, schema=schema) if store else None
         if stored is not None:
             values[i], results[i] = stored
             continue
         todo.append((i, task))
+    if store is not None and todo:
+        store.check_writable()          # before the first point, not after the last
+    unstored: list[str] = []
 
     def arrived(k: int, outcome: Outcome):
         i = todo[k][0]
@@ -148,13 +152,18 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
             try:
                 store.put(keys[i], points[i], value, results[i])
             except (TypeError, ValueError, OSError) as exc:
-                errors[i] = Failure(type(exc).__name__, f"not stored: {exc}")
+                unstored.append(f"point {i}: {exc}")    # its value is kept all the same
 
     progress = _Offset(plan.progress, len(points) - len(todo), len(errors), len(points))
     map_ordered(_Point(fn, plan.solve_options), [item for _, item in todo], plan.executor,
                 progress=progress, on_result=arrived)
     stats = {"points": len(points), "solved": len(todo), "reused": len(keys) - len(todo),
-             "failed": len(errors), "wall_s": time.perf_counter() - start}
+             "failed": len(errors), "not_stored": len(unstored),
+             "wall_s": time.perf_counter() - start}
+    if unstored:
+        warnings.warn(f"sweep store: {len(unstored)} computed point(s) not stored in "
+                      f"{plan.out} (kept in this sweep's table; a rerun solves them again): "
+                      f"{unstored[0]}", UserWarning, stacklevel=2)
     return Sweep(vary=plan.names, points_list=points, values=values,
                  errors=dict(sorted(errors.items())),
                  results=results if keep else None, zipped=bool(plan.zipped), stats=stats,

@@ -129,6 +129,9 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     FitResult
     """
     clock = (time.perf_counter(), time.process_time())
+    if grid is not None and not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a Grid, e.g. Grid(172, 6, 4), or None; got "
+                         f"{type(grid).__name__} {grid!r:.60}")
     solver, polish, section, limits = from_flat_keywords(deprecated, solver, polish,
                                                          cross_section, limits)
     job = _prepare(diagram, scene, dict(free=free, tie=tie, bounds=bounds, steps=steps),

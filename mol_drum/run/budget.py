@@ -50,8 +50,20 @@ BASE_BYTES = 150 * 2**20
 #: coordinates and colours, Agg's paths): 138 bytes fitted to two whole runs (module
 #: docstring), rounded up.
 BYTES_PER_QUAD = 140
-#: One figure's canvas and cached renderer at 150 dpi: 0.7 MiB fitted, rounded up.
-BYTES_PER_FIGURE = 2 * 2**20
+#: What one kept snapshot costs beside its values (the array object, its dict entry and
+#: time, the observer's bookkeeping): reliability-3 R3-15, 20,000 snapshots of 420 values
+#: peaked at 283.5 MiB where values and copies account for 3.5 kB each (module docstring).
+BYTES_PER_SNAPSHOT = 400
+#: One figure's canvas and cached renderer at 150 dpi: 3.3 MiB a figure fitted to a run
+#: with 2,000 snapshots (2,005 figures alive at once, peak 6,854 MiB; reliability-3 R3-15:
+#: 2 MiB gave estimate / peak 0.64), rounded up.
+BYTES_PER_FIGURE = 7 * 2**19
+
+
+#: How much more steps per cell crossing the Krylov path took at most than at least
+#: (0.25 / 0.069, :mod:`mol_drum.numerics.integrators.cvode`): a step bound within this
+#: factor of max_steps is warned about.
+STEP_RATE_SPREAD = 0.25 / 0.069
 
 
 @dataclass(frozen=True)
@@ -140,13 +152,17 @@ def estimate_memory(scene, grid, *, half: bool | None = False, integrator=None,
                                    f"observe.diagram_every = {observe.diagram_every:g} h "
                                    f"over duration = {T:g} h ({rows:,} rows of {nx} values)")
     if snaps:
-        records["snapshots"] = (8 * snaps * (n_r * nx + 2),
+        records["snapshots"] = (snaps * (8 * (n_r * nx + 2) + BYTES_PER_SNAPSHOT),
                                 f"observe.snapshots ({snaps:,} times x {n_r * nx:,} values)")
     output = {}
     if outputs and rows:
         output["tables and observables"] = (
             2 * 8 * rows * (nx + 1), f"the diagram's CSV copy and its observables ({rows:,} "
             f"rows, observe.diagram_every = {observe.diagram_every:g} h)")
+    if outputs and snaps:
+        output["snapshot stack"] = (8 * snaps * n_r * nx,
+                                    f"result.npz's copy of the snapshots ({snaps:,} times, "
+                                    "observe.snapshots)")
     if figures:
         output.update(estimate_figures(rows, nx, n_r, snaps))
     return MemoryEstimate(solver, records, output)
@@ -290,14 +306,23 @@ def layer_warnings(scene) -> list[str]:
     return notes
 
 
-def check_steps(scene, grid, integrator) -> None:
-    """Refuse up front a run whose integrator cannot finish it within its step budget.
+def check_steps(scene, grid, integrator) -> list[str]:
+    """Refuse up front a run whose integrator cannot finish it within its step budget, and
+    describe one that will likely run out.
 
     The fastest surface speed of Eq. (3) on a fine lattice, the run's duration and the
-    axial cell length go to ``integrator.min_steps`` (a lower bound; 0 for a method that
-    knows none); a bound above ``integrator.max_steps`` is refused instead of grinding
-    through the budget first (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran
-    out of steps).
+    axial cell length go to ``integrator.min_steps`` (a lower bound: the fewest steps per
+    cell crossing measured; 0 for a method that knows none); a bound above
+    ``integrator.max_steps`` is refused instead of grinding through the budget first
+    (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran out of steps). A bound
+    within ``STEP_RATE_SPREAD`` of the budget (the most steps per crossing measured
+    reach it) is returned as a note: :func:`mol_drum.solve` warns with it and names it as
+    the likely cause if the integrator then runs out of steps.
+
+    Returns
+    -------
+    list of str
+        The note for a run that will likely run out of steps (empty otherwise).
 
     Raises
     ------
@@ -306,18 +331,24 @@ def check_steps(scene, grid, integrator) -> None:
     """
     budget = getattr(integrator, "max_steps", None)
     if budget is None:
-        return
+        return []
     g = scene.geometry
     x = np.linspace(0.0, g.length, 513)        # a lower speed only lowers the bound
     speed = float(np.max(np.abs(surface_velocity(x, scene.flow, g.length))))
     dx = g.length / grid.nx
     need = integrator.min_steps(speed, scene.duration, dx)
-    if need > budget:
-        raise ValueError(
-            f"flow.A/flow.B give a surface speed of up to {speed:.3g} mm/h: a "
+    crossings = speed * scene.duration / dx
+    what = (f"flow.A/flow.B give a surface speed of up to {speed:.3g} mm/h: a "
             f"{scene.duration:g} h run on cells of {dx:.3g} mm crosses a cell "
-            f"{speed * scene.duration / dx:.3g} times, and {integrator.name} (GMRES) needs "
-            f"at least {need:.3g} steps, more than max_steps = {budget}; use "
-            "integrator='cvode-band' (CLI --integrator cvode-band), whose exact Jacobian is "
-            "not limited by the crossing time, a larger Krylov space (krylov_dim=50), a "
-            "slower flow, or a coarser grid")
+            f"{crossings:.3g} times, and {getattr(integrator, 'name', integrator)} (GMRES)")
+    advice = ("use integrator='cvode-band' (CLI --integrator cvode-band), whose exact "
+              "Jacobian is not limited by the crossing time, a larger Krylov space "
+              "(krylov_dim=50), a slower flow, or a coarser grid")
+    if need > budget:
+        raise ValueError(f"{what} needs at least {need:.3g} steps, more than max_steps = "
+                         f"{budget}; {advice}")
+    if need * STEP_RATE_SPREAD > budget:
+        return [f"{what} takes {need:.3g} to {need * STEP_RATE_SPREAD:.3g} steps by the "
+                f"rates measured, against max_steps = {budget}: it will likely run out; "
+                f"{advice}"]
+    return []

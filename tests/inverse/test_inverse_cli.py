@@ -22,8 +22,7 @@ def run_folder(tmp_path_factory):
 @pytest.mark.slow
 def test_track_writes_its_files(tmp_path, run_folder, capsys):
     out = tmp_path / "track"
-    with pytest.warns(DeprecationWarning, match="now analyse"):
-        assert main(["track", str(run_folder), "--out", str(out)]) == 0
+    assert main(["track", str(run_folder), "--out", str(out)]) == 0    # a note, after the work
     names = {p.name for p in out.iterdir()}
     assert {"estimates.json", "tracks.csv", "diagram.png", "fig2b.png"} <= names
     est = json.loads((out / "estimates.json").read_text())
