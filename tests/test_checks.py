@@ -107,6 +107,41 @@ def test_require_flag_accepts_bools():
     assert require_flag("zip", np.bool_(False)) is False
 
 
+def test_require_choice_names_what_else_is_allowed():
+    from mol_drum._checks import require_choice
+    with pytest.raises(ValueError, match=r"^channel must be one of 'red', 'g' or a callable; "
+                                         r"got 'hue'$"):
+        require_choice("channel", "hue", ("red", "g"), also="a callable")
+
+
+def test_require_interval_orders_and_bounds_a_pair():
+    from mol_drum._checks import require_interval
+    assert require_interval("window_h", (np.float32(0.5), 2)) == (0.5, 2.0)
+    assert require_interval("r_mm", (30, 10), 0, either_order=True, unit="mm") == (30.0, 10.0)
+    with pytest.raises(ValueError, match=r"^window_h = \(0.5, 0.1\) is out of range: need "
+                                         r"window_h\[0\] < window_h\[1\] \(h\)$"):
+        require_interval("window_h", (0.5, 0.1), unit="h")
+    with pytest.raises(ValueError, match=r"need window_h\[0\] < window_h\[1\]"):
+        require_interval("window_h", (1, 1))
+    with pytest.raises(ValueError, match=r"^r_mm = \(5.0, 5.0\) is out of range: need "
+                                         r"r_mm\[0\] != r_mm\[1\] \(mm\)$"):
+        require_interval("r_mm", (5.0, 5.0), 0, either_order=True, unit="mm")
+    with pytest.raises(ValueError, match=r"^r_mm\[1\] = -1 is out of range: need r_mm\[1\] "
+                                         r">= 0 mm$"):
+        require_interval("r_mm", (5, -1), 0, either_order=True, unit="mm")
+
+
+@pytest.mark.parametrize("pair, name", [
+    ("0,1", r"window_h must be two numbers"), ((1, 2, 3), r"window_h must be two numbers"),
+    (5.0, r"window_h must be two numbers"), ((True, 2), r"window_h\[0\] must be a number"),
+    ((0, "1"), r"window_h\[1\] must be a number"), ((0, float("nan")), r"window_h\[1\] = nan"),
+])
+def test_require_interval_refuses_non_pairs(pair, name):
+    from mol_drum._checks import require_interval
+    with pytest.raises(ValueError, match=f"^{name}"):
+        require_interval("window_h", pair, unit="h")
+
+
 # The public functions of analysis, batch and inverse check like solve (reliability-2 N18).
 
 @pytest.fixture(scope="module")
@@ -234,3 +269,71 @@ def test_fit_names_uneven_rows_not_memory_limit():
         model_times([0.0, 1e-9, 0.5, 1.0])
     assert "memory_limit" not in str(info.value)
     assert model_times([0.0, 0.5, 1.0]) == (0.5, 1.0)
+
+
+# The raise sites that wrote their own range or choice message now go through _checks
+# (tests/test_guard_rails.py); each message still names the parameter and what is allowed.
+
+def _diagram(**kw):
+    from mol_drum.analysis.diagram import Diagram
+    return Diagram(np.linspace(5, 45, 5), np.linspace(0, 1, 3), np.zeros((3, 5)), **kw)
+
+
+def _figure(image, **kw):
+    from mol_drum.analysis.figure import diagram_from_figure
+    return diagram_from_figure(image, x_mm=(0, 345), t_h=(0, 1), **kw)
+
+
+def _section_from_image(image, r_mm):
+    from mol_drum.analysis.cross_section import CrossSection
+    return CrossSection.from_image(image, x_mm=(0, 345), r_mm=r_mm, t_h=1.0)
+
+
+def _from_image(image, crop):
+    from mol_drum.analysis.diagram import Diagram
+    return Diagram.from_image(image, x_mm=(0, 345), t_h=(0, 1), crop=crop)
+
+
+def _pulse_profiles(pulse):
+    from types import SimpleNamespace
+
+    from mol_drum.analysis.figures import pulse_profiles
+    return pulse_profiles(_diagram(), SimpleNamespace(n_pulses=2), pulse=pulse)
+
+
+def _cvode(**kw):
+    from mol_drum.numerics.integrators.cvode import CVODEIntegrator
+    return CVODEIntegrator(**kw)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda im: _diagram(kind="photo"), r"kind must be one of 'phi', 'intensity'; got 'photo'"),
+    (lambda im: _diagram().rebin(x_edges=0),
+     r"x_edges = 0 is out of range: need an integer x_edges >= 1"),
+    (lambda im: _from_image(im, (0, 11, 0, 5)),
+     r"crop\[1\] = 11 is out of range: need 1 <= crop\[1\] <= 10 \(an integer\)"),
+    (lambda im: _from_image(im, (5, 5, 0, 5)),
+     r"crop\[1\] = 5 is out of range: need 6 <= crop\[1\] <= 10 \(an integer\)"),
+    (lambda im: _from_image(im, (0, 5, 20, 20)),
+     r"crop\[2\] = 20 is out of range: need 0 <= crop\[2\] <= 19 \(an integer\)"),
+    (lambda im: _section_from_image(im, (5, 5)),
+     r"r_mm = \(5, 5\) is out of range: need r_mm\[0\] != r_mm\[1\] \(mm\)"),
+    (lambda im: _section_from_image(im, (-1, 5)),
+     r"r_mm\[0\] = -1 is out of range: need r_mm\[0\] >= 0 mm"),
+    (lambda im: _section_from_image(im, "5,10"),
+     r"r_mm must be two numbers \(r_mm\[0\], r_mm\[1\]\) \(mm\), got '5,10'"),
+    (lambda im: _figure(im, margin=-1),
+     r"margin = -1 is out of range: need an integer margin >= 0 pixels"),
+    (lambda im: _pulse_profiles(2), r"pulse = 2 is out of range: need 0 <= pulse <= 1 "
+                                    r"\(an integer\)"),
+    (lambda im: _pulse_profiles(True), r"pulse must be an integer, got True \(bool\)"),
+    (lambda im: _cvode(linsolver="lu"),
+     r"linsolver must be one of 'band', 'sparse', 'gmres'; got 'lu'"),
+    (lambda im: _cvode(preconditioner="jacobi"),
+     r"preconditioner must be one of None, 'radial'; got 'jacobi'"),
+    (lambda im: get_integrator("lsoda"), r"integrator must be one of 'cvode', .*; got 'lsoda'"),
+    (lambda im: get_integrator(["cvode"]), r"integrator must be one of .*; got \['cvode'\]"),
+])
+def test_former_hand_written_messages_name_parameter_and_range(image, make, message):
+    with pytest.raises(ValueError, match=f"^{message}$"):
+        make(image)

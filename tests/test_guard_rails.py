@@ -80,15 +80,6 @@ MESSAGES_ALLOWED = {
     "model/params.py",                      # the metadata validator: a ParameterError with .key
     "model/paths.py",                       # an index of a parameter path, not a value
     "inverse/parameters.py",                # bounds (low, high) with low < high: a pair
-    "analysis/cross_section.py",            # issue 24 item 2 (the lattice branch: r_mm)
-    "analysis/diagram.py",                  # issue 24 item 2 (the lattice branch: _calibration)
-    "analysis/images.py",                   # the camera branch's (crop, channel)
-    "analysis/figure.py",                   # the camera branch's (margin)
-    "analysis/figures.py",                  # the paper branch's (pulse)
-    "analysis/diffusivity.py",              # the paper branch's (window_h)
-    "analysis/observables.py",              # the paper branch's (prominence)
-    "numerics/integrators/__init__.py",     # issue 24 item 1 (the solver branch: the registry)
-    "numerics/integrators/cvode.py",        # the sens branch's (linsolver, preconditioner)
 }
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_choice, require_interval, require_number
 from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 from .images import read_image
@@ -103,8 +103,7 @@ class CrossSection(Lattice):
         values = check_values(values, (r.size, x.size), "(len(r), len(x))")
         mask = lattice_mask(values.shape, mask, valid)
         t_h = require_number("t_h", t_h, 0.0, unit="h")
-        if kind not in SECTION_KINDS:
-            raise ValueError(f"kind must be one of {SECTION_KINDS}, got {kind!r}")
+        require_choice("kind", kind, SECTION_KINDS)
         check_finite(values, mask)
         sigma = check_sigma(sigma, values.shape, mask, array=False)
         faces = {}
@@ -187,14 +186,7 @@ class CrossSection(Lattice):
             ``kind="photo"``, r ascending (the image's rows flipped when the top is outside).
         """
         x0, x1 = calibration("x_mm", x_mm)
-        try:
-            ra, rb = (float(v) for v in r_mm)
-        except (TypeError, ValueError):
-            raise ValueError(f"r_mm must be two radii (top edge, bottom edge) in mm, got "
-                             f"{r_mm!r}") from None
-        if not (np.isfinite(ra) and np.isfinite(rb) and ra != rb and min(ra, rb) >= 0):
-            raise ValueError(f"r_mm = {r_mm!r} is out of range: need two different finite "
-                             "radii >= 0 (mm)")
+        ra, rb = require_interval("r_mm", r_mm, 0.0, either_order=True, unit="mm")
         values, valid = read_image(path, channel=channel, invert=invert, crop=crop, dark=dark)
         n_r, n_x = values.shape
         x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x

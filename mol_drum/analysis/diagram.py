@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from .._checks import require_flag, require_number
+from .._checks import require_choice, require_flag, require_number
 from ..numerics.edges import edges_from_centres
 from ..run.result import Result
 from .images import CHANNELS, read_image
@@ -87,8 +87,7 @@ class Diagram(Lattice):
         if t[0] < 0:
             raise ValueError(f"t must be times >= 0 h, got t[0] = {t[0]!r}")
         values = check_values(values, (t.size, x.size), "(len(t), len(x))")
-        if kind not in KINDS:
-            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        require_choice("kind", kind, KINDS)
         mask = lattice_mask(values.shape, mask, valid)
         check_finite(values, mask)
         sigma = check_sigma(sigma, values.shape, mask)
@@ -303,9 +302,8 @@ def _new_edges(name, edges, src):
     if edges is None:
         return src
     if isinstance(edges, (int, np.integer)) and not isinstance(edges, bool):
-        if edges < 1:
-            raise ValueError(f"{name} = {edges} is out of range: need a number of cells >= 1")
-        return np.linspace(src[0], src[-1], int(edges) + 1)
+        cells = require_number(name, edges, 1, integer=True)
+        return np.linspace(src[0], src[-1], cells + 1)
     e = vector(name, edges)
     if e.size < 2 or e[0] >= src[-1] or e[-1] <= src[0]:
         raise ValueError(f"{name} must be at least 2 increasing edges overlapping "

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_interval
 from ..model.params import SurfaceFlow
 from .diagram import Diagram
 from .pulses import PulseTracks, track_pulses
@@ -168,11 +168,7 @@ def estimate_diffusivity(tracks: PulseTracks, flow=None, *, window_h=DEFAULT_WIN
     DiffusivityEstimate
     """
     _check_rows(window_rows)
-    if isinstance(window_h, (str, bytes)) or len(window_h) != 2:
-        raise ValueError(f"window_h must be (t0, t1) in h, got {window_h!r}")
-    t0, t1 = (require_number(f"window_h[{k}]", v, unit="h") for k, v in enumerate(window_h))
-    if not t1 > t0:
-        raise ValueError(f"window_h = {window_h!r} is out of range: need t1 > t0 (h)")
+    t0, t1 = require_interval("window_h", window_h, unit="h")
     if isinstance(flow, VelocityFit):
         flow = flow.flow
     if flow is not None and not isinstance(flow, SurfaceFlow):

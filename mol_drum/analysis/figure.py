@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import require_number
 from .diagram import Diagram
 from .images import channel_of, check_crop, load_pixels
 from .lattice import calibration
@@ -194,8 +195,7 @@ def diagram_from_figure(path, *, x_mm, t_h, invert: bool = False, channel="luma"
     """
     x0, x1 = calibration("x_mm", x_mm)
     t0, t1 = calibration("t_h", t_h)
-    if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or margin < 0:
-        raise ValueError(f"margin = {margin!r} is out of range: need an integer >= 0 (pixels)")
+    margin = require_number("margin", margin, 0, integer=True, unit="pixels")
     data, alpha, scale = load_pixels(path)
     if crop is not None:
         r0, r1, c0, c1 = check_crop(crop, data.shape[:2])

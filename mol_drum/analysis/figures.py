@@ -12,6 +12,7 @@ import warnings
 
 import numpy as np
 
+from .._checks import require_number
 from ..io.figures import R_STRETCH, WIDTH_IN, boundary_line, canvas, set_title, time_edges
 from .surface_flow import eq3_basis
 
@@ -27,8 +28,7 @@ def pulse_profiles(diagram, tracks, pulse: int = 1, times_min=(3, 11, 19, 26), *
     from the left (the paper shows the second, 1); a time whose row is not tracked is drawn
     without a fit.
     """
-    if not 0 <= pulse < tracks.n_pulses:
-        raise ValueError(f"pulse = {pulse!r} is out of range: need 0..{tracks.n_pulses - 1}")
+    pulse = require_number("pulse", pulse, 0, tracks.n_pulses - 1, integer=True)
     fig, ax, own = canvas(ax, 3.6)
     import matplotlib
     from matplotlib import patheffects

@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_choice, require_number
 
 __all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
            "chroma_subsampling", "sharp_channel_note", "float_range_note", "dark_pixels",
@@ -314,17 +314,16 @@ def check_crop(crop, shape):
     """(row0, row1, col0, col1) as ints inside ``shape`` (h, w), or ValueError naming crop."""
     if isinstance(crop, (str, bytes)) or not hasattr(crop, "__len__") or len(crop) != 4:
         raise ValueError(f"crop must be (row0, row1, col0, col1), got {crop!r}")
-    r0, r1, c0, c1 = (require_number(f"crop[{k}]", v, integer=True)
-                      for k, v in enumerate(crop))
-    if not (0 <= r0 < r1 <= shape[0] and 0 <= c0 < c1 <= shape[1]):
-        raise ValueError(f"crop = {tuple(crop)!r} is out of range: need 0 <= row0 < row1 <= "
-                         f"{shape[0]} and 0 <= col0 < col1 <= {shape[1]}")
+    r0 = require_number("crop[0]", crop[0], 0, shape[0] - 1, integer=True)
+    r1 = require_number("crop[1]", crop[1], r0 + 1, shape[0], integer=True)
+    c0 = require_number("crop[2]", crop[2], 0, shape[1] - 1, integer=True)
+    c1 = require_number("crop[3]", crop[3], c0 + 1, shape[1], integer=True)
     return r0, r1, c0, c1
 
 
 def _check_channel(channel):
-    if not (callable(channel) or (isinstance(channel, str) and channel in CHANNELS)):
-        raise ValueError(f"channel must be one of {CHANNELS} or a callable, got {channel!r}")
+    if not callable(channel):
+        require_choice("channel", channel, CHANNELS, also="a callable")
 
 
 def _orientation(path, img) -> int:

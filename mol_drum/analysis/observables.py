@@ -172,8 +172,7 @@ def pulse_positions(x, profile, prominence: float = 0.05, walls: bool = True) ->
     if x.ndim != 1 or p.shape != x.shape:
         raise ValueError(f"x and profile must be 1-d of one length, got shapes {x.shape} "
                          f"and {p.shape}")
-    if not 0 < prominence < 1:
-        raise ValueError(f"prominence = {prominence!r} is out of range: need 0 < prominence < 1")
+    prominence = require_number("prominence", prominence, 0, 1, lo_open=True, hi_open=True)
     lo, hi = float(p.min()), float(p.max())
     if not hi > lo:
         return np.empty(0)

@@ -97,7 +97,7 @@ def test_from_result_and_bad_arguments():
     with pytest.raises(ValueError, match="t = 0.15 h is not a kept snapshot"):
         CrossSection.from_result(res, t=0.15)
     x, r, phi = _section(n_x=20, n_r=10)
-    with pytest.raises(ValueError, match="kind"):
+    with pytest.raises(ValueError, match=r"^kind must be one of 'photo', 'model'; got 'drawing'$"):
         CrossSection(x, r, phi, t_h=1.0, kind="drawing")
     with pytest.raises(ValueError, match="t_h"):
         CrossSection(x, r, phi, t_h=True)

@@ -138,5 +138,6 @@ def test_channels_for_red_beads_on_white(tmp_path):
     Image.fromarray(rgb[..., 0]).save(tmp_path / "grey.png")
     with pytest.raises(ValueError, match="needs a colour image"):
         read_image(tmp_path / "grey.png", channel="redness")
-    with pytest.raises(ValueError, match="channel must be one of"):
+    with pytest.raises(ValueError, match=r"^channel must be one of 'luma', .* or a callable; "
+                                         r"got 'hue'$"):
         read_image(tmp_path / "grey.png", channel="hue")

@@ -25,7 +25,8 @@ def test_pulse_positions_flat_and_single():
     x = np.linspace(0, 10, 11)
     assert ob.pulse_positions(x, np.ones(11)).size == 0
     assert np.isnan(ob.mean_spacing([3.0]))
-    with pytest.raises(ValueError, match="prominence"):
+    with pytest.raises(ValueError, match=r"^prominence = 1.5 is out of range: "
+                                         r"need 0 < prominence < 1$"):
         ob.pulse_positions(x, x, prominence=1.5)
 
 

@@ -131,7 +131,8 @@ def test_bad_inputs():
         fit_velocity(tr)
     with pytest.raises(ValueError, match="n_A"):
         fit_velocity(tr, n_A=-1)
-    with pytest.raises(ValueError, match="window_h"):
+    with pytest.raises(ValueError, match=r"^window_h = \(0.5, 0.1\) is out of range: need "
+                                         r"window_h\[0\] < window_h\[1\] \(h\)$"):
         estimate_diffusivity(tr, window_h=(0.5, 0.1))
 
 

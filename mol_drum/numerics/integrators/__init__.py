@@ -16,6 +16,7 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass, field
 
+from ..._checks import require_choice
 from .base import IntegrationError, Integrator
 from .cvode import CVODEIntegrator, superlu_available
 from .expm import ExpmIntegrator
@@ -63,11 +64,9 @@ DEFAULT_ATOL = 1e-6
 def canonical_name(name: str) -> str:
     """The registry name a run records for ``name``: an alias's canonical entry, else
     ``name`` itself (ValueError for a name that is not registered)."""
-    try:
-        spec = INTEGRATORS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, "
-                         f"got {name!r}") from None
+    spec = INTEGRATORS.get(name) if isinstance(name, str) else None
+    if spec is None:        # not registered: require_choice raises, naming the registry
+        require_choice("integrator", name, sorted(INTEGRATORS))
     return spec.alias_of or name
 
 

@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import numpy as np
 import sksundae
 
-from ..._checks import require_number
+from ..._checks import require_choice, require_number
 from .band import BandJacobian
 from .base import IntegrationError, Integrator
 from .preconditioners import radial_preconditioner, worth_preconditioning
@@ -85,11 +85,8 @@ class CVODEIntegrator(Integrator):
     def __init__(self, linsolver: str = "gmres", preconditioner: str | None = "radial",
                  krylov_dim: int = 5, max_steps: int = 200_000, max_step: float = 0.0,
                  jtimes: str = "operator"):
-        if linsolver not in LINEAR_SOLVERS:
-            raise ValueError(f"linsolver must be one of {LINEAR_SOLVERS}, got {linsolver!r}")
-        if preconditioner not in PRECONDITIONERS:
-            raise ValueError(f"preconditioner must be one of {PRECONDITIONERS}, "
-                             f"got {preconditioner!r}")
+        require_choice("linsolver", linsolver, LINEAR_SOLVERS)
+        require_choice("preconditioner", preconditioner, PRECONDITIONERS)
         if linsolver != "gmres":
             preconditioner = None
         if linsolver == "sparse" and not superlu_available():
