@@ -127,16 +127,6 @@ SHADOW_ALLOWED = {
     # of issue 24 today; rename it after that branch is merged.
     "mol_drum.inverse.fit",                 # the solver branch edits inverse/fit.py
     "mol_drum.batch.sweep",                 # the solver branch edits batch/sweep.py
-    # Found by this test (the review saw only the layers' front pages): the validation's
-    # cases and the benchmark re-export a function over its module. Open: rename the
-    # modules, or let the registries import the functions from their modules.
-    "mol_drum.verification.validate.cases.agreement",
-    "mol_drum.verification.validate.cases.conservation",
-    "mol_drum.verification.validate.cases.manufactured",
-    "mol_drum.verification.validate.cases.stress",
-    "mol_drum.verification.validate.cases.symmetry",
-    "mol_drum.verification.bench.candidates",
-    "mol_drum.verification.bench.measure",
 }
 # (mol_drum.analysis.compare is the module: analysis/__init__.py lets the module win.)
 

@@ -36,19 +36,19 @@ def _registry() -> dict:
     schemes = list(SCHEMES)
     checks = {}
     for s in schemes:
-        checks[f"conservation[{s}]"] = partial(cases.conservation, scheme=s)
+        checks[f"conservation[{s}]"] = partial(cases.conservation.conservation, scheme=s)
     checks["baseline-drift-order[equal-spacing]"] = cases.baseline_drift_order
     checks["baseline-drift-order[unequal-spacing]"] = cases.baseline_drift_stall
     for s in schemes:
-        checks[f"agreement[{s}]"] = partial(cases.agreement, scheme=s)
+        checks[f"agreement[{s}]"] = partial(cases.agreement.agreement, scheme=s)
     for method in ("mol", "baseline"):
         checks[f"analytic-axial[{method}]"] = partial(cases.analytic_axial, method=method)
     for method in ("mol", "baseline"):
         checks[f"analytic-radial[{method}]"] = partial(cases.analytic_radial, method=method)
     for s in schemes:
-        checks[f"mms[{s}]"] = partial(cases.manufactured, scheme=s)
+        checks[f"mms[{s}]"] = partial(cases.manufactured.manufactured, scheme=s)
     for m in schemes + ["baseline"]:
-        checks[f"symmetry[{m}]"] = partial(cases.symmetry, method=m)
+        checks[f"symmetry[{m}]"] = partial(cases.symmetry.symmetry, method=m)
     for m in schemes + ["baseline"]:
         checks[f"boundedness[{m}]"] = partial(cases.boundedness, method=m)
     checks["paper-vortices"] = cases.paper_vortices
@@ -60,7 +60,7 @@ def _registry() -> dict:
     checks["inverse-recovery"] = cases.inverse_recovery
     checks["fit-coverage"] = cases.fit_coverage
     for case in cases.STRESS_NAMES:
-        checks[f"stress[{case}]"] = partial(cases.stress, case=case)
+        checks[f"stress[{case}]"] = partial(cases.stress.stress, case=case)
     return checks
 
 

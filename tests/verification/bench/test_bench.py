@@ -7,6 +7,7 @@ import pytest
 
 from mol_drum import Grid, Observe, Scene
 from mol_drum.verification import bench
+from mol_drum.verification.bench.candidates import candidates
 
 
 def test_ladder_grid_scales_every_count():
@@ -17,8 +18,8 @@ def test_ladder_grid_scales_every_count():
 
 
 def test_candidates_cover_schemes_integrators_and_tolerances():
-    c = bench.candidates([-2, -1], [1e-3, 1e-4], integrators=["cvode", "scipy-bdf"],
-                         schemes=["upwind"], include_baseline=False, extra_rtols=[1e-6])
+    c = candidates([-2, -1], [1e-3, 1e-4], integrators=["cvode", "scipy-bdf"],
+                   schemes=["upwind"], include_baseline=False, extra_rtols=[1e-6])
     assert len(c) == 2 * (2 + 3)          # scipy-bdf: 2 tolerances, cvode: 3
     assert {x.curve for x in c} == {"upwind / cvode", "upwind / scipy-bdf"}
     assert all(x.atol == pytest.approx(1e-3 * x.rtol) for x in c)

@@ -19,14 +19,16 @@ stress             the stability stress cases
 =================  ==========================================================================
 
 Every case is ``case(ctx, ...) -> Row``; the registry, the table and the command line are in
-:mod:`mol_drum.verification.validate`, the figures in its ``figures`` module.
+:mod:`mol_drum.verification.validate`, the figures in its ``figures`` module. A case named
+like its module (``agreement``, ``conservation``, ``manufactured``, ``stress``, ``symmetry``)
+is not re-exported, so that ``cases.agreement`` is the module: the case is
+``cases.agreement.agreement``.
 """
 
-from .agreement import agreement
+from . import agreement, conservation, manufactured, stress, symmetry
 from .analytic import analytic_axial, analytic_radial
-from .conservation import baseline_drift_order, baseline_drift_stall, conservation
+from .conservation import baseline_drift_order, baseline_drift_stall
 from .context import FULL, QUICK, Context, FigureData, Row, Settings, observed_orders
-from .manufactured import manufactured
 from .paper import (
                     paper_blurred,
                     paper_inner_spacing,
@@ -36,12 +38,14 @@ from .paper import (
 )
 from .readback import diffusion_readback
 from .recovery import fit_coverage, inverse_recovery
-from .stress import STRESS_NAMES, stress
-from .symmetry import boundedness, symmetry
+from .stress import STRESS_NAMES
+from .symmetry import boundedness
 
 __all__ = ["Row", "Settings", "Context", "FigureData", "QUICK", "FULL", "observed_orders",
-           "conservation", "baseline_drift_order", "baseline_drift_stall", "agreement",
-           "analytic_axial", "analytic_radial", "manufactured", "symmetry", "boundedness",
+           "baseline_drift_order", "baseline_drift_stall",
+           "analytic_axial", "analytic_radial", "boundedness",
            "paper_vortices", "paper_inner_spacing", "paper_surface_outward",
-           "paper_upwelling", "paper_blurred", "diffusion_readback", "stress",
-           "STRESS_NAMES", "inverse_recovery", "fit_coverage"]
+           "paper_upwelling", "paper_blurred", "diffusion_readback",
+           "STRESS_NAMES", "inverse_recovery", "fit_coverage",
+           # modules, each with the case of its name
+           "agreement", "conservation", "manufactured", "stress", "symmetry"]
