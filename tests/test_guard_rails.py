@@ -80,15 +80,6 @@ MESSAGES_ALLOWED = {
     "model/params.py",                      # the metadata validator: a ParameterError with .key
     "model/paths.py",                       # an index of a parameter path, not a value
     "inverse/parameters.py",                # bounds (low, high) with low < high: a pair
-    "analysis/cross_section.py",            # issue 24 item 2 (the lattice branch: r_mm)
-    "analysis/diagram.py",                  # issue 24 item 2 (the lattice branch: _calibration)
-    "analysis/images.py",                   # the camera branch's (crop, channel)
-    "analysis/figure.py",                   # the camera branch's (margin)
-    "analysis/figures.py",                  # the paper branch's (pulse)
-    "analysis/diffusivity.py",              # the paper branch's (window_h)
-    "analysis/observables.py",              # the paper branch's (prominence)
-    "numerics/integrators/__init__.py",     # issue 24 item 1 (the solver branch: the registry)
-    "numerics/integrators/cvode.py",        # the sens branch's (linsolver, preconditioner)
 }
 
 
@@ -136,16 +127,6 @@ SHADOW_ALLOWED = {
     # of issue 24 today; rename it after that branch is merged.
     "mol_drum.inverse.fit",                 # the solver branch edits inverse/fit.py
     "mol_drum.batch.sweep",                 # the solver branch edits batch/sweep.py
-    # Found by this test (the review saw only the layers' front pages): the validation's
-    # cases and the benchmark re-export a function over its module. Open: rename the
-    # modules, or let the registries import the functions from their modules.
-    "mol_drum.verification.validate.cases.agreement",
-    "mol_drum.verification.validate.cases.conservation",
-    "mol_drum.verification.validate.cases.manufactured",
-    "mol_drum.verification.validate.cases.stress",
-    "mol_drum.verification.validate.cases.symmetry",
-    "mol_drum.verification.bench.candidates",
-    "mol_drum.verification.bench.measure",
 }
 # (mol_drum.analysis.compare is the module: analysis/__init__.py lets the module win.)
 
