@@ -13,6 +13,7 @@ Main names:
    ~mol_drum.batch.sweep.sweep
    ~mol_drum.batch.table.Sweep
    ~mol_drum.batch.sweep.points_of
+   ~mol_drum.batch.around.draw
    ~mol_drum.batch.executor.map_ordered
    ~mol_drum.batch.executor.map_values
    ~mol_drum.batch.executor.open_executor

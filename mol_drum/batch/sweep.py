@@ -26,6 +26,7 @@ from ..numerics.method import Solver
 from ..run.progress import as_progress
 from ..run.result import Result
 from ..run.solve import SHORTHANDS, solve, solver_of
+from .around import fit_ties, vary_around
 from .executor import Failure, Outcome, map_ordered
 from .spec import check_sweep
 from .store import PointStore, point_key
@@ -127,19 +128,21 @@ def _one_solver(solver, solve_options: dict) -> dict:
     return {"solver": solver_of(solver, **method), **rest}
 
 
-def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None = None,
-          measure=None, solver: Solver | None = None, executor=None, out=None,
-          progress=None, observe=None, **solve_options) -> Sweep:
+def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
+          tie: dict | None = None, measure=None, solver: Solver | None = None, executor=None,
+          out=None, progress=None, observe=None, around=None, n: int | None = None,
+          seed=None, **solve_options) -> Sweep:
     """Solve ``scene`` at every point of ``vary`` and observe each run.
 
     Parameters
     ----------
-    scene : Scene
+    scene : Scene or None
         The base scene; each point is ``scene.replace(**point)`` (:mod:`mol_drum.model.paths`).
+        None with ``around``: the fitted scene.
     vary : dict
         ``{dotted path: values}``, e.g. ``{"diffusion.surface_axial": [20, 30, 40],
         "geometry.surface_thickness": [2.5, 3.6, 5.0]}``: the same paths as scene files and a
-        fit's ``free``.
+        fit's ``free`` (not with ``around``).
     grid : Grid, "spacing" or (dx, dr_inner, dr_surface), optional
         A Grid is used for every point (default :data:`~mol_drum.numerics.grid.DEFAULT_GRID`).
         A cell-size tuple (mm) re-counts the cells on each point's geometry with
@@ -173,6 +176,16 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         unit="points", failed=...)``; closed at the end.
     observe : deprecated
         The former name of ``measure``.
+    around : fit, optional
+        Sweep over ``n`` points drawn from a fit's uncertainty instead of ``vary``: a
+        :class:`mol_drum.inverse.FitResult` or any object with ``scene``, ``values`` and
+        ``covariance`` by dotted path (:mod:`mol_drum.batch.around`). Its scene parameters
+        are drawn from N(values, covariance) and zipped; its camera parameters do not enter;
+        its ties (``settings.tie``) apply unless ``tie`` is given.
+    n : int
+        The number of points drawn with ``around``.
+    seed : int, optional
+        Of the draws with ``around``.
     **solve_options
         Passed to :func:`mol_drum.solve` (the Solver shorthands, ``symmetry``, integrator
         options, ...).
@@ -190,6 +203,8 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         warnings.warn("sweep(observe=) is now sweep(measure=)", DeprecationWarning,
                       stacklevel=2)
         measure = observe
+    if around is not None or n is not None:
+        scene, vary, zip, tie = _around(scene, vary, tie, around, n, seed)
     solve_options = _one_solver(solver, solve_options)
     check_sweep(scene, vary, grid, zip=zip, observe=measure, executor=executor,
                 progress=progress, out=out, solve_options=solve_options)
@@ -240,6 +255,18 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
                  errors=dict(sorted(errors.items())),
                  results=results if keep else None, zipped=bool(zip), stats=stats,
                  tie=tie)
+
+
+def _around(scene, vary, tie, around, n, seed):
+    """(scene, vary, zip, tie) of a sweep over ``n`` draws from the fit ``around``."""
+    if around is None or n is None:
+        raise ValueError("around= and n= go together: a sweep over n points drawn from a "
+                         "fit's uncertainty")
+    if vary is not None:
+        raise ValueError("give vary= or around=, not both")
+    vary = vary_around(around, n, seed)
+    return (around.scene if scene is None else scene), vary, True, \
+        (fit_ties(around) if tie is None else tie)
 
 
 class _Offset:

@@ -23,6 +23,8 @@ Main names:
    ~mol_drum.inverse.settings.FitSettings
    ~mol_drum.inverse.result.FitResult
    ~mol_drum.inverse.result.load_fit
+   ~mol_drum.inverse.predict.predict
+   ~mol_drum.inverse.predict.Prediction
    ~mol_drum.inverse.photometry.Photometry
    ~mol_drum.inverse.synthetic.camera_diagram
 
@@ -32,7 +34,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
-:mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.predict` (an observable of the
+fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 
@@ -46,9 +49,10 @@ camera effect is a field of :class:`Photometry` applied in ``Camera``.
 # Imported eagerly: the function ``fit`` must win over its module of the same name.
 from .fit import fit
 from .photometry import Photometry, camera_view
+from .predict import Prediction
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
 from .synthetic import camera_diagram
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
-           "Polish", "FitLimits", "FitSettings"]
+           "Polish", "FitLimits", "FitSettings", "Prediction"]

@@ -191,6 +191,18 @@ class FitResult:
                 p[key] = self.values[f"photometry.{key}"]
         return Photometry(**p)
 
+    def predict(self, measure, duration=None, n=None, method="linear", seed=None,
+                executor=None, **options):
+        """The observable ``measure`` (a name of
+        :data:`~mol_drum.analysis.observables.OBSERVABLES`, e.g. ``"uniform_time"``) of the
+        fitted scene after ``duration`` h, with the sd propagated from this fit's covariance
+        (``method="linear"`` or ``"sample"``): :func:`mol_drum.inverse.predict.predict`,
+        which lists the ``options``. Returns a
+        :class:`~mol_drum.inverse.predict.Prediction`."""
+        from .predict import predict
+
+        return predict(self, measure, duration, n, method, seed, executor, **options)
+
     def to_json(self) -> dict:
         return {"values": self.values, "stderr": self.stderr, "covariance": self.covariance,
                 "correlation": self.correlation, "chi2_dof": self.chi2_dof,
