@@ -141,11 +141,12 @@ def predict(fit_result, measure, duration: float | None = None, n: int | None = 
         Of the draws.
     executor : concurrent.futures.Executor, optional
         Runs the batches (serial when None).
-    samples : array_like, optional
+    samples : array_like or posterior, optional
         ``"sample"`` from a posterior instead of the Gaussian: shape (m, p) with one column
         per scene parameter (:func:`~mol_drum.batch.around.scene_parameters` order), or
-        (m, len(values)) with one per fitted value (the camera's columns are dropped); the
-        first ``n`` rows are used.
+        (m, len(values)) with one per fitted value (the camera's columns are dropped); or an
+        object with ``samples`` (m, k) and ``names`` (its k columns). The first ``n`` rows
+        are used.
     grid, solver : optional
         Of the runs; default those the fitted values hold for (the polish's, else the
         fit's: ``settings.fitted_method()``).
@@ -262,9 +263,15 @@ def _draws(fit_result, names, n, seed, samples) -> np.ndarray:
     """The parameter vectors of ``"sample"``: Gaussian draws, or rows of ``samples``."""
     if samples is None:
         return draw(fit_result, 64 if n is None else n, seed, names)[1]
-    s = np.asarray(samples, dtype=float)
     every = list(fit_result.values)
-    if s.ndim == 2 and s.shape[1] == len(every) and len(every) != len(names):
+    if hasattr(samples, "samples"):              # a posterior: its draws and their names
+        every = list(getattr(samples, "names", every))
+        samples = samples.samples
+    s = np.asarray(samples, dtype=float)
+    missing = [k for k in names if k not in every]
+    if missing:
+        raise ValueError(f"samples has no column for {missing}")
+    if s.ndim == 2 and s.shape[1] == len(every):
         s = s[:, [every.index(k) for k in names]]
     if s.ndim != 2 or s.shape[1] != len(names) or s.shape[0] < 2:
         raise ValueError(f"samples must be an array of at least 2 rows and {len(names)} "

@@ -75,6 +75,21 @@ def test_sample_from_given_samples_is_their_spread(synthetic_fit):
     full = np.column_stack([rows, np.ones((12, 2))])
     q = synthetic_fit.predict(linear_measure, 0.5, method="sample", samples=full, n=5)
     np.testing.assert_allclose(q.samples, expect[:5], rtol=1e-12)
+    # a posterior object: its columns found by name, in any order
+    posterior = types.SimpleNamespace(samples=rows[:, ::-1],
+                                      names=("flow.A[0]", "diffusion.surface_axial"))
+    r = synthetic_fit.predict(linear_measure, 0.5, method="sample", samples=posterior)
+    np.testing.assert_allclose(r.samples, expect, rtol=1e-12)
+
+
+def test_an_executor_gives_the_serial_numbers(synthetic_fit):
+    from concurrent.futures import ProcessPoolExecutor
+
+    serial = synthetic_fit.predict("uniform_time", 70.0, observe=LONG, batch=2)
+    with ProcessPoolExecutor(2) as pool:
+        pooled = synthetic_fit.predict("uniform_time", 70.0, observe=LONG, batch=2,
+                                       executor=pool)
+    assert pooled.value == serial.value and pooled.stderr == serial.stderr
 
 
 def test_linear_and_sample_agree_on_a_near_linear_observable(synthetic_fit):
