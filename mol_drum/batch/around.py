@@ -4,11 +4,11 @@ covariance, and Gaussian draws about the fitted values.
 The fit lives in a later layer (``mol_drum.inverse``), so nothing here imports it: a fit is
 any object with ``scene`` (the fitted :class:`~mol_drum.model.scene.Scene`), ``values``
 (``{dotted path: value}``) and ``covariance`` (``{path: {path: value}}``), and optionally
-``settings.tie`` (``{target: source}``), as :class:`mol_drum.inverse.FitResult` has. Its
+``settings.tie`` (``{target: source}``), as :class:`~mol_drum.inverse.result.FitResult` has. Its
 camera parameters (``photometry.*``, ``cross_section.*``) are not paths of the scene and do
 not enter a run; only the scene's free parameters are drawn.
 
-``sweep(..., around=fit, n=...)`` (:func:`mol_drum.batch.sweep`) sweeps over such draws;
+``sweep(..., around=fit, n=...)`` (:func:`~mol_drum.batch.sweep.sweep`) sweeps over such draws;
 :mod:`mol_drum.inverse.predict` propagates the same covariance into an observable.
 """
 

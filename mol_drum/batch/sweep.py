@@ -178,7 +178,7 @@ def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
         The former name of ``measure``.
     around : fit, optional
         Sweep over ``n`` points drawn from a fit's uncertainty instead of ``vary``: a
-        :class:`mol_drum.inverse.FitResult` or any object with ``scene``, ``values`` and
+        :class:`~mol_drum.inverse.result.FitResult` or any object with ``scene``, ``values`` and
         ``covariance`` by dotted path (:mod:`mol_drum.batch.around`). Its scene parameters
         are drawn from N(values, covariance) and zipped; its camera parameters do not enter;
         its ties (``settings.tie``) apply unless ``tie`` is given.

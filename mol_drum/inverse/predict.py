@@ -22,7 +22,7 @@ not d O / d p: an observable is a function of the whole Result, not of the diagr
 pulses), and for the threshold and max of ``uniform_time`` the first-order change of the
 diagram is the derivative at one point of a piecewise interpolant. The central differences
 are exact for every observable of the registry, and they are cheap: every run shares the
-grid and the duration, so they go through :func:`mol_drum.solve_many` in batches of
+grid and the duration, so they go through :func:`~mol_drum.run.blocks.solve_many` in batches of
 ``batch`` scenes (``validation/benchmark/predict.py`` measures the gain against one solve
 each).
 """
@@ -153,7 +153,7 @@ def predict(fit_result, measure, duration: float | None = None, n: int | None = 
     observe : Observe, optional
         What the runs keep; default the fitted scene's (the data's row interval).
     batch : int
-        Scenes per :func:`mol_drum.solve_many` run (default 16; 1: one solve each).
+        Scenes per :func:`~mol_drum.run.blocks.solve_many` run (default 16; 1: one solve each).
     **measure_options
         Passed to the observable (``tol=0.05`` for ``uniform_time``).
 
