@@ -16,6 +16,7 @@ Main names:
    ~mol_drum.batch.spec.SweepPlan
    ~mol_drum.batch.sweep.run_plan
    ~mol_drum.batch.spec.points_of
+   ~mol_drum.batch.around.draw
    ~mol_drum.batch.executor.map_ordered
    ~mol_drum.batch.executor.map_values
    ~mol_drum.batch.executor.open_executor

@@ -17,6 +17,7 @@ from ..analysis.observables import OBSERVABLES, summaries
 from ..numerics.method import Solver
 from ..run.result import Result
 from ..run.solve import solve
+from .around import fit_ties, vary_around
 from .executor import Failure, Outcome, map_ordered
 from .spec import SweepPlan, plan_sweep, points_of
 from .store import PointStore, point_key
@@ -42,19 +43,21 @@ class _Point:
 
 
 
-def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None = None,
-          measure=None, solver: Solver | None = None, executor=None, out=None,
-          progress=None, observe=None, **solve_options) -> Sweep:
+def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
+          tie: dict | None = None, measure=None, solver: Solver | None = None, executor=None,
+          out=None, progress=None, observe=None, around=None, n: int | None = None,
+          seed=None, **solve_options) -> Sweep:
     """Solve ``scene`` at every point of ``vary`` and observe each run.
 
     Parameters
     ----------
-    scene : Scene
+    scene : Scene or None
         The base scene; each point is ``scene.replace(**point)`` (:mod:`mol_drum.model.paths`).
+        None with ``around``: the fitted scene.
     vary : dict
         ``{dotted path: values}``, e.g. ``{"diffusion.surface_axial": [20, 30, 40],
         "geometry.surface_thickness": [2.5, 3.6, 5.0]}``: the same paths as scene files and a
-        fit's ``free``.
+        fit's ``free`` (not with ``around``).
     grid : Grid, "spacing" or (dx, dr_inner, dr_surface), optional
         A Grid is used for every point (default :data:`~mol_drum.numerics.grid.DEFAULT_GRID`).
         A cell-size tuple (mm) re-counts the cells on each point's geometry with
@@ -88,6 +91,16 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         unit="points", failed=...)``; closed at the end.
     observe : deprecated
         The former name of ``measure``.
+    around : fit, optional
+        Sweep over ``n`` points drawn from a fit's uncertainty instead of ``vary``: a
+        :class:`~mol_drum.inverse.result.FitResult` or any object with ``scene``, ``values`` and
+        ``covariance`` by dotted path (:mod:`mol_drum.batch.around`). Its scene parameters
+        are drawn from N(values, covariance) and zipped; its camera parameters do not enter;
+        its ties (``settings.tie``) apply unless ``tie`` is given.
+    n : int
+        The number of points drawn with ``around``.
+    seed : int, optional
+        Of the draws with ``around``.
     **solve_options
         Passed to :func:`mol_drum.solve` (the Solver shorthands, ``symmetry``, integrator
         options, ...).
@@ -105,6 +118,8 @@ def sweep(scene, vary: dict, grid=None, *, zip: bool = False, tie: dict | None =
         warnings.warn("sweep(observe=) is now sweep(measure=)", DeprecationWarning,
                       stacklevel=2)
         measure = observe
+    if around is not None or n is not None:
+        scene, vary, zip, tie = _around(scene, vary, tie, around, n, seed)
     plan = plan_sweep(scene, vary, grid, zip=zip, tie=tie, measure=measure, solver=solver,
                       executor=executor, out=out, progress=progress, **solve_options)
     return run_plan(plan, start=start)
@@ -168,6 +183,18 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
                  errors=dict(sorted(errors.items())),
                  results=results if keep else None, zipped=bool(plan.zipped), stats=stats,
                  tie=plan.tie)
+
+
+def _around(scene, vary, tie, around, n, seed):
+    """(scene, vary, zip, tie) of a sweep over ``n`` draws from the fit ``around``."""
+    if around is None or n is None:
+        raise ValueError("around= and n= go together: a sweep over n points drawn from a "
+                         "fit's uncertainty")
+    if vary is not None:
+        raise ValueError("give vary= or around=, not both")
+    vary = vary_around(around, n, seed)
+    return (around.scene if scene is None else scene), vary, True, \
+        (fit_ties(around) if tie is None else tie)
 
 
 class _Offset:

@@ -23,6 +23,8 @@ Main names:
    ~mol_drum.inverse.settings.FitSettings
    ~mol_drum.inverse.result.FitResult
    ~mol_drum.inverse.result.load_fit
+   ~mol_drum.inverse.predict.predict
+   ~mol_drum.inverse.predict.Prediction
    ~mol_drum.inverse.photometry.Photometry
    ~mol_drum.inverse.synthetic.camera_diagram
    ~mol_drum.inverse.planning.plan
@@ -35,7 +37,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
-:mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.predict` (an observable of the
+fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.data_model` (the fit's records in phi, its figure),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.planning`
 and :mod:`~mol_drum.inverse.plan_result` (an experiment planned: the error bars a fit would
@@ -54,9 +57,11 @@ from .fit import fit
 from .photometry import Photometry, camera_view
 from .plan_result import Plan, PlanComparison
 from .planning import plan
+from .predict import Prediction
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
 from .synthetic import camera_diagram
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
-           "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison"]
+           "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison",
+           "Prediction"]
