@@ -48,7 +48,10 @@ from .fit import fit
 from .photometry import Photometry, camera_view
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
+from .study import Record, fit_study
+from .study_result import StudyResult, load_study
 from .synthetic import camera_diagram
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
-           "Polish", "FitLimits", "FitSettings"]
+           "Polish", "FitLimits", "FitSettings", "Record", "fit_study", "StudyResult",
+           "load_study"]

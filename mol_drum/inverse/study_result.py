@@ -1,0 +1,336 @@
+"""The outcome of a study (:func:`mol_drum.inverse.fit_study`): values and error bars of
+the study's parameters, a FitResult per record, the summary table, the law figure, files.
+
+A study folder (:meth:`StudyResult.save`, :func:`load_study`):
+
+=========================  ============================================================
+``study.json``             the study's values, standard errors, covariance, correlation,
+                           kinds (shared, base, exponent, record), laws, factors,
+                           chi^2/dof, solves, wall time, warnings
+``summary.csv``            one row per parameter, one column per record: its value there
+                           and its standard error (propagated through the laws)
+``study.png``              each scaled parameter against its factor, with the law
+``records/NAME/``          each record's fit folder (:meth:`FitResult.save`'s files:
+                           fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv,
+                           fit.png), its error bars the study's
+=========================  ============================================================
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..io.provenance import write_json
+from ..io.runfolder import OutputFolder
+from .assemble import build_result
+from .result import FitResult, load_fit, write_fit_files
+from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
+
+__all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]
+
+STUDY_FILES = ("study.json", "summary.csv", "study.png")
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """A finished study, built once and frozen.
+
+    Attributes
+    ----------
+    records : tuple of str
+        The records' names, in order.
+    factors : dict
+        Record name -> its factors.
+    values, stderr : dict of str -> float
+        Of the study's parameters: shared paths, bases of scaled paths (the value at
+        factor 1), exponents (``"path^factor"``), per-record ``"name:path"`` (the linear
+        photometric coefficients too). stderr is sqrt(diag(covariance)).
+    covariance, correlation : dict of str -> dict of str -> float
+        The correlated-pixel covariance of all records together (:mod:`.uncertainty`),
+        with the polish grid's |shift| / 3.
+    kinds : dict
+        Study name -> ``"shared"``, ``"base"``, ``"exponent"`` or ``"record"``.
+    laws : dict
+        Scaled scalar path -> {"factor", "law" ("linear", "power" or "callable"),
+        "exponent"}.
+    per_record : dict of str -> FitResult
+        Each record's fit at the study's optimum: its scene, values, model, residuals and
+        figure; its stderr and covariance are the study's, propagated through the laws.
+    chi2_dof : float
+        sum(r^2) / (N - p) over all records.
+    n_solves, wall_s, converged, message, warnings, diagnostics
+        As :class:`FitResult` (diagnostics: the finer-grid ``check``, ``coarse`` values).
+    """
+
+    records: tuple
+    factors: dict
+    values: dict
+    stderr: dict
+    covariance: dict
+    correlation: dict
+    kinds: dict
+    laws: dict
+    per_record: dict
+    chi2_dof: float
+    n_solves: int = 0
+    wall_s: float = 0.0
+    converged: bool = True
+    message: str = ""
+    warnings: tuple = ()
+    diagnostics: dict = field(default_factory=dict)
+    law_functions: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def summary(self) -> str:
+        """The study's parameters, then one column per record: value +- sd of every free
+        path there (``=`` shared, ``~`` scaled)."""
+        lines = [f"study of {len(self.records)} records: chi2/dof {self.chi2_dof:.3f}"
+                 f"{'' if self.converged else ' (NOT converged)'}, {self.n_solves} solves, "
+                 f"{self.wall_s:.1f} s"]
+        for n, v in self.values.items():
+            if self.kinds.get(n) != "record":
+                lines.append(f"  {n:34s} {v:12.5g} +- {self.stderr[n]:.3g}  ({self.kinds[n]})")
+        rows = self.table()
+        width = max(16, *(len(r) + 2 for r in self.records))
+        lines.append(f"  {'parameter':34s}" + "".join(f"{r:>{2 * width}s}"
+                                                      for r in self.records))
+        for path, cells in rows.items():
+            tag = "=" if path in self.values and self.kinds.get(path) == "shared" else \
+                "~" if path in self.laws else " "
+            lines.append(f"{tag} {path:34s}" + "".join(
+                f"{f'{v:.5g} +- {s:.2g}':>{2 * width}s}" for v, s in cells))
+        lines += [f"  warning: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+    def table(self) -> dict:
+        """path -> [(value, sd) per record] of every physical free path."""
+        first = self.per_record[self.records[0]]
+        paths = [p for p in first.settings.free]
+        return {p: [(self.per_record[r].values[p], self.per_record[r].stderr[p])
+                    for r in self.records] for p in paths}
+
+    def figure(self):
+        """Each scaled path's value per record (+- sd) against its factor, the law drawn
+        (a callable law at the records' factors only, and only in the session that fitted
+        it)."""
+        from matplotlib.figure import Figure
+
+        paths = list(self.laws)
+        fig = Figure(figsize=(4.0 * max(len(paths), 1), 3.4), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(1, max(len(paths), 1)))
+        for ax, path in zip(axes, paths):
+            _law_panel(ax, self, path)
+        if not paths:
+            axes[0].text(0.5, 0.5, "no scaled parameter", ha="center", va="center")
+            axes[0].set_axis_off()
+        return fig
+
+    def to_json(self) -> dict:
+        return {"records": list(self.records), "factors": self.factors,
+                "values": self.values, "stderr": self.stderr, "covariance": self.covariance,
+                "correlation": self.correlation, "kinds": self.kinds, "laws": self.laws,
+                "chi2_dof": self.chi2_dof, "n_solves": self.n_solves, "wall_s": self.wall_s,
+                "converged": self.converged, "message": self.message,
+                "warnings": list(self.warnings), "diagnostics": self.diagnostics}
+
+    def save(self, folder, *, overwrite: bool = False, provenance=None) -> list[Path]:
+        """Write the study folder (module docstring), all or nothing
+        (:class:`mol_drum.io.runfolder.OutputFolder`: new, empty, or with ``overwrite`` a
+        folder mol_drum wrote)."""
+        return OutputFolder(folder, force=overwrite, what="study", provenance=provenance
+                            ).write(functools.partial(write_study_files, self))
+
+
+def _law_panel(ax, res, path):
+    law = res.laws[path]
+    fname = law["factor"] or (next(iter(res.factors[res.records[0]]), None))
+    f = np.array([res.factors[r].get(fname, np.nan) if fname else i
+                  for i, r in enumerate(res.records)], float)
+    v = [res.per_record[r].values[path] for r in res.records]
+    s = [res.per_record[r].stderr[path] for r in res.records]
+    ax.errorbar(f, v, yerr=s, fmt="o", capsize=3, label="per record")
+    for x, y, r in zip(f, v, res.records):
+        ax.annotate(r, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    base = res.values[path]
+    grid = np.linspace(0, np.nanmax(f) * 1.15, 100) if law["law"] == "linear" else \
+        np.linspace(np.nanmin(f) * 0.85, np.nanmax(f) * 1.15, 100)
+    if law["law"] == "linear":
+        ax.plot(grid, base * grid, "-", label=f"{base:.4g} x {fname}")
+    elif law["law"] == "power":
+        e = res.values[law["exponent"]]
+        ax.plot(grid, base * grid ** e, "-", label=f"{base:.4g} x {fname}^{e:.3g}")
+    elif path in res.law_functions:
+        fn = res.law_functions[path]
+        ax.plot(f, [fn(base, res.factors[r]) for r in res.records], "-",
+                label="law (callable)")
+    ax.set_xlabel(fname or "record")
+    ax.set_ylabel(path)
+    ax.legend(fontsize=7)
+
+
+def write_study_files(res: StudyResult, folder: Path) -> None:
+    """study.json, summary.csv, study.png and records/NAME/ into ``folder``."""
+    folder = Path(folder)
+    write_json(folder / "study.json", res.to_json())
+    with open(folder / "summary.csv", "w", newline="", encoding="utf-8") as fh:
+        out = csv.writer(fh)
+        out.writerow(["parameter", "kind"] + [c for r in res.records
+                                               for c in (r, f"{r}_stderr")])
+        for path, cells in res.table().items():
+            kind = res.kinds.get(path, "record")
+            out.writerow([path, kind] + [f"{x:.10g}" for v, s in cells for x in (v, s)])
+    res.figure().savefig(folder / "study.png", dpi=110)
+    for name in res.records:
+        sub = folder / "records" / name
+        sub.mkdir(parents=True)
+        write_fit_files(res.per_record[name], sub)
+
+
+def load_study(folder) -> StudyResult:
+    """The StudyResult saved in ``folder`` (each record's FitResult by
+    :func:`~mol_drum.inverse.load_fit`); a callable law is not restored (its curve is not
+    drawn).
+
+    Raises
+    ------
+    ValueError
+        One message naming the folder: a missing or unreadable file.
+    """
+    folder = Path(folder)
+    for f in STUDY_FILES:
+        if not (folder / f).is_file():
+            raise ValueError(f"{folder} does not hold a mol_drum study: {f} is missing")
+    try:
+        info = json.loads((folder / "study.json").read_text(encoding="utf-8"))
+        keys = ("records", "factors", "values", "stderr", "covariance", "correlation",
+                "kinds", "laws", "chi2_dof")
+        missing = [k for k in keys if k not in info]
+        if not isinstance(info, dict) or missing:
+            raise ValueError(f"study.json lacks {', '.join(missing)}")
+        per = {r: load_fit(folder / "records" / r) for r in info["records"]}
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        raise ValueError(f"{folder} is not a readable mol_drum study: {exc}") from None
+    return StudyResult(
+        records=tuple(info["records"]), factors=info["factors"], values=info["values"],
+        stderr=info["stderr"], covariance=info["covariance"],
+        correlation=info["correlation"], kinds=info["kinds"], laws=info["laws"],
+        per_record=per, chi2_dof=float(info["chi2_dof"]),
+        n_solves=int(info.get("n_solves", 0)), wall_s=float(info.get("wall_s", 0.0)),
+        converged=bool(info.get("converged", True)), message=str(info.get("message", "")),
+        warnings=tuple(info.get("warnings", ())), diagnostics=info.get("diagnostics", {}))
+
+
+def assemble_study(study, found, decl, clock) -> StudyResult:
+    """The StudyResult of a finished :class:`~mol_drum.inverse.study.StudyForward`
+    optimisation ``found`` (its dict)."""
+    m, fwds = study.smap, study.fwds
+    z_c, z_f = np.asarray(found["z"], float), np.asarray(found["z_final"], float)
+    full = list(m.names)
+    for rec, fwd in zip(study.records, fwds):
+        full += [f"{rec.name}:{n}" for n in fwd.full_names()[fwd.n_phys:]
+                 if f"{rec.name}:{n}" not in full]
+    kinds = {**m.kinds, **{n: "record" for n in full if n not in m.kinds}}
+    parts = [_record_part(study, k, z_c, z_f, found, full) for k in range(len(fwds))]
+    J = np.vstack([p["J"] for p in parts])
+    blocks, row = [], 0
+    for p in parts:
+        for sl, valid, rho, s2 in p["blocks"]:
+            blocks.append((slice(sl.start + row, sl.stop + row), valid, rho, s2))
+        row += p["J"].shape[0]
+    cov, _ = correlated_covariance(J, blocks)
+    check = found["check"]
+    if check:
+        delta = np.r_[z_f - z_c, np.zeros(len(full) - len(m.names))]
+        cov = cov + np.diag(grid_systematic(delta) ** 2)
+    values = dict(zip(m.names, map(float, z_f)))
+    for p in parts:
+        values.update({n: v for n, v in p["values"].items() if n not in values})
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(full)}  # noqa: E731
+                       for i, a in enumerate(full)}
+    warnings = _study_warnings(m, found)
+    r = np.concatenate([e[0] for e in found["evals"]])
+    wall = time.perf_counter() - clock[0]
+    per_record = {}
+    for rec, p in zip(study.records, parts):
+        C = p["G"] @ cov @ p["G"].T
+        sd = np.sqrt(np.clip(np.diag(C), 0, None))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cr = C / np.outer(sd, sd)
+        nm = p["names"]
+        per_record[rec.name] = dataclasses.replace(
+            p["result"], stderr=dict(zip(nm, map(float, sd))),
+            covariance={a: {b: float(C[i, j]) for j, b in enumerate(nm)}
+                        for i, a in enumerate(nm)},
+            correlation={a: {b: float(cr[i, j]) for j, b in enumerate(nm)}
+                         for i, a in enumerate(nm)}, wall_s=wall)
+    laws = {p: {"factor": f, "law": k if isinstance(k, str) else "callable", "exponent": e}
+            for p, (f, k, e) in m.laws.items()}
+    n_flicker = sum(rec.shape[0] - 1 for fwd in fwds for rec in fwd.records if rec.flicker)
+    return StudyResult(
+        records=tuple(r.name for r in study.records),
+        factors={r.name: dict(r.factors) for r in study.records}, values=values,
+        stderr=dict(zip(full, map(float, se))), covariance=table(cov),
+        correlation=table(corr), kinds=kinds, laws=laws, per_record=per_record,
+        chi2_dof=float(r @ r) / max(r.size - len(full) - n_flicker, 1),
+        n_solves=study.n_solves + sum(f.n_solves for f in fwds), wall_s=wall,
+        converged=found["status"] > 0, message=found["message"], warnings=tuple(warnings),
+        diagnostics={"check": check, "coarse": dict(zip(m.names, map(float, z_c))),
+                     "declared": {"shared": list(decl["shared"]),
+                                  "scale": {k: v if isinstance(v, (str, tuple, list))
+                                            else "callable" for k, v in decl["scale"].items()}}},
+        law_functions={p: k for p, (f, k, e) in m.laws.items() if callable(k)})
+
+
+def _record_part(study, k, z_c, z_f, found, full) -> dict:
+    """Record k's FitResult at the optimum, its rows of the study's full Jacobian, its
+    correlation blocks and its map G (record's full names <- study's full names)."""
+    m, fwd, job, rec = study.smap, study.fwds[k], study.jobs[k], study.records[k]
+    names = fwd.full_names()
+    lin = names[fwd.n_phys:]
+
+    def G_at(z):
+        G = np.zeros((len(names), len(full)))
+        G[:fwd.n_phys, :len(m.names)] = m.derivative(k, z)[:fwd.n_phys]
+        for j, n in enumerate(lin):
+            G[fwd.n_phys + j, full.index(f"{rec.name}:{n}")] = 1.0
+        return G
+
+    J_full = fwd.full_jacobian(m.theta(k, z_c))
+    r_k, _, _, coefs = found["evals"][k]
+    diagnostics, warnings = {}, list(job.warnings)
+    fields = build_result(fwd, m.theta(k, z_f), r_k, coefs, J_full, None, diagnostics,
+                          warnings)
+    blocks = []
+    for sub, sl in zip(fwd.records, fwd.slices):
+        img = np.zeros(sub.shape)
+        img.ravel()[sub.valid.ravel()] = r_k[sl]
+        rho = residual_correlation(img, sub.valid)[0]
+        blocks.append((sl, sub.valid, rho, fields["chi2_dof_records"][sub.prefix]))
+    result = FitResult(**fields, n_solves=fwd.n_solves, wall_s=0.0, settings=job.settings,
+                       converged=found["status"] > 0, message=found["message"],
+                       warnings=tuple(warnings), diagnostics=diagnostics)
+    return dict(J=J_full @ G_at(z_c), G=G_at(z_f), names=names, blocks=blocks, result=result,
+                values={f"{rec.name}:{n}": fields["values"][n] for n in lin})
+
+
+def _study_warnings(m, found) -> list[str]:
+    out = []
+    if found["ran_out"]:
+        out.append(found["message"])
+    elif found["status"] == 0:
+        out.append("the optimiser stopped after max_nfev evaluations without converging")
+    hit = [n for n, a in zip(m.names, found["active"]) if a != 0]
+    if hit:
+        out.append(f"the study stopped on a bound of {', '.join(hit)}: widen the bounds or "
+                   "fix the parameter")
+    return out
