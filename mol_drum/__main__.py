@@ -1,6 +1,7 @@
 """``python -m mol_drum``: the command line (see :mod:`mol_drum.io.cli`).
 
-The commands of higher layers (``compare``, ``movie``, ``sweep``, ``track``, ``fit``)
+The commands of higher layers (``compare``, ``movie``, ``sweep``, ``track``, ``fit``,
+``study``)
 register themselves here, so that io never imports upward.
 """
 
@@ -27,6 +28,7 @@ def main(argv=None) -> int:
         from .batch import cli as batch_cli
         from .batch.malloc import tune_malloc
         from .inverse import cli as inverse_cli
+        from .inverse import study_cli
         from .io import movie
         from .io.cli import main as cli_main
     except KeyboardInterrupt as exc:
@@ -38,7 +40,8 @@ def main(argv=None) -> int:
         signal.signal(signal.SIGTERM, previous)
     tune_malloc()
     return cli_main(argv, extra=(movie.register, compare.register, batch_cli.register,
-                                 inverse_cli.register, analysis_cli.register))
+                                 inverse_cli.register, analysis_cli.register,
+                                 study_cli.register))
 
 
 if __name__ == "__main__":

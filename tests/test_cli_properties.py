@@ -1,5 +1,6 @@
 """Property tests of the command line (hypothesis): random argv fragments for every command
-(run, scene, plot, sweep, fit, track, compare, movie) never give a traceback. Each ends with
+(run, scene, plot, sweep, fit, track, compare, movie,
+study) never give a traceback. Each ends with
 exit status 0 or 2 and, on 2, one line naming the problem; or reaches the command's work
 (solve, the sweep's points, the fit, the tracking, drawing), which is replaced here by a
 marker so that nothing is solved: everything before it is the input checking under test."""
@@ -53,6 +54,8 @@ def workspace(tmp_path_factory):
     camera_diagram(truth, noise=0.02, seed=1).to_csv(root / "d.csv")
     from PIL import Image
     Image.fromarray(np.full((8, 12), 128, dtype="uint8")).save(root / "d.png")
+    (root / "st.toml").write_text('free = ["D"]\n[[record]]\nname = "r1"\ndiagram = "d.csv"\n'
+                                  'kind = "intensity"\nscene = "s.toml"\n')
     (root / "afile").write_text("x\n")
     (root / "empty").mkdir()
     return root
@@ -75,10 +78,11 @@ def _options(command: str) -> list[str]:
     from mol_drum.analysis import compare
     from mol_drum.batch import cli as batch_cli
     from mol_drum.inverse import cli as inverse_cli
+    from mol_drum.inverse import study_cli
     from mol_drum.io import cli as io_cli
     from mol_drum.io import movie
     full = io_cli._parser((movie.register, compare.register, batch_cli.register,
-                           inverse_cli.register))
+                           inverse_cli.register, study_cli.register))
     for action in full._actions:
         if isinstance(action, argparse._SubParsersAction):
             return sorted(o for a in action.choices[command]._actions for o in a.option_strings
@@ -98,6 +102,7 @@ VALID = {
     "track": ["track", "d.png", "--image", "--x-mm", "0,345", "--t-h", "0,1", "--out", "o4"],
     "compare": ["compare", "run1", "run1"],
     "movie": ["movie", "run1"],
+    "study": ["study", "st.toml", "--out", "o5"],
 }
 
 
@@ -162,7 +167,7 @@ def _check(argv, workspace):
 
 
 @pytest.mark.parametrize("command", ["run", "scene", "plot", "sweep", "fit", "track",
-                                     "compare", "movie"])
+                                     "compare", "movie", "study"])
 def test_random_arguments_never_give_a_traceback(command, workspace):
     @FEW
     @given(argv_of(command))
