@@ -25,6 +25,10 @@ Main names:
    ~mol_drum.inverse.result.load_fit
    ~mol_drum.inverse.photometry.Photometry
    ~mol_drum.inverse.synthetic.camera_diagram
+   ~mol_drum.inverse.study.Record
+   ~mol_drum.inverse.study.fit_study
+   ~mol_drum.inverse.study_result.StudyResult
+   ~mol_drum.inverse.study_result.load_study
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
@@ -34,7 +38,12 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
 :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
-(``track`` and ``fit`` commands). See docs/inverse.md.
+(``track`` and ``fit`` commands); :mod:`~mol_drum.inverse.study` (several records fitted
+together with shared parameters and scaling laws: ``Record``, ``fit_study``; not the fit's
+internal :class:`mol_drum.inverse.records.Record` of one image),
+:mod:`~mol_drum.inverse.study_map` (its parameter map), :mod:`~mol_drum.inverse.study_result`
+(``StudyResult``, ``load_study``), :mod:`~mol_drum.inverse.study_cli` (the ``study``
+command). See docs/inverse.md and docs/study.md.
 
 How to extend:
 

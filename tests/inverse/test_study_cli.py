@@ -178,3 +178,16 @@ def test_random_study_files_never_give_a_traceback(folder, edits):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "error:" in lines[0], err
     assert not (folder / "never3").exists()
+
+
+def test_the_docs_study_file_uses_only_known_keys():
+    import tomllib
+    from pathlib import Path
+
+    from mol_drum.inverse.study_cli import FIT_KEYS, RECORD_KEYS, STUDY_KEYS
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "study.md").read_text()
+    text = page.split("```toml\n", 1)[1].split("```", 1)[0]
+    info = tomllib.loads(text)
+    assert set(info) <= set(STUDY_KEYS) and set(info["fit"]) <= set(FIT_KEYS)
+    assert all(set(r) <= set(RECORD_KEYS) for r in info["record"])
