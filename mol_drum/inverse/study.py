@@ -278,7 +278,8 @@ class StudyForward:
         except BudgetExceeded:
             for fwd in self.fwds:
                 fwd.deadline = None
-            z, status, active = self.best[1], 0, np.zeros(len(m.names))
+            z = z0 if self.best[1] is None else self.best[1]
+            status, active = 0, np.zeros(len(m.names))
             message = "time budget exhausted: the values are the best point reached"
         J = self.jacobian(z)
         evals = self.evaluate(z)

@@ -63,7 +63,8 @@ class StudyResult:
         "exponent"}.
     per_record : dict of str -> FitResult
         Each record's fit at the study's optimum: its scene, values, model, residuals and
-        figure; its stderr and covariance are the study's, propagated through the laws.
+        figure; its stderr and covariance are the study's, propagated through the laws
+        (its ``diagnostics["error_model"]`` is the record's alone).
     chi2_dof : float
         sum(r^2) / (N - p) over all records.
     n_solves, wall_s, converged, message, warnings, diagnostics

@@ -189,3 +189,52 @@ def test_bad_records(records):
         Record(r.diagram, r.scene, name="x", factors={"omega": float("nan")})
     with pytest.raises(ValueError, match="at least one Record"):
         fit_study([], free=FREE)
+
+
+def test_a_cross_section_in_one_record_pins_the_shared_thickness(records, study):
+    from scipy.interpolate import RegularGridInterpolator
+
+    from mol_drum import Observe
+    from mol_drum.analysis.cross_section import CrossSection
+
+    truth = truth_at(OMEGAS[0]).replace(observe=Observe(snapshots=(1.5,)))
+    run = solve(truth, GRID, scheme="kappa", rtol=1e-5)
+    x, r = np.arange(172) * 2.0 + 1.0, 20 + (np.arange(20) + 0.5) * 1.0
+    R, X = np.meshgrid(r, x, indexing="ij")
+    phi = RegularGridInterpolator((run.r, run.x), run.snapshots[1.5], bounds_error=False,
+                                  fill_value=None)(np.c_[R.ravel(), X.ravel()])
+    noise = 0.05 * np.random.default_rng(1).standard_normal(R.shape)
+    cs = CrossSection(x, r, phi.reshape(R.shape) + noise, t_h=1.5, sigma=0.05)
+    first = records[0]
+    with_cs = Record(first.diagram, first.scene, cs, name=first.name, factors=first.factors,
+                     photometry=first.photometry)
+    res = fit_study([with_cs, records[1]], free=FREE, shared=(H,), scale={A0: "omega"},
+                    grid=GRID, polish=None)
+    view = res.per_record["w1"]
+    assert set(view.chi2_dof_records) == {"photometry", "cross_section"}
+    assert view.section_model.values.shape == cs.values.shape
+    assert res.per_record["w1.6"].section_model is None
+    assert res.stderr[H] < 0.5 * study.stderr[H]
+    assert abs(res.values[H] - TRUTH.geometry.surface_thickness) < 3 * res.stderr[H]
+
+
+def test_the_polish_checks_the_study_on_a_finer_grid(records, study):
+    from mol_drum.inverse import Polish
+
+    res = fit_study(records, free=FREE, shared=(H,), scale={A0: "omega"}, grid=GRID,
+                    polish=Polish(Grid(120, 5, 4), steps=1))
+    check = res.diagnostics["check"]
+    assert check["cost_final"] <= check["cost_at_fit"]
+    assert check["grid"] == "120x(5+4)"
+    assert len(check["shift"]) == len(study.values)     # affine "fit": all of z
+    # the polish grid's own term |shift| / 3 widens the error bars
+    assert all(res.stderr[n] >= 0.999 * study.stderr[n] for n in ("geometry.surface_thickness",
+                                                                  A0))
+
+
+def test_a_spent_time_budget_returns_the_best_point_reached(records):
+    res = fit_study(records, free=FREE, shared=(H,), scale={A0: "omega"}, grid=GRID,
+                    polish=None, limits=FitLimits(time_budget_s=1e-3))
+    assert not res.converged
+    assert any("time budget" in w for w in res.warnings)
+    assert np.isfinite(res.values[H]) and res.stderr[H] > 0
