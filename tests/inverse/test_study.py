@@ -157,6 +157,20 @@ def test_the_law_figure_draws_base_times_factor(study):
     np.testing.assert_allclose(y, study.values[A0] * x)
 
 
+def test_an_executor_gives_the_serial_study(records, study):
+    """The records' solves batched over an executor (and the Jacobians from threads) are
+    the serial ones: the same values to the bit."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        res = fit_study(records, free=FREE, shared=(H,), scale={A0: "omega"}, grid=GRID,
+                        polish=None, executor=pool)
+    assert res.values == study.values
+    assert res.stderr == study.stderr
+    # no solve twice: each record reused the batch's solve (a missed cache adds solves)
+    assert res.n_solves == study.n_solves
+
+
 @pytest.mark.slow
 def test_a_process_pool_gives_the_serial_study(records, study):
     from concurrent.futures import ProcessPoolExecutor
