@@ -191,3 +191,27 @@ def test_the_docs_study_file_uses_only_known_keys():
     info = tomllib.loads(text)
     assert set(info) <= set(STUDY_KEYS) and set(info["fit"]) <= set(FIT_KEYS)
     assert all(set(r) <= set(RECORD_KEYS) for r in info["record"])
+
+
+def test_a_record_from_a_frames_folder(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for i in range(4):
+        Image.fromarray(np.full((6, 20), 40 * i + 10, dtype="uint8")).save(
+            frames / f"f{i}.png")
+    (tmp_path / "s.toml").write_text("duration = 0.1\n[observe]\ndiagram_every = 0.05\n")
+    (tmp_path / "st.toml").write_text(
+        'free = ["D"]\n[[record]]\nname = "r"\nframes = "frames"\nscene = "s.toml"\n'
+        "frame_options = {x_mm = [0, 345], cols = [0, 20], rows = [2, 4], every_h = 0.05}\n")
+    records, _, _ = read_study(tmp_path / "st.toml")
+    d = records[0].diagram
+    assert d.values.shape == (4, 20)
+    np.testing.assert_allclose(d.t, [0, 0.05, 0.1, 0.15])
+    (tmp_path / "st.toml").write_text(
+        'free = ["D"]\n[[record]]\nname = "r"\nframes = "frames"\n'
+        "frame_options = {x_mm = [0, 345], colz = [0, 20]}\n")
+    with pytest.raises(ValueError, match="frame_options: key"):
+        read_study(tmp_path / "st.toml")
