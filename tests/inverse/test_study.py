@@ -72,6 +72,12 @@ def test_study_recovers_the_base_values_within_their_error_bars(study):
         assert view.values[H] == study.values[H]
         assert view.stderr[A0] == pytest.approx(study.stderr[A0] * w, rel=1e-6)
     assert abs(study.chi2_dof - 1) < 0.1
+    lines = study.summary().splitlines()
+    header = next(ln for ln in lines if ln.strip().startswith("parameter"))
+    assert header.split()[1:] == ["w1", "w1.6"]
+    row = next(ln for ln in lines if ln.startswith(f"~ {A0}"))
+    assert f"{study.values[A0] * 1.6:.5g}" in row       # the second column: base x 1.6
+    assert any(ln.startswith(f"= {H}") for ln in lines)
 
 
 def test_the_thickness_is_pinned_better_than_by_either_record(study, singles):
