@@ -30,6 +30,10 @@ Main names:
    ~mol_drum.inverse.planning.plan
    ~mol_drum.inverse.plan_result.Plan
    ~mol_drum.inverse.plan_result.PlanComparison
+   ~mol_drum.inverse.study.Record
+   ~mol_drum.inverse.study.fit_study
+   ~mol_drum.inverse.study_result.StudyResult
+   ~mol_drum.inverse.study_result.load_study
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
@@ -43,7 +47,13 @@ fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.planning`
 and :mod:`~mol_drum.inverse.plan_result` (an experiment planned: the error bars a fit would
 report, from the Fisher information), :mod:`~mol_drum.inverse.cli`
-(the ``fit`` command, and ``track``, the deprecated name of ``analyse``). See docs/inverse.md.
+(the ``fit`` command, and ``track``, the deprecated name of ``analyse``);
+:mod:`~mol_drum.inverse.study` (several records fitted
+together with shared parameters and scaling laws: ``Record``, ``fit_study``; not the fit's
+internal :class:`mol_drum.inverse.records.Record` of one image),
+:mod:`~mol_drum.inverse.study_map` (its parameter map), :mod:`~mol_drum.inverse.study_result`
+(``StudyResult``, ``load_study``), :mod:`~mol_drum.inverse.study_cli` (the ``study``
+command). See docs/inverse.md and docs/study.md.
 
 How to extend:
 
@@ -60,8 +70,10 @@ from .planning import plan
 from .predict import Prediction
 from .result import FitResult, load_fit
 from .settings import FitLimits, FitSettings, Polish
+from .study import Record, fit_study
+from .study_result import StudyResult, load_study
 from .synthetic import camera_diagram
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
            "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison",
-           "Prediction"]
+           "Prediction", "Record", "fit_study", "StudyResult", "load_study"]
