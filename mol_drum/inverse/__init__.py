@@ -25,6 +25,8 @@ Main names:
    ~mol_drum.inverse.result.load_fit
    ~mol_drum.inverse.photometry.Photometry
    ~mol_drum.inverse.synthetic.camera_diagram
+   ~mol_drum.inverse.posterior.sample
+   ~mol_drum.inverse.posterior_result.Posterior
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
@@ -33,6 +35,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
 :mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee) and
+:mod:`~mol_drum.inverse.posterior_result` (its draws, intervals, convergence, corner plot),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 

@@ -191,6 +191,20 @@ class FitResult:
                 p[key] = self.values[f"photometry.{key}"]
         return Photometry(**p)
 
+    def sample(self, n_walkers=None, n_steps=2000, *, executor=None, seed=None,
+               progress=None, **options):
+        """Draws from the fit's posterior with its own likelihood (emcee: the ``[bayes]``
+        extra); see :func:`mol_drum.inverse.posterior.sample` for the options.
+
+        Returns
+        -------
+        Posterior
+        """
+        from .posterior import sample
+
+        return sample(self, n_walkers, n_steps, executor=executor, seed=seed,
+                      progress=progress, **options)
+
     def to_json(self) -> dict:
         return {"values": self.values, "stderr": self.stderr, "covariance": self.covariance,
                 "correlation": self.correlation, "chi2_dof": self.chi2_dof,

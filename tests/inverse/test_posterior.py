@@ -1,0 +1,137 @@
+"""The posterior of a fit (FitResult.sample): its likelihood is the fit's, batched and single
+solves agree, the chain's bookkeeping, and on a Gaussian case the posterior sd are the fit's.
+
+All on a tiny grid, 40 x (3 + 2) kappa, with a 30 min record of 5 mm pixels: one solve costs
+a few ms, so a chain of a few hundred steps runs in tens of seconds (the slow test)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from mol_drum import Grid, solve
+from mol_drum.analysis.diagram import Diagram
+from mol_drum.inverse import FitLimits, Photometry, camera_diagram, fit
+from mol_drum.numerics.method import Solver
+from mol_drum.verification.inverse_recovery import TRUTH
+
+emcee = pytest.importorskip("emcee")
+
+from mol_drum.inverse.posterior import MIN_TAU_LENGTH, QUANTILES, _Likelihood  # noqa: E402
+
+GRID = Grid(40, 3, 2)
+SOLVER = Solver(scheme="kappa")
+FREE = ("diffusion.surface_axial", "flow.A[0]")
+
+
+def _fit(data):
+    return fit(data, TRUTH.replace(**{"diffusion.surface_axial": 30.0}), free=FREE,
+               start="scene", photometry=Photometry(blur_mm=1.5), polish=None, grid=GRID,
+               solver=SOLVER, limits=FitLimits(basins=False))
+
+
+@pytest.fixture(scope="module")
+def truth_run():
+    return solve(TRUTH.replace(duration=0.5), GRID, solver=SOLVER)
+
+
+@pytest.fixture(scope="module")
+def tiny(truth_run):
+    return _fit(camera_diagram(truth_run, pixel_mm=5.0, blur_mm=1.5, noise=0.02, seed=3))
+
+
+def test_log_posterior_is_the_fits_chi2_at_the_optimum(tiny):
+    """At the fit's optimum the log posterior is -chi2 / (2 T) with the fit's own residuals
+    (the same residual, camera and linear map), T = chi2/dof for white noise."""
+    like = _Likelihood(tiny, "fit", None, True)
+    r = tiny.residuals.values[tiny.data.valid] / tiny.noise_sigma
+    assert like.kappa == pytest.approx(1.0)
+    assert like.temperature["photometry"] == pytest.approx(tiny.chi2_dof_records["photometry"])
+    assert like(like.centre[None])[0] == pytest.approx(-0.5 * float(r @ r) / like.t[0],
+                                                       rel=1e-9)
+    assert list(like.names) == list(tiny.values)
+
+
+def test_batched_and_single_solves_agree_and_bounds_cost_nothing(tiny):
+    batched = _Likelihood(tiny, "fit", None, True)
+    single = _Likelihood(tiny, "fit", None, False)
+    p = batched.start(6, 1.0, np.random.default_rng(1))
+    a, b = batched(p), single(p)
+    assert np.all(np.isfinite(a))
+    # log p spans ~ 3 units over one sd; the block-diagonal run agrees to ~0.01 (measured 0.006)
+    assert np.max(np.abs(a - b)) < 0.05
+    assert np.ptp(a) > 0.5
+    outside = p[:2].copy()
+    outside[:, 0] = -1.0                       # D < 0: outside its bounds
+    before = batched.n_evals
+    assert np.all(batched(outside) == -np.inf)
+    assert batched.n_evals == before           # no solve for a draw outside the bounds
+
+
+def test_sample_mechanics(tiny):
+    with pytest.warns(RuntimeWarning, match=f"shorter than {MIN_TAU_LENGTH}"):
+        post = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2)
+    assert post.names == tuple(tiny.values)
+    assert post.chain.shape == (10, 8, 4)
+    assert post.samples.shape == (80, 4)
+    assert post.log_prob.shape == (10, 8)
+    assert 0 < post.acceptance <= 1
+    assert set(post.tau) == set(post.names) and all(t > 0 for t in post.tau.values())
+    assert post.n_effective == pytest.approx(80 / max(post.tau.values()))
+    assert post.n_evaluations > 0 and post.n_failed == 0 and post.batched
+    for q in post.intervals.values():
+        assert list(q) == list(QUANTILES)
+        assert np.all(np.diff(list(q.values())) >= 0)
+    assert np.all(post.draws("flow.A[0]") == post.samples[:, 1])
+    text = post.summary()
+    assert "flow.A[0]" in text and "effective draws" in text and "warning:" in text
+    fig = post.figure()
+    assert len(fig.axes) == 16
+    with pytest.warns(RuntimeWarning):
+        again = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2)
+    assert np.array_equal(again.chain, post.chain)    # seeded: the same draws
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(n_walkers=6), "n_walkers"), (dict(n_steps=5), "n_steps"),
+    (dict(burn=20, n_steps=20), "burn"), (dict(grid="fine"), "grid"),
+    (dict(grid="polish"), "polish=None"), (dict(ball=0.0), "ball"),
+    (dict(batch="yes"), "batch")])
+def test_bad_options(tiny, kw, match):
+    with pytest.raises(ValueError, match=match):
+        tiny.sample(**kw)
+
+
+def test_correlated_pixels_raise_the_temperature(truth_run):
+    """Noise shared by neighbouring pixels: the fit's variance inflation > 1 becomes the
+    likelihood's effective-noise factor kappa (so the posterior widens as the fit's sd)."""
+    clean = camera_diagram(truth_run, pixel_mm=5.0, blur_mm=1.5, noise=0.0)
+    rng = np.random.default_rng(5)
+    n = rng.standard_normal((clean.values.shape[0] + 3, clean.values.shape[1] + 3))
+    smooth = sum(n[i:i + clean.values.shape[0], j:j + clean.values.shape[1]]
+                 for i in range(4) for j in range(4)) / 4.0
+    data = Diagram(clean.x, clean.t, clean.values + 0.02 * smooth, kind="intensity",
+                   sigma=0.02)
+    res = _fit(data)
+    like = _Likelihood(res, "fit", None, True)
+    infl = res.diagnostics["error_model"]["variance_inflation"]
+    assert like.kappa > 2.0
+    assert like.kappa == pytest.approx(np.exp(np.mean(np.log(list(infl.values())))))
+    assert like.temperature["photometry"] == pytest.approx(
+        res.chi2_dof_records["photometry"] * like.kappa)
+
+
+@pytest.mark.slow
+def test_gaussian_posterior_sd_are_the_fits(tiny):
+    """2 mm^2/h of D over a 30 min record at 2 % noise: the model is nearly linear over a
+    few sd, so the posterior is the fit's Gaussian and its sd must be the fit's (white
+    noise, no polish: stderr is the statistical sd) within 20 %; measured 0.88-0.99 with
+    ~200 effective draws (their own scatter ~5 %)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)    # < 50 tau: tails not needed here
+        post = tiny.sample(n_walkers=16, n_steps=400, seed=1)
+    assert post.n_effective > 150
+    assert 0.2 < post.acceptance < 0.8
+    for name in post.names:
+        assert post.sd[name] / tiny.stderr[name] == pytest.approx(1.0, abs=0.2), name
+        assert abs(post.intervals[name][50.0] - tiny.values[name]) < 0.3 * tiny.stderr[name]
