@@ -3,7 +3,7 @@
 
 The likelihood is the fit's own: the residual it minimised, r = w (model(theta) - data) on
 every record (:class:`~mol_drum.inverse.forward.Forward` rebuilt from the FitResult as
-:func:`~mol_drum.inverse.fit.fit` builds it; the row exposure factors, when fitted, solved in
+:func:`mol_drum.inverse.fit` builds it; the row exposure factors, when fitted, solved in
 closed form at every draw as in the fit), with one temperature per record,
 
     log p(theta | data) = -1/2 sum_k chi2_k(theta) / T_k + const,   T_k = s_k^2 kappa,
@@ -26,8 +26,8 @@ the polished values. ``grid="polish"`` samples on the polish grid, no shift (slo
 
 The walkers start in a Gaussian ball around the optimum, ``ball`` times the fit's covariance;
 each half-ensemble of emcee's stretch move is one call (``vectorize=True``), its scenes
-solved in one block-diagonal run (:func:`mol_drum.solve_many`; measured faster than one by
-one, ``validation/benchmark/posterior_cost.py``), split over ``executor``.
+solved in one block-diagonal run (:func:`~mol_drum.run.blocks.solve_many`; measured faster
+than one by one, ``validation/benchmark/posterior_cost.py``), split over ``executor``.
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ def sample(res, n_walkers: int | None = None, n_steps: int = 2000, *, burn: int 
     ball : float
         Start radius in the fit's sd (default 0.1).
     batch : bool
-        Solve each half-ensemble in one :func:`mol_drum.solve_many` run (default), or one
-        scene at a time.
+        Solve each half-ensemble in one :func:`~mol_drum.run.blocks.solve_many` run
+        (default), or one scene at a time.
 
     Returns
     -------
@@ -260,7 +260,7 @@ def _side(pair, k, default) -> float:
 
 def rebuild_forward(res, grid: str = "fit"):
     """The fit's :class:`~mol_drum.inverse.forward.Forward` rebuilt from a FitResult (its
-    data, cross-section, scene and settings) as :func:`~mol_drum.inverse.fit.fit` builds it,
+    data, cross-section, scene and settings) as :func:`mol_drum.inverse.fit` builds it,
     on the fit's grid and Solver (``grid="fit"``) or the polish's."""
     from .fit import _prepare
     from .forward import camera_parameters
@@ -284,8 +284,8 @@ def rebuild_forward(res, grid: str = "fit"):
 
 def solve_scenes(scenes, fwd, executor=None, batch=True, chunks=1) -> list:
     """``solve_task``-like outputs (x, diagram, r, snapshot) of ``scenes`` on the forward
-    map's grid and Solver: one :func:`mol_drum.solve_many` run per chunk (``batch``), else
-    one solve each; None for a scene whose solve failed."""
+    map's grid and Solver: one :func:`~mol_drum.run.blocks.solve_many` run per chunk
+    (``batch``), else one solve each; None for a scene whose solve failed."""
     if not scenes:
         return []
     if batch:

@@ -48,7 +48,7 @@ class Posterior:
     wall_s, solve_s : float
         Wall time of the chain and of its solves (s).
     batched : bool
-        Walkers solved in block-diagonal batches (:func:`mol_drum.solve_many`).
+        Walkers solved in block-diagonal batches (:func:`~mol_drum.run.blocks.solve_many`).
     fit_values, fit_stderr : dict name -> float
         The fit's values and statistical sd (no grid term), for comparison.
     warnings : tuple of str

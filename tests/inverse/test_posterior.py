@@ -69,8 +69,15 @@ def test_batched_and_single_solves_agree_and_bounds_cost_nothing(tiny):
 
 
 def test_sample_mechanics(tiny):
+    calls = []
+
+    class Seen:
+        def update(self, done, total, **info):
+            calls.append((done, total, info["stage"]))
+
     with pytest.warns(RuntimeWarning, match=f"shorter than {MIN_TAU_LENGTH}"):
-        post = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2)
+        post = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2, progress=Seen())
+    assert calls[0] == (1, 12, "sample") and calls[-1] == (12, 12, "sample")
     assert post.names == tuple(tiny.values)
     assert post.chain.shape == (10, 8, 4)
     assert post.samples.shape == (80, 4)
