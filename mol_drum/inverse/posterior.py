@@ -94,14 +94,14 @@ def sample(res, n_walkers: int | None = None, n_steps: int = 2000, *, burn: int 
     if grid == "polish" and res.settings.polish is None:
         raise ValueError("grid = 'polish' but the fit had no polish (polish=None): use "
                          "grid='fit'")
-    like = _Likelihood(res, grid, executor, require_flag("batch", batch))
-    ndim = len(like.names)
-    n_walkers = 4 * ndim if n_walkers is None else n_walkers
-    n_walkers = require_number("n_walkers", n_walkers, 2 * ndim, integer=True)
+    ndim = len(res.values)                  # every value is sampled
+    n_walkers = require_number("n_walkers", 4 * ndim if n_walkers is None else n_walkers,
+                               2 * ndim, integer=True)
     n_steps = require_number("n_steps", n_steps, 10, integer=True)
     burn = n_steps // 4 if burn is None else require_number("burn", burn, 0, n_steps - 10,
                                                             integer=True)
     ball = require_number("ball", ball, 0, lo_open=True)
+    like = _Likelihood(res, grid, executor, require_flag("batch", batch))
     rng = np.random.default_rng(seed)
     p0 = like.start(n_walkers, ball, rng)
     sampler = emcee.EnsembleSampler(n_walkers, ndim, like, vectorize=True)
