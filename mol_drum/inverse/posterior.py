@@ -274,11 +274,12 @@ def rebuild_forward(res, grid: str = "fit"):
     section = None if res.section_data is None else (res.section_data,
                                                      st.section_photometry)
     g, solver = (st.grid, st.solver) if grid == "fit" else st.fitted_method()
-    job = _prepare(res.data, res.scene, dict(free=st.free, tie=dict(st.tie), bounds=bounds,
-                                             steps=None),
-                   st.photometry, "scene", g, solver, st.polish, section,
-                   FitLimits(time_budget_s=None, basins=False), None, None,
-                   time.perf_counter())
+    job = _prepare(res.data, res.scene, names=dict(free=st.free, tie=dict(st.tie),
+                                                   bounds=bounds, steps=None),
+                   photometry=st.photometry, start="scene", grid=g, solver=solver,
+                   polish=st.polish, section=section,
+                   limits=FitLimits(time_budget_s=None, basins=False), executor=None,
+                   progress=None, t_start=time.perf_counter())
     return job.fwd
 
 

@@ -142,3 +142,16 @@ def test_gaussian_posterior_sd_are_the_fits(tiny):
     for name in post.names:
         assert post.sd[name] / tiny.stderr[name] == pytest.approx(1.0, abs=0.2), name
         assert abs(post.intervals[name][50.0] - tiny.values[name]) < 0.3 * tiny.stderr[name]
+
+
+def test_a_saved_fit_gives_the_same_likelihood(tiny, tmp_path):
+    """load_fit's FitResult (data rebuilt as model + residuals, settings and diagnostics from
+    fit.json) rebuilds the same forward model: the same log posterior at the same draws."""
+    from mol_drum.inverse import load_fit
+
+    tiny.save(tmp_path / "fit")
+    back = load_fit(tmp_path / "fit")
+    a, b = _Likelihood(tiny, "fit", None, True), _Likelihood(back, "fit", None, True)
+    p = a.start(4, 1.0, np.random.default_rng(2))
+    assert b.names == a.names and np.allclose(b.centre, a.centre)
+    assert np.allclose(b(p), a(p), rtol=1e-6, atol=1e-6)
