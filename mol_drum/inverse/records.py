@@ -53,7 +53,9 @@ class Record:
     def seen(self, solved, blur, model_t) -> np.ndarray:
         """Flat phi_seen on the valid pixels of a ``solve_task`` output."""
         x, rows, r, snap = solved
-        key = (x.tobytes(), blur)
+        # a section's camera maps the mesh's r too, which moves with the layer thickness
+        key = (x.tobytes(), blur) if self.kind == "diagram" else \
+            (x.tobytes(), r.tobytes(), blur)
         if key not in self._cameras:
             if self.kind == "diagram":
                 self._cameras[key] = Camera(x, model_t, self.data.x, self.data.t, self.walls,

@@ -155,3 +155,33 @@ def test_a_saved_fit_gives_the_same_likelihood(tiny, tmp_path):
     p = a.start(4, 1.0, np.random.default_rng(2))
     assert b.names == a.names and np.allclose(b.centre, a.centre)
     assert np.allclose(b(p), a(p), rtol=1e-6, atol=1e-6)
+
+
+def test_a_joint_fit_weighs_each_record_by_its_own_temperature():
+    """With a cross-section the likelihood has two records, each chi^2 divided by its own
+    chi^2/dof (times kappa): at the optimum, the fit's residuals of both."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    from mol_drum.analysis.cross_section import CrossSection
+    from mol_drum.model.params import Observe
+
+    truth = TRUTH.replace(duration=0.5, observe=Observe(snapshots=(0.5,)))
+    run = solve(truth, GRID, solver=SOLVER)
+    data = camera_diagram(run, pixel_mm=5.0, blur_mm=1.5, noise=0.02, seed=3)
+    x, r = np.arange(69) * 5.0 + 2.5, 20 + (np.arange(20) + 0.5) * 1.0
+    R, X = np.meshgrid(r, x, indexing="ij")
+    phi = RegularGridInterpolator((run.r, run.x), run.snapshots[0.5], bounds_error=False,
+                                  fill_value=None)(np.c_[R.ravel(), X.ravel()])
+    noise = 0.05 * np.random.default_rng(1).standard_normal(R.shape)
+    cs = CrossSection(x, r, phi.reshape(R.shape) + noise, t_h=0.5, sigma=0.05)
+    res = fit(data, truth, free=FREE + ("geometry.surface_thickness",), start="scene",
+              photometry=Photometry(blur_mm=1.5), polish=None, grid=GRID, solver=SOLVER,
+              limits=FitLimits(basins=False), cross_section=cs)
+    like = _Likelihood(res, "fit", None, True)
+    assert set(like.temperature) == {"photometry", "cross_section"}
+    assert list(like.names) == list(res.values)
+    chi2 = [float(np.nansum((res.residuals.values[res.data.valid] / 0.02) ** 2)),
+            float(np.nansum((res.section_residuals.values[cs.valid] / 0.05) ** 2))]
+    want = -0.5 * sum(c / like.temperature[k] for c, k in
+                      zip(chi2, ("photometry", "cross_section")))
+    assert like(like.centre[None])[0] == pytest.approx(want, rel=1e-6)
