@@ -34,6 +34,8 @@ Main names:
    ~mol_drum.inverse.study.fit_study
    ~mol_drum.inverse.study_result.StudyResult
    ~mol_drum.inverse.study_result.load_study
+   ~mol_drum.inverse.posterior.sample
+   ~mol_drum.inverse.posterior_result.Posterior
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
@@ -43,6 +45,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
 :mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.predict` (an observable of the
 fitted scene with the fit's uncertainty: ``FitResult.predict``),
+:mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee) and
+:mod:`~mol_drum.inverse.posterior_result` (its draws, intervals, convergence, corner plot),
 :mod:`~mol_drum.inverse.data_model` (the fit's records in phi, its figure),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.planning`
 and :mod:`~mol_drum.inverse.plan_result` (an experiment planned: the error bars a fit would
