@@ -67,7 +67,7 @@ def variances(tracks, diffusivity, *, ax=None, title=None):
 
     Each pulse keeps its own curve to the row where it is lost; the mean stops at the first
     loss (a mean over fewer pulses would jump, as from 150 to 50 mm^2 when four of five
-    merged in a trial).
+    merged on one record).
     """
     if ax is None:
         from matplotlib.figure import Figure

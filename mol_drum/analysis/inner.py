@@ -23,12 +23,12 @@ the fitted surface flow, so r_b = sqrt((r_s^2 + rho r_i^2) / (1 + rho)).
 
 **Which trajectories are real** (``InnerTracks.real``): the follower stops at
 ``min_snr`` noise sd, so noise bumps near the end give short fragments that hover at that
-level (in a trial, 5 of 7 "trajectories" were such, and the samples of one scattered from
+level (on one camera record, 5 of 7 "trajectories" were such, and the samples of one scattered from
 -8 to +15 mm/h). A trajectory counts when it is *long*, at least ``min_samples`` (2) velocity
 samples, i.e. two blocks of ``window_rows`` rows (25 min at 30 s a row), and has
 *contrast*: the median of its curvature over the rows it is followed is at least
 ``min_contrast`` (6) noise sd, 1.5 times the follower's default stopping level (in a
-synthetic 4 h record with the trial's camera noise the two real traces sat at 7.2 and 7.3,
+synthetic 4 h record with that camera's noise the two real traces sat at 7.2 and 7.3,
 a fragment at 5.4). The ratio is fitted to the real
 trajectories' samples; on fewer than two of them it is reported as unreliable (no error bar:
 one trajectory cannot show the scatter between them), and a sample where Eq. (3)

@@ -17,7 +17,7 @@ constrained between the pulses: A_3, A_4 can be 10-30 % off.
 **Where the fit extrapolates** (:func:`sample_gaps`): a stretch of x with no velocity sample
 wider than half the wavelength of a basis function (L/(2k) for sin(2k pi x~), L/(2k - 1) for
 cos((2k - 1) pi x~)) holds a whole half-wave of it that no sample sees: there the curve is
-an extrapolation (it overshot to -27 and +26 mm/h across two 58 mm gaps in a trial). The end
+an extrapolation (it overshot to -27 and +26 mm/h across two 58 mm gaps on one record). The end
 walls count as samples (every term vanishes there). ``VelocityFit.gaps`` lists such
 stretches with the coefficients they leave free, the summary warns, and
 :func:`mol_drum.analysis.figures.velocities` draws the curve dashed there.

@@ -12,7 +12,7 @@ becomes the diagram a camera would record in three linear steps:
 3. the photometric map, this module's: I = offset(x) + gain(x) * phi_seen, with offset and
    gain constant (``illumination="uniform"``) or polynomials of degree 1 or 2 in
    xi = 2 (x - x_mid) / span across the image (``"linear"``, ``"quadratic"``: a flat field
-   along x, the lamp brighter on one side; the review measured +-2 % across a figure, which
+   along x, the lamp brighter on one side; +-2 % across a diagram read from a figure
    shifted B_2 by 30 sd when not modelled). The coefficients enter linearly.
 4. Optionally (``exposure="row"``) a factor e_t per row, mean 1, for a flickering or drifting
    exposure, the factors solved in closed form at every evaluation

@@ -458,7 +458,7 @@ def _table(info: dict, key: str, names, where: str | None = None) -> dict:
 
 
 def _check_json(info: dict) -> None:
-    """fit.json's values that its types alone do not check (reliability-3 R3-11): the data's
+    """fit.json's values that its types alone do not check: the data's
     kind and sigma (a number or an array of numbers), counts, times and errors >= 0."""
     from .._checks import require_choice
     from ..analysis.diagram import KINDS
@@ -491,7 +491,7 @@ def _not_negative(name, value):
 
 
 def _check_consistent(res: FitResult) -> None:
-    """The files of one fit folder agree (reliability-3 R3-11): fit.json's values are
+    """The files of one fit folder agree: fit.json's values are
     scene_fitted.toml's, the scene lasts as long as the diagram, and the section's files
     share one time that lies within the record, inside the drum."""
     from ..analysis.consistency import check_section

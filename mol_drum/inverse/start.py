@@ -2,8 +2,8 @@
 
 * The default scene (the paper drum with the pulse centres of the first row).
 * The start values: the paper-style estimates (Eq. (3) velocities, D), checked against the
-  tracks' own speeds. A few bad tracks can make the least-squares Eq. (3) fit absurd (the
-  issue measured A_2..A_4 = -126, -189, -142 mm/h for a truth below 16, after which every
+  tracks' own speeds. A few bad tracks can make the least-squares Eq. (3) fit absurd (one
+  record gave A_2..A_4 = -126, -189, -142 mm/h for a truth below 16, after which every
   solve was stiff); then the velocities are refitted with an outlier-resistant loss, and if
   that is still implausible the scene's values are used, with a warning.
 * A second basin of the layer thickness (noisy data once gave 9.1 mm for a true 4.2 with a

@@ -1,8 +1,8 @@
 """Error bars of a fit that hold for a camera's correlated pixels, with the grid's share.
 
 The least-squares covariance s^2 (J^T J)^-1 assumes independent pixels. A photographed or
-resampled diagram is not: neighbouring pixels share noise (the review of a journal figure
-measured lag-1 correlations of 0.54 along t and 0.41 along x), and the error bars come out
+resampled diagram is not: neighbouring pixels share noise (a diagram read from a journal figure
+had lag-1 correlations of 0.54 along t and 0.41 along x), and the error bars come out
 about 2x too small. Here the residuals' own two-dimensional autocorrelation rho(a, b) is
 measured (lags a rows, b columns, by FFT over the valid pixels) and the covariance is the
 sandwich

@@ -51,11 +51,11 @@ BASE_BYTES = 150 * 2**20
 #: docstring), rounded up.
 BYTES_PER_QUAD = 140
 #: What one kept snapshot costs beside its values (the array object, its dict entry and
-#: time, the observer's bookkeeping): reliability-3 R3-15, 20,000 snapshots of 420 values
+#: time, the observer's bookkeeping): 20,000 snapshots of 420 values
 #: peaked at 283.5 MiB where values and copies account for 3.5 kB each (module docstring).
 BYTES_PER_SNAPSHOT = 400
 #: One figure's canvas and cached renderer at 150 dpi: 3.3 MiB a figure fitted to a run
-#: with 2,000 snapshots (2,005 figures alive at once, peak 6,854 MiB; reliability-3 R3-15:
+#: with 2,000 snapshots (2,005 figures alive at once, peak 6,854 MiB;
 #: 2 MiB gave estimate / peak 0.64), rounded up.
 BYTES_PER_FIGURE = 7 * 2**19
 
@@ -314,7 +314,7 @@ def check_steps(scene, grid, integrator) -> list[str]:
     axial cell length go to ``integrator.min_steps`` (a lower bound: the fewest steps per
     cell crossing measured; 0 for a method that knows none); a bound above
     ``integrator.max_steps`` is refused instead of grinding through the budget first
-    (reliability-2 N16: ``flow.A[0] = 1e8`` ran 70 s, then ran out of steps). A bound
+    (``flow.A[0] = 1e8`` ran 70 s, then ran out of steps). A bound
     within ``STEP_RATE_SPREAD`` of the budget (the most steps per crossing measured
     reach it) is returned as a note: :func:`mol_drum.solve` warns with it and names it as
     the likely cause if the integrator then runs out of steps.

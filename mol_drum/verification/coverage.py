@@ -118,7 +118,7 @@ def summarise(table) -> dict:
     return out
 
 
-#: Acceptance of the coverage (issue 19): within 1 sd, within 2 sd (shares of parameters).
+#: Acceptance of the coverage: within 1 sd, within 2 sd (shares of parameters).
 ACCEPT_1SD, ACCEPT_2SD = (0.60, 0.76), 0.90
 
 

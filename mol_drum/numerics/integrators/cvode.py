@@ -233,7 +233,7 @@ class CVODEIntegrator(Integrator):
         steps, because the preconditioner leaves the axial coupling out. Measured on the
         paper scene with A_1 = 1e3-1e6 mm/h, 40-160 cells along x, rtol 1e-4-1e-1, every
         scheme: steps = 0.069-0.25 x speed x duration / dx above 1e4 mm/h; the bound uses
-        the fewest, 0.069 (``KRYLOV_STEPS_PER_CROSSING``; reliability-3 R3-14: 0.05 let
+        the fewest, 0.069 (``KRYLOV_STEPS_PER_CROSSING``; 0.05 let
         A_1 = 1e8 over 0.2 h grind 73 s through 200,000 steps, 0.13 a crossing). That
         holds for the default Krylov dimension 5 (measured 1-10: 38,055 steps at 1,
         7,803 at 5, 3,064 at 10, for a bound of 4,000 at 0.069); a larger one spans the
