@@ -77,7 +77,7 @@ def test_a_flow_the_fewest_measured_steps_cannot_finish_is_refused():
                     get_integrator("cvode"))
 
 
-def test_round_twos_reproducer_is_warned_and_its_failure_names_the_speed(monkeypatch):
+def test_a_flow_too_fast_for_the_measured_rates_is_warned_and_names_the_speed(monkeypatch):
     """flow.A[0] = 1e8 over 0.2 h (2.3e6 crossings) took 0.13 steps a crossing and ran out
     after 73 s, advising tolerances; now it is warned about up front, and the failure names
     the flow speed."""
