@@ -23,6 +23,7 @@ import numpy as np
 
 from .._checks import require_choice, require_flag, require_number
 from ..numerics.edges import edges_from_centres
+from ..run.budget import available_memory, format_bytes
 from ..run.result import Result
 from .images import CHANNELS, read_image
 from .lattice import (
@@ -301,15 +302,19 @@ def _select(axis, bounds, name):
 def _new_edges(name, edges, src):
     if edges is None:
         return src
-    # rebin averages onto coarser cells: more cells than the source holds is a typo (and
-    # its overlap matrices would not fit: 1e8 x 1e8 asked for 135 GiB)
+    # a number of cells above the source's is a typo (and its overlap matrices would not
+    # fit: 1e8 x 1e8 asked for 135 GiB); given edges may be finer (another record's cells),
+    # as long as the dense overlap matrix and its temporaries (5 copies) fit in memory
     cells = src.size - 1
     if isinstance(edges, (int, np.integer)) and not isinstance(edges, bool):
         n = require_number(f"{name} (a number of cells)", edges, 1, cells, integer=True)
         return np.linspace(src[0], src[-1], n + 1)
-    if np.size(edges) - 1 > cells:
-        require_number(f"the cells of {name}", np.size(edges) - 1, 1, cells, integer=True)
     e = vector(name, edges)
+    need, free = 5 * 8 * (e.size - 1) * cells, available_memory()
+    if free is not None and need > free:
+        raise ValueError(f"{name}: {e.size - 1} cells onto {cells} need {format_bytes(need)} "
+                         f"for the overlap matrix, more than the {format_bytes(free)} "
+                         "available; rebin onto fewer cells")
     if e.size < 2 or e[0] >= src[-1] or e[-1] <= src[0]:
         raise ValueError(f"{name} must be at least 2 increasing edges overlapping "
                          f"{src[0]:g}..{src[-1]:g}")

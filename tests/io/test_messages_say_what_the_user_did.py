@@ -162,11 +162,15 @@ def test_engine_options_have_sane_limits(tmp_path, capsys, args, words):
     _one_line(capsys, *words)
 
 
-def test_rebin_onto_more_cells_than_the_diagram_has_is_refused():
-    """Diagram.rebin(10**7, 10**7) raised a bare MemoryError (135 GiB asked for)."""
+def test_rebin_onto_more_cells_than_the_diagram_has_is_refused(monkeypatch):
+    """Diagram.rebin(10**7, 10**7) raised a bare MemoryError (135 GiB asked for). A number
+    of cells is at most the diagram's; given edges may be finer (another record's cells: the
+    model's 690 onto a figure's 403 columns) while their overlap matrix fits in memory."""
     d = Diagram(np.linspace(0, 345, 10), np.linspace(0, 1, 5), np.zeros((5, 10)))
     with pytest.raises(ValueError, match=r"t_edges .*<= 5"):
         d.rebin(10**7, 10**7)
-    with pytest.raises(ValueError, match=r"x_edges"):
+    assert d.rebin(None, np.linspace(0, 345, 31)).values.shape == (5, 30)
+    monkeypatch.setattr("mol_drum.analysis.diagram.available_memory", lambda: 10**6)
+    with pytest.raises(ValueError, match=r"x_edges: 999999 cells onto 10 need .* available"):
         d.rebin(None, np.linspace(0, 345, 10**6))
     assert d.rebin(5, 10).values.shape == (5, 10)
