@@ -12,7 +12,7 @@ validation/memory_per_unknown.csv)::
 
     python validation/memory_per_unknown.py
 
-The estimate rounds up (800 bytes per unknown, a 150 MiB interpreter with numpy, scipy and
+The estimate rounds up (800 bytes per unknown, a 180 MiB interpreter with numpy, scipy and
 scikit-sundae, a band or sparse LU by its full band) so that a refused run would really
 not have fitted; it is a guard against the absurd, not a prediction to the megabyte.
 
@@ -44,8 +44,10 @@ __all__ = ["MemoryEstimate", "estimate_memory", "estimate_figures", "check_memor
 
 #: Solver work per unknown (state, CVODE's BDF and GMRES vectors, operator, assembly).
 BYTES_PER_UNKNOWN = 800
-#: The interpreter with numpy, scipy, scikit-sundae and matplotlib loaded.
-BASE_BYTES = 150 * 2**20
+#: The interpreter with numpy, scipy, scikit-sundae and matplotlib loaded: 115-125 MiB
+#: measured after the imports (a clean CI virtual environment the larger), with the
+#: allocator's slack; 150 left a 20,000-snapshot run 4 % above its estimate there.
+BASE_BYTES = 180 * 2**20
 #: A drawn quadrilateral of a pcolormesh while its figure is alive and saved (the QuadMesh's
 #: coordinates and colours, Agg's paths): 138 bytes fitted to two whole runs (module
 #: docstring), rounded up.
