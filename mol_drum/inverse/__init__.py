@@ -22,7 +22,7 @@ Main names:
    ~mol_drum.inverse.settings.FitLimits
    ~mol_drum.inverse.settings.FitSettings
    ~mol_drum.inverse.result.FitResult
-   ~mol_drum.inverse.result.load_fit
+   ~mol_drum.inverse.fit_folder.load_fit
    ~mol_drum.inverse.predict.predict
    ~mol_drum.inverse.predict.Prediction
    ~mol_drum.inverse.photometry.Photometry
@@ -68,11 +68,12 @@ camera effect is a field of :class:`Photometry` applied in ``Camera``.
 
 # Imported eagerly: the functions ``fit`` and ``plan`` must win over their modules' names.
 from .fit import fit
+from .fit_folder import load_fit
 from .photometry import Photometry, camera_view
 from .plan_result import Plan, PlanComparison
 from .planning import plan
 from .predict import Prediction
-from .result import FitResult, load_fit
+from .result import FitResult
 from .settings import FitLimits, FitSettings, Polish
 from .study import Record, fit_study
 from .study_result import StudyResult, load_study

@@ -1,6 +1,6 @@
 """The parts of a fit's request as values: :class:`Polish`, :class:`FitLimits`, and the
 typed record of what was asked, :class:`FitSettings` (``FitResult.settings``, saved in
-fit.json and read back by :func:`~mol_drum.inverse.result.load_fit`).
+fit.json and read back by :func:`~mol_drum.inverse.fit_folder.load_fit`).
 
 :func:`from_flat_keywords` is the one place where the flat keywords of the former
 ``fit`` signature (``scheme=``, ``polish_scheme=``, ``max_nfev=``, ...) become these

@@ -31,7 +31,8 @@ import numpy as np
 from ..io.provenance import write_json
 from ..io.runfolder import OutputFolder
 from .assemble import build_result
-from .result import FitResult, load_fit, write_fit_files
+from .fit_folder import load_fit
+from .result import FitResult, write_fit_files
 from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
 
 __all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]

@@ -231,3 +231,13 @@ def test_a_fit_folder_of_before_with_the_settings_dict_loads(saved, tmp_path):
     assert back.diagnostics == {"check": {"steps_accepted": 1}, "nfev": 7}
     with pytest.warns(DeprecationWarning, match="FitSettings"):
         assert back.settings["free"] == list(NAMES)
+
+
+def test_the_former_home_of_load_fit_still_gives_it_with_a_warning():
+    import mol_drum.inverse.result as result
+    from mol_drum.inverse.fit_folder import load_fit as home
+
+    with pytest.warns(DeprecationWarning, match="mol_drum.inverse.load_fit"):
+        assert result.load_fit is home
+    with pytest.raises(AttributeError):
+        result.no_such_name  # noqa: B018
