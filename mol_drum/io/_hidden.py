@@ -52,6 +52,24 @@ def hidden_path(path, kind: str, suffix: str = "") -> Path:
                           f"{me[1]}-{secrets.token_hex(2)}{suffix}")
 
 
+def probe_writable(parent: Path, name: str, failure: str) -> None:
+    """Make and remove a hidden folder beside ``name`` in ``parent``: the one test that a
+    folder can be written there (permissions, a read-only mount, quotas all answer it).
+
+    Raises
+    ------
+    ValueError
+        ``failure`` followed by the reason (``strerror``).
+    """
+    probe = hidden_path(Path(parent) / name, "probe")
+    try:
+        probe.mkdir()
+    except OSError as exc:
+        raise ValueError(f"{failure} ({exc.strerror or exc})") from None
+    with contextlib.suppress(OSError):
+        probe.rmdir()
+
+
 def name_hash(name: str) -> str:
     return hashlib.sha1(os.fsencode(name)).hexdigest()[:8]
 

@@ -20,7 +20,7 @@ import json
 import os
 from pathlib import Path
 
-from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden
+from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden, probe_writable
 from .provenance import Provenance, clean_text, dumps, file_digest
 
 __all__ = ["MANIFEST", "add_files", "check_add_files", "foreign_entries", "load_manifest",
@@ -117,14 +117,8 @@ def check_add_files(folder, names) -> dict | None:
     if not base.is_dir():
         raise ValueError(f"cannot write into {shown}: {clean_text(str(base))} is "
                          f"{'a broken link' if base.is_symlink() else 'a file'}, not a folder")
-    probe = hidden_path(base / "probe", "probe")
-    try:
-        probe.mkdir()
-    except OSError as exc:
-        raise ValueError(f"cannot write into {shown}: {clean_text(str(base))} is not "
-                         f"writable ({exc.strerror or exc})") from None
-    with contextlib.suppress(OSError):
-        probe.rmdir()
+    probe_writable(base, "probe", f"cannot write into {shown}: {clean_text(str(base))} is "
+                   "not writable")
     return manifest
 
 

@@ -56,14 +56,20 @@ Guarantees
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from ._hidden import hidden_path, name_hash, owner_dead, parse_hidden, signals_deferred
+from ._hidden import (
+    hidden_path,
+    name_hash,
+    owner_dead,
+    parse_hidden,
+    probe_writable,
+    signals_deferred,
+)
 from .manifest import (
     MANIFEST,
     add_files,
@@ -394,11 +400,5 @@ def _probe(target: Path, shown: str, label: str) -> None:
     if not parent.is_dir():
         raise ValueError(f"cannot create {label} {shown}: {clean_text(str(parent))} is a "
                          "file, not a folder")
-    probe = hidden_path(parent / target.name, "probe")
-    try:
-        probe.mkdir()
-    except OSError as exc:
-        raise ValueError(f"cannot write {label} {shown}: {clean_text(str(parent))} is not "
-                         f"writable ({exc.strerror or exc})") from None
-    with contextlib.suppress(OSError):
-        probe.rmdir()
+    probe_writable(parent, target.name, f"cannot write {label} {shown}: "
+                   f"{clean_text(str(parent))} is not writable")
