@@ -32,7 +32,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
-:mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.systematics` (refits under the
+usual alternatives: the systematic spread beside the statistical sd),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.cli`
 (``track`` and ``fit`` commands). See docs/inverse.md.
 

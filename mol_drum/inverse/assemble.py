@@ -10,7 +10,7 @@ from ..analysis.cross_section import CrossSection
 from .diagnose import conditioning
 from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
 
-__all__ = ["build_result", "CORRELATED_INFLATION", "GRID_WARN_SD"]
+__all__ = ["build_result", "bound_flags", "CORRELATED_INFLATION", "GRID_WARN_SD"]
 
 #: A variance inflation above this (sd x 1.1) is reported as correlated pixels.
 CORRELATED_INFLATION = 1.2
@@ -18,13 +18,16 @@ CORRELATED_INFLATION = 1.2
 GRID_WARN_SD = 0.5
 
 
-def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings) -> dict:
+def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
+                 bounds=None) -> dict:
     """The fields of a :class:`~mol_drum.inverse.result.FitResult` at ``theta`` with the
-    final residual ``r`` and linear coefficients ``coefs`` (fine grid when polished) and the
-    coarse optimum's Jacobian ``J_full`` (:meth:`Forward.full_jacobian`): values, error
+    final residual ``r``, linear coefficients ``coefs`` and Jacobian ``J_full``
+    (:meth:`Forward.full_jacobian`; all on the polish grid when polished): values, error
     bars, chi^2 per record, the model and residual of each record. Adds the error model to
     ``diagnostics`` (and the check's shifts in sd to ``check``) and what it finds to
-    ``warnings``."""
+    ``warnings``; with ``bounds`` = (low, high, finite-difference steps) of the physical
+    parameters, the parameters at a bound (``diagnostics["at_bound"]``,
+    :func:`bound_flags`)."""
     names = fwd.full_names()
     p = len(names)
     full = np.r_[theta[:fwd.n_phys], np.concatenate(
@@ -47,6 +50,11 @@ def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings) -> 
                             "rho_second": float(prof_x[1]) if prof_x.size > 1 else 0.0}
     cov_total, se, corr = _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics,
                                       warnings)
+    if bounds is not None:
+        stat = diagnostics["error_model"]["stderr_statistical"]
+        diagnostics["at_bound"] = bound_flags(
+            fwd.names[:fwd.n_phys], theta[:fwd.n_phys], *bounds,
+            [stat[n] for n in fwd.names[:fwd.n_phys]], warnings)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(names)}  # noqa: E731
                        for i, a in enumerate(names)}
     model_d, resid_d = _record_images(fwd, 0, r)
@@ -106,8 +114,9 @@ def _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics, warnings):
 
 
 def _grid_term(fwd, names, se_stat, check, warnings) -> np.ndarray:
-    """The polish grid's systematic sd |shift| / 3 per parameter; the shifts and the
-    remaining step in sd go into ``check``."""
+    """The polish grid's systematic sd per parameter: |shift| / 3, and in quadrature the
+    step the polish did not take when it did not converge; the shifts and the remaining
+    step in sd go into ``check``."""
     shift = dict(zip(fwd.names, check["shift"]))
     remain = dict(zip(fwd.names, check["remaining"]))
     delta = np.array([shift.get(nm, 0.0) for nm in names])
@@ -127,13 +136,42 @@ def _grid_term(fwd, names, se_stat, check, warnings) -> np.ndarray:
             f"the finer-grid check moved the parameters by more than {GRID_WARN_SD} sd "
             f"({top}): the polish corrects the fit grid's bias, and the error bars "
             f"include |shift| / 3 for the polish grid's own (up to "
-            f"{moved.max() / 3:.2g} sd); polish on a finer grid to shrink it")
+            f"{moved.max() / 3:.2g} sd)")
     big = [nm for nm, v in list(left.items())[:fwd.n_phys] if abs(v) > GRID_WARN_SD]
+    if check.get("status", "steps") == "converged":     # its next step gains < 0.5 chi^2
+        big = []
+    check["converged"] = not big
     if big:
-        warnings.append(f"the polish did not converge: a further step would move "
-                        f"{', '.join(big)} by more than {GRID_WARN_SD} sd; raise "
-                        f"Polish.steps")
+        step = np.array([remain.get(nm, 0.0) for nm in names])
+        sys = np.hypot(sys, step)
+        why = {"steps": f"it took its {check['steps_accepted']} step(s) with the cost still "
+                        "dropping (Polish.steps allows more)",
+               "stalled": "its next step did not lower the cost (more steps change "
+                          "nothing)"}.get(check.get("status"), "its next step is large")
+        warnings.append(f"the polish did not converge: {why}; a further step would move "
+                        f"{', '.join(big)} by more than {GRID_WARN_SD} sd, and the error "
+                        "bars include that step in quadrature")
     return sys
+
+
+def bound_flags(names, theta, lo, hi, steps, se, warnings) -> dict:
+    """The parameters at a bound: within the larger of their statistical sd and their
+    finite-difference step of a finite bound. -> {name: {"side": "lower"|"upper",
+    "bound": value}}; one warning names them (their ± is one-sided: the bound is a
+    constraint, not a measurement)."""
+    out = {}
+    for nm, v, a, b, h, s in zip(names, theta, lo, hi, steps, se):
+        reach = max(abs(h), s if np.isfinite(s) else 0.0)
+        for side, bound in (("lower", a), ("upper", b)):
+            if np.isfinite(bound) and abs(v - bound) <= reach:
+                out[nm] = {"side": side, "bound": float(bound)}
+    if out:
+        warnings.append("at a bound (their ± is one-sided; the value is a limit, not a "
+                        "measurement): " + ", ".join(
+                            f"{nm} = {theta[list(names).index(nm)]:.3g} at its {f['side']} "
+                            f"bound {f['bound']:g}" for nm, f in out.items())
+                        + "; widen the bound, or fix the parameter")
+    return out
 
 
 def _record_images(fwd, k, r):

@@ -97,6 +97,9 @@ def register(subparsers) -> None:
                    help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--systematics", action="store_true",
+                   help="also refit under the usual alternatives (camera model, finer polish, "
+                        "D_i, pulse width, each half) and write systematics.csv")
     p.set_defaults(handler=_fit)
 
 
@@ -206,11 +209,14 @@ def _fit(args) -> int:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                       solver=solver, polish=polish, limits=limits, executor=pool,
                       progress=progress, **kwargs)
+            spread = res.systematics(executor=pool) if args.systematics else None
     finally:
         if progress is not None:
             progress.close()
-    out.write(functools.partial(write_fit_files, res))
+    out.write(functools.partial(_write_fit, res, spread))
     print(res.summary())
+    if spread is not None:
+        print(spread.summary())
     print(f"  output    fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv, fit.png"
           f" in {out.shown}")
     if not res.converged:
@@ -218,6 +224,12 @@ def _fit(args) -> int:
               "the last point reached", file=sys.stderr)
         return 1
     return 0
+
+
+def _write_fit(res, spread, folder):
+    write_fit_files(res, folder)
+    if spread is not None:
+        spread.write_csv(Path(folder) / "systematics.csv")
 
 
 class _FitProgress(StatusLine):

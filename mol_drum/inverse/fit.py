@@ -214,6 +214,7 @@ class _Found:
     message: str
     active: np.ndarray
     ran_out: bool = False
+    J_final: np.ndarray | None = None   # full Jacobian at theta_final (the polish grid's)
 
 
 def _optimise(job: _Job) -> _Found:
@@ -236,12 +237,11 @@ def _optimise(job: _Job) -> _Found:
         J_full = fwd.full_jacobian(theta)
         _, _, s_fit, c_fit = fwd.at(theta)
         r_fit = fwd.w * (fwd.model(s_fit, c_fit) - fwd.d)
-        fine = None if polish is None else (polish.grid, polish.solver)
-        check, theta_f, r_final, c_final = _polish(fwd, theta, J, r_fit, c_fit, fine,
-                                                   0 if polish is None else polish.steps,
-                                                   lo, hi)
+        check, theta_f, r_final, c_final, J_fine = _polish(fwd, theta, r_fit, c_fit, polish,
+                                                           lo, hi)
         return _Found(theta, theta_f, r_fit, r_final, c_final, J, J_full, check,
-                      sol.status, str(sol.message), sol.active_mask)
+                      sol.status, str(sol.message), sol.active_mask,
+                      J_final=J_full if J_fine is None else J_fine)
     except BudgetExceeded:
         fwd.deadline = None         # the result needs the best point's Jacobian
         theta = fwd.best[1]
@@ -264,8 +264,10 @@ def _finish(job: _Job, found: _Found, clock) -> FitResult:
     if job.settings.polish is None:
         warnings.append("no finer-grid check (polish=None): the coarse grid's bias is unknown")
     diagnostics["check"] = check = found.check
+    J_final = found.J_full if found.J_final is None else found.J_final
     fields = build_result(fwd, found.theta_final, found.r_final, found.c_final,
-                          found.J_full, check, diagnostics, warnings)
+                          J_final, check, diagnostics, warnings,
+                          bounds=(job.lo, job.hi, fwd.fd_steps(found.theta_final[:fwd.n_phys])))
     diagnostics["structure"] = structure = residual_structure(
         *_first_record_residual(fwd, found.r_final))
     if not found.ran_out:
@@ -375,35 +377,72 @@ def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, diagnostics):
     return best
 
 
-def _polish(fwd, theta, J, r, coefs, fine, steps, lo, hi):
-    """Finer-grid check and Gauss-Newton polish with the coarse Jacobian J on ``fine`` =
-    (Grid, Solver); also the predicted step that remains (to judge whether the polish
-    converged)."""
-    if fine is None:
-        return None, theta, r, coefs
+def _polish(fwd, theta, r, coefs, polish, lo, hi):
+    """Finer-grid check and Gauss-Newton polish on ``polish`` (a :class:`Polish`) with the
+    fine grid's own Jacobian (sensitivities, or differences as the fit's): (check, theta,
+    residual, coefficients, full Jacobian at theta or None).
+
+    Every step is projected on the bounds (:func:`_bounded_step`). The check records why it
+    stopped (``status``): ``"converged"`` (the next step predicts a cost drop below
+    :data:`MIN_POLISH_GAIN`), ``"steps"`` (``Polish.steps`` taken, the cost still dropping),
+    ``"stalled"`` (a step did not lower the cost: more steps change nothing), and the
+    next step (``remaining``) that was not taken."""
+    if polish is None:
+        return None, theta, r, coefs, None
     t0 = time.perf_counter()
-    grid, scheme = fine[0], fine[1].scheme
-    r_f, _, _, c_f = fwd.evaluate(theta, fine, stage="check")
-    best = (0.5 * float(r_f @ r_f), theta, r_f, c_f)
-    check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})", "scheme": scheme,
-             "solver": fine[1].to_dict(),
-             "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": best[0], "steps_accepted": 0}
-    remaining = np.zeros_like(theta)
-    for k in range(steps + 1):
-        delta = np.linalg.lstsq(J, -best[2], rcond=None)[0]
+    grid = polish.grid
+    fine = fwd.on(grid, polish.solver)
+    x = np.asarray(theta, float)
+    r_x = fine.residual(x)
+    cost = 0.5 * float(r_x @ r_x)
+    check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})",
+             "scheme": polish.solver.scheme, "solver": polish.solver.to_dict(),
+             "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": cost, "steps_accepted": 0,
+             "jacobian": fine.jacobian_method}
+    status = "converged"
+    for k in range(polish.steps + 1):
+        J = fine.jacobian(x)
+        delta, gain = _bounded_step(J, r_x, x, lo, hi)
         remaining = delta
-        if k == steps or 0.5 * float(np.sum((J @ delta) ** 2)) < MIN_POLISH_GAIN:
+        if gain < MIN_POLISH_GAIN:
+            status = "converged"
             break
-        trial = np.clip(best[1] + delta, lo, hi)
-        r_t, _, _, c_t = fwd.evaluate(trial, fine, stage="polish")
-        cost = 0.5 * float(r_t @ r_t)
-        if not cost < best[0]:
+        if k == polish.steps:
+            status = "steps"
             break
-        best = (cost, trial, r_t, c_t)
+        trial = x + delta
+        r_t = fine.residual(trial)
+        if not 0.5 * float(r_t @ r_t) < cost:
+            status = "stalled"
+            break
+        x, r_x, cost = trial, r_t, 0.5 * float(r_t @ r_t)
         check["steps_accepted"] += 1
-    check.update(cost_final=best[0], polish_s=time.perf_counter() - t0,
-                 shift=(best[1] - theta).tolist(), remaining=remaining.tolist())
-    return check, best[1], best[2], best[3]
+    J_full = fine.full_jacobian(x)
+    c_x = fine.at(x)[3]
+    fwd.n_solves = fine.n_solves
+    for key, v in fine.timings.items():
+        fwd.timings[key] += v
+    check.update(cost_final=cost, polish_s=time.perf_counter() - t0, status=status,
+                 shift=(x - theta).tolist(), remaining=remaining.tolist())
+    return check, x, r_x, c_x, J_full
+
+
+def _bounded_step(J, r, x, lo, hi):
+    """The Gauss-Newton step from ``x`` (residual ``r``, Jacobian ``J``) that stays within
+    [lo, hi]: a parameter the step would carry past a bound is put on it and the others
+    solved again (an active set); and its predicted cost drop."""
+    delta = np.zeros_like(x)
+    on = np.zeros(x.size, bool)
+    for _ in range(x.size + 1):
+        rhs = -r - J[:, on] @ delta[on]
+        delta[~on] = np.linalg.lstsq(J[:, ~on], rhs, rcond=None)[0]
+        out = ~on & ((x + delta < lo) | (x + delta > hi))
+        if not out.any():
+            break
+        on |= out
+        delta[out] = np.clip(x + delta, lo, hi)[out] - x[out]
+    after = r + J @ delta
+    return delta, 0.5 * float(r @ r - after @ after)
 
 
 def _first_record_residual(fwd, r):
@@ -424,7 +463,3 @@ def _record_warnings(warnings, diagram, spec, active, fwd, theta, J, r, chi2_dof
                         f"2 h); fix it, add a cross_section, or use a longer record")
     diagnostics["candidates"] = chi2_warnings(warnings, fwd, spec, theta, J, r, chi2_dof,
                                               scene, structure)
-    hit = [nm for nm, a in zip(fwd.names, active[:fwd.n_phys]) if a != 0]
-    if hit:
-        warnings.append(f"the fit stopped on a bound of {', '.join(hit)}: widen the bounds "
-                        "or fix the parameter")

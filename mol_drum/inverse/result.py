@@ -140,8 +140,12 @@ class FitResult:
                 f"{'diagram' if k == 'photometry' else 'cross-section'} {v:.4f}"
                 for k, v in self.chi2_dof_records.items()))
         width = max(len(n) for n in self.values)
+        edge = self.diagnostics.get("at_bound") or {}
         for n, v in self.values.items():
-            lines.append(f"  {n:<{width}}  {v:12.5g} ± {self.stderr[n]:.3g}")
+            lines.append(f"  {n:<{width}}  {v:12.5g} ± {self.stderr[n]:.3g}" + (
+                "" if n not in edge else f" one-sided: at its {edge[n]['side']} bound "
+                f"{edge[n]['bound']:g}, {'+' if edge[n]['side'] == 'lower' else '-'}"
+                f"{self.stderr[n]:.3g} only"))
         em = self.diagnostics.get("error_model")
         if em:
             worst = max(em["variance_inflation"].values(), default=1.0)
@@ -158,7 +162,9 @@ class FitResult:
             lines.append(f"  finer-grid check {check['grid']} {check['scheme']}: cost "
                          f"{check['cost_at_fit']:.6g} at the coarse optimum, "
                          f"{check['cost_final']:.6g} after {check['steps_accepted']} polish "
-                         "step(s); moved " + ", ".join(f"{n} {moved[n]:+.2f} sd" for n in top))
+                         "step(s)" + ("" if check.get("converged", True) else
+                                      " (NOT converged: its next step is in the error bars)")
+                         + "; moved " + ", ".join(f"{n} {moved[n]:+.2f} sd" for n in top))
         basin = self.diagnostics.get("second_basin")
         if basin:
             lines.append(f"  thickness profile: the other basin at {basin['thickness_mm']:.3g}"
@@ -171,6 +177,29 @@ class FitResult:
                          + " ".join(f"{v:+.2f} {n}" for n, v in top))
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
+
+    def systematics(self, variants=None, executor=None, progress=None):
+        """Refit under the alternatives a careful researcher would try and return the
+        systematic spread beside the statistical sd, and ``total_stderr``
+        (:func:`mol_drum.inverse.systematics.systematics`; its ``save(folder)`` writes
+        ``systematics.csv`` into this fit's folder).
+
+        Parameters
+        ----------
+        variants : sequence of str, optional
+            Names of :data:`~mol_drum.inverse.systematics.VARIANTS` (default all).
+        executor : concurrent.futures.Executor, optional
+            Runs the refits in parallel.
+        progress : Progress, optional
+            Updated as refits finish.
+
+        Returns
+        -------
+        Systematics
+        """
+        from .systematics import systematics
+
+        return systematics(self, variants, executor, progress)
 
     def camera_view(self, result, like: Diagram | None = None) -> Diagram:
         """A run (e.g. ``solve(self.scene)``) as this fit's camera sees it: the diagram

@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 
 from .._checks import require_flag, require_number
 from ..analysis.diagram import Diagram
-from ..numerics.grid import Grid
+from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.method import Solver
+from ..numerics.schemes import DEFAULT_SCHEME
 from ..run.solve import SHORTHANDS, solver_of
 from .photometry import Photometry
 
@@ -25,11 +26,12 @@ __all__ = ["Polish", "FitLimits", "FitSettings", "from_flat_keywords", "check_fi
            "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER", "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
 
 #: Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
-#: on 172 x (6 + 4) cells with the linear ``kappa`` scheme, the check on 345 x (16 + 12)
-#: ``vanleer``.
+#: on 172 x (6 + 4) cells with the linear ``kappa`` scheme; the check and polish on the
+#: default solve's grid and scheme, 600 x (28 + 21) ``rational3`` (issue 29: the former
+#: 345 x (16 + 12) ``vanleer`` left D 0.3 % low, 2 of its sd, on a camera-free record).
 FIT_GRID, FIT_SCHEME = Grid(172, 6, 4), "kappa"
 FIT_SOLVER = Solver(scheme=FIT_SCHEME, rtol=1e-3)
-POLISH_GRID, POLISH_SCHEME = Grid(345, 16, 12), "vanleer"
+POLISH_GRID, POLISH_SCHEME = DEFAULT_GRID, DEFAULT_SCHEME
 
 #: Default wall-time budget of a fit (s): a start so bad that every solve is stiff ends
 #: with a message instead of running for hours (a normal 12-parameter fit: 5-25 s).
@@ -43,13 +45,16 @@ class Polish:
     Parameters
     ----------
     grid : Grid
-        Default 345 x (16 + 12) cells.
+        Default the default solve's, 600 x (28 + 21) cells
+        (:data:`mol_drum.numerics.grid.DEFAULT_GRID`).
     solver : Solver or None
-        The check's method; None (default): the fit's Solver with the scheme "vanleer"
-        (its integrator, options and tolerances kept).
+        The check's method; None (default): the fit's Solver with the default scheme
+        "rational3" (its integrator, options and tolerances kept).
     steps : int
-        At most this many polish steps reusing the coarse Jacobian, kept while the
-        fine-grid cost drops (default 2; 0: check only).
+        At most this many Gauss-Newton steps with the polish grid's own Jacobian
+        (sensitivities), projected on the bounds, kept while the fine-grid cost drops
+        (default 2; 0: check only). A polish that stops before it converges says so, and
+        the error bars include the step it did not take.
 
     ``fit(polish=None)`` skips the check (and warns that the coarse grid's bias is unknown).
     """
@@ -179,7 +184,7 @@ class FitSettings:
                 fine = Solver.from_dict(d["polish_solver"])
             else:
                 fine = dataclasses.replace(solver, scheme=d.get("polish_scheme")
-                                           or POLISH_SCHEME)
+                                           or "vanleer")    # the default of then
             polish = Polish(Grid(**d["polish"]), fine, d.get("polish_steps", 2))
         limits = d.get("limits") or {"time_budget_s": d.get("time_budget_s", TIME_BUDGET_S)}
         section = d.get("cross_section_photometry")

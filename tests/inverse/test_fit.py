@@ -195,7 +195,15 @@ def test_bound_hit_warns(data):
               bounds={"diffusion.surface_axial": (20.0, 25.0)}, polish=None,
               photometry=Photometry(blur_mm=1.5), limits=FitLimits(max_nfev=5))
     assert res.values["diffusion.surface_axial"] == pytest.approx(25.0)
-    assert any("bound of diffusion.surface_axial" in w for w in res.warnings)
+    assert any("diffusion.surface_axial = 25 at its upper bound 25" in w
+               for w in res.warnings)
+    # flagged in diagnostics and in the summary, its ± one-sided
+    assert res.diagnostics["at_bound"] == {"diffusion.surface_axial":
+                                           {"side": "upper", "bound": 25.0}}
+    line = next(ln for ln in res.summary().splitlines()
+                if ln.strip().startswith("diffusion.surface_axial"))
+    assert "one-sided: at its upper bound 25, -" in line
+    assert "one-sided" not in res.summary().split("photometry.offset")[1].splitlines()[0]
 
 
 @pytest.mark.parametrize("kw, word", [
@@ -251,7 +259,7 @@ def test_the_flat_keywords_map_onto_the_component_objects():
                              (section, camera), FitLimits(9, 5.0, False, False))
     assert new == got
     assert from_flat_keywords({}, None, Polish(), None, None)[1].solver \
-        == Solver(scheme="vanleer")             # the fit's Solver, scheme vanleer
+        == Solver(scheme="rational3")           # the fit's Solver, the default scheme
 
 
 def test_noise_free_data_needs_sigma(truth_run):
@@ -372,7 +380,7 @@ def test_scene_fitted_keeps_the_whole_solver_of_the_fit_or_its_polish(tmp_path, 
     solver = Solver(scheme="upwind", options={"krylov_dim": 7})
     short = data.window(t=(0, 0.25))
     for polish, expected in ((None, solver),
-                             (Polish(Grid(86, 3, 2), steps=0), solver.replace(scheme="vanleer"))):
+                             (Polish(Grid(86, 3, 2), steps=0), solver.replace(scheme="rational3"))):
         res = fit(short, TRUTH, free=("diffusion.surface_axial",), start="scene",
                   photometry=Photometry(blur_mm=1.5), polish=polish,
                   limits=FitLimits(max_nfev=2, basins=False), solver=solver)
