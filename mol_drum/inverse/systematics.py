@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -239,7 +240,9 @@ def refit_task(kw):
     from .fit import fit
 
     diagram = kw.pop("diagram")
-    res = fit(diagram, **kw)
+    with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis
+        warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
+        res = fit(diagram, **kw)
     check = res.diagnostics.get("check") or {}
     return (dict(res.values), dict(res.stderr), bool(res.converged),
             bool(check.get("converged", True)))

@@ -157,18 +157,26 @@ def test_collect_and_the_csv_round_trip(tmp_path, run_1h):
     assert (tmp_path / "user" / FILE).read_text() == "mine"
 
 
-@pytest.mark.slow
-def test_a_lamp_gradient_is_covered_by_the_spread_not_by_the_sd(run_1h):
-    """A gain 20 % higher at one end than in the middle, fitted with uniform illumination:
-    D's error is several statistical sds; the illumination variant finds it."""
-    data = _lamp(run_1h, 0.2)
-    res = _fit(data, polish=Polish(FINE, SOLVER, steps=1))
+def test_a_drifting_lamp_is_covered_by_the_spread_not_by_the_sd(run_1h):
+    """The light falls 3 % over the record (the whole intensity, as a lamp's drift), fitted
+    with one exposure: the pulses fade, which reads as diffusion, and D comes out about 14
+    statistical sd high (measured +0.62 +- 0.045 mm^2/h). The row-exposure variant finds it
+    (its refit: within 0.02 of the truth), and the total covers the error.
+
+    (A gain rising along x, the lamp on one side, fitted with a uniform flat field moves D by
+    less than 0.02 at slopes of 2-10 %: D is read from the widths, not the amplitudes.)"""
+    clean = camera_diagram(run_1h, noise=0.0, blur_mm=1.5, offset=0.15, gain=0.7)
+    drift = 1 - 0.03 * clean.t / clean.t[-1]
+    v = drift[:, None] * clean.values
+    v = v + 0.004 * np.random.default_rng(3).standard_normal(v.shape)
+    data = Diagram(clean.x, clean.t, v, kind="intensity", sigma=0.004)
+    res = fit(data, START, free=(D, "flow.A[0]"), start="scene", grid=FINE, solver=SOLVER,
+              polish=None, limits=FitLimits(basins=False), photometry=Photometry(blur_mm=1.5))
     err = res.values[D] - TRUTH.diffusion.surface_axial
-    sy = res.systematics(variants=["illumination", "left-half", "right-half"])
-    assert abs(err) > 2 * res.stderr[D]                   # the sd alone misses it
+    sy = res.systematics(variants=["exposure", "left-half", "right-half"])
+    assert abs(err) > 5 * res.stderr[D]                   # the sd alone misses it
     assert abs(err) < 2 * sy.total_stderr[D]              # the total covers it
-    assert sy.largest[D][0] == "illumination"
-    # with the camera right (linear illumination) D is unbiased
-    fixed = _fit(data, polish=Polish(FINE, SOLVER, steps=1),
-                 photometry=Photometry(blur_mm=1.5, illumination="linear"))
-    assert abs(fixed.values[D] - TRUTH.diffusion.surface_axial) < 2 * fixed.stderr[D]
+    assert sy.largest[D][0] == "exposure"
+    assert abs(err + sy.shifts["exposure"][D]) < 2 * res.stderr[D]   # that refit is right
+    assert sy.stderr[D] == res.stderr[D] and sy.values[D] == res.values[D]
+    assert "finer-polish" not in sy.shifts
