@@ -119,3 +119,23 @@ def test_a_signal_is_reported_as_for_run(tmp_path, run_folder, monkeypatch, caps
     assert main([command, str(run_folder), "--out", str(tmp_path / "o")]) == code
     assert capsys.readouterr().err == f"mol_drum: {word}; nothing written\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_fit_systematics_writes_its_table(tmp_path, run_folder, capsys):
+    out = tmp_path / "fit"
+    argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",
+            "--grid", "86,3,2", "--polish", "none", "--systematics",
+            "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "systematics:" in text and "finer-polish skipped: the fit was not polished" in text
+    from mol_drum.inverse.systematics import read_systematics
+
+    table = read_systematics(out / "systematics.csv")
+    assert set(table.shifts) == {"exposure", "illumination", "inner-diffusion", "pulse-width",
+                                 "left-half", "right-half"}
+    assert table.values["diffusion.surface_axial"] == pytest.approx(
+        json.loads((out / "fit.json").read_text())["values"]["diffusion.surface_axial"])
+    manifest = json.loads((out / "provenance.json").read_text())
+    assert "systematics.csv" in manifest["outputs"]
