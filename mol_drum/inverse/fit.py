@@ -8,10 +8,11 @@ r = (offset(x) + gain(x) * seen(theta) - data) / sigma, with scipy's trust-regio
 absolute steps per parameter (:mod:`.parameters`), the base solve reused, the photometric
 columns analytic, the solves mapped over ``executor``.
 
-Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
-runs on 172 x (6 + 4) cells with the linear ``kappa`` scheme, then the optimum is checked on
-345 x (16 + 12) ``vanleer``, where up to ``Polish.steps`` Gauss-Newton steps reusing the
-coarse Jacobian are kept while the fine-grid cost drops. The error bars
+Defaults: the fit runs on 172 x (6 + 4) cells with the linear ``kappa`` scheme (measured
+fit-grade, the feasibility study ``studies/inverse-fit.md``), then the optimum is checked on
+the default solve's grid and scheme, 600 x (28 + 21) ``rational3``, where up to
+``Polish.steps`` Gauss-Newton steps with that grid's own Jacobian, projected on the bounds,
+are kept while the fine-grid cost drops. The error bars
 (:mod:`.uncertainty`) are corrected for the residuals' measured pixel correlation and carry
 a systematic term for the polish grid's own bias; a profile over the layer thickness
 (:func:`.start.thickness_basins`) looks for a second basin.
@@ -100,8 +101,8 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     grid, solver : Grid, Solver
         The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``).
     polish : Polish or None
-        The finer-grid check and polish (default ``Polish()``: 345 x (16 + 12), the fit's
-        Solver with vanleer, 2 steps); None skips it (a warning says so).
+        The finer-grid check and polish (default ``Polish()``: 600 x (28 + 21), the fit's
+        Solver with rational3, 2 steps); None skips it (a warning says so).
     cross_section : CrossSection or (CrossSection, Photometry), optional
         A photo of phi(r, x) at its ``t_h`` (h) and its camera (default: no blur, offset
         and gain fitted), fitted jointly: its residuals in its own noise units (``sigma``,

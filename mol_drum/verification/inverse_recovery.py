@@ -4,7 +4,7 @@ The truth is a scene that is not the paper default, solved with ``vanleer`` on 3
 cells (quick) or on 460 x (20 + 15) (full: then the fit's polish grid is not the truth's, so
 nothing of the truth's discretisation is reused). A camera with 1 mm pixels, 1.5 mm blur,
 I = 0.15 + 0.70 phi and 5 % noise (seed 7) records it; :func:`mol_drum.inverse.fit` with its
-defaults (paper-style start, 172 x (6 + 4) kappa, polish on 345 x (16 + 12) vanleer) fits D,
+defaults (paper-style start, 172 x (6 + 4) kappa, polish on 600 x (28 + 21) rational3) fits D,
 A_1..4, B_1..4, the layer thickness, offset and gain. The figure is the largest error divided
 by its tolerance (D 0.5 mm^2/h, A_k 0.2, B_k 0.1 mm/h, h 0.08 mm: 3-10 noise sds, from the
 feasibility study), and chi^2/dof must be within 1 +- 0.05.
