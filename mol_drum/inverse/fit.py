@@ -380,8 +380,9 @@ def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, diagnostics):
 
 def _polish(fwd, theta, r, coefs, polish, lo, hi):
     """Finer-grid check and Gauss-Newton polish on ``polish`` (a :class:`Polish`) with the
-    fine grid's own Jacobian (sensitivities, or differences as the fit's): (check, theta,
-    residual, coefficients, full Jacobian at theta or None).
+    fine grid's own Jacobian at the coarse optimum (sensitivities, or differences as the
+    fit's; one Jacobian, reused by every step: a solve with sensitivities on the polish grid
+    costs several plain ones): (check, theta, residual, coefficients, full Jacobian).
 
     Every step is projected on the bounds (:func:`_bounded_step`). The check records why it
     stopped (``status``): ``"converged"`` (the next step predicts a cost drop below
@@ -393,36 +394,38 @@ def _polish(fwd, theta, r, coefs, polish, lo, hi):
     t0 = time.perf_counter()
     grid = polish.grid
     fine = fwd.on(grid, polish.solver)
-    x = np.asarray(theta, float)
-    r_x = fine.residual(x)
-    cost = 0.5 * float(r_x @ r_x)
-    check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})",
-             "scheme": polish.solver.scheme, "solver": polish.solver.to_dict(),
-             "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": cost, "steps_accepted": 0,
-             "jacobian": fine.jacobian_method}
-    status = "converged"
-    for k in range(polish.steps + 1):
+    try:
+        x = np.asarray(theta, float)
+        r_x = fine.residual(x)
+        cost = 0.5 * float(r_x @ r_x)
+        check = {"grid": f"{grid.nx}x({grid.n_inner}+{grid.n_surface})",
+                 "scheme": polish.solver.scheme, "solver": polish.solver.to_dict(),
+                 "cost_coarse": 0.5 * float(r @ r), "cost_at_fit": cost,
+                 "steps_accepted": 0, "jacobian": fine.jacobian_method}
         J = fine.jacobian(x)
-        delta, gain = _bounded_step(J, r_x, x, lo, hi)
-        remaining = delta
-        if gain < MIN_POLISH_GAIN:
-            status = "converged"
-            break
-        if k == polish.steps:
-            status = "steps"
-            break
-        trial = x + delta
-        r_t = fine.residual(trial)
-        if not 0.5 * float(r_t @ r_t) < cost:
-            status = "stalled"
-            break
-        x, r_x, cost = trial, r_t, 0.5 * float(r_t @ r_t)
-        check["steps_accepted"] += 1
-    J_full = fine.full_jacobian(x)
-    c_x = fine.at(x)[3]
-    fwd.n_solves = fine.n_solves
-    for key, v in fine.timings.items():
-        fwd.timings[key] += v
+        J_full = fine.full_jacobian(x)
+        status = "converged"
+        for k in range(polish.steps + 1):
+            delta, gain = _bounded_step(J, r_x, x, lo, hi)
+            remaining = delta
+            if gain < MIN_POLISH_GAIN:
+                status = "converged"
+                break
+            if k == polish.steps:
+                status = "steps"
+                break
+            trial = x + delta
+            r_t = fine.residual(trial)
+            if not 0.5 * float(r_t @ r_t) < cost:
+                status = "stalled"
+                break
+            x, r_x, cost = trial, r_t, 0.5 * float(r_t @ r_t)
+            check["steps_accepted"] += 1
+        c_x = fine.at(x)[3]
+    finally:                            # the solves count even when the budget runs out
+        fwd.n_solves = fine.n_solves
+        for key, v in fine.timings.items():
+            fwd.timings[key] += v
     check.update(cost_final=cost, polish_s=time.perf_counter() - t0, status=status,
                  shift=(x - theta).tolist(), remaining=remaining.tolist())
     return check, x, r_x, c_x, J_full

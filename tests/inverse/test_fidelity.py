@@ -82,8 +82,9 @@ def test_an_unconverged_polish_widens_the_error_by_its_next_step(run_1h):
     text = res.summary()
     assert "NOT converged" in text and "Polish.steps allows more" in text
     assert "raise" not in text
-    # two steps with the fine grid's own Jacobian converge
-    res2 = _fit(data.window(t=(0, 0.5)), polish=Polish(FINE, SOLVER, steps=2))
+    # the grid shift here is 250 sd (86 -> 120 cells): four steps with the fine grid's own
+    # Jacobian converge (measured: 2 steps leave 6 sd, 4 steps 0.1 sd)
+    res2 = _fit(data.window(t=(0, 0.5)), polish=Polish(FINE, SOLVER, steps=4))
     assert res2.diagnostics["check"]["status"] == "converged"
     assert not any("did not converge" in w for w in res2.warnings)
 
