@@ -67,6 +67,12 @@ FTOL = XTOL = 1e-6
 #: A polish step is taken only when Gauss-Newton predicts a cost drop above this.
 MIN_POLISH_GAIN = 0.25
 
+#: The polish grid's Jacobian by forward differences (one plain solve per scene parameter,
+#: over the executor): measured on the recovery scene (5 h, 11 scene parameters with the
+#: tie) one solve with 11 sensitivities on 345 x (16 + 12) vanleer took 198 s against
+#: 1.4 s for a plain solve (600 x (28 + 21) rational3: 1.8 s), load average 4-6.
+POLISH_JACOBIAN = "fd"
+
 _DEFAULT_TIE = object()
 
 
@@ -380,9 +386,8 @@ def _second_basin(fwd, sol, lo, hi, max_nfev, warnings, diagnostics):
 
 def _polish(fwd, theta, r, coefs, polish, lo, hi):
     """Finer-grid check and Gauss-Newton polish on ``polish`` (a :class:`Polish`) with the
-    fine grid's own Jacobian at the coarse optimum (sensitivities, or differences as the
-    fit's; one Jacobian, reused by every step: a solve with sensitivities on the polish grid
-    costs several plain ones): (check, theta, residual, coefficients, full Jacobian).
+    fine grid's own Jacobian at the coarse optimum (:data:`POLISH_JACOBIAN`; one Jacobian,
+    reused by every step): (check, theta, residual, coefficients, full Jacobian).
 
     Every step is projected on the bounds (:func:`_bounded_step`). The check records why it
     stopped (``status``): ``"converged"`` (the next step predicts a cost drop below
@@ -393,7 +398,7 @@ def _polish(fwd, theta, r, coefs, polish, lo, hi):
         return None, theta, r, coefs, None
     t0 = time.perf_counter()
     grid = polish.grid
-    fine = fwd.on(grid, polish.solver)
+    fine = fwd.on(grid, polish.solver, POLISH_JACOBIAN)
     try:
         x = np.asarray(theta, float)
         r_x = fine.residual(x)

@@ -183,15 +183,18 @@ class Forward:
         self._solved = None        # (scene parameters and grid, solve_task output): a
         # change of the linear coefficients or of the camera alone needs no new solve
 
-    def on(self, grid: Grid, solver) -> "Forward":
+    def on(self, grid: Grid, solver, jacobian: str | None = None) -> "Forward":
         """The same fit solved on ``grid`` with ``solver`` (the finer-grid polish): the
         records, parameters, executor, progress and deadline shared, the caches and the
-        timings its own (its solve count goes on from this one's)."""
+        timings its own (its solve count goes on from this one's); ``jacobian`` (default
+        this one's) its Jacobian's method."""
         other = Forward.__new__(Forward)
         other.__dict__.update(self.__dict__)
         tied = [*self.spec.names, *self.spec.tie]
-        other.jacobian_method = (self.jacobian_method if supports_sensitivities(
-            solver.integrator, tied) else "fd")
+        method = self.jacobian_method if jacobian is None else require_choice(
+            "jacobian", jacobian, JACOBIANS)
+        other.jacobian_method = (method if supports_sensitivities(solver.integrator, tied)
+                                 else "fd")
         other.grid, other.solver = grid, solver
         other.timings = {"residual_s": 0.0, "jacobian_s": 0.0}
         other.best, other.broyden, other.n_broyden = (np.inf, None), False, 0
