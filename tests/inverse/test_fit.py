@@ -6,8 +6,9 @@ on a 5 h, 345-pixel diagram the parameter sds are D 0.13-0.17 mm^2/h, A_k 0.02-0
 B_k 0.02 mm/h, h 0.015 mm, so D 0.5, A 0.2, B 0.1, h 0.08 are 3-10 sd: they fail on a bias
 (a wrong camera model, a missing polish, a wrong Jacobian), not on the noise draw. The
 truth is a 345 x (16 + 12) vanleer solve, the fit's grid 172 x (6 + 4) kappa (no inverse
-crime there); the default polish grid is the truth's, so these tests do not see that grid's
-own bias (the study measured it: D -0.003, A1 -0.018, h -0.001).
+crime there); the default polish runs on 600 x (28 + 21) rational3 (the model-error test's
+truth is solved there, as it was on the former polish grid 345 x (16 + 12) vanleer: with the
+truth on 345 x (16 + 12) and the polish on 600 x (28 + 21), D came out 30.45 against 30).
 """
 
 import pickle
@@ -64,9 +65,10 @@ def test_recovery_through_blur_affine_and_noise(recovered):
     # the optimiser's Jacobians after the first are Broyden updates (no solves): at least
     # two Jacobians, each one solve with the 10 scene parameters' sensitivities (10 solves
     # each with jacobian="fd": 40 solves in all), one solve per residual, the thickness
-    # profile, the check and the polish (13 solves measured)
+    # profile, the check, the polish grid's Jacobian by differences (10 solves) and the
+    # polish steps (23 solves measured)
     assert res.diagnostics["broyden_updates"] >= 1
-    assert 2 + res.diagnostics["nfev"] <= res.n_solves < 20
+    assert 2 + res.diagnostics["nfev"] + 10 <= res.n_solves < 30
 
 
 @pytest.mark.slow
@@ -115,7 +117,9 @@ def test_image_path_reads_back_and_fits(tmp_path, data):
 def inner_data():
     truth = Scene.paper().replace(**{"diffusion.inner_axial": 2.0,
                                      "diffusion.inner_radial": 2.0})
-    return camera_diagram(solve(truth, Grid(345, 16, 12), scheme="vanleer"), seed=3, **CAMERA)
+    # on the default polish's grid and scheme, as the truth was on the former polish's: the
+    # test is about the missing physics, not about a grid bias of the truth itself
+    return camera_diagram(solve(truth), seed=3, **CAMERA)
 
 
 @pytest.mark.slow
