@@ -43,7 +43,9 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
 ``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
-:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.predict` (an observable of the
+:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.systematics` (refits under the
+usual alternatives: the systematic spread beside the statistical sd),
+:mod:`~mol_drum.inverse.predict` (an observable of the
 fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee) and
 :mod:`~mol_drum.inverse.posterior_result` (its draws, intervals, convergence, corner plot),

@@ -137,3 +137,23 @@ def test_read_diagram_is_analyses_reader_now(run_folder):
     expected = Diagram.from_csv(run_folder / "diagram.csv")
     np.testing.assert_array_equal(d.values, expected.values)
     assert d.sigma == 0.02
+
+
+@pytest.mark.slow
+def test_fit_systematics_writes_its_table(tmp_path, run_folder, capsys):
+    out = tmp_path / "fit"
+    argv = ["fit", str(run_folder / "diagram.csv"), "--free", "D", "--sigma", "0.01",
+            "--grid", "86,3,2", "--polish", "none", "--systematics",
+            "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "systematics:" in text and "finer-polish skipped: the fit was not polished" in text
+    from mol_drum.inverse.systematics import read_systematics
+
+    table = read_systematics(out / "systematics.csv")
+    assert set(table.shifts) == {"exposure", "illumination", "inner-diffusion", "pulse-width",
+                                 "left-half", "right-half"}
+    assert table.values["diffusion.surface_axial"] == pytest.approx(
+        json.loads((out / "fit.json").read_text())["values"]["diffusion.surface_axial"])
+    manifest = json.loads((out / "provenance.json").read_text())
+    assert "systematics.csv" in manifest["outputs"]
