@@ -108,12 +108,13 @@ def test_a_colour_channel_of_a_420_jpeg_warns_and_luma_does_not(tmp_path):
     a = np.random.default_rng(1).integers(0, 255, (32, 32, 3), dtype=np.uint8)
     Image.fromarray(a).save(tmp_path / "s420.jpg", quality=90, subsampling="4:2:0")
     Image.fromarray(a).save(tmp_path / "s444.jpg", quality=90, subsampling="4:4:4")
-    with pytest.warns(UserWarning, match="4:2:0 JPEG"):
+    with pytest.warns(UserWarning, match="4:2:0 JPEG") as seen:
         read_image(tmp_path / "s420.jpg", channel="green")
+    assert sum("4:2:0 JPEG" in str(w.message) for w in seen) == 1      # one warning a file
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        read_image(tmp_path / "s420.jpg", channel="luma")
-        read_image(tmp_path / "s444.jpg", channel="green")
+        assert read_image(tmp_path / "s420.jpg", channel="luma")[0].shape == (32, 32)
+        assert read_image(tmp_path / "s444.jpg", channel="green")[0].shape == (32, 32)
 
 
 def test_float_pixels_outside_0_1_are_flagged(tmp_path):

@@ -119,7 +119,8 @@ def test_a_grey_frame_among_colour_frames_and_float_frames_outside_0_1_are_flagg
     for i in range(3):
         Image.fromarray((255 * _light(i)).astype(np.float32)).save(g / f"frame_{i}.tif")
     with pytest.warns(UserWarning, match="3 float frame.*outside 0..1"):
-        Diagram.from_frames(g, **OPTS)
+        d = Diagram.from_frames(g, **OPTS)
+    assert d.shape[0] == 3              # flagged, and read as they are
 
 
 def test_colour_channels_of_420_jpeg_frames_warn_once(tmp_path):
