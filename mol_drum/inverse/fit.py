@@ -30,6 +30,7 @@ from ..analysis.consistency import check_section
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
 from ..numerics.grid import Grid
+from ..run.budget import MemoryEstimate, check_memory, estimate_memory
 from ..run.progress import as_progress
 from .assemble import build_result
 from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
@@ -193,6 +194,7 @@ def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, sec
     fwd = Forward(records, scene, spec, camera_names, grid, solver, executor, progress,
                   deadline, total=5 * (len(spec.names) + 1) + 8, jacobian=jacobian)
     fwd.broyden = limits.broyden
+    check_memory(fit_memory(fwd, scene, grid, solver, polish), what="this fit")
     theta0 = np.r_[spec.values(scene), [r.photometry.blur_mm for r in records
                                         for n in camera_names if n.startswith(r.prefix)]]
     lo = np.r_[spec.lower, [cameras[n].fit_range(scene)[0] for n in camera_names]]
@@ -206,6 +208,28 @@ def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, sec
         section_photometry=None if section is None else records[1].photometry,
         section_t_h=None if section is None else float(section[0].t_h))
     return _Job(diagram, scene, spec, fwd, settings, theta0, lo, hi, progress, warnings)
+
+
+def fit_memory(fwd: Forward, scene: Scene, grid: Grid, solver, polish) -> MemoryEstimate:
+    """The memory of a fit, for the check before its first solve: the larger of its solves
+    (the fit grid's with the Jacobian's sensitivities when it uses them, n_scene + 1 blocks;
+    the polish grid's, one block) beside the Jacobian and its copies (four arrays of pixels
+    by columns: J, the full J with the camera's linear coefficients, the optimiser's and
+    the SVD's). A guard against the absurd (a diagram of 10^7 pixels, 10^3 parameters), not
+    a prediction to the megabyte: it was not measured against a fit's peak."""
+    blocks = 1 + fwd.n_scene if fwd.jacobian_method == "sensitivities" else 1
+    runs = [(estimate_memory(scene, grid, integrator=solver.build_integrator()), blocks)]
+    if polish is not None:
+        fine = polish.solver_for(solver)
+        runs.append((estimate_memory(scene, polish.grid, integrator=fine.build_integrator()),
+                     1))
+    est, k = max(runs, key=lambda r: r[1] * sum(b for b, _ in r[0].solver.values()))
+    columns = fwd.n_phys + fwd.n_affine
+    return MemoryEstimate(
+        solver={name: (k * b, why) for name, (b, why) in est.solver.items()},
+        records=est.records,
+        output={"Jacobian and its copies": (4 * 8 * fwd.d.size * columns,
+                                            "the data's pixels and the free parameters")})
 
 
 @dataclass

@@ -413,3 +413,23 @@ def test_photometry_declares_its_parameters_with_meta_param():
                      (dict(illumination="cubic"), "illumination")):
         with pytest.raises(ValueError, match=word):
             Photometry(**kw)
+
+
+def test_a_fit_that_cannot_fit_in_memory_is_refused_before_any_solve(monkeypatch):
+    """The memory of the whole fit (its largest solve, the Jacobian and its copies) is
+    checked before the first solve, as every command's is."""
+    from mol_drum.analysis.diagram import Diagram
+
+    rows, cols = 1500, 3000
+    d = Diagram(np.linspace(0.0575, 344.9425, cols), np.linspace(0.0, 1.0, rows),
+                np.zeros((rows, cols), dtype=float), sigma=0.01)
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("a solve was started")
+
+    monkeypatch.setattr("mol_drum.inverse.forward.solve_task", no_solve)
+    monkeypatch.setattr("mol_drum.run.budget.available_memory", lambda: 500 * 2**20)
+    with pytest.raises(ValueError, match=r"this fit needs .* the largest part is the "
+                                         r"Jacobian and its copies"):
+        fit(d, Scene.paper().replace(duration=1.0), free=("diffusion.surface_axial",),
+            start="scene", polish=None)
