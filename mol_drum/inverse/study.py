@@ -32,9 +32,10 @@ from scipy.optimize import least_squares
 from .._checks import require_number
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
-from .fit import _DEFAULT_TIE, DEFAULT_FREE, FTOL, MIN_POLISH_GAIN, XTOL, _linear_start, _prepare
+from .fit import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
 from .forward import BudgetExceeded, map_solves
 from .photometry import Photometry
+from .polish import MIN_POLISH_GAIN
 from .settings import FIT_GRID, FitLimits, Polish, from_flat_keywords
 from .study_map import StudyMap, build_map
 from .study_result import StudyResult, assemble_study

@@ -15,7 +15,7 @@ from mol_drum import Grid, solve
 from mol_drum.analysis.diagram import Diagram
 from mol_drum.inverse import Photometry, camera_diagram, fit
 from mol_drum.inverse.assemble import bound_flags
-from mol_drum.inverse.fit import _bounded_step
+from mol_drum.inverse.polish import bounded_step as _bounded_step
 from mol_drum.inverse.settings import FitLimits, Polish
 from mol_drum.inverse.systematics import (
     FILE,
