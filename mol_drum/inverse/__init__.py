@@ -41,10 +41,12 @@ Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters 
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
-:mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.settings` (the fit's parts:
-``Polish``, ``FitLimits``, and ``FitSettings``, the record of what was asked),
-:mod:`~mol_drum.inverse.result`, :mod:`~mol_drum.inverse.systematics` (refits under the
-usual alternatives: the systematic spread beside the statistical sd),
+:mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.polish` (its finer-grid check and
+polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Polish``, ``FitLimits``, and
+``FitSettings``, the record of what was asked), :mod:`~mol_drum.inverse.result`,
+:mod:`~mol_drum.inverse.fit_folder` (``load_fit``: a fit folder read back),
+:mod:`~mol_drum.inverse.systematics` (refits under the usual alternatives: the systematic
+spread beside the statistical sd),
 :mod:`~mol_drum.inverse.predict` (an observable of the
 fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee) and
