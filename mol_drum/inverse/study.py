@@ -35,7 +35,7 @@ from ..model.scene import Scene
 from .fit import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
 from .forward import BudgetExceeded, map_solves
 from .photometry import Photometry
-from .polish import MIN_POLISH_GAIN
+from .polish import MIN_POLISH_GAIN, bounded_step
 from .settings import FIT_GRID, FitLimits, Polish, from_flat_keywords
 from .study_map import StudyMap, build_map
 from .study_result import StudyResult, assemble_study
@@ -290,7 +290,8 @@ class StudyForward:
                     message.startswith("time budget"))
 
     def _polish(self, z, J, evals, polish, lo, hi):
-        """Finer-grid check and Gauss-Newton polish with the coarse J (as the fit's)."""
+        """Finer-grid check and Gauss-Newton polish with the coarse J, each step projected
+        on the bounds as the fit's (:func:`~mol_drum.inverse.polish.bounded_step`)."""
         if polish is None:
             return None, z, evals
         fine = (polish.grid, polish.solver)
@@ -307,10 +308,10 @@ class StudyForward:
                  "scheme": polish.solver.scheme, "cost_coarse": 0.5 * float(r_coarse @ r_coarse),
                  "cost_at_fit": best[0], "steps_accepted": 0}
         for k in range(polish.steps + 1):
-            delta = np.linalg.lstsq(J, -stack(best[2]), rcond=None)[0]
-            if k == polish.steps or 0.5 * float(np.sum((J @ delta) ** 2)) < MIN_POLISH_GAIN:
+            delta, gain = bounded_step(J, stack(best[2]), best[1], lo, hi)
+            if k == polish.steps or gain < MIN_POLISH_GAIN:
                 break
-            trial = np.clip(best[1] + delta, lo, hi)
+            trial = best[1] + delta
             ev = self.evaluate(trial, fine)
             r = stack(ev)
             if not 0.5 * float(r @ r) < best[0]:
