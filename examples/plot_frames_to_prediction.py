@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from scipy.interpolate import RegularGridInterpolator
 from scipy.ndimage import gaussian_filter1d
 
 from mol_drum import Grid, Scene, solve
@@ -86,12 +85,13 @@ for i, (t, wall) in enumerate(zip(experiment.diagram_times.tolist(), experiment.
 save_jpeg(folder / "flat.jpg", 0.85 * lamp[None, :, None] * np.full((H, W, 3), 0.9))
 save_jpeg(folder / "lens_cap.jpg", np.zeros((H, W, 3)))
 
-# The cut section after the hour: 80 rows from r = 40 mm (top) to 20 mm, the same beads
-# under an even light (a photo of its own, read on its own camera).
+# The cut section after the hour: 80 rows from r = 40 mm (top) to 20 mm, φ looked up in the
+# run's cell under each pixel, the same beads under an even light.
 cut = CrossSection.from_result(experiment, t=1.0)
-look = RegularGridInterpolator((cut.r, cut.x), cut.values, bounds_error=False, fill_value=None)
 r_pix = 40 - (np.arange(80) + 0.5) * 20 / 80
-phi_rx = np.clip(look(np.stack(np.meshgrid(r_pix, x_pix, indexing="ij"), axis=-1)), 0, 1)
+ir = np.searchsorted(cut.r_edges, r_pix) - 1
+ix = np.searchsorted(cut.x_edges, x_pix) - 1
+phi_rx = np.clip(cut.values[np.ix_(ir, ix)], 0, 1)
 photo = 0.8 * (cream * (1 - phi_rx[..., None]) + blue * phi_rx[..., None])
 save_jpeg(folder / "section.jpg", photo)
 frames = sorted((folder / "frames").iterdir())
