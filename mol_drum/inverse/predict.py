@@ -29,6 +29,7 @@ each).
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import time
 from dataclasses import dataclass
@@ -79,6 +80,10 @@ class Prediction:
     wall_s : float
     failed : int
         Draws whose run failed or whose observable is nan (``"sample"``), left out of the sd.
+    systematic : float
+        The modelling choices' share (:meth:`with_systematics`; nan until then).
+    systematic_shifts : dict or None
+        Variant -> the value's first-order shift under that variant's refit.
     """
 
     measure: str
@@ -93,6 +98,52 @@ class Prediction:
     n_solves: int
     wall_s: float
     failed: int = 0
+    systematic: float = float("nan")
+    systematic_shifts: dict | None = None
+
+    @property
+    def total_stderr(self) -> float:
+        """sqrt(stderr^2 + systematic^2) (nan before :meth:`with_systematics`)."""
+        return float(np.hypot(self.stderr, self.systematic))
+
+    def with_systematics(self, systematics) -> "Prediction":
+        """This prediction with the systematic variants' share of it, to first order.
+
+        Each variant of a fit's :meth:`~mol_drum.inverse.result.FitResult.systematics` shifts
+        the fitted scene parameters by delta_v; the value shifts by g . delta_v (g the
+        ``"linear"`` gradient), and ``systematic`` is the root mean square over the variants,
+        as :class:`~mol_drum.inverse.systematics.Systematics` takes it for a parameter (a
+        variant whose shift of a propagated parameter is nan is left out).
+
+        Parameters
+        ----------
+        systematics : Systematics
+            Of the fit this prediction was made from (its ``shifts``).
+
+        Returns
+        -------
+        Prediction
+            With ``systematic``, ``systematic_shifts`` and so ``total_stderr`` set.
+
+        Raises
+        ------
+        ValueError
+            No gradient (``method="sample"``: predict with ``"linear"``), or no variant
+            with a shift of every propagated parameter.
+        """
+        if self.gradient is None:
+            raise ValueError("with_systematics needs the gradient of method='linear', not "
+                             f"method={self.method!r}")
+        shifts = {}
+        for variant, delta in getattr(systematics, "shifts", {}).items():
+            dv = sum(g * delta.get(n, np.nan) for n, g in self.gradient.items())
+            if np.isfinite(dv):
+                shifts[variant] = float(dv)
+        if not shifts:
+            raise ValueError("systematics holds no variant that shifts every propagated "
+                             f"parameter ({', '.join(self.gradient)})")
+        spread = float(np.sqrt(np.mean(np.square(list(shifts.values())))))
+        return dataclasses.replace(self, systematic=spread, systematic_shifts=shifts)
 
     @property
     def mean(self) -> float:
@@ -115,6 +166,12 @@ class Prediction:
         if self.samples is not None:
             lines.append(f"  {self.samples.size} draws: mean {self.mean:.4g}, "
                          f"{self.failed} failed or nan (left out)")
+        if self.systematic_shifts:
+            top = max(self.systematic_shifts, key=lambda k: abs(self.systematic_shifts[k]))
+            lines.append(f"  systematic ± {self.systematic:.2g}{unit} from "
+                         f"{len(self.systematic_shifts)} variant(s) (largest "
+                         f"{self.systematic_shifts[top]:+.2g}, {top}): total ± "
+                         f"{self.total_stderr:.2g}{unit}")
         return "\n".join(lines)
 
 

@@ -171,3 +171,38 @@ def test_summary_names_the_method_and_the_gradient(synthetic_fit):
     p = synthetic_fit.predict(linear_measure, 0.5)
     text = p.summary()
     assert "linear" in text and "d/d diffusion.surface_axial: +2" in text
+
+
+def _hand_prediction(method="linear", gradient=None):
+    return Prediction("uniform_time", "h", 50.0, 0.8, None, method, ("a", "b"),
+                      {"a": 2.0, "b": -1.0} if gradient is None else gradient, 70.0, 5, 0.1)
+
+
+def test_with_systematics_is_the_gradient_times_each_variants_shift():
+    from mol_drum.inverse.systematics import collect
+
+    shifts = {"v1": {"a": 0.1, "b": 0.3, "camera": 5.0},      # 2(0.1) - 0.3 = -0.1
+              "v2": {"a": 0.2, "b": 0.1, "camera": 0.0},      # 0.4 - 0.1 = +0.3
+              "v3": {"a": float("nan"), "b": 0.1}}            # a not refitted: left out
+    sys_ = collect({"a": 1.0, "b": 2.0, "camera": 0.5}, {"a": 0.1, "b": 0.1, "camera": 1.0},
+                   shifts)
+    pred = _hand_prediction()
+    assert np.isnan(pred.systematic) and np.isnan(pred.total_stderr)
+    out = pred.with_systematics(sys_)
+    assert out.systematic_shifts == pytest.approx({"v1": -0.1, "v2": 0.3})
+    spread = np.sqrt((0.1 ** 2 + 0.3 ** 2) / 2)
+    assert out.systematic == pytest.approx(spread)
+    assert out.total_stderr == pytest.approx(np.sqrt(0.8 ** 2 + spread ** 2))
+    assert out.value == pred.value and out.stderr == pred.stderr
+    assert "systematic ± 0.22 h from 2 variant(s) (largest +0.3, v2)" in out.summary()
+
+
+def test_with_systematics_needs_the_linear_gradient_and_a_variant():
+    from mol_drum.inverse.systematics import collect
+
+    sys_ = collect({"a": 1.0}, {"a": 0.1}, {"v": {"a": 0.1}})
+    with pytest.raises(ValueError, match="method='linear'"):
+        Prediction("m", "", 1.0, 0.1, np.ones(3), "sample", ("a",), None, 1.0, 4,
+                   0.1).with_systematics(sys_)
+    with pytest.raises(ValueError, match="no variant that shifts every propagated"):
+        _hand_prediction().with_systematics(sys_)          # b is in no variant
