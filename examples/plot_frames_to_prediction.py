@@ -180,8 +180,8 @@ print(sys_.summary())
 # %%
 # A prediction with its error bar
 # -------------------------------
-# When is the outer wall uniform to 10 % (``uniform_time``: max |φ − mean| ≤ 0.1 · mean for
-# the rest of the run)? The fitted scene is run for 70 h, a row every 0.05 h, on the grid the
+# When is the outer wall uniform to 10 % (``uniform_time``: ``max |φ − mean| ≤ 0.1 · mean``
+# for the rest of the run)? The fitted scene is run for 70 h, a row every 0.05 h, on the grid the
 # fitted values hold for (the polish's), and the fit's covariance of its scene parameters is
 # propagated into the answer: central differences of the observable with a step of one sd
 # per parameter, 13 runs.
@@ -192,12 +192,10 @@ print(prediction.summary())
 # %%
 # That ± is the parameters' statistical and grid error only. The systematic variants above
 # move the prediction too: to first order by the gradient times each variant's shift of the
-# scene parameters (the package does not combine the two yet, so three lines by hand).
-shift_T = [sum(g * shift.get(name, 0.0) for name, g in prediction.gradient.items())
-           for shift in sys_.shifts.values()]
-spread_T = float(np.sqrt(np.mean(np.square(shift_T))))
+# scene parameters, their root mean square as for a parameter (``with_systematics``).
+prediction = prediction.with_systematics(sys_)
 print(f"T = {prediction.value:.2f} ± {prediction.stderr:.2f} (statistical) "
-      f"± {spread_T:.2f} (systematic) h; total ± {np.hypot(prediction.stderr, spread_T):.2f} h")
+      f"± {prediction.systematic:.2f} (systematic) h, total ± {prediction.total_stderr:.2f} h")
 
 # %%
 # The experiment's own truth, run the same way (which a real record does not have):
