@@ -10,7 +10,7 @@ from ..analysis.cross_section import CrossSection
 from .diagnose import conditioning
 from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
 
-__all__ = ["build_result", "bound_flags", "CORRELATED_INFLATION", "GRID_WARN_SD"]
+__all__ = ["build_result", "bound_flags", "grid_term", "CORRELATED_INFLATION", "GRID_WARN_SD"]
 
 #: A variance inflation above this (sd x 1.1) is reported as correlated pixels.
 CORRELATED_INFLATION = 1.2
@@ -89,7 +89,8 @@ def _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics, warnings):
     se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
     sys = np.zeros(p)
     if check:
-        sys = _grid_term(fwd, names, se_stat, check, warnings)
+        sys = grid_term(names, fwd.names, np.arange(p) < fwd.n_phys, se_stat, check,
+                        warnings)
     cov_total = cov + np.diag(sys ** 2)
     se = np.sqrt(np.clip(np.diag(cov_total), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -113,19 +114,21 @@ def _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics, warnings):
     return cov_total, se, corr
 
 
-def _grid_term(fwd, names, se_stat, check, warnings) -> np.ndarray:
-    """The polish grid's systematic sd per parameter: |shift| / 3, and in quadrature the
-    step the polish did not take when it did not converge; the shifts and the remaining
-    step in sd go into ``check``."""
-    shift = dict(zip(fwd.names, check["shift"]))
-    remain = dict(zip(fwd.names, check["remaining"]))
+def grid_term(names, order, physical, se_stat, check, warnings) -> np.ndarray:
+    """The polish grid's systematic sd per parameter of ``names``: |shift| / 3, and in
+    quadrature the step the polish did not take when it did not converge; the shifts and
+    the remaining step in sd go into ``check``. ``order``: the names of the check's
+    ``shift`` and ``remaining`` (a fit's theta, a study's z); ``physical``: a mask of
+    ``names`` (not the linear photometric coefficients), the parameters warned about."""
+    shift = dict(zip(order, check["shift"]))
+    remain = dict(zip(order, check["remaining"]))
     delta = np.array([shift.get(nm, 0.0) for nm in names])
     sys = grid_systematic(delta)
     with np.errstate(invalid="ignore", divide="ignore"):
         check["shift_sd"] = dict(zip(names, (delta / se_stat).tolist()))
         left = {nm: remain.get(nm, 0.0) / se for nm, se in zip(names, se_stat)}
     check["remaining_sd"] = left
-    physical = np.arange(len(names)) < fwd.n_phys
+    physical = np.asarray(physical, bool)
     moved = np.where(physical & (se_stat > 0), np.abs(delta) / np.where(se_stat > 0,
                                                                       se_stat, 1), 0.0)
     if moved.max() > GRID_WARN_SD:
@@ -137,7 +140,7 @@ def _grid_term(fwd, names, se_stat, check, warnings) -> np.ndarray:
             f"({top}): the polish corrects the fit grid's bias, and the error bars "
             f"include |shift| / 3 for the polish grid's own (up to "
             f"{moved.max() / 3:.2g} sd)")
-    big = [nm for nm, v in list(left.items())[:fwd.n_phys] if abs(v) > GRID_WARN_SD]
+    big = [nm for nm, ph in zip(names, physical) if ph and abs(left[nm]) > GRID_WARN_SD]
     if check.get("status", "steps") == "converged":     # its next step gains < 0.5 chi^2
         big = []
     check["converged"] = not big

@@ -35,7 +35,7 @@ from ..model.scene import Scene
 from .fit import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
 from .forward import BudgetExceeded, map_solves
 from .photometry import Photometry
-from .polish import MIN_POLISH_GAIN, bounded_step
+from .polish import POLISH_JACOBIAN, polish_steps
 from .settings import FIT_GRID, FitLimits, Polish, from_flat_keywords
 from .study_map import StudyMap, build_map
 from .study_result import StudyResult, assemble_study
@@ -282,42 +282,48 @@ class StudyForward:
             z = z0 if self.best[1] is None else self.best[1]
             status, active = 0, np.zeros(len(m.names))
             message = "time budget exhausted: the values are the best point reached"
-        J = self.jacobian(z)
         evals = self.evaluate(z)
-        check, z_final, evals_final = self._polish(z, J, evals, polish, lo, hi)
+        if status == 0 and message.startswith("time budget"):
+            polish = None               # as a fit: no polish after the budget ran out
+        check, z_final, evals_final, J_full = self.polish(z, evals, polish, lo, hi)
         return dict(z=z, z_final=z_final, evals=evals_final, check=check, status=status,
                     message=message, active=active, ran_out=status == 0 and
-                    message.startswith("time budget"))
+                    message.startswith("time budget"), J_full=J_full)
 
-    def _polish(self, z, J, evals, polish, lo, hi):
-        """Finer-grid check and Gauss-Newton polish with the coarse J, each step projected
-        on the bounds as the fit's (:func:`~mol_drum.inverse.polish.bounded_step`)."""
+    def on(self, grid, solver, jacobian=None) -> "StudyForward":
+        """The same study solved on ``grid`` with ``solver`` (each record's
+        :meth:`Forward.on <mol_drum.inverse.forward.Forward.on>`), the map shared."""
+        other = StudyForward(self.records, self.jobs, self.executor)
+        other.fwds = [f.on(grid, solver, jacobian) for f in self.fwds]
+        other.smap = self.smap
+        return other
+
+    def polish(self, z, evals, polish, lo, hi):
+        """The finer-grid check and polish, as a fit's: :func:`~mol_drum.inverse.polish.
+        polish_steps` on the study's stacked residual with the polish grid's own Jacobian
+        through the map (:data:`~mol_drum.inverse.polish.POLISH_JACOBIAN`) -> (check, z,
+        per record evaluations at z, per record full Jacobians at the coarse z); with
+        ``polish`` None: (None, z, ``evals``, None)."""
         if polish is None:
-            return None, z, evals
-        fine = (polish.grid, polish.solver)
-        t0 = time.perf_counter()
+            return None, z, evals, None
+        fine = self.on(polish.grid, polish.solver, POLISH_JACOBIAN)
+        full = {}
 
-        def stack(ev):
-            return np.concatenate([e[0] for e in ev])
+        def jacobian(x):
+            J = fine.jacobian(x)
+            full["J"] = [f.full_jacobian(th) for f, th in zip(fine.fwds, fine.thetas(x))]
+            return J
 
-        ev = self.evaluate(z, fine)
-        r = stack(ev)
-        best = (0.5 * float(r @ r), z, ev)
-        r_coarse = stack(evals)
-        check = {"grid": f"{polish.grid.nx}x({polish.grid.n_inner}+{polish.grid.n_surface})",
-                 "scheme": polish.solver.scheme, "cost_coarse": 0.5 * float(r_coarse @ r_coarse),
-                 "cost_at_fit": best[0], "steps_accepted": 0}
-        for k in range(polish.steps + 1):
-            delta, gain = bounded_step(J, stack(best[2]), best[1], lo, hi)
-            if k == polish.steps or gain < MIN_POLISH_GAIN:
-                break
-            trial = best[1] + delta
-            ev = self.evaluate(trial, fine)
-            r = stack(ev)
-            if not 0.5 * float(r @ r) < best[0]:
-                break
-            best = (0.5 * float(r @ r), trial, ev)
-            check["steps_accepted"] += 1
-        check.update(cost_final=best[0], polish_s=time.perf_counter() - t0,
-                     shift=(best[1] - z).tolist())
-        return check, best[1], best[2]
+        r_coarse = np.concatenate([e[0] for e in evals])
+        try:
+            check, z_f, _, _ = polish_steps(fine.residual, jacobian, z, lo, hi, polish,
+                                            0.5 * float(r_coarse @ r_coarse),
+                                            fine.fwds[0].jacobian_method)
+            evals_f = fine.evaluate(z_f)
+        finally:                        # the solves count even when the budget runs out
+            self.n_solves += fine.n_solves
+            for fwd, f in zip(self.fwds, fine.fwds):
+                fwd.n_solves = f.n_solves
+                for key, v in f.timings.items():
+                    fwd.timings[key] += v
+        return check, z_f, evals_f, full["J"]

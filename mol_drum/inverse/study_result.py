@@ -30,10 +30,10 @@ import numpy as np
 
 from ..io.provenance import write_json
 from ..io.runfolder import OutputFolder
-from .assemble import build_result
+from .assemble import bound_flags, build_result, grid_term
 from .fit_folder import load_fit
 from .result import FitResult, write_fit_files
-from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
+from .uncertainty import correlated_covariance, residual_correlation
 
 __all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]
 
@@ -247,10 +247,15 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
             blocks.append((slice(sl.start + row, sl.stop + row), valid, rho, s2))
         row += p["J"].shape[0]
     cov, _ = correlated_covariance(J, blocks)
-    check = found["check"]
-    if check:
-        delta = np.r_[z_f - z_c, np.zeros(len(full) - len(m.names))]
-        cov = cov + np.diag(grid_systematic(delta) ** 2)
+    se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
+    check, warnings = found["check"], _study_warnings(found)
+    if check:                   # the fit's grid term, the untaken step when unconverged
+        linear = {f"{rec.name}:{n}" for rec, fwd in zip(study.records, fwds)
+                  for n in fwd.full_names()[fwd.n_phys:]}
+        cov = cov + np.diag(grid_term(full, m.names, [n not in linear for n in full],
+                                      se_stat, check, warnings) ** 2)
+    at_bound = bound_flags(m.names, z_f, m.lower, m.upper, _z_steps(study, z_f),
+                           se_stat[:len(m.names)], warnings)
     values = dict(zip(m.names, map(float, z_f)))
     for p in parts:
         values.update({n: v for n, v in p["values"].items() if n not in values})
@@ -259,7 +264,6 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
         corr = cov / np.outer(se, se)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(full)}  # noqa: E731
                        for i, a in enumerate(full)}
-    warnings = _study_warnings(m, found)
     r = np.concatenate([e[0] for e in found["evals"]])
     wall = time.perf_counter() - clock[0]
     per_record = {}
@@ -287,6 +291,7 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
         n_solves=study.n_solves + sum(f.n_solves for f in fwds), wall_s=wall,
         converged=found["status"] > 0, message=found["message"], warnings=tuple(warnings),
         diagnostics={"check": check, "coarse": dict(zip(m.names, map(float, z_c))),
+                     "at_bound": at_bound,
                      "declared": {"shared": list(decl["shared"]),
                                   "scale": {k: v if isinstance(v, (str, tuple, list))
                                             else "callable" for k, v in decl["scale"].items()}}},
@@ -307,7 +312,8 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
             G[fwd.n_phys + j, full.index(f"{rec.name}:{n}")] = 1.0
         return G
 
-    J_full = fwd.full_jacobian(m.theta(k, z_c))
+    J_full = fwd.full_jacobian(m.theta(k, z_c)) if found.get("J_full") is None else \
+        found["J_full"][k]                # the polish grid's, as a fit's error bars
     r_k, _, _, coefs = found["evals"][k]
     diagnostics, warnings = {}, list(job.warnings)
     fields = build_result(fwd, m.theta(k, z_f), r_k, coefs, J_full, None, diagnostics,
@@ -325,14 +331,25 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
                 values={f"{rec.name}:{n}": fields["values"][n] for n in lin})
 
 
-def _study_warnings(m, found) -> list[str]:
+def _study_warnings(found) -> list[str]:
     out = []
     if found["ran_out"]:
         out.append(found["message"])
     elif found["status"] == 0:
         out.append("the optimiser stopped after max_nfev evaluations without converging")
-    hit = [n for n, a in zip(m.names, found["active"]) if a != 0]
-    if hit:
-        out.append(f"the study stopped on a bound of {', '.join(hit)}: widen the bounds or "
-                   "fix the parameter")
     return out
+
+
+def _z_steps(study, z) -> np.ndarray:
+    """Each study parameter's finite-difference step: the smallest of the records' steps
+    of the paths it sets, through the map (for :func:`~mol_drum.inverse.assemble.
+    bound_flags`)."""
+    m = study.smap
+    steps = np.full(len(m.names), np.inf)
+    for k, fwd in enumerate(study.fwds):
+        theta = m.theta(k, z)
+        h = fwd.fd_steps(theta[:fwd.n_phys])
+        G = m.derivative(k, z)[:fwd.n_phys]
+        for j, i in zip(*np.nonzero(G)):
+            steps[i] = min(steps[i], abs(h[j] / G[j, i]))
+    return np.where(np.isfinite(steps), steps, 0.0)
