@@ -121,7 +121,9 @@ def fit_study(records, *, free=DEFAULT_FREE, shared=(), scale=None, tie=_DEFAULT
         Free paths that follow a law of the records' factors: ``"omega"`` (base x
         factor, the base fitted), ``("omega", "power")`` (base x factor ** exponent, both
         fitted; the exponent is named ``"path^omega"``), or a callable
-        ``(base, factors) -> value`` (factors: the record's dict).
+        ``(base, factors) -> value`` (factors: the record's dict), alone or with its
+        formula as text, ``(callable, "base * omega ** 0.5")`` (a
+        :class:`~mol_drum.inverse.study_map.Law`: the study folder records both).
     tie, bounds, steps : as :func:`~mol_drum.inverse.fit`
         Per record (bounds and steps of the scene's paths).
     start : dict study name -> value, optional

@@ -9,8 +9,8 @@ Every free scalar path p of record k is one of
   base, the value at f = 1);
 - *scaled*, power: theta_k[p] = z[p] f_k ** z[e], the exponent e (named ``"path^name"``,
   one per declared path) fitted too;
-- *scaled* by a callable ``law(base, factors) -> value``: theta_k[p] = law(z[p], factors_k)
-  (its derivative by a central difference);
+- *scaled* by a callable ``law(base, factors) -> value`` (a :class:`Law`): theta_k[p] =
+  law(z[p], factors_k) (its derivative by a central difference);
 - *per record*: theta_k[p] = z["name:p"]; so are the record's fitted linear photometric
   coefficients (``"name:photometry.offset[0]"``, ...).
 """
@@ -24,24 +24,101 @@ import numpy as np
 from .._checks import require_number
 from .parameters import expand
 
-__all__ = ["StudyMap", "build_map", "EXPONENT_RANGE", "parse_law"]
+__all__ = ["StudyMap", "build_map", "EXPONENT_RANGE", "parse_law", "Law", "law_entry",
+           "resolve_law"]
 
 #: Bounds of a fitted power-law exponent.
 EXPONENT_RANGE = (-4.0, 4.0)
 
 
+@dataclass(frozen=True)
+class Law:
+    """A callable scaling law ``function(base, factors) -> value`` and what a study folder
+    records of it: its qualified name and, if given, a declared ``formula`` (text, for the
+    reader: it is never evaluated).
+
+    ``scale={path: fn}`` and ``scale={path: (fn, "base * omega ** 0.5")}`` make one.
+    :func:`~mol_drum.inverse.load_study` finds the function again by its qualified name
+    when it is importable at module level (:attr:`importable`) and gives the saved values
+    at the saved base; otherwise the law is not restored and the study says so.
+    """
+
+    function: object
+    formula: str | None = None
+
+    def __post_init__(self):
+        if not callable(self.function):
+            raise ValueError(f"Law function must be callable, got "
+                             f"{type(self.function).__name__}")
+        if self.formula is not None and not isinstance(self.formula, str):
+            raise ValueError(f"Law formula must be text, got {type(self.formula).__name__}")
+
+    def __call__(self, base, factors):
+        return self.function(base, factors)
+
+    @property
+    def reference(self) -> str:
+        """``"module:qualname"`` of the function."""
+        f = self.function
+        return (f"{getattr(f, '__module__', None) or '?'}:"
+                f"{getattr(f, '__qualname__', None) or type(f).__qualname__}")
+
+    @property
+    def importable(self) -> bool:
+        """Whether :func:`resolve_law` can find the function by :attr:`reference` (defined
+        at a module's top level: not a lambda, not local to a function)."""
+        return "<" not in self.reference and not self.reference.startswith("?")
+
+    def describe(self) -> str:
+        return self.reference + (f" = {self.formula}" if self.formula else "")
+
+
+def law_entry(law) -> str | list | dict:
+    """A declared law as study.json records it: the factor name, [name, "power"], or
+    {"callable": "module:qualname", "formula": text or None, "importable": bool}."""
+    if isinstance(law, Law):
+        return {"callable": law.reference, "formula": law.formula,
+                "importable": law.importable}
+    return list(law) if isinstance(law, tuple) else law
+
+
+def resolve_law(reference):
+    """The function named ``"module:qualname"``, or None when it cannot be found: the
+    module imported (``__main__`` only as this session's), the names followed."""
+    import importlib
+    import sys
+
+    module, _, qualname = str(reference).partition(":")
+    if not module or not qualname or "<" in qualname:
+        return None
+    try:
+        obj = sys.modules.get(module) or (None if module == "__main__" else
+                                          importlib.import_module(module))
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError, ValueError):
+        return None
+    return obj if callable(obj) else None
+
+
 def parse_law(path, law):
-    """``(factor_name, kind)`` with kind "linear", "power" or the callable itself."""
+    """``(factor_name, kind)`` with kind "linear", "power" or a :class:`Law`."""
     if isinstance(law, str):
         return law, "linear"
-    if callable(law):
+    if isinstance(law, Law):
         return None, law
+    if callable(law):
+        return None, Law(law)
+    if isinstance(law, (tuple, list)) and len(law) == 2 and callable(law[0]) \
+            and isinstance(law[1], str):
+        return None, Law(law[0], law[1])
     if isinstance(law, (tuple, list)) and len(law) == 2 and isinstance(law[0], str) \
             and law[1] in ("linear", "power"):
         return law[0], law[1]
     raise ValueError(f"scale[{path!r}] = {law!r} is not a law: give a factor name "
                      "(linear: base x factor), (name, \"power\") (base x factor ** exponent, "
-                     "the exponent fitted) or a callable (base, factors) -> value")
+                     "the exponent fitted), a callable (base, factors) -> value, or "
+                     "(callable, \"formula\")")
 
 
 @dataclass
@@ -204,7 +281,7 @@ def _factor(rec, fname, path, positive=False) -> float:
 def _scaled(m, p, decl, fname, kind, j, records, starts, exponents):
     """Add the base (and exponent) of the scalar scaled path ``p`` (row j of theta_k)."""
     vals = np.array([s[0][j] for s in starts])
-    if callable(kind):
+    if isinstance(kind, Law):
         lo, hi = starts[0][1][j], starts[0][2][j]
         i = m.add(p, vals[0], lo, hi, "base")
         h = 1e-6 * max(abs(vals[0]), 1.0)
@@ -229,3 +306,60 @@ def _scaled(m, p, decl, fname, kind, j, records, starts, exponents):
     for k in range(len(records)):
         m.rules[k][j] = ("power", i, e, float(f[k]))
     m.laws[p] = (fname, "power", ename)
+
+
+def restore_laws(laws, values, record_values, factors, given=None) -> tuple[dict, list]:
+    """The callable laws of a saved study, found again: ({path: Law}, notes).
+
+    Parameters
+    ----------
+    laws : dict
+        study.json's ``laws`` (path -> {"law", "callable", "formula", ...}).
+    values : dict
+        The study's saved values (the bases).
+    record_values : dict
+        Record name -> its saved values (the law's value there).
+    factors : dict
+        Record name -> its factors.
+    given : dict path -> callable, optional
+        The user's functions; otherwise each is looked up by its qualified name
+        (:func:`resolve_law`).
+
+    A function restored must give every record's saved value at the saved base; one that
+    does not is not the law that was fitted (``given``: ValueError; found by its name: a
+    note). A law not restored is a note saying why: its values and error bars are the
+    saved ones, but nothing can evaluate it again.
+    """
+    given = dict(given or {})
+    callables = {p: e for p, e in laws.items() if e.get("law") == "callable"}
+    unknown = sorted(set(given) - set(callables))
+    if unknown:
+        raise ValueError(f"laws names {', '.join(unknown)}, which is not a callable law of "
+                         f"the study ({', '.join(callables) or 'none'})")
+    out, notes = {}, []
+    for path, entry in callables.items():
+        ref = entry.get("callable", "?")
+        fn = given.get(path) or resolve_law(ref)
+        if fn is None:
+            why = ("a lambda or a function local to another cannot be found by its name"
+                   if "<" in ref else "it is not importable here")
+            notes.append(f"the law of {path} ({ref}) is not restored: {why}; the values and "
+                         "error bars are the saved ones, but the law cannot be evaluated "
+                         f"again (load_study(folder, laws={{{path!r}: function}}) restores "
+                         "it)")
+            continue
+        law = Law(fn, entry.get("formula"))
+        for rec, fac in factors.items():
+            want = record_values[rec][path]
+            got = float(law(values[path], fac))
+            if not np.isclose(got, want, rtol=1e-9, atol=1e-12):
+                msg = (f"the law of {path} ({law.reference}) gives {got:.10g} for record "
+                       f"{rec!r} at the saved base {values[path]:.10g}; the study saved "
+                       f"{want:.10g}: it is not the law that was fitted")
+                if path in given:
+                    raise ValueError(f"laws[{path!r}]: {msg}")
+                notes.append(msg + "; not restored")
+                break
+        else:
+            out[path] = law
+    return out, notes

@@ -23,6 +23,7 @@ import dataclasses
 import functools
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from ..io.runfolder import OutputFolder
 from .assemble import bound_flags, build_result, grid_term
 from .fit_folder import load_fit
 from .result import FitResult, write_fit_files
+from .study_map import Law, law_entry, parse_law, restore_laws
 from .uncertainty import correlated_covariance, residual_correlation
 
 __all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]
@@ -61,7 +63,9 @@ class StudyResult:
         Study name -> ``"shared"``, ``"base"``, ``"exponent"`` or ``"record"``.
     laws : dict
         Scaled scalar path -> {"factor", "law" ("linear", "power" or "callable"),
-        "exponent"}.
+        "exponent"}; a callable law also "callable" (its ``"module:qualname"``),
+        "formula" (the declared text or None) and "importable"
+        (:class:`~mol_drum.inverse.study_map.Law`).
     per_record : dict of str -> FitResult
         Each record's fit at the study's optimum: its scene, values, model, residuals and
         figure; its stderr and covariance are the study's, propagated through the laws
@@ -69,7 +73,11 @@ class StudyResult:
     chi2_dof : float
         sum(r^2) / (N - p) over all records.
     n_solves, wall_s, converged, message, warnings, diagnostics
-        As :class:`FitResult` (diagnostics: the finer-grid ``check``, ``coarse`` values).
+        As :class:`FitResult` (diagnostics: the finer-grid ``check``, ``coarse`` values,
+        ``at_bound``).
+    law_functions : dict
+        Scaled scalar path -> its callable :class:`~mol_drum.inverse.study_map.Law`, where
+        it can be evaluated (after :func:`load_study`: only the laws it restored).
     """
 
     records: tuple
@@ -98,7 +106,11 @@ class StudyResult:
                  f"{self.wall_s:.1f} s"]
         for n, v in self.values.items():
             if self.kinds.get(n) != "record":
-                lines.append(f"  {n:34s} {v:12.5g} +- {self.stderr[n]:.3g}  ({self.kinds[n]})")
+                law = self.laws.get(n, {})
+                how = f", law {law['callable']}" + (f" = {law['formula']}" if law.get(
+                    "formula") else "") if law.get("law") == "callable" else ""
+                lines.append(f"  {n:34s} {v:12.5g} +- {self.stderr[n]:.3g}  "
+                             f"({self.kinds[n]}{how})")
         rows = self.table()
         width = max(16, *(len(r) + 2 for r in self.records))
         lines.append(f"  {'parameter':34s}" + "".join(f"{r:>{2 * width}s}"
@@ -171,7 +183,10 @@ def _law_panel(ax, res, path):
     elif path in res.law_functions:
         fn = res.law_functions[path]
         ax.plot(f, [fn(base, res.factors[r]) for r in res.records], "-",
-                label="law (callable)")
+                label=f"law {law['callable']}")
+    else:                               # a loaded study whose law was not found again
+        ax.set_title(f"law {law.get('callable', 'callable')} not restored: not drawn",
+                     fontsize=7)
     ax.set_xlabel(fname or "record")
     ax.set_ylabel(path)
     ax.legend(fontsize=7)
@@ -195,15 +210,27 @@ def write_study_files(res: StudyResult, folder: Path) -> None:
         write_fit_files(res.per_record[name], sub)
 
 
-def load_study(folder) -> StudyResult:
+def load_study(folder, laws=None) -> StudyResult:
     """The StudyResult saved in ``folder`` (each record's FitResult by
-    :func:`~mol_drum.inverse.load_fit`); a callable law is not restored (its curve is not
-    drawn).
+    :func:`~mol_drum.inverse.load_fit`).
+
+    A callable law (:class:`~mol_drum.inverse.study_map.Law`) is found again by its
+    qualified name when it is importable at module level, or taken from ``laws``, and is
+    kept only if it gives the saved values; otherwise the result's ``warnings`` (and a
+    ``UserWarning``) say that it is not restored: its values and error bars are the saved
+    ones, its curve is not drawn and :meth:`StudyResult.systematics` refuses.
+
+    Parameters
+    ----------
+    folder : path
+    laws : dict path -> callable, optional
+        The callable laws' functions (scalar paths, as :attr:`StudyResult.laws`).
 
     Raises
     ------
     ValueError
-        One message naming the folder: a missing or unreadable file.
+        One message naming the folder: a missing or unreadable file; or a function of
+        ``laws`` that does not give the saved values.
     """
     folder = Path(folder)
     for f in STUDY_FILES:
@@ -219,6 +246,11 @@ def load_study(folder) -> StudyResult:
         per = {r: load_fit(folder / "records" / r) for r in info["records"]}
     except (OSError, ValueError, TypeError, KeyError) as exc:
         raise ValueError(f"{folder} is not a readable mol_drum study: {exc}") from None
+    functions, notes = restore_laws(info["laws"], info["values"],
+                                    {r: f.values for r, f in per.items()}, info["factors"],
+                                    laws)
+    for note in notes:
+        warnings.warn(f"{folder}: {note}", UserWarning, stacklevel=2)
     return StudyResult(
         records=tuple(info["records"]), factors=info["factors"], values=info["values"],
         stderr=info["stderr"], covariance=info["covariance"],
@@ -226,7 +258,8 @@ def load_study(folder) -> StudyResult:
         per_record=per, chi2_dof=float(info["chi2_dof"]),
         n_solves=int(info.get("n_solves", 0)), wall_s=float(info.get("wall_s", 0.0)),
         converged=bool(info.get("converged", True)), message=str(info.get("message", "")),
-        warnings=tuple(info.get("warnings", ())), diagnostics=info.get("diagnostics", {}))
+        warnings=tuple(info.get("warnings", ())) + tuple(notes),
+        diagnostics=info.get("diagnostics", {}), law_functions=functions)
 
 
 def assemble_study(study, found, decl, clock) -> StudyResult:
@@ -279,7 +312,8 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
                         for i, a in enumerate(nm)},
             correlation={a: {b: float(cr[i, j]) for j, b in enumerate(nm)}
                          for i, a in enumerate(nm)}, wall_s=wall)
-    laws = {p: {"factor": f, "law": k if isinstance(k, str) else "callable", "exponent": e}
+    laws = {p: {"factor": f, "law": k if isinstance(k, str) else "callable", "exponent": e,
+                **({} if isinstance(k, str) else law_entry(k))}
             for p, (f, k, e) in m.laws.items()}
     n_flicker = sum(rec.shape[0] - 1 for fwd in fwds for rec in fwd.records if rec.flicker)
     return StudyResult(
@@ -293,9 +327,10 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
         diagnostics={"check": check, "coarse": dict(zip(m.names, map(float, z_c))),
                      "at_bound": at_bound,
                      "declared": {"shared": list(decl["shared"]),
-                                  "scale": {k: v if isinstance(v, (str, tuple, list))
-                                            else "callable" for k, v in decl["scale"].items()}}},
-        law_functions={p: k for p, (f, k, e) in m.laws.items() if callable(k)})
+                                  "scale": {k: law_entry(parse_law(k, v)[1]) if
+                                            parse_law(k, v)[0] is None else law_entry(v)
+                                            for k, v in decl["scale"].items()}}},
+        law_functions={p: k for p, (f, k, e) in m.laws.items() if isinstance(k, Law)})
 
 
 def _record_part(study, k, z_c, z_f, found, full) -> dict:
