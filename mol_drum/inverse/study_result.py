@@ -10,6 +10,8 @@ A study folder (:meth:`StudyResult.save`, :func:`load_study`):
 ``summary.csv``            one row per parameter, one column per record: its value there
                            and its standard error (propagated through the laws)
 ``study.png``              each scaled parameter against its factor, with the law
+``systematics.csv``        with ``save(systematics=)``: the refits' spread
+                           (:meth:`StudyResult.systematics`, ``read_systematics``)
 ``records/NAME/``          each record's fit folder (:meth:`FitResult.save`'s files:
                            fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv,
                            fit.png), its error bars the study's
@@ -18,28 +20,22 @@ A study folder (:meth:`StudyResult.save`, :func:`load_study`):
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import functools
-import json
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..io.provenance import write_json
 from ..io.runfolder import OutputFolder
 from .assemble import bound_flags, build_result, grid_term
-from .fit_folder import load_fit
-from .result import FitResult, write_fit_files
-from .study_map import Law, law_entry, parse_law, restore_laws
+from .result import FitResult
+from .study_folder import STUDY_FILES, load_study, write_study_files
+from .study_map import Law, law_entry, parse_law
 from .uncertainty import correlated_covariance, residual_correlation
 
-__all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]
-
-STUDY_FILES = ("study.json", "summary.csv", "study.png")
+__all__ = ["StudyResult", "load_study", "assemble_study", "write_study_files", "STUDY_FILES"]
 
 
 @dataclass(frozen=True)
@@ -98,9 +94,10 @@ class StudyResult:
     diagnostics: dict = field(default_factory=dict)
     law_functions: dict = field(default_factory=dict, repr=False, compare=False)
 
-    def summary(self) -> str:
+    def summary(self, systematics=None) -> str:
         """The study's parameters, then one column per record: value +- sd of every free
-        path there (``=`` shared, ``~`` scaled)."""
+        path there (``=`` shared, ``~`` scaled); with ``systematics`` (from
+        :meth:`systematics`) its table after them."""
         lines = [f"study of {len(self.records)} records: chi2/dof {self.chi2_dof:.3f}"
                  f"{'' if self.converged else ' (NOT converged)'}, {self.n_solves} solves, "
                  f"{self.wall_s:.1f} s"]
@@ -121,7 +118,36 @@ class StudyResult:
             lines.append(f"{tag} {path:34s}" + "".join(
                 f"{f'{v:.5g} +- {s:.2g}':>{2 * width}s}" for v, s in cells))
         lines += [f"  warning: {w}" for w in self.warnings]
+        if systematics is not None:
+            lines.append(systematics.summary())
         return "\n".join(lines)
+
+    def systematics(self, variants=None, executor=None, progress=None):
+        """The study refitted under the usual alternatives, from its fitted values (each
+        record's camera model, blur -/+ sd, illumination, the polish grid one step finer,
+        D_i free, the pulse width free, each half, each record left out), over
+        ``executor``: the statistical sd beside the systematic spread
+        (:func:`mol_drum.inverse.study_systematics.study_systematics`).
+
+        Parameters
+        ----------
+        variants : sequence of str, optional
+            Names of :data:`~mol_drum.inverse.systematics.VARIANTS` or
+            ``"without:NAME"`` (default all).
+        executor : concurrent.futures.Executor, optional
+            Runs the refits in parallel (a callable law must then be picklable).
+        progress : Progress, optional
+            Updated as the refits finish.
+
+        Returns
+        -------
+        Systematics
+            Its ``summary()`` is :meth:`summary`'s ``systematics=`` table; ``save(folder)``
+            writes ``systematics.csv`` into this study's folder (its manifest lists it).
+        """
+        from .study_systematics import study_systematics
+
+        return study_systematics(self, variants, executor, progress)
 
     def table(self) -> dict:
         """path -> [(value, sd) per record] of every physical free path."""
@@ -154,12 +180,15 @@ class StudyResult:
                 "converged": self.converged, "message": self.message,
                 "warnings": list(self.warnings), "diagnostics": self.diagnostics}
 
-    def save(self, folder, *, overwrite: bool = False, provenance=None) -> list[Path]:
-        """Write the study folder (module docstring), all or nothing
+    def save(self, folder, *, overwrite: bool = False, provenance=None,
+             systematics=None) -> list[Path]:
+        """Write the study folder (module docstring; with ``systematics``, from
+        :meth:`systematics`, its ``systematics.csv`` too), all or nothing
         (:class:`mol_drum.io.runfolder.OutputFolder`: new, empty, or with ``overwrite`` a
         folder mol_drum wrote)."""
         return OutputFolder(folder, force=overwrite, what="study", provenance=provenance
-                            ).write(functools.partial(write_study_files, self))
+                            ).write(functools.partial(write_study_files, self,
+                                                      systematics=systematics))
 
 
 def _law_panel(ax, res, path):
@@ -190,76 +219,6 @@ def _law_panel(ax, res, path):
     ax.set_xlabel(fname or "record")
     ax.set_ylabel(path)
     ax.legend(fontsize=7)
-
-
-def write_study_files(res: StudyResult, folder: Path) -> None:
-    """study.json, summary.csv, study.png and records/NAME/ into ``folder``."""
-    folder = Path(folder)
-    write_json(folder / "study.json", res.to_json())
-    with open(folder / "summary.csv", "w", newline="", encoding="utf-8") as fh:
-        out = csv.writer(fh)
-        out.writerow(["parameter", "kind"] + [c for r in res.records
-                                               for c in (r, f"{r}_stderr")])
-        for path, cells in res.table().items():
-            kind = res.kinds.get(path, "record")
-            out.writerow([path, kind] + [f"{x:.10g}" for v, s in cells for x in (v, s)])
-    res.figure().savefig(folder / "study.png", dpi=110)
-    for name in res.records:
-        sub = folder / "records" / name
-        sub.mkdir(parents=True)
-        write_fit_files(res.per_record[name], sub)
-
-
-def load_study(folder, laws=None) -> StudyResult:
-    """The StudyResult saved in ``folder`` (each record's FitResult by
-    :func:`~mol_drum.inverse.load_fit`).
-
-    A callable law (:class:`~mol_drum.inverse.study_map.Law`) is found again by its
-    qualified name when it is importable at module level, or taken from ``laws``, and is
-    kept only if it gives the saved values; otherwise the result's ``warnings`` (and a
-    ``UserWarning``) say that it is not restored: its values and error bars are the saved
-    ones, its curve is not drawn and :meth:`StudyResult.systematics` refuses.
-
-    Parameters
-    ----------
-    folder : path
-    laws : dict path -> callable, optional
-        The callable laws' functions (scalar paths, as :attr:`StudyResult.laws`).
-
-    Raises
-    ------
-    ValueError
-        One message naming the folder: a missing or unreadable file; or a function of
-        ``laws`` that does not give the saved values.
-    """
-    folder = Path(folder)
-    for f in STUDY_FILES:
-        if not (folder / f).is_file():
-            raise ValueError(f"{folder} does not hold a mol_drum study: {f} is missing")
-    try:
-        info = json.loads((folder / "study.json").read_text(encoding="utf-8"))
-        keys = ("records", "factors", "values", "stderr", "covariance", "correlation",
-                "kinds", "laws", "chi2_dof")
-        missing = [k for k in keys if k not in info]
-        if not isinstance(info, dict) or missing:
-            raise ValueError(f"study.json lacks {', '.join(missing)}")
-        per = {r: load_fit(folder / "records" / r) for r in info["records"]}
-    except (OSError, ValueError, TypeError, KeyError) as exc:
-        raise ValueError(f"{folder} is not a readable mol_drum study: {exc}") from None
-    functions, notes = restore_laws(info["laws"], info["values"],
-                                    {r: f.values for r, f in per.items()}, info["factors"],
-                                    laws)
-    for note in notes:
-        warnings.warn(f"{folder}: {note}", UserWarning, stacklevel=2)
-    return StudyResult(
-        records=tuple(info["records"]), factors=info["factors"], values=info["values"],
-        stderr=info["stderr"], covariance=info["covariance"],
-        correlation=info["correlation"], kinds=info["kinds"], laws=info["laws"],
-        per_record=per, chi2_dof=float(info["chi2_dof"]),
-        n_solves=int(info.get("n_solves", 0)), wall_s=float(info.get("wall_s", 0.0)),
-        converged=bool(info.get("converged", True)), message=str(info.get("message", "")),
-        warnings=tuple(info.get("warnings", ())) + tuple(notes),
-        diagnostics=info.get("diagnostics", {}), law_functions=functions)
 
 
 def assemble_study(study, found, decl, clock) -> StudyResult:

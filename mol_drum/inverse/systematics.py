@@ -16,6 +16,10 @@ sqrt(sd_half^2 - sd^2) by itself, which is removed in quadrature before the shif
 the spread (a split-half consistency test measures only what the halves disagree on beyond
 their noise).
 
+A study (:meth:`mol_drum.inverse.study_result.StudyResult.systematics`,
+:mod:`.study_systematics`) is refitted under the same variants through
+:func:`refit_variants`, with each record left out in place of (beside) the halves.
+
 The variants are not independent draws from a distribution of models: the spread is a
 fair scale of how much the fit's modelling choices matter, not a confidence interval
 (docs/inverse.md, "Systematics").
@@ -39,7 +43,8 @@ from ..numerics.grid import Grid
 from .settings import Polish
 
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
-           "FILE", "FINER"]
+           "refit_variants", "scene_bounds", "camera_variant", "finer_polish",
+           "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA", "HALVES"]
 
 #: The file :meth:`Systematics.save` writes into a fit folder.
 FILE = "systematics.csv"
@@ -164,12 +169,17 @@ def _base(res) -> dict:
         if "cross_section.blur_mm" in res.values:
             cs_ph = dataclasses.replace(cs_ph, blur_mm=res.values["cross_section.blur_mm"])
         section = (res.section_data, cs_ph)
-    bounds = {n: tuple(b) for n, b in s.bounds.items() if n in s.free and None not in b
-              and not n.startswith(("photometry.", "cross_section."))}
     return dict(diagram=res.data, scene=res.scene, free=tuple(s.free), tie=dict(s.tie),
-                bounds=bounds, photometry=photometry, start="scene", grid=s.grid,
+                bounds=scene_bounds(s), photometry=photometry, start="scene", grid=s.grid,
                 solver=s.solver, polish=s.polish, cross_section=section,
                 limits=dataclasses.replace(s.limits, basins=False))
+
+
+def scene_bounds(settings) -> dict:
+    """The finite bounds of a fit's free scene parameters (its ``FitSettings``), as
+    ``fit(bounds=)`` takes them."""
+    return {n: tuple(b) for n, b in settings.bounds.items() if n in settings.free
+            and None not in b and not n.startswith(("photometry.", "cross_section."))}
 
 
 def variant_requests(res, variants=None) -> tuple[dict, list[str]]:
@@ -190,48 +200,79 @@ def variant_requests(res, variants=None) -> tuple[dict, list[str]]:
 
 def _variant(res, name, kw):
     """The fit keywords of one variant, or why it does not apply (a str)."""
-    ph, free = kw["photometry"], tuple(kw["free"])
-    if name == "exposure":
-        if ph.affine != "fit":
-            return "the row exposure needs affine='fit'"
-        kw["photometry"] = dataclasses.replace(
-            ph, exposure="uniform" if ph.exposure == "row" else "row")
-    elif name in ("blur-", "blur+"):
-        if "photometry.blur_mm" not in free:
-            return "the blur is not fitted"
-        sd = res.stderr["photometry.blur_mm"]
-        b = res.values["photometry.blur_mm"] + (sd if name == "blur+" else -sd)
-        kw["photometry"] = dataclasses.replace(ph, blur_mm=max(b, 0.0))
-        kw["free"] = tuple(n for n in free if n != "photometry.blur_mm")
-    elif name == "illumination":
-        kw["photometry"] = dataclasses.replace(
-            ph, illumination="uniform" if ph.illumination != "uniform" else "linear")
+    free = tuple(kw["free"])
+    if name in CAMERA:
+        ph = camera_variant(name, kw["photometry"], free, res.values, res.stderr)
+        if isinstance(ph, str):
+            return ph
+        kw["photometry"] = ph
+        if name in ("blur-", "blur+"):
+            kw["free"] = tuple(n for n in free if n != "photometry.blur_mm")
     elif name == "finer-polish":
-        p = kw["polish"]
-        if p is None:
-            return "the fit was not polished"
-        g = p.grid
-        kw["polish"] = Polish(Grid(*(int(round(FINER * n)) for n in
-                                     (g.nx, g.n_inner, g.n_surface))), p.solver, p.steps)
+        kw["polish"] = finer_polish(kw["polish"])
+        if isinstance(kw["polish"], str):
+            return kw["polish"]
     elif name == "inner-diffusion":
         if "diffusion.inner_axial" in free:
             return "diffusion.inner_axial is already free"
-        d = res.values.get("diffusion.surface_axial", res.scene.diffusion.surface_axial)
-        kw["scene"] = res.scene.replace(**{"diffusion.inner_axial": 0.01 * d,
-                                           "diffusion.inner_radial": 0.01 * d})
+        kw["scene"] = inner_diffusion_scene(res.scene, res.values)
         kw["free"] = free + ("diffusion.inner_axial",)
-        kw["tie"] = {**kw["tie"], "diffusion.inner_radial": "diffusion.inner_axial"}
+        kw["tie"] = {**kw["tie"], **INNER_TIE}
     elif name == "pulse-width":
         if "initial.width" in free:
             return "initial.width is already free"
         kw["free"] = free + ("initial.width",)
     elif name in HALVES:
-        d = kw["diagram"]
-        mid = 0.5 * (d.x_edges[0] + d.x_edges[-1])
-        keep = d.x < mid if name == "left-half" else d.x >= mid
-        kw["diagram"] = Diagram(d.x, d.t, d.values, kind=d.kind, sigma=d.sigma,
-                                valid=d.valid & keep[None, :], inverted=d.inverted)
+        kw["diagram"] = half_diagram(kw["diagram"], name)
     return kw
+
+
+#: The variants that change a record's camera model (:func:`camera_variant`).
+CAMERA = ("exposure", "blur-", "blur+", "illumination")
+#: The inner layer's diffusion freed as one value (:func:`inner_diffusion_scene`).
+INNER_TIE = {"diffusion.inner_radial": "diffusion.inner_axial"}
+
+
+def camera_variant(name, ph, free, values, stderr, blur="photometry.blur_mm"):
+    """The Photometry ``ph`` of a record under the camera variant ``name`` (one of
+    :data:`CAMERA`), with its fitted ``values`` and ``stderr`` (the blur's under the name
+    ``blur``); or why it does not apply (a str)."""
+    if name == "exposure":
+        if ph.affine != "fit":
+            return "the row exposure needs affine='fit'"
+        return dataclasses.replace(ph, exposure="uniform" if ph.exposure == "row" else "row")
+    if name in ("blur-", "blur+"):
+        if blur not in free:
+            return "the blur is not fitted"
+        b = values[blur] + (stderr[blur] if name == "blur+" else -stderr[blur])
+        return dataclasses.replace(ph, blur_mm=max(b, 0.0))
+    return dataclasses.replace(
+        ph, illumination="uniform" if ph.illumination != "uniform" else "linear")
+
+
+def finer_polish(p):
+    """The Polish one step finer (x :data:`FINER` cells), or why not (a str)."""
+    if p is None:
+        return "the fit was not polished"
+    g = p.grid
+    return Polish(Grid(*(int(round(FINER * n)) for n in (g.nx, g.n_inner, g.n_surface))),
+                  p.solver, p.steps)
+
+
+def inner_diffusion_scene(scene, values):
+    """``scene`` with D_x^i = D_r^i = 0.01 of the fitted D_x^s: the start of a free inner
+    diffusion (the inner layer's is 0 in the paper's model)."""
+    d = values.get("diffusion.surface_axial", scene.diffusion.surface_axial)
+    return scene.replace(**{"diffusion.inner_axial": 0.01 * d,
+                            "diffusion.inner_radial": 0.01 * d})
+
+
+def half_diagram(d, name):
+    """The diagram ``d`` with only its left or right half (by x) valid."""
+    mid = 0.5 * (d.x_edges[0] + d.x_edges[-1])
+    keep = d.x < mid if name == "left-half" else d.x >= mid
+    return Diagram(d.x, d.t, d.values, kind=d.kind, sigma=d.sigma,
+                   valid=d.valid & keep[None, :], inverted=d.inverted)
 
 
 def refit_task(kw):
@@ -258,24 +299,37 @@ def systematics(res, variants=None, executor=None, progress=None) -> Systematics
         A variant name not in :data:`VARIANTS`.
     """
     requests, notes = variant_requests(res, variants)
-    outcomes = map_ordered(refit_task, list(requests.values()), executor, progress=progress)
+    return refit_variants(res.values, res.stderr, requests, notes, refit_task, executor,
+                          progress, subsets=HALVES)
+
+
+def refit_variants(values, stderr, requests, notes, task, executor=None, progress=None,
+                   subsets=()) -> Systematics:
+    """The :class:`Systematics` of ``task(request)`` (-> values, stderr, converged, polish
+    converged) for every ``requests`` {variant: request} around ``values``, over
+    ``executor``: a fit's refits (:func:`refit_task`) or a study's
+    (:func:`mol_drum.inverse.study_systematics.study_systematics`). A variant in
+    ``subsets`` refits part of the data: its own noise, sqrt(sd_variant^2 - sd^2), is
+    removed from its shifts in quadrature (module docstring)."""
+    notes = list(notes)
+    outcomes = map_ordered(task, list(requests.values()), executor, progress=progress)
     shifts = {}
     for name, o in zip(requests, outcomes):
         if not o.ok:
             notes.append(f"{name} failed: {o.error}")
             continue
-        values, stderr, converged, polished = o.value
+        got, errs, converged, polished = o.value
         if not (converged and polished):
             notes.append(f"{name}: the refit did not converge"
                          + ("" if polished else " (its polish)"))
         shifts[name] = {}
-        for n, v in res.values.items():
-            s = values.get(n, math.nan) - v
-            if name in HALVES and n in stderr:      # the half's own noise, in quadrature
-                noise2 = max(stderr[n] ** 2 - res.stderr[n] ** 2, 0.0)
+        for n, v in values.items():
+            s = got.get(n, math.nan) - v
+            if name in subsets and n in errs:       # the subset's own noise, in quadrature
+                noise2 = max(errs[n] ** 2 - stderr[n] ** 2, 0.0)
                 s = math.copysign(math.sqrt(max(s * s - noise2, 0.0)), s)
             shifts[name][n] = s
-    return collect(res.values, res.stderr, shifts, notes)
+    return collect(values, stderr, shifts, notes)
 
 
 def collect(values, stderr, shifts, notes=()) -> Systematics:

@@ -62,6 +62,9 @@ def test_a_lambda_is_not_restored_and_says_so(tmp_path, anonymous):
     assert back.law_functions == {}
     assert any("cannot be evaluated again" in w for w in back.warnings)
     assert "not restored" in back.figure().axes[0].get_title()
+    with pytest.raises(ValueError, match="cannot be evaluated again, so the study cannot be "
+                                         "refitted"):
+        back.systematics()
     # the user can give it back, and it is checked against the saved values
     again = load_study(tmp_path / "s", laws={A0: lambda b, f: b * f["omega"]})
     assert set(again.law_functions) == {A0}
