@@ -1,6 +1,7 @@
 """Command line of a study: ``python -m mol_drum study STUDY.toml --out DIR``.
 
-  python -m mol_drum study STUDY.toml [--workers N | --dask ADDRESS] [--force] --out DIR
+  python -m mol_drum study STUDY.toml [--workers N | --dask ADDRESS] [--force]
+      [--systematics [VARIANTS]] --out DIR
 
 STUDY.toml lists the records and the shared and scaled parameters; file names are relative
 to the TOML's folder::
@@ -50,6 +51,8 @@ from .settings import FIT_SOLVER, POLISH_GRID, FitLimits, Polish
 from .start import default_scene
 from .study import Record, fit_study
 from .study_result import write_study_files
+from .study_systematics import WITHOUT
+from .systematics import VARIANTS
 
 __all__ = ["register", "read_study", "STUDY_KEYS", "RECORD_KEYS", "FIT_KEYS"]
 
@@ -71,12 +74,27 @@ def register(subparsers) -> None:
                    help="output folder: new, empty, or with --force a previous output")
     p.add_argument("--force", action="store_true",
                    help="replace a folder mol_drum wrote (only its own files)")
+    p.add_argument("--systematics", nargs="?", const="all", metavar="VARIANTS",
+                   help="also refit the study under the usual alternatives (each record's "
+                        "camera model, finer polish, D_i, pulse width, each half, each "
+                        "record left out), or only the comma-separated VARIANTS "
+                        "(e.g. exposure,without:w1), and write systematics.csv")
     add_engine_options(p)       # --workers N | --dask ADDRESS|local: the records' solves
     p.set_defaults(handler=_study)
 
 
+def _variants(text, records):
+    """--systematics: None (not asked), "all" (every variant) or checked names, before
+    any solve."""
+    if text is None or text == "all":
+        return text
+    allowed = list(VARIANTS) + [f"{WITHOUT}{r.name}" for r in records]
+    return [require_choice("--systematics", v.strip(), allowed) for v in text.split(",")]
+
+
 def _study(args) -> int:
     records, options, inputs = read_study(args.study)
+    variants = _variants(getattr(args, "systematics", None), records)
     engine, _ = engine_from_args(args)
     out = OutputFolder(args.out, force=args.force, what="study", rescue=True,
                        label="--out folder",
@@ -85,9 +103,12 @@ def _study(args) -> int:
                                              inputs=inputs))
     with engine as pool:
         res = fit_study(records, executor=pool, **options)
-    out.write(functools.partial(write_study_files, res))
-    print(res.summary())
-    print(f"  output    study.json, summary.csv, study.png, records/ in {out.shown}")
+        spread = None if variants is None else res.systematics(
+            None if variants == "all" else variants, executor=pool)
+    out.write(functools.partial(write_study_files, res, systematics=spread))
+    print(res.summary(spread))
+    print(f"  output    study.json, summary.csv, study.png, "
+          f"{'' if spread is None else 'systematics.csv, '}records/ in {out.shown}")
     if not res.converged:
         print(f"mol_drum: error: the study did not converge ({res.message}); the folder "
               "holds the last point reached", file=sys.stderr)

@@ -4,6 +4,7 @@ mol_drum wrote), and random TOML never giving a traceback."""
 
 import contextlib
 import io
+import json
 import os
 import re
 from unittest import mock
@@ -91,6 +92,29 @@ def test_the_command_is_the_api_s_study(folder, done):
     assert back.kinds[H] == "shared" and back.kinds["flow.A[0]"] == "base"
     assert {p.name for p in done.iterdir()} >= {"study.json", "summary.csv", "study.png",
                                                  "records", "provenance.json"}
+
+
+@pytest.mark.slow
+def test_systematics_on_the_command_line(folder, done):
+    rc, err = run(["study", "study.toml", "--out", "spread", "--systematics", "without:w1.6"],
+                  folder)
+    assert rc == 0, err
+    from mol_drum.inverse.systematics import read_systematics
+
+    table = read_systematics(folder / "spread" / "systematics.csv")
+    assert set(table.shifts) == {"without:w1.6"}
+    assert table.values == pytest.approx({n: v for n, v in load_study(done).values.items()
+                                          if n in table.values})
+    manifest = json.loads((folder / "spread" / "provenance.json").read_text())
+    assert "systematics.csv" in manifest["outputs"]
+
+
+def test_a_bad_systematics_variant_is_exit_2_before_any_solve(folder):
+    with mock.patch("mol_drum.inverse.study_cli.fit_study") as work:
+        rc, err = run(["study", "study.toml", "--out", "never3", "--systematics",
+                       "exposure,without:w2"], folder)
+    assert rc == 2 and "--systematics" in err.strip().splitlines()[-1]
+    assert not work.called and not (folder / "never3").exists()
 
 
 def test_force_rules(folder, done):
