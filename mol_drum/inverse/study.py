@@ -284,10 +284,20 @@ class StudyForward:
             z = z0 if self.best[1] is None else self.best[1]
             status, active = 0, np.zeros(len(m.names))
             message = "time budget exhausted: the values are the best point reached"
-        evals = self.evaluate(z)
         if status == 0 and message.startswith("time budget"):
             polish = None               # as a fit: no polish after the budget ran out
-        check, z_final, evals_final, J_full = self.polish(z, evals, polish, lo, hi)
+        if polish is None:
+            self.jacobian(z)            # the error bars' columns, the records in parallel
+        evals = self.evaluate(z)
+        try:
+            check, z_final, evals_final, J_full = self.polish(z, evals, polish, lo, hi)
+        except BudgetExceeded:          # as a fit: the coarse point, not a half polish
+            for fwd in self.fwds:
+                fwd.deadline = None
+            self.jacobian(z)
+            check, z_final, evals_final, J_full = None, z, self.evaluate(z), None
+            status, message = 0, "time budget exhausted in the polish: the values are the " \
+                "coarse grid's optimum"
         return dict(z=z, z_final=z_final, evals=evals_final, check=check, status=status,
                     message=message, active=active, ran_out=status == 0 and
                     message.startswith("time budget"), J_full=J_full)

@@ -64,3 +64,20 @@ def test_the_study_s_polish_moves_to_the_fine_grid_optimum(data, pair):
     far = abs(coarse - ref.values[D])
     assert far > 3 * ref.stderr[D]                          # the fit grid's bias
     assert abs(study.values[f"r:{D}"] - ref.values[D]) < 0.1 * far
+
+
+def test_a_budget_spent_in_the_polish_returns_the_coarse_optimum(data, monkeypatch):
+    from mol_drum.inverse import study as study_module
+    from mol_drum.inverse.forward import BudgetExceeded
+
+    def spent(*args, **kwargs):
+        raise BudgetExceeded("the time budget ran out")
+
+    monkeypatch.setattr(study_module, "polish_steps", spent)
+    res = fit_study([Record(data, START, photometry=PHOTOMETRY, name="r")], free=(D, A0),
+                    grid=GRID, solver=SOLVER, polish=Polish(FINE, SOLVER, steps=1),
+                    limits=LIMITS)
+    assert not res.converged and res.diagnostics["check"] is None
+    assert any("time budget exhausted in the polish" in w for w in res.warnings)
+    assert res.values[f"r:{D}"] == res.diagnostics["coarse"][f"r:{D}"]
+    assert res.stderr[f"r:{D}"] > 0
