@@ -311,11 +311,12 @@ class StudyForward:
         return other
 
     def polish(self, z, evals, polish, lo, hi):
-        """The finer-grid check and polish, as a fit's: :func:`~mol_drum.inverse.polish.
-        polish_steps` on the study's stacked residual with the polish grid's own Jacobian
-        through the map (:data:`~mol_drum.inverse.polish.POLISH_JACOBIAN`) -> (check, z,
-        per record evaluations at z, per record full Jacobians at the coarse z); with
-        ``polish`` None: (None, z, ``evals``, None)."""
+        """The finer-grid check and polish, as a fit's:
+        :func:`~mol_drum.inverse.polish.polish_steps` on the study's stacked residual with
+        the polish grid's own Jacobian through the map
+        (:data:`~mol_drum.inverse.polish.POLISH_JACOBIAN`) -> (check, z, per record
+        evaluations at z, per record full Jacobians at the coarse z); with ``polish``
+        None: (None, z, ``evals``, None)."""
         if polish is None:
             return None, z, evals, None
         fine = self.on(polish.grid, polish.solver, POLISH_JACOBIAN)

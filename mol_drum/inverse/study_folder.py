@@ -1,6 +1,7 @@
-"""A study folder written and read back (:meth:`mol_drum.inverse.study_result.StudyResult.
-save`, :func:`load_study`): the files of :mod:`.study_result`'s table, each record's fit
-folder, and ``systematics.csv`` when the study's systematics were saved with it."""
+"""A study folder written and read back
+(:meth:`~mol_drum.inverse.study_result.StudyResult.save`, :func:`load_study`): the files of
+:mod:`.study_result`'s table, each record's fit folder, and ``systematics.csv`` when the
+study's systematics were saved with it."""
 
 from __future__ import annotations
 
@@ -50,13 +51,15 @@ def load_study(folder, laws=None):
     qualified name when it is importable at module level, or taken from ``laws``, and is
     kept only if it gives the saved values; otherwise the result's ``warnings`` (and a
     ``UserWarning``) say that it is not restored: its values and error bars are the saved
-    ones, its curve is not drawn and :meth:`StudyResult.systematics` refuses.
+    ones, its curve is not drawn and
+    :meth:`~mol_drum.inverse.study_result.StudyResult.systematics` refuses.
 
     Parameters
     ----------
     folder : path
     laws : dict path -> callable, optional
-        The callable laws' functions (scalar paths, as :attr:`StudyResult.laws`).
+        The callable laws' functions (scalar paths, as
+        :attr:`~mol_drum.inverse.study_result.StudyResult.laws`).
 
     Raises
     ------

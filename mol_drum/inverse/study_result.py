@@ -336,8 +336,8 @@ def _study_warnings(found) -> list[str]:
 
 def _z_steps(study, z) -> np.ndarray:
     """Each study parameter's finite-difference step: the smallest of the records' steps
-    of the paths it sets, through the map (for :func:`~mol_drum.inverse.assemble.
-    bound_flags`)."""
+    of the paths it sets, through the map (for
+    :func:`~mol_drum.inverse.assemble.bound_flags`)."""
     m = study.smap
     steps = np.full(len(m.names), np.inf)
     for k, fwd in enumerate(study.fwds):
