@@ -10,6 +10,8 @@ A study folder (:meth:`StudyResult.save`, :func:`load_study`):
 ``summary.csv``            one row per parameter, one column per record: its value there
                            and its standard error (propagated through the laws)
 ``study.png``              each scaled parameter against its factor, with the law
+``systematics.csv``        with ``save(systematics=)``: the refits' spread
+                           (:meth:`StudyResult.systematics`, ``read_systematics``)
 ``records/NAME/``          each record's fit folder (:meth:`FitResult.save`'s files:
                            fit.json, scene_fitted.toml, model_diagram.csv, residuals.csv,
                            fit.png), its error bars the study's
@@ -18,26 +20,22 @@ A study folder (:meth:`StudyResult.save`, :func:`load_study`):
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import functools
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..io.provenance import write_json
 from ..io.runfolder import OutputFolder
-from .assemble import build_result
-from .fit_folder import load_fit
-from .result import FitResult, write_fit_files
-from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
+from .assemble import bound_flags, build_result, grid_term
+from .result import FitResult
+from .study_folder import STUDY_FILES, load_study, write_study_files
+from .study_map import Law, law_entry, parse_law
+from .uncertainty import correlated_covariance, residual_correlation
 
-__all__ = ["StudyResult", "load_study", "assemble_study", "STUDY_FILES"]
-
-STUDY_FILES = ("study.json", "summary.csv", "study.png")
+__all__ = ["StudyResult", "load_study", "assemble_study", "write_study_files", "STUDY_FILES"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +59,9 @@ class StudyResult:
         Study name -> ``"shared"``, ``"base"``, ``"exponent"`` or ``"record"``.
     laws : dict
         Scaled scalar path -> {"factor", "law" ("linear", "power" or "callable"),
-        "exponent"}.
+        "exponent"}; a callable law also "callable" (its ``"module:qualname"``),
+        "formula" (the declared text or None) and "importable"
+        (:class:`~mol_drum.inverse.study_map.Law`).
     per_record : dict of str -> FitResult
         Each record's fit at the study's optimum: its scene, values, model, residuals and
         figure; its stderr and covariance are the study's, propagated through the laws
@@ -69,7 +69,11 @@ class StudyResult:
     chi2_dof : float
         sum(r^2) / (N - p) over all records.
     n_solves, wall_s, converged, message, warnings, diagnostics
-        As :class:`FitResult` (diagnostics: the finer-grid ``check``, ``coarse`` values).
+        As :class:`FitResult` (diagnostics: the finer-grid ``check``, ``coarse`` values,
+        ``at_bound``).
+    law_functions : dict
+        Scaled scalar path -> its callable :class:`~mol_drum.inverse.study_map.Law`, where
+        it can be evaluated (after :func:`load_study`: only the laws it restored).
     """
 
     records: tuple
@@ -90,15 +94,20 @@ class StudyResult:
     diagnostics: dict = field(default_factory=dict)
     law_functions: dict = field(default_factory=dict, repr=False, compare=False)
 
-    def summary(self) -> str:
+    def summary(self, systematics=None) -> str:
         """The study's parameters, then one column per record: value +- sd of every free
-        path there (``=`` shared, ``~`` scaled)."""
+        path there (``=`` shared, ``~`` scaled); with ``systematics`` (from
+        :meth:`systematics`) its table after them."""
         lines = [f"study of {len(self.records)} records: chi2/dof {self.chi2_dof:.3f}"
                  f"{'' if self.converged else ' (NOT converged)'}, {self.n_solves} solves, "
                  f"{self.wall_s:.1f} s"]
         for n, v in self.values.items():
             if self.kinds.get(n) != "record":
-                lines.append(f"  {n:34s} {v:12.5g} +- {self.stderr[n]:.3g}  ({self.kinds[n]})")
+                law = self.laws.get(n, {})
+                how = f", law {law['callable']}" + (f" = {law['formula']}" if law.get(
+                    "formula") else "") if law.get("law") == "callable" else ""
+                lines.append(f"  {n:34s} {v:12.5g} +- {self.stderr[n]:.3g}  "
+                             f"({self.kinds[n]}{how})")
         rows = self.table()
         width = max(16, *(len(r) + 2 for r in self.records))
         lines.append(f"  {'parameter':34s}" + "".join(f"{r:>{2 * width}s}"
@@ -109,7 +118,36 @@ class StudyResult:
             lines.append(f"{tag} {path:34s}" + "".join(
                 f"{f'{v:.5g} +- {s:.2g}':>{2 * width}s}" for v, s in cells))
         lines += [f"  warning: {w}" for w in self.warnings]
+        if systematics is not None:
+            lines.append(systematics.summary())
         return "\n".join(lines)
+
+    def systematics(self, variants=None, executor=None, progress=None):
+        """The study refitted under the usual alternatives, from its fitted values (each
+        record's camera model, blur -/+ sd, illumination, the polish grid one step finer,
+        D_i free, the pulse width free, each half, each record left out), over
+        ``executor``: the statistical sd beside the systematic spread
+        (:func:`mol_drum.inverse.study_systematics.study_systematics`).
+
+        Parameters
+        ----------
+        variants : sequence of str, optional
+            Names of :data:`~mol_drum.inverse.systematics.VARIANTS` or
+            ``"without:NAME"`` (default all).
+        executor : concurrent.futures.Executor, optional
+            Runs the refits in parallel (a callable law must then be picklable).
+        progress : Progress, optional
+            Updated as the refits finish.
+
+        Returns
+        -------
+        Systematics
+            Its ``summary()`` is :meth:`summary`'s ``systematics=`` table; ``save(folder)``
+            writes ``systematics.csv`` into this study's folder (its manifest lists it).
+        """
+        from .study_systematics import study_systematics
+
+        return study_systematics(self, variants, executor, progress)
 
     def table(self) -> dict:
         """path -> [(value, sd) per record] of every physical free path."""
@@ -142,12 +180,15 @@ class StudyResult:
                 "converged": self.converged, "message": self.message,
                 "warnings": list(self.warnings), "diagnostics": self.diagnostics}
 
-    def save(self, folder, *, overwrite: bool = False, provenance=None) -> list[Path]:
-        """Write the study folder (module docstring), all or nothing
+    def save(self, folder, *, overwrite: bool = False, provenance=None,
+             systematics=None) -> list[Path]:
+        """Write the study folder (module docstring; with ``systematics``, from
+        :meth:`systematics`, its ``systematics.csv`` too), all or nothing
         (:class:`mol_drum.io.runfolder.OutputFolder`: new, empty, or with ``overwrite`` a
         folder mol_drum wrote)."""
         return OutputFolder(folder, force=overwrite, what="study", provenance=provenance
-                            ).write(functools.partial(write_study_files, self))
+                            ).write(functools.partial(write_study_files, self,
+                                                      systematics=systematics))
 
 
 def _law_panel(ax, res, path):
@@ -171,62 +212,13 @@ def _law_panel(ax, res, path):
     elif path in res.law_functions:
         fn = res.law_functions[path]
         ax.plot(f, [fn(base, res.factors[r]) for r in res.records], "-",
-                label="law (callable)")
+                label=f"law {law['callable']}")
+    else:                               # a loaded study whose law was not found again
+        ax.set_title(f"law {law.get('callable', 'callable')} not restored: not drawn",
+                     fontsize=7)
     ax.set_xlabel(fname or "record")
     ax.set_ylabel(path)
     ax.legend(fontsize=7)
-
-
-def write_study_files(res: StudyResult, folder: Path) -> None:
-    """study.json, summary.csv, study.png and records/NAME/ into ``folder``."""
-    folder = Path(folder)
-    write_json(folder / "study.json", res.to_json())
-    with open(folder / "summary.csv", "w", newline="", encoding="utf-8") as fh:
-        out = csv.writer(fh)
-        out.writerow(["parameter", "kind"] + [c for r in res.records
-                                               for c in (r, f"{r}_stderr")])
-        for path, cells in res.table().items():
-            kind = res.kinds.get(path, "record")
-            out.writerow([path, kind] + [f"{x:.10g}" for v, s in cells for x in (v, s)])
-    res.figure().savefig(folder / "study.png", dpi=110)
-    for name in res.records:
-        sub = folder / "records" / name
-        sub.mkdir(parents=True)
-        write_fit_files(res.per_record[name], sub)
-
-
-def load_study(folder) -> StudyResult:
-    """The StudyResult saved in ``folder`` (each record's FitResult by
-    :func:`~mol_drum.inverse.load_fit`); a callable law is not restored (its curve is not
-    drawn).
-
-    Raises
-    ------
-    ValueError
-        One message naming the folder: a missing or unreadable file.
-    """
-    folder = Path(folder)
-    for f in STUDY_FILES:
-        if not (folder / f).is_file():
-            raise ValueError(f"{folder} does not hold a mol_drum study: {f} is missing")
-    try:
-        info = json.loads((folder / "study.json").read_text(encoding="utf-8"))
-        keys = ("records", "factors", "values", "stderr", "covariance", "correlation",
-                "kinds", "laws", "chi2_dof")
-        missing = [k for k in keys if k not in info]
-        if not isinstance(info, dict) or missing:
-            raise ValueError(f"study.json lacks {', '.join(missing)}")
-        per = {r: load_fit(folder / "records" / r) for r in info["records"]}
-    except (OSError, ValueError, TypeError, KeyError) as exc:
-        raise ValueError(f"{folder} is not a readable mol_drum study: {exc}") from None
-    return StudyResult(
-        records=tuple(info["records"]), factors=info["factors"], values=info["values"],
-        stderr=info["stderr"], covariance=info["covariance"],
-        correlation=info["correlation"], kinds=info["kinds"], laws=info["laws"],
-        per_record=per, chi2_dof=float(info["chi2_dof"]),
-        n_solves=int(info.get("n_solves", 0)), wall_s=float(info.get("wall_s", 0.0)),
-        converged=bool(info.get("converged", True)), message=str(info.get("message", "")),
-        warnings=tuple(info.get("warnings", ())), diagnostics=info.get("diagnostics", {}))
 
 
 def assemble_study(study, found, decl, clock) -> StudyResult:
@@ -247,10 +239,15 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
             blocks.append((slice(sl.start + row, sl.stop + row), valid, rho, s2))
         row += p["J"].shape[0]
     cov, _ = correlated_covariance(J, blocks)
-    check = found["check"]
-    if check:
-        delta = np.r_[z_f - z_c, np.zeros(len(full) - len(m.names))]
-        cov = cov + np.diag(grid_systematic(delta) ** 2)
+    se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
+    check, warnings = found["check"], _study_warnings(found)
+    if check:                   # the fit's grid term, the untaken step when unconverged
+        linear = {f"{rec.name}:{n}" for rec, fwd in zip(study.records, fwds)
+                  for n in fwd.full_names()[fwd.n_phys:]}
+        cov = cov + np.diag(grid_term(full, m.names, [n not in linear for n in full],
+                                      se_stat, check, warnings) ** 2)
+    at_bound = bound_flags(m.names, z_f, m.lower, m.upper, _z_steps(study, z_f),
+                           se_stat[:len(m.names)], warnings)
     values = dict(zip(m.names, map(float, z_f)))
     for p in parts:
         values.update({n: v for n, v in p["values"].items() if n not in values})
@@ -259,7 +256,6 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
         corr = cov / np.outer(se, se)
     table = lambda M: {a: {b: float(M[i, j]) for j, b in enumerate(full)}  # noqa: E731
                        for i, a in enumerate(full)}
-    warnings = _study_warnings(m, found)
     r = np.concatenate([e[0] for e in found["evals"]])
     wall = time.perf_counter() - clock[0]
     per_record = {}
@@ -275,7 +271,8 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
                         for i, a in enumerate(nm)},
             correlation={a: {b: float(cr[i, j]) for j, b in enumerate(nm)}
                          for i, a in enumerate(nm)}, wall_s=wall)
-    laws = {p: {"factor": f, "law": k if isinstance(k, str) else "callable", "exponent": e}
+    laws = {p: {"factor": f, "law": k if isinstance(k, str) else "callable", "exponent": e,
+                **({} if isinstance(k, str) else law_entry(k))}
             for p, (f, k, e) in m.laws.items()}
     n_flicker = sum(rec.shape[0] - 1 for fwd in fwds for rec in fwd.records if rec.flicker)
     return StudyResult(
@@ -287,10 +284,12 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
         n_solves=study.n_solves + sum(f.n_solves for f in fwds), wall_s=wall,
         converged=found["status"] > 0, message=found["message"], warnings=tuple(warnings),
         diagnostics={"check": check, "coarse": dict(zip(m.names, map(float, z_c))),
+                     "at_bound": at_bound,
                      "declared": {"shared": list(decl["shared"]),
-                                  "scale": {k: v if isinstance(v, (str, tuple, list))
-                                            else "callable" for k, v in decl["scale"].items()}}},
-        law_functions={p: k for p, (f, k, e) in m.laws.items() if callable(k)})
+                                  "scale": {k: law_entry(parse_law(k, v)[1]) if
+                                            parse_law(k, v)[0] is None else law_entry(v)
+                                            for k, v in decl["scale"].items()}}},
+        law_functions={p: k for p, (f, k, e) in m.laws.items() if isinstance(k, Law)})
 
 
 def _record_part(study, k, z_c, z_f, found, full) -> dict:
@@ -307,7 +306,8 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
             G[fwd.n_phys + j, full.index(f"{rec.name}:{n}")] = 1.0
         return G
 
-    J_full = fwd.full_jacobian(m.theta(k, z_c))
+    J_full = fwd.full_jacobian(m.theta(k, z_c)) if found.get("J_full") is None else \
+        found["J_full"][k]                # the polish grid's, as a fit's error bars
     r_k, _, _, coefs = found["evals"][k]
     diagnostics, warnings = {}, list(job.warnings)
     fields = build_result(fwd, m.theta(k, z_f), r_k, coefs, J_full, None, diagnostics,
@@ -325,14 +325,25 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
                 values={f"{rec.name}:{n}": fields["values"][n] for n in lin})
 
 
-def _study_warnings(m, found) -> list[str]:
+def _study_warnings(found) -> list[str]:
     out = []
     if found["ran_out"]:
         out.append(found["message"])
     elif found["status"] == 0:
         out.append("the optimiser stopped after max_nfev evaluations without converging")
-    hit = [n for n, a in zip(m.names, found["active"]) if a != 0]
-    if hit:
-        out.append(f"the study stopped on a bound of {', '.join(hit)}: widen the bounds or "
-                   "fix the parameter")
     return out
+
+
+def _z_steps(study, z) -> np.ndarray:
+    """Each study parameter's finite-difference step: the smallest of the records' steps
+    of the paths it sets, through the map (for
+    :func:`~mol_drum.inverse.assemble.bound_flags`)."""
+    m = study.smap
+    steps = np.full(len(m.names), np.inf)
+    for k, fwd in enumerate(study.fwds):
+        theta = m.theta(k, z)
+        h = fwd.fd_steps(theta[:fwd.n_phys])
+        G = m.derivative(k, z)[:fwd.n_phys]
+        for j, i in zip(*np.nonzero(G)):
+            steps[i] = min(steps[i], abs(h[j] / G[j, i]))
+    return np.where(np.isfinite(steps), steps, 0.0)
