@@ -24,9 +24,7 @@ MODULES = sorted(PACKAGE.rglob("*.py"))
 
 MAX_LINES = 80
 #: Functions allowed over MAX_LINES, until the item named beside each is merged.
-LONG_ALLOWED = {
-    "analysis/inner.py:track_inner",        # 82 lines; analysis/inner.py is the paper branch's
-}
+LONG_ALLOWED: set = set()
 
 
 def _docstring_lines(node) -> int:

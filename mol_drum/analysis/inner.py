@@ -231,28 +231,8 @@ def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
                            f"no faint peak apart from the surface pulses in the last {end_rows}"
                            " rows: a high D washes the welled-up tracer out, or the record is "
                            "too short for it to reach the surface")
-    reach = int(np.ceil(3.0 / dx)) + 1
-    centre = np.full((n_t, len(cand)), np.nan)
-    height = np.full((n_t, len(cand)), np.nan)
-    lost = np.full(len(cand), np.nan)
-    why = [""] * len(cand)
-    for p, k in enumerate(cand):
-        pos = float(x[k])
-        for i in range(n_t - 1, -1, -1):
-            j = int(np.clip(np.searchsorted(x, pos), 0, n_x - 1))
-            lo, hi = max(j - reach, 1), min(j + reach, n_x - 2)
-            m = lo + int(np.argmax(curv[i, lo:hi + 1]))
-            c = curv[i, m]
-            if m in (lo, hi) or c < min_snr * noise:
-                why[p] = "faded"
-                break
-            a, b = curv[i, m - 1], curv[i, m + 1]
-            pos = float(x[m] + 0.5 * dx * (a - b) / (a - 2 * c + b))
-            if not _clear(pos, surf[i], clear_mm):
-                why[p] = "met a surface pulse"
-                break
-            centre[i, p], height[i, p] = pos, c
-        lost[p] = diagram.t[i] if why[p] else np.nan
+    centre, height, lost, why = _follow(curv, x, dx, diagram.t, cand, surf, min_snr * noise,
+                                        clear_mm)
     seen = np.isfinite(centre).any(axis=0)          # a candidate that faded at once is none
     centre, height, lost = centre[:, seen], height[:, seen], lost[seen]
     why = [w for w, k in zip(why, seen) if k]
@@ -270,6 +250,48 @@ def track_inner(diagram: Diagram, surface: PulseTracks, *, end_rows: int = 10,
                            f"{window_rows} rows going back (too faint or too blurred to "
                            "follow: a high D, strong noise)", trace=which)
     return InnerTracks(tracks, xs, vs, trace=which)
+
+
+def _follow(curv, x, dx, t, cand, surf, floor, clear_mm):
+    """Follow each candidate column of ``cand`` back from the last row of ``curv`` (the
+    smoothed negative curvature, (n_t, n_x), on columns ``x`` of width ``dx``, mm) as the
+    nearest curvature maximum within one pixel plus 3 mm, refined to sub-pixel by a
+    parabola, until it falls below ``floor`` or comes within ``clear_mm`` of a surface
+    pulse (``surf``, (n_t, n_p) positions, mm; rows at times ``t``, h).
+
+    Returns
+    -------
+    centre, height : ndarray (n_t, len(cand))
+        Positions (mm) and curvatures, NaN where the trace is not seen.
+    lost : ndarray
+        The time (h) each trace was lost at going back, NaN when followed to row 0.
+    why : list of str
+        "faded", "met a surface pulse" or "" for each.
+    """
+    n_t, n_x = curv.shape
+    reach = int(np.ceil(3.0 / dx)) + 1
+    centre = np.full((n_t, len(cand)), np.nan)
+    height = np.full((n_t, len(cand)), np.nan)
+    lost = np.full(len(cand), np.nan)
+    why = [""] * len(cand)
+    for p, k in enumerate(cand):
+        pos = float(x[k])
+        for i in range(n_t - 1, -1, -1):
+            j = int(np.clip(np.searchsorted(x, pos), 0, n_x - 1))
+            lo, hi = max(j - reach, 1), min(j + reach, n_x - 2)
+            m = lo + int(np.argmax(curv[i, lo:hi + 1]))
+            c = curv[i, m]
+            if m in (lo, hi) or c < floor:
+                why[p] = "faded"
+                break
+            a, b = curv[i, m - 1], curv[i, m + 1]
+            pos = float(x[m] + 0.5 * dx * (a - b) / (a - 2 * c + b))
+            if not _clear(pos, surf[i], clear_mm):
+                why[p] = "met a surface pulse"
+                break
+            centre[i, p], height[i, p] = pos, c
+        lost[p] = t[i] if why[p] else np.nan
+    return centre, height, lost, why
 
 
 def _surface_positions(surface, n_t):
