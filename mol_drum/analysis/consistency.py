@@ -7,22 +7,30 @@ or after the record; fitted or analysed as it is, it gives a converged fit or pu
 outside the drum, without a word. Refused (``ValueError`` naming the option):
 
 * x outside [0, L] (L the drum's length, or the diagram's right edge when no geometry is
-  given), by more than half a column of the section;
+  given), by more than half a column of the section; below 0 even with neither (the drum's
+  axis starts at x = 0);
 * r outside [r_inner, r_outer] (when a geometry is given), by more than half a row;
 * a time later than the diagram's last row (by more than half its median row interval), or
   than ``duration_h``.
 
 Warned: a section whose x range differs from the diagram's by more than a column of either
-(a photo of part of the drum, or a calibration that does not match the frames').
+(a photo of part of the drum, or a calibration that does not match the frames'), once per
+section and diagram (``analyse`` checks with its option names, then ``paper_estimates``
+again).
 """
 
 from __future__ import annotations
 
 import warnings
+import weakref
 
 import numpy as np
 
 __all__ = ["check_section"]
+
+#: id(section) -> weak references to the diagrams its x range was warned against (a warning
+#: once per pair; the entry goes with the section).
+_WARNED: dict = {}
 
 
 def check_section(section, *, diagram=None, geometry=None, duration_h=None,
@@ -69,6 +77,9 @@ def check_section(section, *, diagram=None, geometry=None, duration_h=None,
     if length is not None and (xe.min() < -dx or xe.max() > length + dx):
         raise ValueError(f"{names['x']}: the section spans x = {xe.min():g}..{xe.max():g} mm, "
                          f"outside the drum's [0, {length:g}] mm")
+    if xe.min() < -dx:
+        raise ValueError(f"{names['x']}: the section spans x = {xe.min():g}..{xe.max():g} mm, "
+                         "below 0: the drum's axis starts at x = 0")
     if geometry is not None:
         ri, ro = float(geometry.r_inner), float(geometry.r_outer)
         if re_.min() < ri - dr or re_.max() > ro + dr:
@@ -88,7 +99,23 @@ def check_section(section, *, diagram=None, geometry=None, duration_h=None,
     if diagram is not None:
         de = np.asarray(diagram.x_edges, float)
         tol = max(2 * dx, float(np.abs(np.diff(de)).max()))
-        if abs(xe.min() - de[0]) > tol or abs(xe.max() - de[-1]) > tol:
+        if (abs(xe.min() - de[0]) > tol or abs(xe.max() - de[-1]) > tol) \
+                and _first_time(section, diagram):
             warnings.warn(f"{names['x']}: the section spans x = {xe.min():g}..{xe.max():g} "
                           f"mm, the diagram {de[0]:g}..{de[-1]:g} mm: check both "
                           "calibrations", stacklevel=3)
+
+
+def _first_time(section, diagram) -> bool:
+    """True the first time ``section`` is warned about against ``diagram``."""
+    try:
+        refs = _WARNED.get(id(section))
+        if refs is None:
+            refs = _WARNED[id(section)] = []
+            weakref.finalize(section, _WARNED.pop, id(section), None)
+        if any(ref() is diagram for ref in refs):
+            return False
+        refs.append(weakref.ref(diagram))
+    except TypeError:                           # not weakly referable: warn every time
+        return True
+    return True

@@ -222,8 +222,11 @@ def paper_estimates(diagram: Diagram, cross_section=None, *, n_A: int = 4, n_B: 
     (the Cramer-Rao bound), so a 13-row (6 min) velocity sample scatters by ~4 mm/h.
     ``geometry`` (a :class:`~mol_drum.model.params.Geometry`) gives r_i and r_s for Eq. (5)
     (default the paper's 20 and 40 mm); ``track_options`` go to
-    :func:`~mol_drum.analysis.pulses.track_pulses`.
+    :func:`~mol_drum.analysis.pulses.track_pulses`. A cross-section outside the drum (with
+    ``geometry``) or the diagram's x range, or after its last row, is refused before any
+    work (:func:`~mol_drum.analysis.consistency.check_section`).
     """
+    from .consistency import check_section
     from .cross_section import CrossSection
     from .inner import thickness_from_velocities, track_inner
     from .layers import estimate_thickness, inner_pulses
@@ -231,6 +234,7 @@ def paper_estimates(diagram: Diagram, cross_section=None, *, n_A: int = 4, n_B: 
     if cross_section is not None and not isinstance(cross_section, CrossSection):
         raise ValueError(f"cross_section must be a CrossSection or None, got "
                          f"{type(cross_section).__name__}")
+    check_section(cross_section, diagram=diagram, geometry=geometry)   # before the work
     if not isinstance(inner, bool):
         raise ValueError(f"inner must be True or False, got {inner!r}")
     tracks = track_pulses(diagram, **track_options)
@@ -252,7 +256,8 @@ def paper_estimates(diagram: Diagram, cross_section=None, *, n_A: int = 4, n_B: 
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 est.thickness_section = estimate_thickness(cross_section)
-            est.inner_pulses = inner_pulses(cross_section, r_b=est.thickness_section.r_b)
+            est.inner_pulses = inner_pulses(cross_section, r_b=est.thickness_section.r_b,
+                                            geometry=geometry, diagram=diagram)
             for w in caught:
                 warnings.warn(str(w.message), stacklevel=2)
         except ValueError as exc:

@@ -225,14 +225,27 @@ def inner_pulses(cross_section: CrossSection, *, r_b=None, prominence: float = 0
     geometry : Geometry, optional
     diagram : Diagram, optional
         The drum and the record the section goes with: a section outside the drum or after
-        the record is refused (:func:`mol_drum.analysis.consistency.check_section`).
+        the record is refused (:func:`mol_drum.analysis.consistency.check_section`). With
+        neither, only x < 0 can be refused, and a warning says what to pass.
 
     Returns
     -------
     InnerPulses
+
+    Warns
+    -----
+    UserWarning
+        Without ``geometry`` and ``diagram``: the section cannot be checked against the
+        drum, so its pulses may lie outside it.
     """
     cs = _check(cross_section)
     check_section(cs, diagram=diagram, geometry=geometry)
+    if geometry is None and diagram is None:
+        warnings.warn(f"inner_pulses: the section (x = {cs.x_edges[0]:g}..{cs.x_edges[-1]:g} "
+                      f"mm, r = {cs.r_edges[0]:g}..{cs.r_edges[-1]:g} mm) is not checked "
+                      "against the drum; pass geometry= (its length and radii) and diagram= "
+                      "(the record) to refuse one outside the drum or after the record",
+                      stacklevel=2)
     from scipy.ndimage import gaussian_filter1d
     from scipy.signal import find_peaks
 

@@ -8,6 +8,7 @@ from PIL import Image
 
 from mol_drum.analysis.cross_section import CrossSection
 from mol_drum.analysis.layers import estimate_thickness, inner_pulses
+from mol_drum.model.params import Geometry
 
 L, RI, RS = 345.0, 20.0, 40.0
 PULSES = np.array([70.0, 120.0, 160.0, 172.5, 185.0, 225.0, 275.0])
@@ -48,7 +49,7 @@ def test_thickness_and_inner_pulses_from_a_stretched_jpeg_photo(tmp_path):
     assert est.thickness == pytest.approx(3.6, abs=0.1) and est.level
     assert 0 < est.stderr < 0.1
     assert est.window_mm == pytest.approx((172.5 - 51.75, 172.5 + 51.75))
-    found = inner_pulses(cs)
+    found = inner_pulses(cs, geometry=Geometry())
     assert found.x == pytest.approx(PULSES, abs=0.5)
     assert found.width == pytest.approx(np.full(7, 5.0), abs=1.0)
 
@@ -114,4 +115,4 @@ def test_a_transparent_part_of_the_photo_is_masked_not_read(tmp_path):
     cs = CrossSection.from_image(tmp_path / "cut.png", x_mm=(0, L), r_mm=(RS, RI), t_h=5.0,
                                  invert=True)
     assert not cs.valid[:, :40].any() and cs.valid[:, 40:].all()
-    assert inner_pulses(cs).x == pytest.approx(PULSES, abs=0.6)
+    assert inner_pulses(cs, geometry=Geometry()).x == pytest.approx(PULSES, abs=0.6)

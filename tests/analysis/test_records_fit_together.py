@@ -79,3 +79,35 @@ def test_analyse_refuses_them_before_the_analysis(tmp_path, capsys, option, valu
     assert main(args) == 2
     err = capsys.readouterr().err
     assert words in err and not (tmp_path / "r").exists()
+
+
+def test_a_bare_inner_pulses_says_what_to_pass_and_refuses_what_it_can():
+    """Without the drum or the record a section cannot be checked against them: a warning
+    names geometry= and diagram=; x below 0 is outside every drum and is refused."""
+    with pytest.warns(UserWarning, match="not checked against the drum; pass geometry="):
+        inner_pulses(_section(x_mm=(400.0, 745.0)), r_b=36.8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inner_pulses(_section(), r_b=36.8, geometry=Geometry())
+        inner_pulses(_section(), r_b=36.8, diagram=_diagram())
+    with pytest.raises(ValueError, match="below 0: the drum's axis starts at x = 0"):
+        inner_pulses(_section(x_mm=(-100.0, 245.0)), r_b=36.8)
+
+
+@pytest.mark.parametrize("kw, words", BAD[:2])
+def test_paper_estimates_refuses_them_before_the_work(kw, words):
+    from mol_drum.analysis.diffusivity import paper_estimates
+
+    with pytest.raises(ValueError, match=words):
+        paper_estimates(_diagram(), _section(**kw), geometry=Geometry())
+
+
+def test_a_section_over_part_of_the_diagram_is_warned_once_in_analyse_and_estimates():
+    d, cs = _diagram(), _section(x_mm=(0.0, 100.0))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_section(cs, diagram=d, names={"x": "--section-x-mm"})
+        check_section(cs, diagram=d)
+        check_section(cs, diagram=_diagram())            # another record: warned again
+    assert [str(w.message)[:16] for w in caught] == ["--section-x-mm: ",
+                                                     "cross_section.x_"]
