@@ -52,6 +52,8 @@ __all__ = ["diagram_from_frames", "EXPOSURES"]
 
 #: Named exposure normalisations (a pixel box is the fourth choice).
 EXPOSURES = ("median", "bright")
+#: Channels that read 0 on white (no colour): no flat-field frame can be read in them.
+ZERO_ON_WHITE = ("redness", "saturation")
 
 
 def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None, times=None,
@@ -93,7 +95,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
         A flat-field frame: the same view with a uniform white target over the drum, the same
         lamp and camera settings. Each frame's band is divided by the flat's band column by
         column (a lamp brighter in the middle than at the ends then reads flat), and an
-        exposure box by the flat's box.
+        exposure box by the flat's box. Not with ``redness`` or ``saturation``
+        (:data:`ZERO_ON_WHITE`): a white target reads 0 in them.
     dark : str, path-like or float, optional
         The camera's black level (a lens-cap frame of the frames' size, or a level in [0, 1)
         of full scale), subtracted from every frame and the flat before the exposure and
@@ -128,6 +131,11 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     x0, x1 = calibration("x_mm", x_mm)
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
     skip_bad, invert = require_flag("skip_bad", skip_bad), require_flag("invert", invert)
+    if flat is not None and isinstance(channel, str) and channel in ZERO_ON_WHITE:
+        raise ValueError(f"flat = {str(flat)!r}: channel={channel!r} is zero on a white target "
+                         "(it has no colour), so a flat-field frame reads 0 in it and cannot "
+                         "divide the band; leave flat out, or use it with channel='luma', "
+                         "'red', 'green' or 'blue' (invert=True for a dark tracer)")
     opts = _Reading((r0, r1, c0, c1), channel, invert, _exposure(exposure), flat, dark)
     report = None if progress is None else as_progress(progress)
     video = isinstance(frames, (str, Path)) and Path(frames).suffix.lower() in VIDEO_SUFFIXES
@@ -205,7 +213,10 @@ class _Reading:
         except ValueError as exc:
             raise _OptionError(str(exc)) from None
         if self.flat is not None:
-            flat_px = load_pixels(self.flat)
+            try:
+                flat_px = load_pixels(self.flat)
+            except ValueError as exc:
+                raise _OptionError(f"flat: {exc}") from None
             if flat_px[0].shape[:2] != tuple(shape):
                 raise _OptionError(f"flat: {Path(self.flat).name} is "
                                    f"{flat_px[0].shape[1]} x {flat_px[0].shape[0]} pixels, "
@@ -266,8 +277,8 @@ def _flat(pixels, crop, channel, box, name, black=0.0):
         warnings.simplefilter("ignore", RuntimeWarning)          # all-NaN columns: refused
         profile = np.nanmean(band, axis=0)
     if not np.all(profile > 0):
-        raise _OptionError(f"flat: {name} is black or transparent in some columns of the "
-                           "band: not a flat-field frame")
+        raise _OptionError(f"flat: {name} is black, transparent or zero in channel="
+                           f"{channel!r} in some columns of the band: not a flat-field frame")
     card = None
     if box is not None and not isinstance(box, str):
         card = _box_mean(data, alpha, scale, channel, box, f"flat: {name}", black)

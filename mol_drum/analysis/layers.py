@@ -173,7 +173,8 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
         raise ValueError(f"no boundary between mixed and unmixed tracer found in x = "
                          f"{centre - half:.0f}..{centre + half:.0f} mm: the largest contrast "
                          f"between the top rows and the inner rows is {big:.3g} (noise "
-                         f"{noise:.3g}); is the tracer bright (invert=) and the crop right?")
+                         f"{noise:.3g}); " + _upside_down(cs, half_window_mm, level_mm,
+                                                          min_stripe_mm))
     dx = float(np.median(np.diff(cs.x)))
     xs, rs = _stripes(cs.x[cols], r_b, ok, min_columns=max(1, int(np.ceil(min_stripe_mm / dx))))
     if xs.size == 0:
@@ -204,6 +205,29 @@ def estimate_thickness(cross_section: CrossSection, *, half_window_mm=None,
                              stripes_r_b=rs, window_mm=(centre - half, centre + half),
                              n_columns=int(ok.sum()), level=level, slope_mm=slope,
                              warnings=notes)
+
+
+def _upside_down(cs, *options) -> str:
+    """The advice when no boundary shows: r_mm reversed if the section read the other way up
+    shows one, else what else to check (the flipped section is a "model" one: not flipped
+    again)."""
+    if cs.kind == "photo":
+        flipped = CrossSection(cs.x, cs.r, cs.values[::-1], t_h=cs.t_h, kind="model",
+                               sigma=cs.sigma, valid=cs.valid[::-1])
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                other = estimate_thickness(flipped, half_window_mm=options[0],
+                                           level_mm=options[1], min_stripe_mm=options[2])
+        except ValueError:
+            other = None
+        if other is not None:
+            top, bottom = cs.r_edges[-1], cs.r_edges[0]
+            return (f"r_mm looks reversed: read the other way up (r_mm = ({top:g}, "
+                    f"{bottom:g}), the outer wall at the top of the photo) the section shows "
+                    f"a boundary {other.thickness:.2f} mm below the outer wall")
+    return ("is the tracer bright (invert=), the crop right, and r_mm the radii of the "
+            "photo's top and bottom edges (the outer wall at the top)?")
 
 
 def inner_pulses(cross_section: CrossSection, *, r_b=None, prominence: float = 0.2,

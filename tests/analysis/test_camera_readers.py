@@ -125,3 +125,69 @@ def test_float_pixels_outside_0_1_are_flagged(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert np.all(read_image(tmp_path / "g.tif")[0] == 0.5)
+
+
+# -- messages that say what the user did (reliability-3 R3-17, the camera rows) -------------
+
+def _red_frames(folder, n=3):
+    folder.mkdir()
+    for i in range(n):
+        a = np.full((12, 20, 3), 230, np.uint8)
+        a[:, 5 + i, 1:] = 40                              # a red bead on white
+        Image.fromarray(a).save(folder / f"f{i}.png")
+    return folder
+
+
+FRAMES = dict(x_mm=(0, 20), cols=(0, 20), rows=(2, 10), every_h=0.1)
+
+
+@pytest.mark.parametrize("channel", ["redness", "saturation"])
+def test_a_flat_field_in_a_channel_that_is_zero_on_white_is_refused_naming_both(tmp_path,
+                                                                                 channel):
+    f = _red_frames(tmp_path / "f")
+    Image.fromarray(np.full((12, 20, 3), 250, np.uint8)).save(tmp_path / "flat.png")
+    with pytest.raises(ValueError, match=rf"^flat = '.*flat\.png': channel='{channel}' is "
+                                         "zero on a white target"):
+        Diagram.from_frames(f, **FRAMES, channel=channel, flat=tmp_path / "flat.png")
+    Diagram.from_frames(f, **FRAMES, channel="green", invert=True, flat=tmp_path / "flat.png")
+
+
+def test_a_flat_that_cannot_be_read_is_named_and_never_skipped_as_a_frame(tmp_path):
+    f = _red_frames(tmp_path / "f")
+    with pytest.raises(ValueError, match=r"^flat: .*nope\.png: no such image file"):
+        Diagram.from_frames(f, **FRAMES, flat=tmp_path / "nope.png", skip_bad=True)
+
+
+def test_a_frame_that_is_a_folder_a_link_loop_or_a_dangling_link_says_so(tmp_path):
+    f = _red_frames(tmp_path / "f")
+    (f / "f3.png").mkdir()
+    (f / "f4.png").symlink_to("f5.png")
+    (f / "f5.png").symlink_to("f4.png")
+    (f / "f6.png").symlink_to("gone.png")
+    cases = {"f3.png": "a folder, not an image file",
+             "f4.png": "a symbolic link loop",
+             "f6.png": "a symbolic link to gone.png, which does not exist"}
+    for name, words in cases.items():
+        with pytest.raises(ValueError, match=rf"{name}: {words}"):
+            Diagram.from_frames([f / "f0.png", f / name], **FRAMES)
+    with pytest.warns(UserWarning, match="skipped 4 bad frame") as seen:
+        d = Diagram.from_frames(f, **FRAMES, skip_bad=True)
+    assert d.shape[0] == 3 and all(w in str(seen[0].message) for w in cases.values())
+
+
+def test_a_reversed_r_mm_is_named_when_no_boundary_shows(tmp_path):
+    from mol_drum.analysis.layers import estimate_thickness
+    from tests.analysis.test_cross_section import RI, RS, L, _photo, _section
+
+    _photo(tmp_path / "cut.jpg", _section()[2])
+    upright = CrossSection.from_image(tmp_path / "cut.jpg", x_mm=(0, L), r_mm=(RS, RI),
+                                      t_h=5.0, invert=True)
+    assert estimate_thickness(upright).thickness == pytest.approx(3.6, abs=0.1)
+    reversed_ = CrossSection.from_image(tmp_path / "cut.jpg", x_mm=(0, L), r_mm=(RI, RS),
+                                        t_h=5.0, invert=True)
+    with pytest.raises(ValueError, match=r"r_mm looks reversed: read the other way up "
+                                         r"\(r_mm = \(40, 20\), the outer wall at the top"):
+        estimate_thickness(reversed_)
+    flat = CrossSection(upright.x, upright.r, np.full(upright.shape, 0.5), t_h=5.0)
+    with pytest.raises(ValueError, match=r"and r_mm the radii of the photo's top and bottom"):
+        estimate_thickness(flat)
