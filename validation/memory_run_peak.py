@@ -41,11 +41,21 @@ CASES = {
         + ", ".join(repr(round(5e-4 * i, 6)) for i in range(1, 2001)) + "]\n",
         "60,4,3", []),
 }
+# The pulse count and the flow's harmonics, on the same small run (issue 28: are they worth
+# counting in the estimate?).
+_SMALL = "duration = 0.1\n[observe]\ndiagram_every = 0.01\n"
+for _n in (7, 10**4, 10**5, 10**6, 3 * 10**6):
+    CASES[f"{_n:,} pulses"] = (_SMALL + f"[initial]\ncount = {_n}\n", "60,4,3",
+                               ["--no-figures"])
+for _k in (10**3, 10**4, 10**5, 3 * 10**5):
+    CASES[f"{_k:,} harmonics"] = (
+        _SMALL + "[flow]\nA = [20.0" + ", 0.0" * (_k - 1) + "]\nB = [0.0]\n", "60,4,3",
+        ["--no-figures"])
 
 
 def measure(name, root, work):
     text, grid, flags = CASES[name]
-    scene = work / f"{re.sub(r'[^a-z]+', '_', name)}.toml"
+    scene = work / f"{re.sub(r'[^a-z0-9]+', '_', name)}.toml"
     scene.write_text(text, encoding="utf-8")
     out = work / scene.stem
     cmd = [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "run", str(scene),

@@ -27,6 +27,15 @@ solve returns. Whole ``run`` commands, peak RSS of a child process against the e
 
 gave estimate / peak between 1.13 and 1.20 (10,001 diagram rows with and without figures,
 40 snapshots, 210,000 unknowns).
+
+The pulses of ``initial.count`` and the flow's harmonics (``flow.A``, ``flow.B``) cost
+little each but have no cap of their own. The same script, on a 0.1 h run of 60 x (4 + 3)
+cells without figures (peak 117 MiB with 7 pulses): 10^6 pulses peaked at 139.4 MiB and
+3 x 10^6 at 184.2 MiB, 23.4 bytes a pulse (the centres and the initial field's temporaries;
+the estimate without them was 0.98 of that peak); 10^5 harmonics at 125.4 MiB and
+3 x 10^5 at 149.7 MiB, 117 bytes a harmonic (the scene file's numbers and the flow's tuples).
+They are counted (:data:`BYTES_PER_PULSE`, :data:`BYTES_PER_HARMONIC`). Their time is another
+matter: 3 x 10^6 pulses took 74 s, 3 x 10^5 harmonics 30 s (1.4 s with 7 pulses and 4).
 """
 
 from __future__ import annotations
@@ -36,11 +45,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model.params import Pulses
 from ..model.velocity import surface_velocity
 from ..numerics.integrators import get_integrator
 
 __all__ = ["MemoryEstimate", "estimate_memory", "estimate_figures", "check_memory",
-           "available_memory", "BYTES_PER_UNKNOWN", "BASE_BYTES", "BYTES_PER_QUAD"]
+           "available_memory", "BYTES_PER_UNKNOWN", "BASE_BYTES", "BYTES_PER_QUAD",
+           "BYTES_PER_PULSE", "BYTES_PER_HARMONIC"]
 
 #: Solver work per unknown (state, CVODE's BDF and GMRES vectors, operator, assembly).
 BYTES_PER_UNKNOWN = 800
@@ -60,6 +71,12 @@ BYTES_PER_SNAPSHOT = 400
 #: with 2,000 snapshots (2,005 figures alive at once, peak 6,854 MiB;
 #: 2 MiB gave estimate / peak 0.64), rounded up.
 BYTES_PER_FIGURE = 7 * 2**19
+#: One pulse of ``initial.count``: its centre and the initial field's temporaries, 23.4 bytes
+#: measured from 10^6 and 3 x 10^6 pulses (module docstring), rounded up.
+BYTES_PER_PULSE = 24
+#: One harmonic of ``flow.A`` or ``flow.B``: the scene file's number and the flow's tuple,
+#: 117 bytes measured from 10^5 and 3 x 10^5 harmonics (module docstring), rounded up.
+BYTES_PER_HARMONIC = 128
 
 
 #: How much more steps per cell crossing the Krylov path took at most than at least
@@ -156,6 +173,7 @@ def estimate_memory(scene, grid, *, half: bool | None = False, integrator=None,
     if snaps:
         records["snapshots"] = (snaps * (8 * (n_r * nx + 2) + BYTES_PER_SNAPSHOT),
                                 f"observe.snapshots ({snaps:,} times x {n_r * nx:,} values)")
+    records.update(_scene_parts(scene))
     output = {}
     if outputs and rows:
         output["tables and observables"] = (
@@ -168,6 +186,18 @@ def estimate_memory(scene, grid, *, half: bool | None = False, integrator=None,
     if figures:
         output.update(estimate_figures(rows, nx, n_r, snaps))
     return MemoryEstimate(solver, records, output)
+
+
+def _scene_parts(scene) -> dict:
+    """The pulses and the flow's harmonics, held from the scene's reading to the end."""
+    pulses = scene.initial.count if isinstance(scene.initial, Pulses) else 0
+    harmonics = len(scene.flow.A) + len(scene.flow.B)
+    parts = {"flow harmonics": (BYTES_PER_HARMONIC * harmonics,
+                                f"flow.A and flow.B ({harmonics:,} harmonics)")}
+    if pulses:
+        parts["initial pulses"] = (BYTES_PER_PULSE * pulses,
+                                   f"initial.count = {pulses:,} pulses")
+    return parts
 
 
 def _records(scene) -> tuple[int, int]:

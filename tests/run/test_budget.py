@@ -30,6 +30,25 @@ def test_a_run_that_cannot_fit_is_refused_at_once(scene, grid, words):
     assert "8.0 GiB" in str(info.value) and all(w in str(info.value) for w in words)
 
 
+def test_pulses_and_harmonics_are_counted_and_named():
+    """initial.count and the flow's harmonics have no cap of their own: 3 x 10^6 pulses
+    peaked above the estimate that left them out (measured in run/budget.py)."""
+    from mol_drum import Pulses, SurfaceFlow
+
+    grid = Grid(60, 4, 3)
+    base = estimate_memory(Scene(duration=0.1), grid).total
+    many = Scene(duration=0.1, initial=Pulses(count=2_500_000))
+    assert estimate_memory(many, grid).total - base >= 23 * (2_500_000 - 7)
+    with pytest.raises(ValueError, match=r"initial pulses, .* set by initial\.count = "
+                                         r"2,500,000 pulses"):
+        solve(many, grid, memory_limit=BASE_BYTES + 40 * 2**20)
+    wide = Scene(duration=0.1, flow=SurfaceFlow(A=(20.0,) + (0.0,) * (400_000 - 1), B=(0.0,)))
+    assert estimate_memory(wide, grid).total - base >= 117 * (400_001 - 8)
+    with pytest.raises(ValueError, match=r"flow harmonics, .* set by flow\.A and flow\.B "
+                                         r"\(400,001 harmonics\)"):
+        solve(wide, grid, memory_limit=BASE_BYTES + 40 * 2**20)
+
+
 def test_the_band_solver_is_charged_for_its_band():
     scene, grid = Scene.paper(), Grid(6000, 400, 300)
     band = estimate_memory(scene, grid, integrator=get_integrator("cvode-band"))
@@ -130,12 +149,15 @@ ROWS = "duration = 0.5\n[observe]\ndiagram_every = 0.0001\n"
 #: reliability-3 R3-15: 20,000 snapshot times were estimated at 0.76 of the peak.
 SNAPSHOTS = ("duration = 1.0\n[observe]\ndiagram_every = 0.01\nsnapshots = ["
              + ", ".join(repr(round(5e-5 * i, 6)) for i in range(1, 20001)) + "]\n")
+#: 3 x 10^6 pulses peaked at 1.02 times the estimate that left the pulses out.
+PULSES = "duration = 0.1\n[observe]\ndiagram_every = 0.01\n[initial]\ncount = 3000000\n"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("text, grid, flags", [(ROWS, "300,4,3", []),
                                                (ROWS, "300,4,3", ["--no-figures"]),
-                                               (SNAPSHOTS, "60,4,3", ["--no-figures"])])
+                                               (SNAPSHOTS, "60,4,3", ["--no-figures"]),
+                                               (PULSES, "60,4,3", ["--no-figures"])])
 def test_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, text, grid, flags):
     """Peak RSS of a whole `run` in a child process (getrusage(RUSAGE_CHILDREN) of a wrapper
     that ran only it) <= the estimate <= 1.5 x the peak."""
