@@ -45,10 +45,11 @@ the camera's observation map, used by ``compare`` and the fit),
 :mod:`~mol_drum.analysis.consistency` (a section outside the drum or after the record
 refused),
 :mod:`~mol_drum.analysis.inner` (the inner layer's trajectories in the diagram, Eq. 5),
-:mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data) and
-:mod:`~mol_drum.analysis.cli` (``python -m mol_drum analyse``). The function ``compare`` is
-reached as ``mol_drum.compare`` or ``mol_drum.analysis.compare.compare`` (its module has the
-same name).
+:mod:`~mol_drum.analysis.figures` (the paper's Figs. 2a-c and the sections, from data),
+:mod:`~mol_drum.analysis.cli` (``python -m mol_drum analyse``) and
+:mod:`~mol_drum.analysis.memory` (what ``analyse`` will hold, estimated before it reads).
+The function ``compare`` is reached as ``mol_drum.compare`` or
+``mol_drum.analysis.compare.compare`` (its module has the same name).
 
 How to extend:
 

@@ -23,9 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import require_number
 from ..io.options import parse_numbers
 from ..io.provenance import Provenance, jsonable, write_json
 from ..io.runfolder import OutputFolder
+from ..run.budget import MemoryEstimate, check_memory
 from ..run.progress import TextProgress
 from .consistency import check_section
 from .cross_section import CrossSection
@@ -33,9 +35,11 @@ from .diagram import Diagram
 from .diffusivity import paper_estimates
 from .frames import EXPOSURES, IMAGE_SUFFIXES, VIDEO_SUFFIXES
 from .images import CHANNELS
+from .memory import estimate_analysis, source_size
 
 __all__ = ["register", "add_options", "input_options", "section_options", "main", "analyse",
-           "read_input", "read_section", "write_report", "estimates_dict"]
+           "read_input", "input_source", "check_reading", "read_section", "write_report",
+           "estimates_dict"]
 
 
 def register(subparsers) -> None:
@@ -128,6 +132,7 @@ def analyse(args, then=None) -> int:
                        label="--out folder", provenance=Provenance(
                            command, ["python", "-m", "mol_drum", *getattr(args, "argv", [])],
                            inputs=inputs))          # checked before any frame is read
+    estimate = check_reading(args)                  # before any frame is read
     for note in out.notes:
         print(f"mol_drum: {note}", file=sys.stderr)
     progress = None if args.quiet else TextProgress(every_s=5.0, unit="frames")
@@ -147,6 +152,7 @@ def analyse(args, then=None) -> int:
     print(est.summary())
     for n in notes:
         print(f"  warning: {n}")
+    print(f"  memory    estimated {estimate} before reading")
     print(f"  output    {', '.join(f.name for f in files)} in {out.shown}")
     if command == "track":          # after the work: a refusal stays one line
         print("mol_drum: warning: track is deprecated: it is now analyse (the same options, "
@@ -157,53 +163,27 @@ def analyse(args, then=None) -> int:
 def read_input(args, progress=None) -> Diagram:
     """The Diagram named by the command line's INPUT and options (:func:`input_options`;
     ``args.sigma``, where given, is the noise level of a CSV or an image); ValueError naming
-    the bad option."""
-    src = args.input
-    p = Path(src)
-    image = getattr(args, "image", False)
-    table = p / "diagram.csv" if p.is_dir() and (p / "diagram.csv").is_file() else p
-    sigma = getattr(args, "sigma", None)
-    if table.suffix.lower() == ".csv" and not image:
-        if not table.is_file():
-            raise ValueError(f"INPUT {src} does not exist")
+    the bad option, every option checked before anything is read (:func:`input_source`)."""
+    kind, table = input_source(args)
+    n = _numbers(args)
+    src, sigma = args.input, getattr(args, "sigma", None)
+    if kind == "csv":
         return Diagram.from_csv(table, kind=args.kind or "phi", sigma=sigma)
-    if args.x_mm is None:
-        raise ValueError("--x-mm LEFT,RIGHT is needed: the axial positions (mm) of the outer "
-                         "pixel edges (frames, image) or the x axis limits (figure)")
-    frames = not image and (p.is_dir() or any(ch in src for ch in "*?[")
-                            or p.suffix.lower() in VIDEO_SUFFIXES)
-    if frames:
-        if args.cols is None or args.rows is None or (args.every_h is None) == (
-                getattr(args, "times", None) is None):
-            raise ValueError("frames need --cols C0,C1 (the drum's pixel columns), --rows R0,R1"
-                             " (the band averaged) and one of --every-h H (time between "
-                             "frames) and --times exif|CSV")
-        exposure = args.exposure
-        if exposure is not None and exposure not in EXPOSURES:
-            exposure = parse_numbers("--exposure", exposure, 4, int)
-        d = Diagram.from_frames(src, x_mm=parse_numbers("--x-mm", args.x_mm, 2),
-                                cols=parse_numbers("--cols", args.cols, 2, int),
-                                rows=parse_numbers("--rows", args.rows, 2, int),
+    if kind == "frames":
+        d = Diagram.from_frames(src, x_mm=n["x_mm"], cols=n["cols"], rows=n["rows"],
                                 every_h=args.every_h, t0_h=args.t0_h, channel=args.channel,
-                                invert=args.invert, exposure=exposure, flat=args.flat,
+                                invert=args.invert, exposure=n["exposure"], flat=args.flat,
                                 skip_bad=args.skip_bad, progress=progress,
                                 **_clock_and_dark(args))
     else:
-        if p.suffix.lower() not in IMAGE_SUFFIXES and not p.is_file():
-            raise ValueError(f"INPUT {src} does not exist")
-        if args.t_h is None:
-            raise ValueError("an image or figure needs --t-h TOP,BOTTOM (h)")
-        crop = parse_numbers("--crop", args.crop, 4, int) if args.crop else None
-        common = dict(x_mm=parse_numbers("--x-mm", args.x_mm, 2),
-                      t_h=parse_numbers("--t-h", args.t_h, 2), channel=args.channel,
-                      invert=args.invert, crop=crop)
+        common = dict(x_mm=n["x_mm"], t_h=n["t_h"], channel=args.channel, invert=args.invert,
+                      crop=n["crop"])
         d = Diagram.from_figure(src, **common) if args.figure else Diagram.from_image(
             src, **common, sigma=sigma)
-    if args.rebin:
-        nt, nx = parse_numbers("--rebin", args.rebin, 2, int)
+    if n["rebin"] is not None:
+        nt, nx = n["rebin"]
         if args.figure:          # onto the axis limits: the kept pixels stop short of them
-            t0, t1 = parse_numbers("--t-h", args.t_h, 2)
-            x0, x1 = parse_numbers("--x-mm", args.x_mm, 2)
+            (t0, t1), (x0, x1) = n["t_h"], n["x_mm"]
             d = d.rebin(np.linspace(t0, t1, nt + 1), np.linspace(x0, x1, nx + 1))
             # rows the spines hid entirely are left out; masked columns stay, so that the
             # diagram keeps the drum's length for Eq. (3)
@@ -212,6 +192,85 @@ def read_input(args, progress=None) -> Diagram:
         else:
             d = d.rebin(nt, nx)
     return d
+
+
+def input_source(args) -> tuple[str, Path]:
+    """(``"csv"``, ``"frames"``, ``"image"`` or ``"figure"``, the file or folder) of INPUT,
+    without reading it; ValueError naming an option that is missing or malformed."""
+    src = args.input
+    p = Path(src)
+    image = getattr(args, "image", False)
+    table = p / "diagram.csv" if p.is_dir() and (p / "diagram.csv").is_file() else p
+    if table.suffix.lower() == ".csv" and not image:
+        if not table.is_file():
+            raise ValueError(f"INPUT {src} does not exist")
+        return "csv", table
+    if args.x_mm is None:
+        raise ValueError("--x-mm LEFT,RIGHT is needed: the axial positions (mm) of the outer "
+                         "pixel edges (frames, image) or the x axis limits (figure)")
+    _numbers(args)
+    if not image and (p.is_dir() or any(ch in src for ch in "*?[")
+                      or p.suffix.lower() in VIDEO_SUFFIXES):
+        if args.cols is None or args.rows is None or (args.every_h is None) == (
+                getattr(args, "times", None) is None):
+            raise ValueError("frames need --cols C0,C1 (the drum's pixel columns), --rows R0,R1"
+                             " (the band averaged) and one of --every-h H (time between "
+                             "frames) and --times exif|CSV")
+        return "frames", p
+    if p.suffix.lower() not in IMAGE_SUFFIXES and not p.is_file():
+        raise ValueError(f"INPUT {src} does not exist")
+    if args.t_h is None:
+        raise ValueError("an image or figure needs --t-h TOP,BOTTOM (h)")
+    return ("figure" if args.figure else "image"), p
+
+
+def _numbers(args) -> dict:
+    """The numbers of the INPUT options, parsed and checked (None where not given)."""
+    def pair(option, text, kind=float):
+        return None if text is None else parse_numbers(option, text, 2, kind)
+
+    exposure = args.exposure
+    if exposure is not None and exposure not in EXPOSURES:
+        exposure = parse_numbers("--exposure", exposure, 4, int)
+    rebin = pair("--rebin", args.rebin, int) if args.rebin else None
+    if rebin is not None:
+        rebin = (require_number("--rebin NT", rebin[0], 1, integer=True),
+                 require_number("--rebin NX", rebin[1], 1, integer=True))
+    return {"x_mm": pair("--x-mm", args.x_mm), "t_h": pair("--t-h", args.t_h),
+            "cols": pair("--cols", args.cols, int), "rows": pair("--rows", args.rows, int),
+            "exposure": exposure, "rebin": rebin,
+            "crop": parse_numbers("--crop", args.crop, 4, int) if args.crop else None}
+
+
+def check_reading(args, memory_limit=None) -> MemoryEstimate:
+    """Check every reading option of ``args`` (INPUT's, ``--rebin``, the section's,
+    ``--model``) and the memory of the whole command before anything is read: the estimate
+    (:func:`mol_drum.analysis.memory.estimate_analysis`) from the frame count and the first
+    frame's header (or the image's, the CSV's rows and columns), after the band, the crop and
+    ``--rebin``. ``--rebin`` may not ask for more rows or columns than are read (it averages
+    onto coarser cells). ValueError naming the option (or the part of the memory and what
+    sets it)."""
+    kind, path = input_source(args)
+    n = _numbers(args)
+    for option, given in (("--section", args.section), ("--flat", args.flat)):
+        if given and not Path(given).is_file():
+            raise ValueError(f"{option} {given}: no such file")
+    if args.section and Path(args.section).suffix.lower() != ".csv":
+        _section_numbers(args)
+    if args.model and not args.section:
+        raise ValueError("--model needs --section: it is drawn beside the measured section")
+    if args.model and not Path(args.model).is_dir():
+        raise ValueError(f"--model {args.model}: not a run folder")
+    size = source_size(kind, path, args.input, cols=n["cols"], rows=n["rows"], crop=n["crop"])
+    if n["rebin"] is not None and size.rows:
+        nt, nx = n["rebin"]
+        require_number("--rebin NT", nt, 1, size.rows, integer=True)
+        require_number("--rebin NX", nx, 1, size.cols, integer=True)
+    estimate = estimate_analysis(size.rows, size.cols, read_pixels=size.pixels,
+                                 kept=size.rows * size.cols if kind == "frames" else 0,
+                                 rebin=n["rebin"], source=size.source)
+    check_memory(estimate, memory_limit, what="this analysis")
+    return estimate
 
 
 def _clock_and_dark(args) -> dict:
@@ -241,15 +300,20 @@ def _section_file(args, diagram):
     p = Path(args.section)
     if p.suffix.lower() == ".csv":
         return CrossSection.from_csv(p)
+    t = args.section_t_h if args.section_t_h is not None else float(diagram.t[-1])
+    x_mm, r_mm, crop = _section_numbers(args)
+    return CrossSection.from_image(p, x_mm=x_mm, r_mm=r_mm, t_h=t, crop=crop,
+                                   channel=args.section_channel, invert=args.section_invert)
+
+
+def _section_numbers(args) -> tuple:
+    """(x_mm, r_mm, crop) of a section photo from its options; ValueError naming one."""
     if args.section_x_mm is None:
         raise ValueError("--section needs --section-x-mm LEFT,RIGHT (mm of the photo's outer "
                          "edges)")
-    t = args.section_t_h if args.section_t_h is not None else float(diagram.t[-1])
     crop = parse_numbers("--section-crop", args.section_crop, 4, int) if args.section_crop else None
-    return CrossSection.from_image(p, x_mm=parse_numbers("--section-x-mm", args.section_x_mm, 2),
-                                   r_mm=parse_numbers("--section-r-mm", args.section_r_mm, 2),
-                                   t_h=t, crop=crop, channel=args.section_channel,
-                                   invert=args.section_invert)
+    return (parse_numbers("--section-x-mm", args.section_x_mm, 2),
+            parse_numbers("--section-r-mm", args.section_r_mm, 2), crop)
 
 
 def _read_model(args, section):
