@@ -21,7 +21,9 @@ a ``t_h`` (hours) or ``t_s`` (seconds) column, one row per frame file name.
 from __future__ import annotations
 
 import csv
+import errno
 import glob
+import os
 import re
 import warnings
 from datetime import datetime
@@ -31,7 +33,7 @@ import numpy as np
 
 __all__ = ["frame_paths", "natural_key", "camera_times", "exif_time", "IMAGE_SUFFIXES",
            "VIDEO_SUFFIXES", "EXIF_IFD", "DATETIME_ORIGINAL", "SUBSEC_ORIGINAL",
-           "INTERVAL_TOLERANCE"]
+           "INTERVAL_TOLERANCE", "not_a_file"]
 
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".gif")   # .gif: an animation
@@ -81,6 +83,24 @@ def frame_paths(frames) -> list[Path]:
     if not paths:
         raise ValueError("frames is an empty sequence: give at least one frame")
     return paths
+
+
+def not_a_file(path: Path) -> str:
+    """Why ``path``, which is not a regular file, cannot be an image (the one image reader's
+    message): a folder, a link loop, a dangling link (and its target), something other than
+    a file, or nothing."""
+    try:
+        path.stat()
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a symbolic link loop (it never reaches a file), not an image file"
+        if path.is_symlink():
+            return (f"a symbolic link to {os.readlink(path)}, which does not exist: not an "
+                    "image file")
+        return "no such image file"
+    if path.is_dir():
+        return "a folder, not an image file"
+    return "not a regular file (a pipe, socket or device), not an image file"
 
 
 #: EXIF tags (Pillow's numbers): the Exif sub-IFD, DateTimeOriginal, SubsecTimeOriginal.

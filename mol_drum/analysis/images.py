@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import require_choice, require_number
+from .frame_files import not_a_file
 
 __all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
            "chroma_subsampling", "sharp_channel_note", "float_range_note", "dark_pixels",
@@ -84,7 +85,7 @@ def _open(path):
 
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{path}: {_not_a_file(path)}")
+        raise ValueError(f"{path}: {not_a_file(path)}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
@@ -96,26 +97,6 @@ def _open(path):
     except OSError as exc:
         raise ValueError(f"{path}: cannot be read ({exc})") from None
     return path, img
-
-
-def _not_a_file(path: Path) -> str:
-    """Why ``path``, which is not a regular file, cannot be an image: a folder, a link loop,
-    a dangling link, something other than a file, or nothing."""
-    import errno
-    import os
-
-    try:
-        path.stat()
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            return "a symbolic link loop (it never reaches a file), not an image file"
-        if path.is_symlink():
-            return (f"a symbolic link to {os.readlink(path)}, which does not exist: not an "
-                    "image file")
-        return "no such image file"
-    if path.is_dir():
-        return "a folder, not an image file"
-    return "not a regular file (a pipe, socket or device), not an image file"
 
 
 def image_size(path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
