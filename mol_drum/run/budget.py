@@ -35,7 +35,8 @@ cells without figures (peak 117 MiB with 7 pulses): 10^6 pulses peaked at 139.4 
 the estimate without them was 0.98 of that peak); 10^5 harmonics at 125.4 MiB and
 3 x 10^5 at 149.7 MiB, 117 bytes a harmonic (the scene file's numbers and the flow's tuples).
 They are counted (:data:`BYTES_PER_PULSE`, :data:`BYTES_PER_HARMONIC`). Their time is another
-matter: 3 x 10^6 pulses took 74 s, 3 x 10^5 harmonics 30 s (1.4 s with 7 pulses and 4).
+matter, not bounded here: the whole command took 74 s with 3 x 10^6 pulses and 30 s with
+3 x 10^5 harmonics, against 2.3 s with the default 7 and 4 (wall time, load 1-8).
 """
 
 from __future__ import annotations
