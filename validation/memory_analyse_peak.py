@@ -10,6 +10,7 @@ python validation/memory_analyse_peak.py [CASE ...]
 """
 
 import csv
+import os
 import re
 import subprocess
 import sys
@@ -43,10 +44,12 @@ def _phi(root):
     """The paper scene's diagram phi (601, 115), cached beside the script's outputs."""
     cache = Path(tempfile.gettempdir()) / "mol_drum_memory_analyse_phi.npy"
     if not cache.exists():
+        part = cache.with_name(f"{cache.stem}.{os.getpid()}.npy")   # then renamed: atomic
         code = ("import numpy as np, sys; from mol_drum import Scene, Grid, solve; "
                 "r = solve(Scene.paper(), Grid(115, 6, 4)); np.save(sys.argv[1], r.diagram)")
-        subprocess.run([sys.executable, "-c", code, str(cache)], check=True, cwd=root,
+        subprocess.run([sys.executable, "-c", code, str(part)], check=True, cwd=root,
                        env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
+        os.replace(part, cache)
     return np.load(cache)
 
 
