@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import require_choice, require_number
+from .frame_files import not_a_file
 
 __all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
            "chroma_subsampling", "sharp_channel_note", "float_range_note", "dark_pixels",
@@ -84,7 +85,7 @@ def _open(path):
 
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"{path}: no such image file")
+        raise ValueError(f"{path}: {not_a_file(path)}")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
