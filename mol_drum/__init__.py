@@ -39,8 +39,8 @@ _EXPORTS = {
     "load": ".io.reading", "read_scene": ".io.scenefile", "plot": (".plot", None),
     "Diagram": ".analysis.diagram", "CrossSection": ".analysis.cross_section",
     "compare": ".analysis.compare",
-    "sweep": ".batch.sweep", "Sweep": ".batch.table",
-    "fit": ".inverse.fit",
+    "sweep": ".batch.sweeping", "Sweep": ".batch.table",
+    "fit": ".inverse.fitting",
 }
 
 __all__ = [*_EXPORTS, "__version__"]

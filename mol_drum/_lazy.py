@@ -3,14 +3,20 @@
 Every layer's ``__init__`` lists its public names and the module that defines each; nothing
 is imported until a name is used, so ``import mol_drum.model`` stays instant and a package's
 front page can name modules that import each other without a cycle.
+
+:func:`moved_module` keeps a renamed module's former dotted name importable for one release
+(``from mol_drum.inverse.fit import X`` after ``fit.py`` became ``fitting.py``), with a
+``DeprecationWarning``.
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+import types
+import warnings
 
-__all__ = ["lazy_exports"]
+__all__ = ["lazy_exports", "moved_module"]
 
 
 def lazy_exports(package: str, exports: dict):
@@ -39,3 +45,39 @@ def lazy_exports(package: str, exports: dict):
         return sorted({*vars(sys.modules[package]), *exports})
 
     return __getattr__, __dir__
+
+
+def moved_module(old: str, new: str) -> types.ModuleType:
+    """Register ``old``, the former dotted name of the module ``new``, as its deprecated
+    alias in ``sys.modules``: ``from old import X`` gives ``new.X`` with a
+    ``DeprecationWarning``.
+
+    Only the import system sees the alias: the package's attribute of that name (a function
+    that once shadowed its module, e.g. ``mol_drum.inverse.fit``) is left as it is, and no
+    file ``old`` exists, so nothing lists the alias as a module of its own.
+
+    Parameters
+    ----------
+    old, new : str
+        Absolute dotted module names (``"mol_drum.inverse.fit"``,
+        ``"mol_drum.inverse.fitting"``).
+
+    Returns
+    -------
+    types.ModuleType
+        The alias (the one already registered, if any).
+    """
+    alias = types.ModuleType(old, f"Deprecated alias of :mod:`{new}` (renamed).")
+
+    def __getattr__(name):
+        if name.startswith("__") and name != "__all__":    # probes such as __file__: quiet
+            raise AttributeError(f"module {old!r} has no attribute {name!r}")
+        warnings.warn(f"the module {old} is now {new}: import {name} from there (the old "
+                      "path goes in the next release)", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(new), name)
+
+    def __dir__():
+        return dir(importlib.import_module(new))
+
+    alias.__getattr__, alias.__dir__ = __getattr__, __dir__
+    return sys.modules.setdefault(old, alias)

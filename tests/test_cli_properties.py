@@ -36,8 +36,8 @@ def _reached(*args, **kwargs):
 
 
 #: Where each command's work starts (patched to raise Reached).
-WORK = ["mol_drum.io.cli.solve", "mol_drum.io.plot.run_figures", "mol_drum.batch.sweep.solve",
-        "mol_drum.inverse.fit.Forward", "mol_drum.analysis.cli.paper_estimates",
+WORK = ["mol_drum.io.cli.solve", "mol_drum.io.plot.run_figures", "mol_drum.batch.sweeping.solve",
+        "mol_drum.inverse.fitting.Forward", "mol_drum.analysis.cli.paper_estimates",
         "mol_drum.analysis.compare.compare", "mol_drum.io.movie.write_movie"]
 
 

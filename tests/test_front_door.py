@@ -21,7 +21,7 @@ def test_front_door_names(name):
 def test_front_door_names_are_their_homes():
     from mol_drum.analysis.compare import compare
     from mol_drum.analysis.diagram import Diagram
-    from mol_drum.inverse.fit import fit
+    from mol_drum.inverse.fitting import fit
     from mol_drum.io.reading import load
     from mol_drum.io.scenefile import read_scene_file
     from mol_drum.numerics.grid import DEFAULT_GRID, Grid

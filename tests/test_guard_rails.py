@@ -12,6 +12,7 @@ import ast
 import importlib
 import re
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -119,15 +120,11 @@ def test_the_message_rule_refuses_a_hand_written_message():
 
 # -- no function shadows its own module --------------------------------------------------------
 
-#: Packages whose attribute of a submodule's name is not that module, and why.
-SHADOW_ALLOWED = {
-    # The fix is to rename the module (e.g. inverse/fit.py -> inverse/fitting.py, keeping
-    # ``from mol_drum.inverse.fit import ...`` working through a deprecated alias), so that
-    # ``mol_drum.inverse.fit`` is only the function. Each module is edited by another branch
-    # of issue 24 today; rename it after that branch is merged.
-    "mol_drum.inverse.fit",                 # the solver branch edits inverse/fit.py
-    "mol_drum.batch.sweep",                 # the solver branch edits batch/sweep.py
-}
+#: Packages whose attribute of a submodule's name is not that module, and why: none.
+#: (inverse/fit.py became fitting.py and batch/sweep.py sweeping.py; their former dotted
+#: names are deprecated aliases in sys.modules, ``mol_drum._lazy.moved_module``, with no
+#: file, so that this rule does not see them.)
+SHADOW_ALLOWED: set[str] = set()
 # (mol_drum.analysis.compare is the module: analysis/__init__.py lets the module win.)
 
 
@@ -146,16 +143,51 @@ def _shadowed(package, name, module):
     return value is not module
 
 
-@pytest.mark.parametrize("name", sorted(_module_names()))
-def test_no_function_shadows_its_module(name):
-    """F11: ``import mol_drum.inverse.fit as m`` bound the function ``fit``, because the
-    package imported it over its module."""
+def _check_not_shadowed(name):
     module = importlib.import_module(name)
     parent, _, leaf = name.rpartition(".")
     shadowed = _shadowed(sys.modules[parent], leaf, module)
     assert shadowed is (name in SHADOW_ALLOWED), (
         f"{parent}.{leaf} is not the module {name}" if shadowed
         else f"{name} is no longer shadowed: drop it from SHADOW_ALLOWED")
+
+
+@pytest.mark.parametrize("name", sorted(_module_names()))
+def test_no_function_shadows_its_module(name):
+    """F11: ``import mol_drum.inverse.fit as m`` bound the function ``fit``, because the
+    package imported it over its module."""
+    _check_not_shadowed(name)
+
+
+def test_the_shadow_rule_fails_on_a_reintroduced_shadow(monkeypatch):
+    """The package's function over its module again (as ``from .fitting import fitting``
+    would do): the rule refuses it."""
+    import mol_drum.inverse
+
+    monkeypatch.setattr(mol_drum.inverse, "fitting", mol_drum.inverse.fit)
+    with pytest.raises(AssertionError, match="is not the module mol_drum.inverse.fitting"):
+        _check_not_shadowed("mol_drum.inverse.fitting")
+
+
+@pytest.mark.parametrize("old, new, name", [
+    ("mol_drum.inverse.fit", "mol_drum.inverse.fitting", "DEFAULT_FREE"),
+    ("mol_drum.inverse.fit", "mol_drum.inverse.fitting", "fit"),
+    ("mol_drum.batch.sweep", "mol_drum.batch.sweeping", "run_plan"),
+])
+def test_a_renamed_module_is_importable_by_its_former_name_with_a_warning(old, new, name):
+    namespace = {}
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+        exec(f"from {old} import {name}", namespace)
+    assert namespace[name] is getattr(importlib.import_module(new), name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        alias = importlib.import_module(old)        # no warning until a name is taken
+        assert not hasattr(alias, "__file__")       # a probe of the alias: quiet, absent
+        parent, _, leaf = old.rpartition(".")
+        assert getattr(sys.modules[parent], leaf) is getattr(importlib.import_module(new),
+                                                             leaf)   # the function
+    with pytest.raises(ImportError), pytest.warns(DeprecationWarning):
+        exec(f"from {old} import no_such_name", {})
 
 
 def test_the_shadow_rule_sees_a_shadow():

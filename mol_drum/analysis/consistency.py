@@ -1,6 +1,6 @@
 """Records that must fit together: a cross-section against the drum and the diagram.
 
-One check, :func:`check_section`, called by :func:`mol_drum.inverse.fit.fit`, by ``analyse``
+One check, :func:`check_section`, called by :func:`mol_drum.inverse.fitting.fit`, by ``analyse``
 (:mod:`mol_drum.analysis.cli`) and by :func:`mol_drum.analysis.layers.inner_pulses`. A section
 photo is calibrated by hand (``x_mm``, ``r_mm``, ``t_h``), so a typo puts it outside the drum
 or after the record; fitted or analysed as it is, it gives a converged fit or pulse positions

@@ -10,11 +10,11 @@ Main names:
 .. autosummary::
    :nosignatures:
 
-   ~mol_drum.batch.sweep.sweep
+   ~mol_drum.batch.sweeping.sweep
    ~mol_drum.batch.table.Sweep
    ~mol_drum.batch.spec.plan_sweep
    ~mol_drum.batch.spec.SweepPlan
-   ~mol_drum.batch.sweep.run_plan
+   ~mol_drum.batch.sweeping.run_plan
    ~mol_drum.batch.spec.points_of
    ~mol_drum.batch.around.draw
    ~mol_drum.batch.executor.map_ordered
@@ -33,6 +33,7 @@ How to extend:
 See docs/sweeps.md (processes, dask, clusters).
 """
 
+from .._lazy import moved_module
 from .executor import (
                        BatchError,
                        Failure,
@@ -44,8 +45,12 @@ from .executor import (
 )
 from .malloc import tune_malloc
 from .spec import SweepPlan, plan_sweep, points_of
-from .sweep import run_plan, sweep
+from .sweeping import run_plan, sweep
 from .table import Sweep
+
+# batch/sweep.py became batch/sweeping.py (issue 24) so that the function ``sweep`` no longer
+# shadows its module; ``from mol_drum.batch.sweep import X`` still works, with a warning.
+moved_module(f"{__name__}.sweep", f"{__name__}.sweeping")
 
 __all__ = ["sweep", "Sweep", "plan_sweep", "SweepPlan", "run_plan", "points_of", "map_ordered",
            "map_values", "open_executor", "Outcome", "Failure", "BatchError", "PointProgress",

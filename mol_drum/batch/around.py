@@ -8,7 +8,7 @@ any object with ``scene`` (the fitted :class:`~mol_drum.model.scene.Scene`), ``v
 camera parameters (``photometry.*``, ``cross_section.*``) are not paths of the scene and do
 not enter a run; only the scene's free parameters are drawn.
 
-``sweep(..., around=fit, n=...)`` (:func:`~mol_drum.batch.sweep.sweep`) sweeps over such draws;
+``sweep(..., around=fit, n=...)`` (:func:`~mol_drum.batch.sweeping.sweep`) sweeps over such draws;
 :mod:`mol_drum.inverse.predict` propagates the same covariance into an observable.
 """
 

@@ -50,7 +50,7 @@ from ..numerics.grid import DEFAULT_GRID, Grid
 from .executor import PointProgress, open_executor
 from .spec import value_range
 from .store import PointStore
-from .sweep import sweep
+from .sweeping import sweep
 
 __all__ = ["register", "main", "parse_vary", "add_engine_options", "engine_from_args"]
 

@@ -1,4 +1,4 @@
-"""A sweep checked once, into the plan that :func:`~mol_drum.batch.sweep.sweep` executes.
+"""A sweep checked once, into the plan that :func:`~mol_drum.batch.sweeping.sweep` executes.
 
 :func:`plan_sweep` expands the points once (:func:`points_of`), builds each point's scene
 and grid (:func:`grid_for`) and returns a :class:`SweepPlan` (:func:`check_sweep`: the same
@@ -61,7 +61,7 @@ _CHECKED_VALUES = 1000
 @dataclass(frozen=True)
 class SweepPlan:
     """A checked sweep, ready to run: what :func:`plan_sweep` returns and
-    :func:`~mol_drum.batch.sweep.sweep` executes.
+    :func:`~mol_drum.batch.sweeping.sweep` executes.
 
     Attributes
     ----------
@@ -115,7 +115,7 @@ def plan_sweep(scene, vary, grid=None, *, zip=False, tie=None, measure=None, sol
                executor=None, out=None, progress=None, **solve_options) -> SweepPlan:
     """Check a sweep and plan it: the points expanded once, each point's scene and grid.
 
-    Parameters are those of :func:`mol_drum.batch.sweep.sweep` (without ``observe``).
+    Parameters are those of :func:`mol_drum.batch.sweeping.sweep` (without ``observe``).
     Nothing is solved and nothing is written.
 
     Raises
@@ -161,7 +161,7 @@ def check_sweep(scene, vary, grid=None, *, zip=False, measure=None, executor=Non
                 progress=None, out=None, solve_options=None, observe=None) -> None:
     """Refuse a sweep that cannot run (the ``ValueError`` of :func:`plan_sweep`), before
     any point is solved: :func:`plan_sweep` without the plan. Parameters are those of
-    :func:`mol_drum.batch.sweep.sweep` (``solve_options``: its other keywords, ``solver``
+    :func:`mol_drum.batch.sweeping.sweep` (``solve_options``: its other keywords, ``solver``
     among them; ``observe``: deprecated, ``measure``)."""
     if observe is not None:
         warnings.warn("check_sweep(observe=) is now check_sweep(measure=)",
@@ -209,7 +209,7 @@ def points_of(scene, vary: dict, zip: bool = False) -> tuple[list[str], list[dic
 
 def grid_for(scene, grid) -> Grid:
     """The grid of one point: a Grid as is; a spacing (mm) re-counted on its geometry
-    (see ``grid`` of :func:`mol_drum.batch.sweep.sweep`)."""
+    (see ``grid`` of :func:`mol_drum.batch.sweeping.sweep`)."""
     _check_grid(grid)
     if grid is None:
         return DEFAULT_GRID

@@ -17,7 +17,7 @@ Main names:
 .. autosummary::
    :nosignatures:
 
-   ~mol_drum.inverse.fit.fit
+   ~mol_drum.inverse.fitting.fit
    ~mol_drum.inverse.settings.Polish
    ~mol_drum.inverse.settings.FitLimits
    ~mol_drum.inverse.settings.FitSettings
@@ -41,7 +41,7 @@ Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters 
 path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity map),
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
-:mod:`~mol_drum.inverse.fit`, :mod:`~mol_drum.inverse.polish` (its finer-grid check and
+:mod:`~mol_drum.inverse.fitting`, :mod:`~mol_drum.inverse.polish` (its finer-grid check and
 polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Polish``, ``FitLimits``, and
 ``FitSettings``, the record of what was asked), :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.fit_folder` (``load_fit``: a fit folder read back),
@@ -70,9 +70,9 @@ its default bounds and finite-difference step are looked up in ``parameters.py``
 camera effect is a field of :class:`Photometry` applied in ``Camera``.
 """
 
-# Imported eagerly: the functions ``fit`` and ``plan`` must win over their modules' names.
-from .fit import fit
+from .._lazy import moved_module
 from .fit_folder import load_fit
+from .fitting import fit
 from .photometry import Photometry, camera_view
 from .plan_result import Plan, PlanComparison
 from .planning import plan
@@ -82,6 +82,10 @@ from .settings import FitLimits, FitSettings, Polish
 from .study import Record, fit_study
 from .study_result import StudyResult, load_study
 from .synthetic import camera_diagram
+
+# inverse/fit.py became inverse/fitting.py (issue 24) so that the function ``fit`` no longer
+# shadows its module; ``from mol_drum.inverse.fit import X`` still works, with a warning.
+moved_module(f"{__name__}.fit", f"{__name__}.fitting")
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
            "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison",

@@ -50,10 +50,18 @@ from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import StatusLine
 from ..run.solve import solver_of
-from .fit import DEFAULT_FREE, FIT_GRID, FIT_SCHEME, POLISH_GRID, POLISH_SCHEME, TIME_BUDGET_S, fit
+from .fitting import DEFAULT_FREE, fit
 from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import write_fit_files
-from .settings import FitLimits, Polish
+from .settings import (
+    FIT_GRID,
+    FIT_SCHEME,
+    POLISH_GRID,
+    POLISH_SCHEME,
+    TIME_BUDGET_S,
+    FitLimits,
+    Polish,
+)
 
 __all__ = ["register", "main", "ALIASES", "read_diagram"]
 

@@ -40,7 +40,7 @@ from ..analysis.observe import Camera, SectionCamera
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..run.solve import solve
-from .fit import DEFAULT_FREE, DEFAULT_TIE
+from .fitting import DEFAULT_FREE, DEFAULT_TIE
 from .forward import camera_parameters
 from .parameters import ParameterSpec
 from .photometry import ILLUMINATIONS, Photometry, linear_names
@@ -73,7 +73,7 @@ def plan(scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE, eve
         The experiment at the parameters expected (default the paper scene): its pulses and
         its ``duration`` (h), the length of the record.
     free : sequence of str
-        As for :func:`~mol_drum.inverse.fit.fit`: dotted scene paths, and
+        As for :func:`~mol_drum.inverse.fitting.fit`: dotted scene paths, and
         ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"``.
     tie : dict target -> source
         As for the fit (default D_r^s = D_x^s).

@@ -1,6 +1,6 @@
 """The finer-grid check and polish of a fit: Gauss-Newton steps on the polish grid with that
 grid's own Jacobian, projected on the bounds (:func:`polish_fit`, called by
-:func:`mol_drum.inverse.fit.fit` after the coarse optimum)."""
+:func:`mol_drum.inverse.fitting.fit` after the coarse optimum)."""
 
 from __future__ import annotations
 

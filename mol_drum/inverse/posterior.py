@@ -262,7 +262,7 @@ def rebuild_forward(res, grid: str = "fit"):
     """The fit's :class:`~mol_drum.inverse.forward.Forward` rebuilt from a FitResult (its
     data, cross-section, scene and settings) as :func:`mol_drum.inverse.fit` builds it,
     on the fit's grid and Solver (``grid="fit"``) or the polish's."""
-    from .fit import _prepare
+    from .fitting import _prepare
     from .forward import camera_parameters
     from .settings import FitLimits
 

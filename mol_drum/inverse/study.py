@@ -32,7 +32,7 @@ from scipy.optimize import least_squares
 from .._checks import require_number
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
-from .fit import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
+from .fitting import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
 from .forward import BudgetExceeded, map_solves
 from .photometry import Photometry
 from .polish import MIN_POLISH_GAIN, bounded_step

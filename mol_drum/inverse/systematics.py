@@ -152,7 +152,7 @@ def read_systematics(path) -> Systematics:
 
 
 def _base(res) -> dict:
-    """The keywords of :func:`~mol_drum.inverse.fit.fit` that repeat ``res`` from its
+    """The keywords of :func:`~mol_drum.inverse.fitting.fit` that repeat ``res`` from its
     fitted values (no thickness profile: the refit starts in the fit's basin)."""
     s = res.settings
     photometry = s.photometry
@@ -237,7 +237,7 @@ def _variant(res, name, kw):
 def refit_task(kw):
     """One refit (module level, so an executor can pickle it): ``fit(**kw)`` ->
     (values, stderr, converged, polish converged)."""
-    from .fit import fit
+    from .fitting import fit
 
     diagram = kw.pop("diagram")
     with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis

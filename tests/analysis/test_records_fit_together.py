@@ -36,7 +36,7 @@ BAD = [(dict(t_h=9.0), "t_h = 9 h is after the diagram"),
 
 @pytest.mark.parametrize("kw, words", BAD)
 def test_fit_refuses_a_section_outside_the_drum_or_after_the_record(kw, words):
-    from mol_drum.inverse.fit import fit
+    from mol_drum.inverse.fitting import fit
 
     with pytest.raises(ValueError, match=words):
         fit(_diagram(), cross_section=_section(**kw), free=("diffusion.surface_axial",),

@@ -11,9 +11,9 @@ from mol_drum import Grid, Observe, Scene
 from mol_drum.batch import spec, sweep
 from mol_drum.batch.cli import main, parse_vary
 from mol_drum.batch.spec import MAX_POINTS, check_sweep, grid_for, plan_sweep, sweep_memory
-from mol_drum.batch.sweep import run_plan
+from mol_drum.batch.sweeping import run_plan
 
-sweep_module = importlib.import_module("mol_drum.batch.sweep")
+sweep_module = importlib.import_module("mol_drum.batch.sweeping")
 GRID = Grid(40, 3, 2)
 ONE = {"diffusion.surface_axial": [20.0, 40.0]}
 

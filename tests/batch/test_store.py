@@ -21,7 +21,7 @@ from mol_drum.numerics.method import Solver
 from mol_drum.numerics.schemes import DEFAULT_SCHEME
 
 # the module, not the function of the same name that mol_drum.batch exports
-sweep_module = importlib.import_module("mol_drum.batch.sweep")
+sweep_module = importlib.import_module("mol_drum.batch.sweeping")
 
 GRID = Grid(40, 3, 2)
 ONE = {"diffusion.surface_axial": [20.0]}

@@ -80,7 +80,7 @@ def _read_only(monkeypatch, folder):
 def test_a_store_that_cannot_be_written_is_refused_before_the_first_point(scene, tmp_path,
                                                                          monkeypatch):
     solved = []
-    monkeypatch.setattr(importlib.import_module("mol_drum.batch.sweep")._Point, "__call__",
+    monkeypatch.setattr(importlib.import_module("mol_drum.batch.sweeping")._Point, "__call__",
                         lambda self, item: solved.append(item))
     (tmp_path / "st").mkdir()
     _read_only(monkeypatch, tmp_path / "st")

@@ -13,7 +13,7 @@ from mol_drum.batch import PointProgress, points_of, sweep
 
 GRID = Grid(40, 3, 2)
 # the module, not the function of the same name that mol_drum.batch exports
-sweep_module = importlib.import_module("mol_drum.batch.sweep")
+sweep_module = importlib.import_module("mol_drum.batch.sweeping")
 VARY = {"diffusion.surface_axial": [20.0, 40.0], "geometry.surface_thickness": [2.5, 3.6, 5.0]}
 
 

@@ -20,7 +20,7 @@ import pytest
 from mol_drum import Grid, Scene, solve
 from mol_drum.analysis.diagram import Diagram
 from mol_drum.inverse import FitResult, Photometry, camera_diagram, fit, load_fit
-from mol_drum.inverse.fit import POLISH_GRID, FitLimits, Polish
+from mol_drum.inverse.fitting import POLISH_GRID, FitLimits, Polish
 from mol_drum.model import paths
 from mol_drum.verification.inverse_recovery import CAMERA, TRUTH
 from mol_drum.verification.inverse_recovery import tolerance as _tol
@@ -352,7 +352,7 @@ def test_free_pulse_centres(data):
           bounds={"geometry.surface_thickness": (0.0, 5.0)}), "valid range"),
 ])
 def test_bad_ties_and_bounds_are_refused_before_any_solve(monkeypatch, kw, word):
-    import mol_drum.inverse.fit as fit_module
+    import mol_drum.inverse.fitting as fit_module
 
     def no_solve(*a, **k):
         raise AssertionError("solved before the inputs were checked")

@@ -13,7 +13,7 @@ from mol_drum import Grid, Observe, solve
 from mol_drum.analysis.compare import compare
 from mol_drum.analysis.cross_section import CrossSection
 from mol_drum.inverse import Photometry, camera_diagram, camera_view, fit
-from mol_drum.inverse.fit import FitLimits, Polish
+from mol_drum.inverse.fitting import FitLimits, Polish
 from mol_drum.numerics.method import Solver
 from mol_drum.verification.coverage import camera_file_diagram
 from mol_drum.verification.inverse_recovery import TRUTH

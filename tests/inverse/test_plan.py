@@ -12,7 +12,7 @@ import pytest
 from mol_drum import CrossSection, Grid, Scene, solve
 from mol_drum.analysis.observe import SectionCamera
 from mol_drum.inverse import FitLimits, Photometry, camera_diagram, fit, plan
-from mol_drum.inverse.fit import DEFAULT_FREE
+from mol_drum.inverse.fitting import DEFAULT_FREE
 from mol_drum.inverse.plan_result import PlanComparison, marginal_covariance
 
 GRID = Grid(86, 4, 3)
