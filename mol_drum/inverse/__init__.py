@@ -18,6 +18,7 @@ Main names:
    :nosignatures:
 
    ~mol_drum.inverse.fitting.fit
+   ~mol_drum.inverse.settings.Free
    ~mol_drum.inverse.settings.Polish
    ~mol_drum.inverse.settings.FitLimits
    ~mol_drum.inverse.settings.FitSettings
@@ -42,8 +43,8 @@ path), :mod:`~mol_drum.inverse.photometry` (the camera: blur, affine intensity m
 :mod:`~mol_drum.inverse.forward` (the forward model over an executor),
 :mod:`~mol_drum.inverse.jacobian` (its Jacobian from forward sensitivities),
 :mod:`~mol_drum.inverse.fitting`, :mod:`~mol_drum.inverse.polish` (its finer-grid check and
-polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Polish``, ``FitLimits``, and
-``FitSettings``, the record of what was asked), :mod:`~mol_drum.inverse.result`,
+polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Free``, ``Polish``,
+``FitLimits``, and ``FitSettings``, the record of what was asked), :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.fit_folder` (``load_fit``: a fit folder read back),
 :mod:`~mol_drum.inverse.systematics` (refits under the usual alternatives: the systematic
 spread beside the statistical sd),
@@ -65,7 +66,8 @@ command). See docs/inverse.md and docs/study.md.
 
 How to extend:
 
-A new kind of free parameter is any numeric dotted path of the scene (``fit(free=...)``);
+A new kind of free parameter is any numeric dotted path of the scene (``fit(free=...)``,
+or ``free=Free(paths, tie=..., bounds=..., steps=...)``);
 its default bounds and finite-difference step are looked up in ``parameters.py``. A new
 camera effect is a field of :class:`Photometry` applied in ``Camera``.
 """
@@ -78,7 +80,7 @@ from .plan_result import Plan, PlanComparison
 from .planning import plan
 from .predict import Prediction
 from .result import FitResult
-from .settings import FitLimits, FitSettings, Polish
+from .settings import FitLimits, FitSettings, Free, Polish
 from .study import Record, fit_study
 from .study_result import StudyResult, load_study
 from .synthetic import camera_diagram
@@ -88,5 +90,5 @@ from .synthetic import camera_diagram
 moved_module(f"{__name__}.fit", f"{__name__}.fitting")
 
 __all__ = ["fit", "FitResult", "load_fit", "Photometry", "camera_diagram", "camera_view",
-           "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison",
+           "Free", "Polish", "FitLimits", "FitSettings", "plan", "Plan", "PlanComparison",
            "Prediction", "Record", "fit_study", "StudyResult", "load_study"]

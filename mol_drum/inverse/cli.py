@@ -50,16 +50,18 @@ from ..numerics.method import Solver
 from ..numerics.schemes import SCHEMES
 from ..run.progress import StatusLine
 from ..run.solve import solver_of
-from .fitting import DEFAULT_FREE, fit
+from .fitting import fit
 from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import write_fit_files
 from .settings import (
+    DEFAULT_FREE,
     FIT_GRID,
     FIT_SCHEME,
     POLISH_GRID,
     POLISH_SCHEME,
     TIME_BUDGET_S,
     FitLimits,
+    Free,
     Polish,
 )
 
@@ -226,10 +228,10 @@ def _section_photometry(spec) -> Photometry:
 def _fit_records(args, diagram, section, out) -> int:
     """Fit ``diagram`` (and ``section``) by the options ``args``; write into ``out``."""
     scene = read_scene_file(args.scene).scene if args.scene else None
-    free = tuple(ALIASES.get(n.strip(), n.strip()) for n in args.free.split(",") if n.strip())
-    kwargs = {}
-    if args.tie is not None:
-        kwargs["tie"] = {} if args.tie == ["none"] else dict(_tie(t) for t in args.tie)
+    paths = tuple(ALIASES.get(n.strip(), n.strip()) for n in args.free.split(",") if n.strip())
+    tie = None if args.tie is None else {} if args.tie == ["none"] else dict(
+        _tie(t) for t in args.tie)
+    free = Free(paths, tie=tie)
     grid = grid_from_args(args)
     solver = solver_from_args(args, Solver(scheme=FIT_SCHEME))
     polish = None if (args.polish or "").lower() == "none" else Polish(
@@ -246,7 +248,7 @@ def _fit_records(args, diagram, section, out) -> int:
         with engine as pool:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
                       solver=solver, polish=polish, limits=limits, executor=pool,
-                      progress=progress, cross_section=cross_section, **kwargs)
+                      progress=progress, cross_section=cross_section)
             spread = res.systematics(executor=pool) if args.systematics else None
     finally:
         if progress is not None:

@@ -40,6 +40,8 @@ from .photometry import Photometry
 from .polish import MIN_POLISH_GAIN, polish_fit
 from .result import FitResult
 from .settings import (
+    DEFAULT_FREE,
+    DEFAULT_TIE,
     FIT_GRID,
     FIT_SCHEME,
     FIT_SOLVER,
@@ -48,31 +50,28 @@ from .settings import (
     TIME_BUDGET_S,
     FitLimits,
     FitSettings,
+    Free,
     Polish,
     check_fit_options,
     finite_or_none,
+    free_of,
     from_flat_keywords,
 )
 from .start import BASIN_CHI2, default_scene, explicit_centres, start_scene, thickness_basins
 
 __all__ = ["fit", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER",
-           "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S", "Polish", "FitLimits"]
-
-DEFAULT_FREE = ("diffusion.surface_axial", "flow.A", "flow.B", "geometry.surface_thickness")
-DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
+           "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S", "Free", "Polish", "FitLimits"]
 
 #: Stopping tolerances of least_squares: a relative cost change of 1e-6 is about 0.1 of a
 #: chi^2 unit for a 5 h diagram, and a relative step of 1e-6 is far below any parameter's
 #: sd; tighter only burns solves on the integrator's finite-difference noise.
 FTOL = XTOL = 1e-6
 
-_DEFAULT_TIE = object()
 
-
-def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE,
-        bounds=None, steps=None, photometry: Photometry = Photometry(), start="paper",
-        grid: Grid | None = None, solver=None, polish: Polish | None = Polish(),
-        cross_section=None, limits: FitLimits = FitLimits(), executor=None, progress=None,
+def fit(diagram: Diagram, scene: Scene | None = None, *, free: Free | tuple = DEFAULT_FREE,
+        photometry: Photometry = Photometry(), start="paper", grid: Grid | None = None,
+        solver=None, polish: Polish | None = Polish(), cross_section=None,
+        limits: FitLimits = FitLimits(), executor=None, progress=None,
         jacobian: str = "sensitivities", **deprecated) -> FitResult:
     """Fit the model's free parameters to ``diagram`` (and ``cross_section``).
 
@@ -84,13 +83,12 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
     scene : Scene, optional
         Everything not free (default: the paper scene with the pulse centres of the first
         row, from :func:`~mol_drum.analysis.pulses.track_pulses`).
-    free : sequence of str
-        Dotted paths (``"flow.A"``: all its entries); any numeric scene parameter, and
-        ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"`` (the cameras' blur, mm).
-    tie : dict target -> source
-        Kept equal (default D_r^s = D_x^s, dropped when D_r^s itself is freed).
-    bounds, steps : dict path -> (low, high) / absolute step, optional
-        Override the physical bounds and finite-difference steps of scene parameters.
+    free : Free or sequence of str
+        The fitted parameters: :class:`~mol_drum.inverse.settings.Free` (dotted paths, with
+        their ties, bounds and finite-difference steps), or the paths alone
+        (``"flow.A"``: all its entries; any numeric scene parameter, and
+        ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"``, the cameras' blur, mm), with
+        the default tie D_r^s = D_x^s (dropped when D_r^s itself is freed).
     photometry : Photometry
         The diagram's camera: blur (mm), offset/gain and the flat field (default fitted).
     start : "paper", "scene", Scene or dict
@@ -119,10 +117,11 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
         (:mod:`.jacobian`, default; ``cvode-band`` falls back to differences), or by
         forward differences, one solve per parameter (the reference).
     **deprecated
-        The former flat keywords (``scheme``, ``integrator``, ``rtol``, ``atol``,
-        ``polish_scheme``, ``polish_steps``, ``cross_section_photometry``, ``max_nfev``,
-        ``time_budget_s``, ``basins``, ``broyden``), mapped onto the objects above with a
-        DeprecationWarning (:func:`~mol_drum.inverse.settings.from_flat_keywords`).
+        The former flat keywords (``tie``, ``bounds``, ``steps``, ``scheme``,
+        ``integrator``, ``rtol``, ``atol``, ``polish_scheme``, ``polish_steps``,
+        ``cross_section_photometry``, ``max_nfev``, ``time_budget_s``, ``basins``,
+        ``broyden``), mapped onto the objects above with a DeprecationWarning
+        (:func:`~mol_drum.inverse.settings.from_flat_keywords`).
 
     Returns
     -------
@@ -134,9 +133,9 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free=DEFAULT_FREE, tie=
                          f"{type(grid).__name__} {grid!r:.60}")
     solver, polish, section, limits = from_flat_keywords(deprecated, solver, polish,
                                                          cross_section, limits)
-    job = _prepare(diagram, scene, dict(free=free, tie=tie, bounds=bounds, steps=steps),
-                   photometry, start, grid or FIT_GRID, solver, polish, section, limits,
-                   executor, progress, clock[0], jacobian)
+    job = _prepare(diagram, scene, free_of(free, deprecated), photometry, start,
+                   grid or FIT_GRID, solver, polish, section, limits, executor, progress,
+                   clock[0], jacobian)
     return _finish(job, _optimise(job), clock)
 
 
@@ -157,27 +156,22 @@ class _Job:
     diagnostics: dict = field(default_factory=dict)
 
 
-def _prepare(diagram, scene, names, photometry, start, grid, solver, polish, section,
+def _prepare(diagram, scene, free: Free, photometry, start, grid, solver, polish, section,
              limits, executor, progress, t_start, jacobian="sensitivities") -> _Job:
     """Checks, the free parameters and their start, the records and the forward map."""
-    free, tie = names["free"], names["tie"]
-    check_fit_options(diagram, photometry, free=free, steps=names["steps"], executor=executor,
-                   progress=progress)
+    check_fit_options(diagram, photometry, executor=executor, progress=progress)
     progress = as_progress(progress)
     warnings: list[str] = []
     scene = default_scene(diagram) if scene is None else scene
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    free = (free,) if isinstance(free, str) else tuple(free)
     cameras = camera_parameters()
-    camera_names = [n for n in free if n in cameras]
-    scene_names = [n for n in free if n not in cameras]
+    camera_names = [n for n in free.paths if n in cameras]
+    scene_names = [n for n in free.paths if n not in cameras]
     if "cross_section.blur_mm" in camera_names and section is None:
         raise ValueError("free names cross_section.blur_mm but no cross_section= is given")
     scene = explicit_centres(scene, scene_names)
-    if tie is _DEFAULT_TIE:
-        tie = {t: s for t, s in DEFAULT_TIE.items() if t not in set(scene_names)}
-    spec = ParameterSpec.build(scene, scene_names, tie, names["bounds"], names["steps"])
+    spec = ParameterSpec.build(scene, scene_names, free.tie, free.bounds, free.steps)
     scene = start_scene(diagram, scene, spec, start, warnings)
     records = _records(diagram, photometry, section, scene)
     check_section(None if section is None else section[0], diagram=diagram,

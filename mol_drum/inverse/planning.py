@@ -40,12 +40,11 @@ from ..analysis.observe import Camera, SectionCamera
 from ..model.params import Observe
 from ..model.scene import Scene
 from ..run.solve import solve
-from .fitting import DEFAULT_FREE, DEFAULT_TIE
 from .forward import camera_parameters
 from .parameters import ParameterSpec
 from .photometry import ILLUMINATIONS, Photometry, linear_names
 from .plan_result import Plan
-from .settings import FIT_GRID, FIT_SOLVER
+from .settings import DEFAULT_FREE, FIT_GRID, FIT_SOLVER, Free
 from .start import explicit_centres
 
 __all__ = ["plan", "Experiment", "EXPERIMENT_KEYS"]
@@ -72,11 +71,13 @@ def plan(scene: Scene | None = None, *, free=DEFAULT_FREE, tie=_DEFAULT_TIE, eve
     scene : Scene, optional
         The experiment at the parameters expected (default the paper scene): its pulses and
         its ``duration`` (h), the length of the record.
-    free : sequence of str
-        As for :func:`~mol_drum.inverse.fitting.fit`: dotted scene paths, and
+    free : Free or sequence of str
+        As for :func:`~mol_drum.inverse.fitting.fit`: a
+        :class:`~mol_drum.inverse.settings.Free`, or dotted scene paths, and
         ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"``.
     tie : dict target -> source
-        As for the fit (default D_r^s = D_x^s).
+        With ``free`` given as paths: as ``Free(tie=)`` (default D_r^s = D_x^s; None or
+        ``{}``: none).
     every_h : float, optional
         Interval of the diagram's rows (h, > 0; default ``scene.observe.diagram_every``).
     noise : float
@@ -142,7 +143,12 @@ class Experiment:
         scene = Scene.paper() if scene is None else scene
         if not isinstance(scene, Scene):
             raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-        free = (free,) if isinstance(free, str) else tuple(free)
+        if isinstance(free, Free):
+            if tie is not _DEFAULT_TIE:
+                raise ValueError("give tie to free=Free(...), not beside it")
+        else:
+            free = Free(free, **({} if tie is _DEFAULT_TIE else {"tie": tie or {}}))
+        free, tie, bounds, steps = free.paths, free.tie, free.bounds, free.steps
         every_h = scene.observe.diagram_every if every_h is None else every_h
         every_h = require_number("every_h", every_h, 0.0, scene.duration, lo_open=True,
                                  unit="h")
@@ -161,9 +167,7 @@ class Experiment:
             raise ValueError("free names cross_section.blur_mm but cross_section_at is None")
         scene_names = [n for n in free if n not in cameras]
         scene = explicit_centres(scene, scene_names)
-        if tie is _DEFAULT_TIE:
-            tie = {t: s for t, s in DEFAULT_TIE.items() if t not in set(scene_names)}
-        spec = ParameterSpec.build(scene, scene_names, tie)
+        spec = ParameterSpec.build(scene, scene_names, tie, bounds, steps)
         blur = require_number("blur_mm", blur_mm, 0.0, unit="mm")
         pixel = require_number("pixel_mm", pixel_mm, 0.0, scene.geometry.length,
                                lo_open=True, unit="mm")

@@ -264,7 +264,7 @@ def rebuild_forward(res, grid: str = "fit"):
     on the fit's grid and Solver (``grid="fit"``) or the polish's."""
     from .fitting import _prepare
     from .forward import camera_parameters
-    from .settings import FitLimits
+    from .settings import FitLimits, Free
 
     st = res.settings
     cameras = camera_parameters()
@@ -274,8 +274,7 @@ def rebuild_forward(res, grid: str = "fit"):
     section = None if res.section_data is None else (res.section_data,
                                                      st.section_photometry)
     g, solver = (st.grid, st.solver) if grid == "fit" else st.fitted_method()
-    job = _prepare(res.data, res.scene, names=dict(free=st.free, tie=dict(st.tie),
-                                                   bounds=bounds, steps=None),
+    job = _prepare(res.data, res.scene, Free(st.free, tie=dict(st.tie), bounds=bounds),
                    photometry=st.photometry, start="scene", grid=g, solver=solver,
                    polish=st.polish, section=section,
                    limits=FitLimits(time_budget_s=None, basins=False), executor=None,

@@ -1,10 +1,11 @@
-"""The parts of a fit's request as values: :class:`Polish`, :class:`FitLimits`, and the
-typed record of what was asked, :class:`FitSettings` (``FitResult.settings``, saved in
-fit.json and read back by :func:`~mol_drum.inverse.fit_folder.load_fit`).
+"""The parts of a fit's request as values: :class:`Free` (the fitted parameters, their ties,
+bounds and steps), :class:`Polish`, :class:`FitLimits`, and the typed record of what was
+asked, :class:`FitSettings` (``FitResult.settings``, saved in fit.json and read back by
+:func:`~mol_drum.inverse.fit_folder.load_fit`).
 
-:func:`from_flat_keywords` is the one place where the flat keywords of the former
-``fit`` signature (``scheme=``, ``polish_scheme=``, ``max_nfev=``, ...) become these
-objects, with a ``DeprecationWarning``.
+:func:`from_flat_keywords` and :func:`free_of` are the one place where the flat keywords of
+the former ``fit`` signature (``scheme=``, ``polish_scheme=``, ``max_nfev=``, ``tie=``,
+...) become these objects, with a ``DeprecationWarning``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-from .._checks import require_flag, require_number
+from .._checks import require_flag, require_interval, require_number
 from ..analysis.diagram import Diagram
 from ..numerics.grid import DEFAULT_GRID, Grid
 from ..numerics.method import Solver
@@ -22,8 +23,14 @@ from ..numerics.schemes import DEFAULT_SCHEME
 from ..run.solve import SHORTHANDS, solver_of
 from .photometry import Photometry
 
-__all__ = ["Polish", "FitLimits", "FitSettings", "from_flat_keywords", "check_fit_options",
-           "FIT_GRID", "FIT_SCHEME", "FIT_SOLVER", "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
+__all__ = ["Free", "Polish", "FitLimits", "FitSettings", "from_flat_keywords", "free_of",
+           "check_fit_options", "DEFAULT_FREE", "DEFAULT_TIE", "FIT_GRID", "FIT_SCHEME",
+           "FIT_SOLVER", "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
+
+#: What a fit frees by default: D_x^s, the flow's coefficients A_k and B_k, and the layer
+#: thickness h; and the paper's tie D_r^s = D_x^s (dropped when D_r^s itself is freed).
+DEFAULT_FREE = ("diffusion.surface_axial", "flow.A", "flow.B", "geometry.surface_thickness")
+DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
 
 #: Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
 #: on 172 x (6 + 4) cells with the linear ``kappa`` scheme; the check and polish on the
@@ -36,6 +43,70 @@ POLISH_GRID, POLISH_SCHEME = DEFAULT_GRID, DEFAULT_SCHEME
 #: Default wall-time budget of a fit (s): a start so bad that every solve is stiff ends
 #: with a message instead of running for hours (a normal 12-parameter fit: 5-25 s).
 TIME_BUDGET_S = 600.0
+
+
+@dataclass(frozen=True)
+class Free:
+    """The fitted parameters and their settings: what a fit varies (``fit(free=...)``).
+
+    Parameters
+    ----------
+    paths : str or sequence of str
+        Dotted paths (``"flow.A"``: all its entries); any numeric scene parameter, and
+        ``"photometry.blur_mm"`` / ``"cross_section.blur_mm"`` (the cameras' blur, mm).
+        Default :data:`DEFAULT_FREE`.
+    tie : dict target -> source, optional
+        Kept equal to their source (neither free). None (default): :data:`DEFAULT_TIE`,
+        D_r^s = D_x^s, without the ties whose target is itself among ``paths``; ``{}``: none.
+    bounds : dict path -> (low, high), optional
+        Override the physical bounds of scene parameters (a tuple field's path: all its
+        entries); checked against the scene's valid ranges when the fit starts.
+    steps : dict path -> float, optional
+        Override the absolute forward-difference steps (> 0, in the parameter's unit).
+
+    The settings that belong to a parameter travel with it, as in lmfit's ``Parameters``:
+    ``fit(d, free=Free(("flow.A", "geometry.surface_thickness"), bounds={...}))``. A plain
+    sequence of paths (``fit(free=("flow.A",))``) is ``Free(paths)``.
+    """
+
+    paths: tuple = DEFAULT_FREE
+    tie: dict | None = None
+    bounds: dict | None = None
+    steps: dict | None = None
+
+    def __post_init__(self):
+        paths = (self.paths,) if isinstance(self.paths, str) else self.paths
+        try:
+            paths = tuple(paths)
+        except TypeError:
+            raise ValueError(f"free must be dotted paths (str), got {self.paths!r}") from None
+        if not paths or not all(isinstance(p, str) for p in paths):
+            raise ValueError(f"free must name at least one parameter by its dotted path "
+                             f"(str), got {self.paths!r}")
+        for path in paths:
+            if path.split(".")[0] == "observe" or path in ("duration", "initial.count"):
+                raise ValueError(f"free = {path!r} is not a physical parameter of the drum: "
+                                 "a fit frees geometry, flow, diffusion or the initial "
+                                 "pulses' positions and widths, not what is observed or for "
+                                 "how long")
+        tie = self.tie
+        if tie is None:
+            tie = {t: src for t, src in DEFAULT_TIE.items() if t not in paths}
+        if not isinstance(tie, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                for k, v in tie.items()):
+            raise ValueError(f"tie must be a dict {{target path: source path}}, got {tie!r}")
+        bounds, steps = ({} if v is None else v for v in (self.bounds, self.steps))
+        for name, value in (("bounds", bounds), ("steps", steps)):
+            if not isinstance(value, dict):
+                raise ValueError(f"{name} must be a dict {{path: "
+                                 f"{'(low, high)' if name == 'bounds' else 'absolute step'}}}, "
+                                 f"got {value!r}")
+        bounds = {k: require_interval(f"bounds[{k!r}]", v) for k, v in bounds.items()}
+        steps = {k: require_number(f"steps[{k!r}]", h, 0, lo_open=True)
+                 for k, h in steps.items()}
+        for name, value in (("paths", paths), ("tie", dict(tie)), ("bounds", bounds),
+                            ("steps", steps)):
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -222,7 +293,11 @@ class FitSettings:
 FLAT = {"scheme": "solver", "integrator": "solver", "rtol": "solver", "atol": "solver",
         "polish_scheme": "polish", "polish_steps": "polish",
         "cross_section_photometry": "cross_section", "max_nfev": "limits",
-        "time_budget_s": "limits", "basins": "limits", "broyden": "limits"}
+        "time_budget_s": "limits", "basins": "limits", "broyden": "limits",
+        "tie": "free", "bounds": "free", "steps": "free"}
+
+#: The former flat keywords that went into :class:`Free`.
+FREE_FLAT = ("tie", "bounds", "steps")
 
 
 def from_flat_keywords(flat: dict, solver, polish, cross_section, limits):
@@ -244,8 +319,8 @@ def from_flat_keywords(flat: dict, solver, polish, cross_section, limits):
         raise TypeError(f"fit() got unexpected keyword argument(s) {unknown}")
     if flat:
         moved = ", ".join(f"{k}= -> {FLAT[k]}=" for k in sorted(flat))
-        warnings.warn(f"fit's flat keywords are deprecated: {moved} (Solver, Polish, "
-                      "(CrossSection, Photometry), FitLimits)", DeprecationWarning,
+        warnings.warn(f"the fit's flat keywords are deprecated: {moved} (Free, Solver, "
+                      "Polish, (CrossSection, Photometry), FitLimits)", DeprecationWarning,
                       stacklevel=3)
     solver = solver_of(FIT_SOLVER if solver is None else solver,
                        **{k: flat[k] for k in SHORTHANDS if k in flat})
@@ -280,27 +355,36 @@ def from_flat_keywords(flat: dict, solver, polish, cross_section, limits):
     return solver, polish, cross_section, dataclasses.replace(limits, **over)
 
 
-def check_fit_options(diagram, photometry, *, free=(), steps=None, executor=None,
-                   progress=None):
+def free_of(free, flat: dict) -> Free:
+    """The fit's :class:`Free` from its ``free=`` (a Free, or a path or sequence of paths)
+    and the deprecated flat ``tie=``, ``bounds=``, ``steps=`` in ``flat`` (the warning is
+    :func:`from_flat_keywords`'s). A flat ``tie=None`` meant no tie, as ``Free(tie={})``.
+
+    Raises
+    ------
+    ValueError
+        A bad value (naming it), or a flat keyword beside ``free=Free(...)``.
+    """
+    over = {k: flat[k] for k in FREE_FLAT if k in flat}
+    if "tie" in over and over["tie"] is None:
+        over["tie"] = {}
+    if isinstance(free, Free):
+        if over:
+            raise ValueError(f"give {', '.join(sorted(over))} to free=Free(...), not beside it")
+        return free
+    return Free(free, **over)
+
+
+def check_fit_options(diagram, photometry, *, executor=None, progress=None):
     """The fit's options, before any solve: each refusal a ValueError naming the option
-    (the Solver, Polish and FitLimits check themselves)."""
+    (the Free, Solver, Polish and FitLimits check themselves)."""
     if not isinstance(diagram, Diagram):
         raise ValueError(f"diagram must be a Diagram, got {type(diagram).__name__}")
     if not isinstance(photometry, Photometry):
         raise ValueError(f"photometry must be a Photometry, got {type(photometry).__name__}")
-    if steps is not None and not isinstance(steps, dict):
-        raise ValueError(f"steps must be a dict {{path: absolute step}}, got {steps!r}")
-    for path, h in (steps or {}).items():
-        require_number(f"steps[{path!r}]", h, 0, lo_open=True)
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor must be None or a concurrent.futures.Executor (with "
                          f"submit), got {type(executor).__name__}")
-    for path in (free,) if isinstance(free, str) else (free or ()):
-        if isinstance(path, str) and (path.split(".")[0] == "observe"
-                                      or path in ("duration", "initial.count")):
-            raise ValueError(f"free = {path!r} is not a physical parameter of the drum: a fit "
-                             "frees geometry, flow, diffusion or the initial pulses' "
-                             "positions and widths, not what is observed or for how long")
 
 
 def finite_or_none(v) -> float | None:

@@ -32,11 +32,20 @@ from scipy.optimize import least_squares
 from .._checks import require_number
 from ..analysis.diagram import Diagram
 from ..model.scene import Scene
-from .fitting import _DEFAULT_TIE, DEFAULT_FREE, FTOL, XTOL, _linear_start, _prepare
+from .fitting import FTOL, XTOL, _linear_start, _prepare
 from .forward import BudgetExceeded, map_solves
 from .photometry import Photometry
 from .polish import MIN_POLISH_GAIN, bounded_step
-from .settings import FIT_GRID, FitLimits, Polish, from_flat_keywords
+from .settings import (
+    DEFAULT_FREE,
+    FIT_GRID,
+    FREE_FLAT,
+    FitLimits,
+    Free,
+    Polish,
+    free_of,
+    from_flat_keywords,
+)
 from .study_map import StudyMap, build_map
 from .study_result import StudyResult, assemble_study
 
@@ -102,19 +111,20 @@ class Record:
         object.__setattr__(self, "factors", factors)
 
 
-def fit_study(records, *, free=DEFAULT_FREE, shared=(), scale=None, tie=_DEFAULT_TIE,
-              bounds=None, steps=None, start=None, grid=None, solver=None,
-              polish: Polish | None = Polish(), limits: FitLimits = FitLimits(),
-              executor=None, jacobian: str = "sensitivities") -> StudyResult:
+def fit_study(records, *, free: Free | tuple = DEFAULT_FREE, shared=(), scale=None,
+              start=None, grid=None, solver=None, polish: Polish | None = Polish(),
+              limits: FitLimits = FitLimits(), executor=None, jacobian: str = "sensitivities",
+              **deprecated) -> StudyResult:
     """Fit ``records`` together, with ``shared`` and ``scale``-d parameters.
 
     Parameters
     ----------
     records : sequence of Record
         At least one; distinct names.
-    free : sequence of str
-        Dotted paths freed in every record (as ``fit(free=)``; ``"photometry.blur_mm"``
-        too); each record starts from its own scene's values.
+    free : Free or sequence of str
+        The paths freed in every record, with their ties, bounds and steps (as
+        ``fit(free=)``; ``"photometry.blur_mm"`` too); each record starts from its own
+        scene's values.
     shared : sequence of str
         Free paths with one value for all records (``"geometry.surface_thickness"``).
     scale : dict path -> law, optional
@@ -122,8 +132,6 @@ def fit_study(records, *, free=DEFAULT_FREE, shared=(), scale=None, tie=_DEFAULT
         factor, the base fitted), ``("omega", "power")`` (base x factor ** exponent, both
         fitted; the exponent is named ``"path^omega"``), or a callable
         ``(base, factors) -> value`` (factors: the record's dict).
-    tie, bounds, steps : as :func:`~mol_drum.inverse.fit`
-        Per record (bounds and steps of the scene's paths).
     start : dict study name -> value, optional
         Start of any study parameter (:attr:`StudyResult.values` names); default the mean
         over the records of their scenes' values (divided by the factors for a base).
@@ -135,6 +143,9 @@ def fit_study(records, *, free=DEFAULT_FREE, shared=(), scale=None, tie=_DEFAULT
         Runs the records' solves in parallel.
     jacobian : {"sensitivities", "fd"}
         As :func:`~mol_drum.inverse.fit`.
+    **deprecated
+        The former ``tie=``, ``bounds=``, ``steps=`` (now ``Free``'s), with a
+        DeprecationWarning.
 
     Returns
     -------
@@ -150,14 +161,17 @@ def fit_study(records, *, free=DEFAULT_FREE, shared=(), scale=None, tie=_DEFAULT
     records = _check_records(records)
     shared = (shared,) if isinstance(shared, str) else tuple(shared)
     scale = dict(scale or {})
-    solver, polish, _, limits = from_flat_keywords({}, solver, polish, None, limits)
+    unknown = sorted(set(deprecated) - set(FREE_FLAT))
+    if unknown:
+        raise TypeError(f"fit_study() got unexpected keyword argument(s) {unknown}")
+    solver, polish, _, limits = from_flat_keywords(deprecated, solver, polish, None, limits)
+    free = free_of(free, deprecated)
     jobs = []
     for rec in records:
         section = from_flat_keywords({}, solver, None, rec.cross_section, limits)[2]
-        jobs.append(_prepare(rec.diagram, rec.scene, dict(free=free, tie=tie, bounds=bounds,
-                                                          steps=steps),
-                             rec.photometry, "scene", grid or FIT_GRID, solver, polish,
-                             section, limits, executor, None, clock[0], jacobian))
+        jobs.append(_prepare(rec.diagram, rec.scene, free, rec.photometry, "scene",
+                             grid or FIT_GRID, solver, polish, section, limits, executor,
+                             None, clock[0], jacobian))
     study = StudyForward(records, jobs, executor)
     starts = study.starts()
     smap = build_map(records, [j.fwd for j in jobs], starts, shared, scale, start)

@@ -46,7 +46,7 @@ from ..numerics.grid import Grid
 from ..run.solve import solver_of
 from .cli import ALIASES
 from .photometry import Photometry
-from .settings import FIT_SOLVER, POLISH_GRID, FitLimits, Polish
+from .settings import DEFAULT_FREE, FIT_SOLVER, POLISH_GRID, FitLimits, Free, Polish
 from .start import default_scene
 from .study import Record, fit_study
 from .study_result import write_study_files
@@ -122,7 +122,8 @@ def read_study(path) -> tuple[list, dict, list]:
         tie = info["tie"]
         if not isinstance(tie, dict):
             raise ValueError(f"{path}: tie must be a table target = source")
-        options["tie"] = {ALIASES.get(k, k): ALIASES.get(v, v) for k, v in tie.items()}
+        tie = {ALIASES.get(k, k): ALIASES.get(v, v) for k, v in tie.items()}
+        options["free"] = Free(options.get("free", DEFAULT_FREE), tie=tie)
     options.update(_fit_table(info.get("fit", {}), f"{path} [fit]"))
     return records, options, inputs
 

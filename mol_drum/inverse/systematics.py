@@ -36,7 +36,7 @@ from ..batch.executor import map_ordered
 from ..io.manifest import add_files
 from ..io.tables import read_rows, write_rows
 from ..numerics.grid import Grid
-from .settings import Polish
+from .settings import Free, Polish
 
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
            "FILE", "FINER"]
@@ -153,7 +153,9 @@ def read_systematics(path) -> Systematics:
 
 def _base(res) -> dict:
     """The keywords of :func:`~mol_drum.inverse.fitting.fit` that repeat ``res`` from its
-    fitted values (no thickness profile: the refit starts in the fit's basin)."""
+    fitted values (no thickness profile: the refit starts in the fit's basin); ``free``,
+    ``tie`` and ``bounds`` apart, for the variants to change (:func:`refit_task` makes
+    them one :class:`~mol_drum.inverse.settings.Free`)."""
     s = res.settings
     photometry = s.photometry
     if "photometry.blur_mm" in res.values:
@@ -239,7 +241,9 @@ def refit_task(kw):
     (values, stderr, converged, polish converged)."""
     from .fitting import fit
 
+    kw = dict(kw)
     diagram = kw.pop("diagram")
+    kw["free"] = Free(kw.pop("free"), tie=kw.pop("tie"), bounds=kw.pop("bounds"))
     with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis
         warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
         res = fit(diagram, **kw)

@@ -12,7 +12,7 @@ feasibility study), and chi^2/dof must be within 1 +- 0.05.
 
 from __future__ import annotations
 
-from ..inverse import Photometry, camera_diagram, fit
+from ..inverse import Free, Photometry, camera_diagram, fit
 from ..model import paths
 from ..model.scene import Scene
 from ..numerics.grid import Grid
@@ -164,10 +164,10 @@ def _model_error(out) -> int:
     bad = fit(data, Scene.paper(), free=free, photometry=photometry)
     bad.save(out / "fit_without_inner_diffusion")
     print(bad.summary())
-    good = fit(data, Scene.paper(), free=free + ("diffusion.inner_axial",),
-               tie={"diffusion.surface_radial": "diffusion.surface_axial",
-                    "diffusion.inner_radial": "diffusion.inner_axial"},
-               photometry=photometry, start=bad.scene)
+    with_inner = Free(free + ("diffusion.inner_axial",),
+                      tie={"diffusion.surface_radial": "diffusion.surface_axial",
+                           "diffusion.inner_radial": "diffusion.inner_axial"})
+    good = fit(data, Scene.paper(), free=with_inner, photometry=photometry, start=bad.scene)
     good.save(out / "fit_with_inner_diffusion")
     print(good.summary())
     return 0

@@ -19,7 +19,7 @@ import pytest
 
 from mol_drum import Grid, Scene, solve
 from mol_drum.analysis.diagram import Diagram
-from mol_drum.inverse import FitResult, Photometry, camera_diagram, fit, load_fit
+from mol_drum.inverse import FitResult, Free, Photometry, camera_diagram, fit, load_fit
 from mol_drum.inverse.fitting import POLISH_GRID, FitLimits, Polish
 from mol_drum.model import paths
 from mol_drum.verification.inverse_recovery import CAMERA, TRUTH
@@ -133,9 +133,10 @@ def test_model_error_is_flagged_and_freeing_it_recovers_D(inner_data):
     warning = [w for w in bad.warnings if "chi2/dof" in w]
     assert warning and "freeing diffusion.inner" in warning[0]
     assert bad.values["diffusion.surface_axial"] > 33           # the bias the paper met
-    good = fit(inner_data, Scene.paper(), free=free + ("diffusion.inner_axial",),
-               tie={"diffusion.surface_radial": "diffusion.surface_axial",
-                    "diffusion.inner_radial": "diffusion.inner_axial"},
+    good = fit(inner_data, Scene.paper(),
+               free=Free(free + ("diffusion.inner_axial",),
+                         tie={"diffusion.surface_radial": "diffusion.surface_axial",
+                              "diffusion.inner_radial": "diffusion.inner_axial"}),
                photometry=Photometry(blur_mm=1.5), start=bad.scene)
     assert abs(good.values["diffusion.surface_axial"] - 30) < 0.3
     assert abs(good.values["diffusion.inner_axial"] - 2) < 0.3
@@ -194,9 +195,9 @@ def test_short_record_warns_for_a_free_thickness(data):
 
 def test_bound_hit_warns(data):
     short = data.window(t=(0, 0.5))
-    res = fit(short, TRUTH, free=("diffusion.surface_axial",),
-              start={"diffusion.surface_axial": 22.0},
-              bounds={"diffusion.surface_axial": (20.0, 25.0)}, polish=None,
+    res = fit(short, TRUTH, free=Free(("diffusion.surface_axial",),
+                                      bounds={"diffusion.surface_axial": (20.0, 25.0)}),
+              start={"diffusion.surface_axial": 22.0}, polish=None,
               photometry=Photometry(blur_mm=1.5), limits=FitLimits(max_nfev=5))
     assert res.values["diffusion.surface_axial"] == pytest.approx(25.0)
     assert any("diffusion.surface_axial = 25 at its upper bound 25" in w
@@ -228,12 +229,25 @@ def test_bound_hit_warns(data):
 ])
 def test_bad_inputs(data, kw, word):
     with pytest.raises(ValueError, match=word):
-        fit(data.window(t=(0, 0.1)), TRUTH, **kw)
+        fit(data.window(t=(0, 0.1)), TRUTH, **_with_free(kw))
+
+
+def _with_free(kw):
+    """``kw`` with its free, tie and bounds as one ``free=Free(...)`` (built here, inside
+    the caller's ``pytest.raises``: a bad tie or bound is refused by Free itself)."""
+    kw = dict(kw)
+    if "free" in kw:
+        kw["free"] = Free(kw.pop("free"), **{k: kw.pop(k) for k in ("tie", "bounds", "steps")
+                                             if k in kw})
+    return kw
 
 
 @pytest.mark.parametrize("kw, word", [
     (dict(scheme="nope"), "scheme"), (dict(max_nfev=0), "max_nfev"),
     (dict(polish_steps=-1), "polish_steps"), (dict(time_budget_s=0), "time_budget_s"),
+    (dict(tie=[("diffusion.surface_radial", "flow.A[0]")]), "tie"),
+    (dict(bounds={"flow.A": (1.0, 0.0)}), "bounds"),
+    (dict(steps={"flow.A": 0.0}), "steps"),
 ])
 def test_the_former_flat_keywords_warn_and_are_checked(data, kw, word):
     with pytest.warns(DeprecationWarning, match=f"{next(iter(kw))}= -> "), \
@@ -241,6 +255,60 @@ def test_the_former_flat_keywords_warn_and_are_checked(data, kw, word):
         fit(data.window(t=(0, 0.1)), TRUTH, **kw)
     with pytest.raises(TypeError, match="polish_grid"):
         fit(data.window(t=(0, 0.1)), TRUTH, polish_grid=POLISH_GRID)
+
+
+def test_free_carries_the_parameters_settings_and_resolves_the_default_tie():
+    from mol_drum.inverse.settings import DEFAULT_FREE, DEFAULT_TIE, free_of
+
+    assert Free() == Free(DEFAULT_FREE) and Free().tie == DEFAULT_TIE
+    assert Free("flow.A").paths == ("flow.A",)
+    # D_r^s freed: the default tie D_r^s = D_x^s is dropped; tie={} is none at all
+    assert Free(("diffusion.surface_radial", "flow.A")).tie == {}
+    assert Free(("flow.A",), tie={}).tie == {}
+    got = Free(["flow.A"], bounds={"flow.A": [0, 50]}, steps={"flow.A": 1})
+    assert got.bounds == {"flow.A": (0.0, 50.0)} and got.steps == {"flow.A": 1.0}
+    # the deprecated flat keywords build the same value; tie=None meant no tie
+    assert free_of(("flow.A",), {"bounds": {"flow.A": (0, 50)}, "steps": {"flow.A": 1}}) \
+        == Free(("flow.A",), bounds={"flow.A": (0, 50)}, steps={"flow.A": 1})
+    assert free_of(("flow.A",), {"tie": None}).tie == {}
+    assert free_of(got, {}) is got
+    with pytest.raises(ValueError, match="give bounds, tie to free=Free"):
+        free_of(got, {"tie": {}, "bounds": {}})
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(paths=()), "free must name at least one parameter"),
+    (dict(paths=("flow.A", 3)), "free must name"), (dict(paths=5), "free must be"),
+    (dict(paths="duration"), "not a physical parameter"),
+    (dict(tie=[("a", "b")]), "tie must be a dict"), (dict(tie={"a": 1}), "tie must be"),
+    (dict(bounds=(0, 1)), "bounds must be a dict"),
+    (dict(bounds={"flow.A": (1.0, 0.0)}), r"bounds\['flow.A'\]"),
+    (dict(bounds={"flow.A": "0,1"}), r"bounds\['flow.A'\] must be two numbers"),
+    (dict(steps={"flow.A": -1.0}), r"steps\['flow.A'\] = -1.0 is out of range"),
+    (dict(steps={"flow.A": "0.1"}), r"steps\['flow.A'\] must be a number"),
+])
+def test_free_checks_itself(kw, word):
+    with pytest.raises(ValueError, match=word):
+        Free(**kw)
+
+
+def test_fit_study_takes_free_and_its_former_flat_keywords_warn():
+    """fit_study's tie=, bounds=, steps= are Free's now: warned and checked before any solve;
+    a keyword that fit_study never took is a TypeError."""
+    from mol_drum.inverse import Record, fit_study
+
+    x, t = np.linspace(0.5, 344.5, 20), np.linspace(0.0, 0.1, 4)
+    rec = Record(Diagram(x, t, np.full((4, 20), 0.5), sigma=0.01), TRUTH, name="r")
+    with pytest.warns(DeprecationWarning, match="tie= -> free="), \
+            pytest.raises(ValueError, match="tie must be a dict"):
+        fit_study([rec], tie="D=A")
+    with pytest.raises(ValueError, match="give tie to free=Free"), \
+            pytest.warns(DeprecationWarning):
+        fit_study([rec], free=Free(("flow.A",)), tie={})
+    with pytest.raises(TypeError, match="scheme"):
+        fit_study([rec], scheme="kappa")
+    with pytest.raises(ValueError, match="not a physical parameter"):
+        fit_study([rec], free=("observe.diagram_every",))
 
 
 def test_the_flat_keywords_map_onto_the_component_objects():
@@ -360,7 +428,7 @@ def test_bad_ties_and_bounds_are_refused_before_any_solve(monkeypatch, kw, word)
     x, t = np.linspace(0.5, 344.5, 20), np.linspace(0.0, 0.1, 4)
     tiny = Diagram(x, t, np.random.default_rng(0).uniform(0, 1, (4, 20)))
     with pytest.raises(ValueError, match=word):
-        fit(tiny, TRUTH, **kw)
+        fit(tiny, TRUTH, **_with_free(kw))
 
 
 def test_a_tied_free_source_is_bounded_where_its_target_is_valid():
