@@ -200,6 +200,35 @@ def test_the_shadow_rule_sees_a_shadow():
     assert not _shadowed(package, "f", module)
 
 
+# -- the fit's entry points take component values, not flat keywords --------------------------
+
+#: At most this many parameters (``**deprecated``, the former flat keywords, not counted).
+MAX_PARAMETERS = 14
+
+
+def _parameters(fn) -> list[str]:
+    import inspect
+
+    return [p.name for p in inspect.signature(fn).parameters.values()
+            if p.kind is not p.VAR_KEYWORD]
+
+
+@pytest.mark.parametrize("name", ["fit", "fit_study"])
+def test_the_fit_s_entry_points_have_at_most_14_parameters(name):
+    """Issue 24: fit had 25 flat keywords, then 16; free, tie, bounds and steps are one
+    ``Free`` now, as solver, polish and limits are one value each."""
+    import mol_drum.inverse
+
+    got = _parameters(getattr(mol_drum.inverse, name))
+    assert len(got) <= MAX_PARAMETERS, f"{name} has {len(got)} parameters: {got}"
+
+
+def test_the_parameter_count_sees_a_long_signature():
+    def long(a, b, *, c, d, e, f, g, h, i, j, k, m, n, o, p, **deprecated):
+        pass
+    assert len(_parameters(long)) == 15 > MAX_PARAMETERS
+
+
 # -- docs/architecture.md names every module ---------------------------------------------------
 
 PAGE = ROOT / "docs" / "architecture.md"

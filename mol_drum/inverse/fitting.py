@@ -34,10 +34,11 @@ from ..run.budget import MemoryEstimate, check_memory, estimate_memory
 from ..run.progress import as_progress
 from .assemble import build_result
 from .diagnose import SHORT_RECORD_H, chi2_warnings, residual_structure
-from .forward import BudgetExceeded, Forward, Record, camera_parameters
+from .forward import BudgetExceeded, Forward, camera_parameters
 from .parameters import ParameterSpec
 from .photometry import Photometry
 from .polish import MIN_POLISH_GAIN, polish_fit
+from .records import fit_records
 from .result import FitResult
 from .settings import (
     DEFAULT_FREE,
@@ -173,7 +174,7 @@ def _prepare(diagram, scene, free: Free, photometry, start, grid, solver, polish
     scene = explicit_centres(scene, scene_names)
     spec = ParameterSpec.build(scene, scene_names, free.tie, free.bounds, free.steps)
     scene = start_scene(diagram, scene, spec, start, warnings)
-    records = _records(diagram, photometry, section, scene)
+    records = fit_records(diagram, photometry, section, scene)
     check_section(None if section is None else section[0], diagram=diagram,
                   geometry=scene.geometry)
     deadline = None if limits.time_budget_s is None else t_start + limits.time_budget_s
@@ -306,29 +307,6 @@ def _finish(job: _Job, found: _Found, clock) -> FitResult:
                      converged=bool(found.status > 0), message=found.message,
                      warnings=tuple(warnings), settings=job.settings,
                      diagnostics=diagnostics)
-
-
-def _records(diagram, photometry, section, scene):
-    L = scene.geometry.length
-    sigma = diagram.sigma if diagram.sigma is not None else diagram.noise_sigma()
-    if not np.all(np.asarray(sigma) > 0):
-        raise ValueError("the diagram's noise level is 0 (noise-free data): pass sigma= to "
-                         "the Diagram")
-    out = [Record("diagram", diagram, sigma, photometry,
-                  (float(diagram.x_edges[0]), float(diagram.x_edges[-1])))]
-    if section is None:
-        return out
-    cs, cs_photometry = section
-    for attr in ("x", "r", "values", "t_h", "valid", "noise_sigma"):
-        if not hasattr(cs, attr):
-            raise ValueError(f"cross_section must be a CrossSection (x, r, values, mask, "
-                             f"sigma, t_h), got {type(cs).__name__} without {attr!r}")
-    s_cs = cs.noise_sigma()
-    if not s_cs > 0:
-        raise ValueError(f"the cross-section's noise level is {s_cs:g} (0, or too few valid "
-                         "neighbouring pixels to estimate it): pass it a sigma")
-    out.append(Record("section", cs, s_cs, cs_photometry, (0.0, L)))
-    return out
 
 
 def _linear_start(fwd, theta_phys):

@@ -29,7 +29,7 @@ from ..run.solve import solve
 from .jacobian import JACOBIANS, sensitivity_columns, supports_sensitivities
 from .parameters import ParameterSpec
 from .photometry import Photometry
-from .records import Record
+from .records import Record, model_times
 
 __all__ = ["solve_task", "map_solves", "Forward", "Record", "model_times", "BudgetExceeded",
            "camera_parameters"]
@@ -83,34 +83,6 @@ def map_solves(executor, tasks) -> list:
     if executor is None:
         return [solve_task(t) for t in tasks]
     return map_values(solve_task, tasks, executor)
-
-
-def model_times(t) -> tuple[float, float]:
-    """(diagram_every, duration) (h) of a solve whose rows hit the data times ``t``.
-
-    When the rows are uniform with step dt and start on a multiple of dt (mol_drum's own
-    diagrams) or of dt/2 (pixel-centre times of an image), the model samples them exactly;
-    otherwise it samples every min(diff t) and the camera interpolates linearly in time.
-    """
-    t = np.asarray(t, float)
-    if t.size == 1:
-        return (t[0], t[0]) if t[0] > 0 else (1.0 / 120, 1.0 / 120)
-    dt = float(np.min(np.diff(t)))
-    every = dt
-    uniform = np.allclose(np.diff(t), dt, rtol=1e-6, atol=0)
-    if uniform:
-        for m in (1, 2):
-            q = t[0] / (dt / m)
-            if abs(q - round(q)) < 1e-6:
-                every = dt / m
-                break
-    if t[-1] / every > 1e6:     # the cause is the data's rows, not a solve option
-        raise ValueError(f"the diagram's rows are {'dense' if uniform else 'uneven'}: "
-                         f"its smallest row interval, {dt:.3g} h over {t[-1]:.3g} h, needs "
-                         f"{t[-1] / every:.3g} model rows (at most 1e6): resample the "
-                         "diagram to fewer, evenly spaced rows")
-    n = int(np.ceil(t[-1] / every - 1e-6))
-    return every, max(n, 1) * every
 
 
 class Forward:

@@ -1,5 +1,7 @@
 """One measured record of a fit (the diagram, or a cross-section photo): its pixels, noise
-weights, camera and linear photometric coefficients (offset(x), gain(x), the row exposures)."""
+weights, camera and linear photometric coefficients (offset(x), gain(x), the row exposures);
+a fit's records from its inputs (:func:`fit_records`) and the model rows that a diagram's
+times need (:func:`model_times`)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ import numpy as np
 from ..analysis.observe import Camera, SectionCamera
 from .photometry import Photometry, linear_names
 
-__all__ = ["Record"]
+__all__ = ["Record", "fit_records", "model_times"]
 
 
 class Record:
@@ -127,3 +129,63 @@ class Record:
         y = u / b[self.rows]
         out += np.outer(y, (y @ J) / (y @ y))
         return out
+
+
+def fit_records(diagram, photometry, section, scene) -> list[Record]:
+    """The records of a fit: the diagram's, and the cross-section's of ``section`` =
+    (CrossSection, Photometry) or None, each with its noise level (``sigma``, else
+    estimated) and the walls (mm) of its x axis.
+
+    Raises
+    ------
+    ValueError
+        Noise-free data without a ``sigma``, or a ``cross_section`` that is not one.
+    """
+    L = scene.geometry.length
+    sigma = diagram.sigma if diagram.sigma is not None else diagram.noise_sigma()
+    if not np.all(np.asarray(sigma) > 0):
+        raise ValueError("the diagram's noise level is 0 (noise-free data): pass sigma= to "
+                         "the Diagram")
+    out = [Record("diagram", diagram, sigma, photometry,
+                  (float(diagram.x_edges[0]), float(diagram.x_edges[-1])))]
+    if section is None:
+        return out
+    cs, cs_photometry = section
+    for attr in ("x", "r", "values", "t_h", "valid", "noise_sigma"):
+        if not hasattr(cs, attr):
+            raise ValueError(f"cross_section must be a CrossSection (x, r, values, mask, "
+                             f"sigma, t_h), got {type(cs).__name__} without {attr!r}")
+    s_cs = cs.noise_sigma()
+    if not s_cs > 0:
+        raise ValueError(f"the cross-section's noise level is {s_cs:g} (0, or too few valid "
+                         "neighbouring pixels to estimate it): pass it a sigma")
+    out.append(Record("section", cs, s_cs, cs_photometry, (0.0, L)))
+    return out
+
+
+def model_times(t) -> tuple[float, float]:
+    """(diagram_every, duration) (h) of a solve whose rows hit the data times ``t``.
+
+    When the rows are uniform with step dt and start on a multiple of dt (mol_drum's own
+    diagrams) or of dt/2 (pixel-centre times of an image), the model samples them exactly;
+    otherwise it samples every min(diff t) and the camera interpolates linearly in time.
+    """
+    t = np.asarray(t, float)
+    if t.size == 1:
+        return (t[0], t[0]) if t[0] > 0 else (1.0 / 120, 1.0 / 120)
+    dt = float(np.min(np.diff(t)))
+    every = dt
+    uniform = np.allclose(np.diff(t), dt, rtol=1e-6, atol=0)
+    if uniform:
+        for m in (1, 2):
+            q = t[0] / (dt / m)
+            if abs(q - round(q)) < 1e-6:
+                every = dt / m
+                break
+    if t[-1] / every > 1e6:     # the cause is the data's rows, not a solve option
+        raise ValueError(f"the diagram's rows are {'dense' if uniform else 'uneven'}: "
+                         f"its smallest row interval, {dt:.3g} h over {t[-1]:.3g} h, needs "
+                         f"{t[-1] / every:.3g} model rows (at most 1e6): resample the "
+                         "diagram to fewer, evenly spaced rows")
+    n = int(np.ceil(t[-1] / every - 1e-6))
+    return every, max(n, 1) * every
