@@ -80,7 +80,6 @@ MESSAGES_ALLOWED = {
     "_checks.py",                           # their home
     "model/params.py",                      # the metadata validator: a ParameterError with .key
     "model/paths.py",                       # an index of a parameter path, not a value
-    "inverse/parameters.py",                # bounds (low, high) with low < high: a pair
 }
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import require_number
+from .._checks import require_interval, require_number
 from ..model import paths
 from ..model.meta import param_info
 from ..model.scene import Scene
@@ -81,12 +81,7 @@ class ParameterSpec:
         lower, upper = np.array(lo, float), np.array(hi, float)
         for key, pair in (bounds or {}).items():
             targets = expand(scene, key)
-            try:
-                a, b = (float(v) for v in pair)
-            except (TypeError, ValueError):
-                raise ValueError(f"bounds[{key!r}] must be (low, high), got {pair!r}") from None
-            if not a < b:
-                raise ValueError(f"bounds[{key!r}] = {pair!r} is out of range: need low < high")
+            a, b = require_interval(f"bounds[{key!r}]", pair)
             for t in targets:
                 if t not in names:
                     raise ValueError(f"bounds given for {t!r}, which is not free")

@@ -28,8 +28,9 @@ __all__ = ["Free", "Polish", "FitLimits", "FitSettings", "from_flat_keywords", "
            "FIT_SOLVER", "POLISH_GRID", "POLISH_SCHEME", "TIME_BUDGET_S"]
 
 #: What a fit frees by default: D_x^s, the flow's coefficients A_k and B_k, and the layer
-#: thickness h; and the paper's tie D_r^s = D_x^s (dropped when D_r^s itself is freed).
+#: thickness h.
 DEFAULT_FREE = ("diffusion.surface_axial", "flow.A", "flow.B", "geometry.surface_thickness")
+#: The paper's tie D_r^s = D_x^s, a fit's default (dropped when D_r^s itself is freed).
 DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
 
 #: Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
