@@ -12,6 +12,7 @@ import ast
 import importlib
 import re
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -77,7 +78,6 @@ MESSAGES_ALLOWED = {
     "_checks.py",                           # their home
     "model/params.py",                      # the metadata validator: a ParameterError with .key
     "model/paths.py",                       # an index of a parameter path, not a value
-    "inverse/parameters.py",                # bounds (low, high) with low < high: a pair
 }
 
 
@@ -117,15 +117,11 @@ def test_the_message_rule_refuses_a_hand_written_message():
 
 # -- no function shadows its own module --------------------------------------------------------
 
-#: Packages whose attribute of a submodule's name is not that module, and why.
-SHADOW_ALLOWED = {
-    # The fix is to rename the module (e.g. inverse/fit.py -> inverse/fitting.py, keeping
-    # ``from mol_drum.inverse.fit import ...`` working through a deprecated alias), so that
-    # ``mol_drum.inverse.fit`` is only the function. Each module is edited by another branch
-    # of issue 24 today; rename it after that branch is merged.
-    "mol_drum.inverse.fit",                 # the solver branch edits inverse/fit.py
-    "mol_drum.batch.sweep",                 # the solver branch edits batch/sweep.py
-}
+#: Packages whose attribute of a submodule's name is not that module, and why: none.
+#: (inverse/fit.py became fitting.py and batch/sweep.py sweeping.py; their former dotted
+#: names are deprecated aliases in sys.modules, ``mol_drum._lazy.moved_module``, with no
+#: file, so that this rule does not see them.)
+SHADOW_ALLOWED: set[str] = set()
 # (mol_drum.analysis.compare is the module: analysis/__init__.py lets the module win.)
 
 
@@ -144,16 +140,51 @@ def _shadowed(package, name, module):
     return value is not module
 
 
-@pytest.mark.parametrize("name", sorted(_module_names()))
-def test_no_function_shadows_its_module(name):
-    """F11: ``import mol_drum.inverse.fit as m`` bound the function ``fit``, because the
-    package imported it over its module."""
+def _check_not_shadowed(name):
     module = importlib.import_module(name)
     parent, _, leaf = name.rpartition(".")
     shadowed = _shadowed(sys.modules[parent], leaf, module)
     assert shadowed is (name in SHADOW_ALLOWED), (
         f"{parent}.{leaf} is not the module {name}" if shadowed
         else f"{name} is no longer shadowed: drop it from SHADOW_ALLOWED")
+
+
+@pytest.mark.parametrize("name", sorted(_module_names()))
+def test_no_function_shadows_its_module(name):
+    """F11: ``import mol_drum.inverse.fit as m`` bound the function ``fit``, because the
+    package imported it over its module."""
+    _check_not_shadowed(name)
+
+
+def test_the_shadow_rule_fails_on_a_reintroduced_shadow(monkeypatch):
+    """The package's function over its module again (as ``from .fitting import fitting``
+    would do): the rule refuses it."""
+    import mol_drum.inverse
+
+    monkeypatch.setattr(mol_drum.inverse, "fitting", mol_drum.inverse.fit)
+    with pytest.raises(AssertionError, match="is not the module mol_drum.inverse.fitting"):
+        _check_not_shadowed("mol_drum.inverse.fitting")
+
+
+@pytest.mark.parametrize("old, new, name", [
+    ("mol_drum.inverse.fit", "mol_drum.inverse.fitting", "DEFAULT_FREE"),
+    ("mol_drum.inverse.fit", "mol_drum.inverse.fitting", "fit"),
+    ("mol_drum.batch.sweep", "mol_drum.batch.sweeping", "run_plan"),
+])
+def test_a_renamed_module_is_importable_by_its_former_name_with_a_warning(old, new, name):
+    namespace = {}
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+        exec(f"from {old} import {name}", namespace)
+    assert namespace[name] is getattr(importlib.import_module(new), name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        alias = importlib.import_module(old)        # no warning until a name is taken
+        assert not hasattr(alias, "__file__")       # a probe of the alias: quiet, absent
+        parent, _, leaf = old.rpartition(".")
+        assert getattr(sys.modules[parent], leaf) is getattr(importlib.import_module(new),
+                                                             leaf)   # the function
+    with pytest.raises(ImportError), pytest.warns(DeprecationWarning):
+        exec(f"from {old} import no_such_name", {})
 
 
 def test_the_shadow_rule_sees_a_shadow():
@@ -164,6 +195,35 @@ def test_the_shadow_rule_sees_a_shadow():
     assert _shadowed(package, "f", module)
     package.f = module
     assert not _shadowed(package, "f", module)
+
+
+# -- the fit's entry points take component values, not flat keywords --------------------------
+
+#: At most this many parameters (``**deprecated``, the former flat keywords, not counted).
+MAX_PARAMETERS = 14
+
+
+def _parameters(fn) -> list[str]:
+    import inspect
+
+    return [p.name for p in inspect.signature(fn).parameters.values()
+            if p.kind is not p.VAR_KEYWORD]
+
+
+@pytest.mark.parametrize("name", ["fit", "fit_study"])
+def test_the_fit_s_entry_points_have_at_most_14_parameters(name):
+    """Issue 24: fit had 25 flat keywords, then 16; free, tie, bounds and steps are one
+    ``Free`` now, as solver, polish and limits are one value each."""
+    import mol_drum.inverse
+
+    got = _parameters(getattr(mol_drum.inverse, name))
+    assert len(got) <= MAX_PARAMETERS, f"{name} has {len(got)} parameters: {got}"
+
+
+def test_the_parameter_count_sees_a_long_signature():
+    def long(a, b, *, c, d, e, f, g, h, i, j, k, m, n, o, p, **deprecated):
+        pass
+    assert len(_parameters(long)) == 15 > MAX_PARAMETERS
 
 
 # -- docs/architecture.md names every module ---------------------------------------------------

@@ -3,7 +3,7 @@ grid with that grid's own Jacobian, projected on the bounds.
 
 One routine (:func:`polish_steps`) serves both: it is given a residual function and a
 Jacobian function of one parameter vector (a fit's theta, :func:`polish_fit`, called by
-:func:`mol_drum.inverse.fit.fit`; or a study's z through its parameter map,
+:func:`mol_drum.inverse.fitting.fit`; or a study's z through its parameter map,
 :meth:`mol_drum.inverse.study.StudyForward.polish`), and reports the same check: the costs,
 the steps taken, why it stopped (``status``), the shift and the step it did not take
 (``remaining``, which :mod:`.assemble` adds to the error bars when the polish did not

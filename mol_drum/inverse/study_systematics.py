@@ -24,6 +24,7 @@ import dataclasses
 import warnings
 
 from .._checks import require_choice
+from .settings import Free
 from .systematics import (
     CAMERA,
     HALVES,
@@ -181,7 +182,9 @@ def study_refit_task(kw):
     converged)."""
     from .study import fit_study
 
+    kw = dict(kw)
     records = kw.pop("records")
+    kw["free"] = Free(kw.pop("free"), tie=kw.pop("tie"), bounds=kw.pop("bounds"))
     with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis
         warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
         res = fit_study(records, **kw)
