@@ -92,10 +92,12 @@ def fit(diagram: Diagram, scene: Scene | None = None, *, free: Free | tuple = DE
         the default tie D_r^s = D_x^s (dropped when D_r^s itself is freed).
     photometry : Photometry
         The diagram's camera: blur (mm), offset/gain and the flat field (default fitted).
-    start : "paper", "scene", Scene or dict
+    start : "paper", "scene", Scene, dict or PaperEstimates
         Start values: the paper-style estimates of the diagram (checked against the tracks'
-        speeds, :func:`~mol_drum.inverse.start.plausible_velocity`), the scene's values,
-        another scene, or a dict path -> value over the scene.
+        speeds, :func:`~mol_drum.inverse.start.plausible_velocity`; a free thickness from
+        the cross-section's boundary, :func:`~mol_drum.analysis.layers.estimate_thickness`),
+        the estimates already made (``paper_estimates(diagram, section)``), the scene's
+        values, another scene, or a dict path -> value over the scene.
     grid, solver : Grid, Solver
         The fit's solves (default 172 x (6 + 4), ``Solver(scheme="kappa", rtol=1e-3)``).
     polish : Polish or None
@@ -173,7 +175,8 @@ def _prepare(diagram, scene, free: Free, photometry, start, grid, solver, polish
         raise ValueError("free names cross_section.blur_mm but no cross_section= is given")
     scene = explicit_centres(scene, scene_names)
     spec = ParameterSpec.build(scene, scene_names, free.tie, free.bounds, free.steps)
-    scene = start_scene(diagram, scene, spec, start, warnings)
+    scene = start_scene(diagram, scene, spec, start, warnings,
+                        None if section is None else section[0])
     records = fit_records(diagram, photometry, section, scene)
     check_section(None if section is None else section[0], diagram=diagram,
                   geometry=scene.geometry)

@@ -18,7 +18,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..analysis.diagram import Diagram
-from ..analysis.diffusivity import paper_estimates
+from ..analysis.diffusivity import PaperEstimates, paper_estimates
+from ..analysis.layers import estimate_thickness
 from ..analysis.surface_flow import eq3_basis
 from ..model import paths
 from ..model.params import Pulses
@@ -101,8 +102,15 @@ def plausible_velocity(vel, n_A: int, n_B: int) -> tuple[np.ndarray | None, str]
                   f"outlier-resistant fit (tracks <= {limit:.3g} mm/h)")
 
 
-def start_scene(diagram, scene, spec, start, warnings) -> Scene:
-    """The scene holding the start values (see :func:`mol_drum.inverse.fit`)."""
+def start_scene(diagram, scene, spec, start, warnings, section=None) -> Scene:
+    """The scene holding the start values (see :func:`mol_drum.inverse.fit`).
+
+    ``start="paper"`` runs :func:`~mol_drum.analysis.diffusivity.paper_estimates` on the
+    diagram; a :class:`~mol_drum.analysis.diffusivity.PaperEstimates` the user already has
+    is taken as it is. Either way a free layer thickness starts from the cross-section's
+    boundary (:func:`~mol_drum.analysis.layers.estimate_thickness` of ``section``, or the
+    estimates' ``thickness_section``) where one is read and lies inside its bounds.
+    """
     if isinstance(start, Scene):
         return scene.replace(**{n: paths.get(start, n) for n in spec.names})
     if isinstance(start, dict):
@@ -111,16 +119,52 @@ def start_scene(diagram, scene, spec, start, warnings) -> Scene:
                 raise ValueError(f"start value of {name!r} = {value!r} is not finite: a free "
                                  "parameter needs a finite start")
         return scene.replace(**start)
+    if isinstance(start, PaperEstimates):
+        return _from_estimates(start, scene, spec, warnings, start.thickness_section)
     if start == "scene":
         return scene
     if start != "paper":
-        raise ValueError(f"start must be 'paper', 'scene', a Scene or a dict, got {start!r}")
+        raise ValueError("start must be 'paper', 'scene', a Scene, a dict or a "
+                         f"PaperEstimates, got {start!r}")
     n_A, n_B = len(scene.flow.A), len(scene.flow.B)
     try:
         est = paper_estimates(diagram, n_A=n_A, n_B=n_B, window_rows=START_WINDOW_ROWS)
     except (ValueError, np.linalg.LinAlgError) as exc:
         warnings.append(f"paper-style start failed ({exc}); starting from the scene")
-        return scene
+        est = None
+    return _from_estimates(est, scene, spec, warnings, _section_thickness(section, spec))
+
+
+def _section_thickness(section, spec):
+    """The boundary thickness of ``section`` when the thickness is free (else None)."""
+    if section is None or "geometry.surface_thickness" not in spec.names:
+        return None
+    try:
+        return estimate_thickness(section)
+    except ValueError:
+        return None
+
+
+def _from_estimates(est, scene, spec, warnings, thickness) -> Scene:
+    """``scene`` with the free velocities, D and thickness of the paper-style estimates."""
+    want = {}
+    if est is not None:
+        want.update(_flow_and_diffusivity(est, scene, spec, warnings))
+    name = "geometry.surface_thickness"
+    if thickness is not None and name in spec.names:
+        i = spec.names.index(name)
+        h = float(thickness.thickness)
+        if np.isfinite(h) and spec.lower[i] < h < spec.upper[i]:
+            want[name] = h
+        else:
+            warnings.append(f"the cross-section's boundary thickness {h:.3g} mm is outside "
+                            "the thickness bounds; it starts from the scene's value")
+    return scene.replace(**want) if want else scene
+
+
+def _flow_and_diffusivity(est, scene, spec, warnings) -> dict:
+    """The free flow coefficients and surface D of ``est``, where plausible."""
+    n_A, n_B = len(scene.flow.A), len(scene.flow.B)
     want = {}
     coef, how = plausible_velocity(est.velocity, n_A, n_B)
     if coef is None:
@@ -136,11 +180,10 @@ def start_scene(diagram, scene, spec, start, warnings) -> Scene:
     for n in spec.names:
         part, field, k = paths.split(n)
         if part == "flow" and field in ("A", "B") and k is not None and coef is not None:
-            v = coef[k] if field == "A" else coef[n_A + k]
-            want[n] = float(v)
+            want[n] = float(coef[k] if field == "A" else coef[n_A + k])
         elif n in ("diffusion.surface_axial", "diffusion.surface_radial") and np.isfinite(D):
             want[n] = float(D)
-    return scene.replace(**want) if want else scene
+    return want
 
 
 def thickness_basins(fwd, theta, J, cost, lo, hi) -> list[tuple[float, float]]:
