@@ -16,6 +16,9 @@ the frames, since the diagram would otherwise hide them.
 
 A CSV (``times="frames.csv"``) gives the times instead: a header naming a ``file`` column and
 a ``t_h`` (hours) or ``t_s`` (seconds) column, one row per frame file name.
+
+The frames of a video file and the times given as numbers (``every_h`` or ``times_h``) are
+read and checked here too, for :func:`~mol_drum.analysis.frames.diagram_from_frames`.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+
+from .._checks import require_number
 
 __all__ = ["frame_paths", "natural_key", "camera_times", "exif_time", "IMAGE_SUFFIXES",
            "VIDEO_SUFFIXES", "EXIF_IFD", "DATETIME_ORIGINAL", "SUBSEC_ORIGINAL",
@@ -184,8 +189,6 @@ def camera_times(paths, times, *, t0=None, t0_h: float = 0.0) -> np.ndarray:
 
 
 def _exif_hours(paths, t0, t0_h):
-    from .._checks import require_number
-
     t0_h = require_number("t0_h", t0_h, 0.0, unit="h")
     stamps = []
     for p in paths:
@@ -251,3 +254,47 @@ def _warn_intervals(paths, steps, resolution):
     warnings.warn(f"the camera's clock: {len(pairs)} interval(s) differ from the median "
                   f"{median * 3600:.4g} s (a dropped or doubled shot?): "
                   + "; ".join(pairs[:10]) + (" ..." if len(pairs) > 10 else ""), stacklevel=5)
+
+
+def _video_frames(path):
+    """The frames of a video file: their count (None where the plugin cannot tell), then
+    (label, (pixels, subsampling, full scale)) per frame."""
+    try:
+        import imageio.v3 as iio
+    except ImportError:
+        raise ValueError(f"{path}: reading a video needs imageio: pip install "
+                         "'mol_drum[video]'") from None
+    if not path.is_file():
+        raise ValueError(f"{path}: no such video file")
+    try:
+        n = int(iio.improps(path).shape[0])
+    except Exception:  # noqa: BLE001 - plugins differ in what they know up front
+        n = None
+    yield n
+    try:
+        for k, frame in enumerate(iio.imiter(path)):
+            a = np.asarray(frame)
+            yield f"{path.name} frame {k}", (a[..., :3] if a.ndim == 3 else a, None, 255.0)
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise ValueError(f"{path}: the video cannot be read ({exc})") from None
+
+
+def _times(every_h, times_h, t0_h, n):
+    """The frames' times (h) from ``every_h`` or ``times_h`` (exactly one), checked."""
+    if (every_h is None) == (times_h is None):
+        raise ValueError("give exactly one of every_h (time between frames, h) and times_h "
+                         "(one time per frame, h)")
+    if times_h is not None:
+        if isinstance(times_h, (str, bytes)) or not hasattr(times_h, "__len__"):
+            raise ValueError(f"times_h must be a sequence of times (h), got {times_h!r:.60}")
+        t = np.array([require_number(f"times_h[{i}]", v, 0.0, unit="h")
+                      for i, v in enumerate(times_h)], dtype=float)
+        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) \
+                or (t.size and t[0] < 0):
+            raise ValueError("times_h must be increasing finite times >= 0 h, one per frame")
+        if n is not None and t.size != n:
+            raise ValueError(f"times_h has {t.size} times for {n} frames")
+        return t
+    # a frame every 3.6 us to one every 1e6 h (the longest scene): beyond, a typo
+    every_h = require_number("every_h", every_h, 1e-9, 1e6, unit="h")
+    return None if n is None else t0_h + every_h * np.arange(n)

@@ -37,7 +37,14 @@ import numpy as np
 from .._checks import require_flag, require_number
 from ..run.progress import as_progress
 from .diagram import Diagram
-from .frame_files import IMAGE_SUFFIXES, VIDEO_SUFFIXES, camera_times, frame_paths  # noqa: F401
+from .frame_files import (  # noqa: F401
+    IMAGE_SUFFIXES,
+    VIDEO_SUFFIXES,
+    _times,
+    _video_frames,
+    camera_times,
+    frame_paths,
+)
 from .images import (
     channel_of,
     dark_pixels,
@@ -357,47 +364,6 @@ def _file_frames(paths):
             yield p.name, (*pixels, info.get("subsampling"))
         except ValueError as exc:
             yield p.name, exc
-
-
-def _video_frames(path):
-    try:
-        import imageio.v3 as iio
-    except ImportError:
-        raise ValueError(f"{path}: reading a video needs imageio: pip install "
-                         "'mol_drum[video]'") from None
-    if not path.is_file():
-        raise ValueError(f"{path}: no such video file")
-    try:
-        n = int(iio.improps(path).shape[0])
-    except Exception:  # noqa: BLE001 - plugins differ in what they know up front
-        n = None
-    yield n
-    try:
-        for k, frame in enumerate(iio.imiter(path)):
-            a = np.asarray(frame)
-            yield f"{path.name} frame {k}", (a[..., :3] if a.ndim == 3 else a, None, 255.0)
-    except (OSError, RuntimeError, ValueError) as exc:
-        raise ValueError(f"{path}: the video cannot be read ({exc})") from None
-
-
-def _times(every_h, times_h, t0_h, n):
-    if (every_h is None) == (times_h is None):
-        raise ValueError("give exactly one of every_h (time between frames, h) and times_h "
-                         "(one time per frame, h)")
-    if times_h is not None:
-        if isinstance(times_h, (str, bytes)) or not hasattr(times_h, "__len__"):
-            raise ValueError(f"times_h must be a sequence of times (h), got {times_h!r:.60}")
-        t = np.array([require_number(f"times_h[{i}]", v, 0.0, unit="h")
-                      for i, v in enumerate(times_h)], dtype=float)
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) \
-                or (t.size and t[0] < 0):
-            raise ValueError("times_h must be increasing finite times >= 0 h, one per frame")
-        if n is not None and t.size != n:
-            raise ValueError(f"times_h has {t.size} times for {n} frames")
-        return t
-    # a frame every 3.6 us to one every 1e6 h (the longest scene): beyond, a typo
-    every_h = require_number("every_h", every_h, 1e-9, 1e6, unit="h")
-    return None if n is None else t0_h + every_h * np.arange(n)
 
 
 def _pair(name, pair):
