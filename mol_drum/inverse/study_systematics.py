@@ -21,10 +21,8 @@ holds the study's sd, the spread, the largest shift and its variant, and
 from __future__ import annotations
 
 import dataclasses
-import warnings
 
 from .._checks import require_choice
-from .settings import Free
 from .systematics import (
     CAMERA,
     HALVES,
@@ -36,6 +34,7 @@ from .systematics import (
     half_diagram,
     inner_diffusion_scene,
     refit_variants,
+    refit_with,
     scene_bounds,
 )
 
@@ -182,15 +181,7 @@ def study_refit_task(kw):
     converged)."""
     from .study import fit_study
 
-    kw = dict(kw)
-    records = kw.pop("records")
-    kw["free"] = Free(kw.pop("free"), tie=kw.pop("tie"), bounds=kw.pop("bounds"))
-    with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis
-        warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
-        res = fit_study(records, **kw)
-    check = res.diagnostics.get("check") or {}
-    return (dict(res.values), dict(res.stderr), bool(res.converged),
-            bool(check.get("converged", True)))
+    return refit_with(fit_study, "records", kw)
 
 
 def study_systematics(study, variants=None, executor=None, progress=None) -> Systematics:

@@ -282,12 +282,19 @@ def refit_task(kw):
     (values, stderr, converged, polish converged)."""
     from .fitting import fit
 
+    return refit_with(fit, "diagram", kw)
+
+
+def refit_with(fit_function, first: str, kw):
+    """``fit_function(kw[first], **rest)`` with ``free``, ``tie`` and ``bounds`` made one
+    :class:`~mol_drum.inverse.settings.Free` -> (values, stderr, converged, polish
+    converged): the one body of a fit's and a study's refit task."""
     kw = dict(kw)
-    diagram = kw.pop("diagram")
+    data = kw.pop(first)
     kw["free"] = Free(kw.pop("free"), tie=kw.pop("tie"), bounds=kw.pop("bounds"))
     with warnings.catch_warnings():     # a half's masked columns in the residual diagnosis
         warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
-        res = fit(diagram, **kw)
+        res = fit_function(data, **kw)
     check = res.diagnostics.get("check") or {}
     return (dict(res.values), dict(res.stderr), bool(res.converged),
             bool(check.get("converged", True)))
