@@ -15,7 +15,7 @@ import numpy as np
 from .._checks import require_choice
 
 __all__ = ["AdvectionScheme", "SCHEMES", "DEFAULT_SCHEME", "get_scheme", "limited_increment",
-           "mirror_extend"]
+           "limited_linearisation", "mirror_extend"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,10 @@ class AdvectionScheme:
         upwind + 1/2 Q psi(ratio) (phi_D - phi_U) with ratio = (phi_U - phi_UU) /
         (phi_D - phi_U); ``weights`` is then the upwind part, which also serves as the
         approximate (conservative) Jacobian.
+    limiter_slope : callable or None
+        ``limiter_slope(ratio) -> dpsi/dratio`` of ``limiter``, the differentiated flux
+        of a forward sensitivity (:func:`limited_linearisation`); at a kink (ratio 0, the
+        corners of koren and mc) the mean of the two one-sided slopes.
     reach : int
         Cells on each side of a face that the linear stencil uses (1: two-point schemes,
         half-bandwidth n_r; 2: kappa, half-bandwidth 2 n_r).
@@ -59,6 +63,7 @@ class AdvectionScheme:
     weights: Callable
     limiter: Callable | None = None
     reach: int = 1
+    limiter_slope: Callable | None = None
 
     @property
     def is_linear(self) -> bool:
@@ -151,6 +156,47 @@ def _weno3(ratio):
     return 1.0 - (1.0 - r) / (1.0 + 2.0 * r**4)
 
 
+def _kinked(ratio, corners, slopes):
+    """A piecewise-linear limiter's slope: ``slopes[k]`` between ``corners[k - 1]`` and
+    ``corners[k]``, the mean of the two at a corner."""
+    out = np.select([ratio < c for c in corners], slopes[:-1], slopes[-1])
+    for k, c in enumerate(corners):
+        out = np.where(ratio == c, 0.5 * (slopes[k] + slopes[k + 1]), out)
+    return out
+
+
+def _van_leer_slope(ratio):
+    """dpsi/dr of van Leer's limiter: 2 / (1 + r)^2 for r > 0, 0 for r < 0, 1 at r = 0."""
+    return np.where(ratio > 0, 2.0 / (1.0 + np.abs(ratio)) ** 2, np.where(ratio == 0, 1.0, 0.0))
+
+
+def _koren_slope(ratio):
+    """dpsi/dr of Koren's limiter: 2, 1/3, 0 on (0, 0.4), (0.4, 4), r > 4; 0 for r < 0."""
+    return _kinked(ratio, (0.0, 0.4, 4.0), (0.0, 2.0, 1.0 / 3.0, 0.0))
+
+
+def _monotonized_central_slope(ratio):
+    """dpsi/dr of the monotonized central limiter: 2, 1/2, 0 on (0, 1/3), (1/3, 3), r > 3."""
+    return _kinked(ratio, (0.0, 1.0 / 3.0, 3.0), (0.0, 2.0, 0.5, 0.0))
+
+
+def _rational3_slope(ratio):
+    """dpsi/dr of :func:`_rational3`: (12 r^4 - 8 r^3 + 6 r^2 + 2) / (2 r^3 + 3 r^2 + 1)^2 on
+    0 < r < 1e6 (its clip), 1 at r = 0 (the mean of 2 and 0), 0 elsewhere."""
+    r = np.clip(ratio, 0.0, 1e6)
+    den = (2.0 * r + 3.0) * r * r + 1.0
+    slope = (((12.0 * r - 8.0) * r + 6.0) * r * r + 2.0) / (den * den)
+    return np.where((ratio > 0) & (ratio < 1e6), slope, np.where(ratio == 0, 1.0, 0.0))
+
+
+def _weno3_slope(ratio):
+    """dpsi/dr of :func:`_weno3`: (1 + 8 r^3 - 6 r^4) / (1 + 2 r^4)^2 inside its clip."""
+    r = np.clip(ratio, -1e6, 1e6)
+    r3 = r**3
+    den = 1.0 + 2.0 * r3 * r
+    return np.where(np.abs(ratio) < 1e6, (1.0 + 8.0 * r3 - 6.0 * r3 * r) / (den * den), 0.0)
+
+
 def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_over_dminus=1.0):
     """phi_f - phi_U of a slope-limited upwind reconstruction (see _LimitedCorrection).
 
@@ -168,6 +214,62 @@ def limited_increment(phi_uu, phi_u, phi_d, limiter, a_over_dplus=0.5, dplus_ove
     return np.where(live, a_over_dplus * psi * jump, 0.0)
 
 
+def limited_linearisation(phi_uu, phi_u, phi_d, limiter, slope, a_over_dplus=0.5,
+                          dplus_over_dminus=1.0):
+    r"""The increment of :func:`limited_increment` and its derivative in phi.
+
+    With inc = a min(psi(g r), 1/a) (phi_D - phi_U), r = (phi_U - phi_UU) / (phi_D - phi_U),
+    a = ``a_over_dplus`` and g = ``dplus_over_dminus``, the derivative along s is
+
+    .. math:: \delta inc = k_U (s_U - s_{UU}) + k_D (s_D - s_U), \quad
+              k_U = a g \psi'(g r), \quad k_D = a \min(\psi, 1/a) - k_U r
+
+    (k_U = 0 where the clip at 1/a holds). Exact wherever the limiter is smooth; ``slope``
+    gives psi' (the mean of the one-sided slopes at a kink). Differences of phi below
+    :data:`KINK_LEVEL` times the local |phi| are taken as zero (round-off: a ratio of
+    1e-16 is the kink at 0, not its side). Where phi_D = phi_U so, the ratio is
+    +-infinite on the two sides: k_U = 0 and k_D the mean of a psi at +infinity and at
+    -infinity. Where phi_UU = phi_U = phi_D too (``flat``) the increment
+    is not differentiable but positively homogeneous: its derivative along s is the
+    increment of s itself (:func:`limited_increment` of s), which the caller takes.
+
+    Returns
+    -------
+    inc, k_up, k_down : ndarray
+        Shaped like the arguments: the increment at phi and the coefficients k_U, k_D of
+        the differences s_U - s_UU and s_D - s_U of a direction s (0 on ``flat`` faces).
+    flat : ndarray of bool
+        The faces where phi is flat.
+    """
+    jump = phi_d - phi_u
+    live = np.abs(jump) > 1e-30
+    rise = phi_u - phi_uu
+    ratio = np.divide(rise, jump, out=np.zeros_like(jump), where=live)
+    scaled = ratio * dplus_over_dminus
+    psi = limiter(scaled)
+    cap = 1.0 / a_over_dplus
+    # differences at the round-off of phi are zero: the kink, not one of its sides
+    level = KINK_LEVEL * np.maximum(np.maximum(np.abs(phi_uu), np.abs(phi_u)), np.abs(phi_d))
+    steep = np.abs(jump) <= level          # ratio at +-infinity
+    kink = np.abs(rise) <= level           # ratio at 0
+    slopes = np.where(kink, slope(np.zeros_like(jump)), slope(scaled))
+    k_up = np.where(live & ~steep & (psi < cap),
+                    a_over_dplus * dplus_over_dminus * slopes, 0.0)
+    psi = np.minimum(psi, cap)
+    inc = np.where(live, a_over_dplus * psi * jump, 0.0)
+    big = np.full_like(jump, 1e30)
+    at_infinity = 0.5 * a_over_dplus * (np.minimum(limiter(big), cap) +
+                                        np.minimum(limiter(-big), cap))
+    flat = (steep | ~live) & kink
+    k_down = np.where(live & ~steep, a_over_dplus * psi - k_up * ratio,
+                      np.where(flat, 0.0, at_infinity))
+    return inc, k_up, k_down, flat
+
+
+#: Relative size of a difference of phi below which :func:`limited_linearisation` takes it as
+#: zero (round-off, not a side of the limiter's kink).
+KINK_LEVEL = 1e-9
+
 #: The default scheme: the fastest to the benchmark's targets (2 % diagram, 20 %
 #: cross-section error) whose values stay in [0, 1] to 1e-9 (validation/benchmark/README.md,
 #: "Today's defaults").
@@ -183,15 +285,20 @@ SCHEMES = {
         AdvectionScheme("kappa", order=2, reconstruction_order=3, bounded=False,
                         weights=_kappa_weights, reach=2),
         AdvectionScheme("vanleer", order=2, reconstruction_order=2, bounded=True,
-                        weights=_upwind_weights, limiter=_van_leer),
+                        weights=_upwind_weights, limiter=_van_leer,
+                        limiter_slope=_van_leer_slope),
         AdvectionScheme("mc", order=2, reconstruction_order=2, bounded=True,
-                        weights=_upwind_weights, limiter=_monotonized_central),
+                        weights=_upwind_weights, limiter=_monotonized_central,
+                        limiter_slope=_monotonized_central_slope),
         AdvectionScheme("koren", order=2, reconstruction_order=3, bounded=True,
-                        weights=_upwind_weights, limiter=_koren),
+                        weights=_upwind_weights, limiter=_koren,
+                        limiter_slope=_koren_slope),
         AdvectionScheme("rational3", order=2, reconstruction_order=3, bounded=True,
-                        weights=_upwind_weights, limiter=_rational3),
+                        weights=_upwind_weights, limiter=_rational3,
+                        limiter_slope=_rational3_slope),
         AdvectionScheme("weno3", order=2, reconstruction_order=3, bounded=False,
-                        weights=_upwind_weights, limiter=_weno3),
+                        weights=_upwind_weights, limiter=_weno3,
+                        limiter_slope=_weno3_slope),
     )
 }
 

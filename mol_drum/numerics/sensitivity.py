@@ -26,12 +26,27 @@ s_p = dphi/dp obeys
 - **initial** (``initial.centres[k]``, ``initial.width``, ``initial.edge``): a central
   difference of the exact cell averages (:func:`~.initial.pulses`), h = 1e-4 of the scale.
 
-The state part dF/dphi s of a limited scheme is its directional derivative, computed by a
-central difference of c along s (c(phi + h s) - c(phi - h s)) / 2h with h |s| = 1e-7 |phi|:
-the exact derivative wherever the limiter is smooth (rational3 and vanleer everywhere but at
-ratio 0, i.e. at extrema; koren and mc also at their corners), the mean of the one-sided
-ones across a switch. So limited schemes are supported, with derivatives of the discrete
-scheme as it is, not of a frozen limiter; see docs/method.md.
+The state part dF/dphi s of a limited scheme is its exact directional derivative
+(:func:`~.schemes.limited_linearisation`, with the limiter's slope psi'), computed for all
+sensitivities at once from one evaluation of the limiter per right-hand side
+(:class:`~.blocks.LimitedSensitivity`): exact wherever the limiter is smooth (rational3 and vanleer
+everywhere but at ratio 0, i.e. at extrema; koren and mc also at their corners), the mean
+of the one-sided slopes at a kink. So limited schemes are supported, with derivatives of
+the discrete scheme as it is, not of a frozen limiter (freezing psi at the state, what a
+Jacobian of the upwind part plus psi would give, is 4-11 % off the true sensitivity on the
+fit-grade grid with vanleer). See docs/method.md.
+
+**What it costs.** The sensitivity equation of a limited scheme has a right-hand side that
+jumps wherever a face's limiter passes a kink (an extremum forms or vanishes: psi' jumps
+from 0 to 2) or its jump phi_D - phi_U changes sign (psi jumps between 0 and 2 for
+vanleer and rational3). CVODE, controlling the sensitivities' error as the state's,
+shortens its steps at every such switch somewhere on the grid: with 11 sensitivities on
+345 x (16 + 12) vanleer, 7 times the steps of the plain solve, where a linear scheme (kappa)
+takes about the plain solve's steps (docs/performance.md has the figures). Excluding the
+sensitivities from the error test (``sensitivity_error_control=False`` of
+:func:`~mol_drum.run.solve.solve`, CVODES' ``errconS = False``) lets the state choose the
+steps; the sensitivities are then about as accurate as forward differences of solves at
+the same tolerances, not as the state.
 
 Every derivative is scaled by the parameter's scale p_bar (:func:`parameter_scale`): the
 integrated quantity is p_bar s_p, of the size of phi, so one absolute tolerance serves the
@@ -84,9 +99,14 @@ class ParameterDerivative:
     dA : scipy.sparse.csr_matrix, shape (n, n)
         p_bar dA/dp of the linear part of the operator (1/h).
     dcorrection : callable or None
-        ``dcorrection(phi) -> (n,)``: p_bar dc/dp of a limited scheme's correction at phi.
+        ``dcorrection(phi) -> (n,)``: p_bar dc/dp of a limited scheme's correction at phi,
+        but for the part carried by ``dflux``.
     ds0 : ndarray, shape (n,)
         p_bar dphi0/dp.
+    dflux : ndarray or None
+        p_bar dQ/dp on the faces of the operator's correction (its ``Q`` order): that part
+        of dc/dp is ``scatter (dflux inc(phi))``, the increments at phi shared with the
+        state's correction (:class:`~.blocks.LimitedSensitivity`).
     """
 
     path: str
@@ -94,10 +114,14 @@ class ParameterDerivative:
     dA: sp.csr_matrix
     dcorrection: Callable | None
     ds0: np.ndarray
+    dflux: np.ndarray | None = None
 
-    def forcing(self, y: np.ndarray) -> np.ndarray:
-        """p_bar dF/dp at state ``y`` (1/h)."""
+    def forcing(self, y: np.ndarray, correction=None) -> np.ndarray:
+        """p_bar dF/dp at state ``y`` (1/h); ``correction``, the operator's, is needed
+        when :attr:`dflux` is set."""
         out = self.dA @ y
+        if self.dflux is not None:
+            out += correction.scatter @ (self.dflux * correction.increments(y))
         if self.dcorrection is not None:
             out += self.dcorrection(y)
         return out
@@ -217,29 +241,25 @@ def _fixed_mesh(op, scene, lo, hi, factor, path, scale):
     axial = _stencil_derivative(adv, Qx.T, dQx.T, dGx.T, mesh.x_faces, None)
     radial = _stencil_derivative(adv, Qr, dQr, dGr, mesh.r_faces, mesh.n_inner - 1)
     dA = stencil_matrix(mesh, axial, radial)
-    dcorr = None
+    dcorr = dflux = None
     if not adv.is_linear and (np.any(dQx) or np.any(dQr)):
-        dcorr = _correction_derivative(op, adv, Qx, Qr, dQx, dQr)
-    return ParameterDerivative(path, scale, dA, dcorr, np.zeros(op.n))
+        if op.correction is not None:
+            dflux = op.correction.on_faces(dQx, dQr)
+        dcorr = _zero_flux_derivative(op, adv, Qx, Qr, dQx, dQr)
+    return ParameterDerivative(path, scale, dA, dcorr, np.zeros(op.n), dflux)
 
 
-def _correction_derivative(op, adv, Qx, Qr, dQx, dQr):
-    """dc/dp of a limited scheme: S (dQ inc) on the faces with Q != 0 (their upwind side
-    fixed), and on faces with Q = 0 the mean of the two one-sided derivatives, from the
-    corrections of the flux dQ and of -dQ there."""
-    parts = []
-    corr = op.correction
-    if corr is not None:
-        dq = corr.on_faces(dQx, dQr)
-        parts.append(lambda y: corr.scatter @ (dq * corr.increments(y)))
+def _zero_flux_derivative(op, adv, Qx, Qr, dQx, dQr):
+    """dc/dp of a limited scheme on the faces with Q = 0 (None if none moves): the mean of
+    the two one-sided derivatives, from the corrections of the flux dQ and of -dQ there.
+    On the faces with Q != 0 (their upwind side fixed) dc/dp = S (dQ inc), the ``dflux``
+    of :class:`ParameterDerivative`."""
     zx, zr = np.where(Qx == 0, dQx, 0.0), np.where(Qr == 0, dQr, 0.0)
-    if np.any(zx) or np.any(zr):
-        up = _LimitedCorrection(op.mesh, zx, zr, adv.limiter)
-        down = _LimitedCorrection(op.mesh, -zx, -zr, adv.limiter)
-        parts.append(lambda y: 0.5 * (up(y) - down(y)))
-    if len(parts) == 1:
-        return parts[0]
-    return lambda y: parts[0](y) + parts[1](y)
+    if not (np.any(zx) or np.any(zr)):
+        return None
+    up = _LimitedCorrection(op.mesh, zx, zr, adv.limiter)
+    down = _LimitedCorrection(op.mesh, -zx, -zr, adv.limiter)
+    return lambda y: 0.5 * (up(y) - down(y))
 
 
 def _stencil_derivative(adv, Q, dQ, dG, faces, interface) -> dict:
@@ -288,3 +308,4 @@ def directional_correction(correction: Callable, y: np.ndarray, s: np.ndarray) -
         return np.zeros_like(s)
     h = 1e-7 * max(float(np.max(np.abs(y))), 1e-300) / ns
     return (correction(y + h * s) - correction(y - h * s)) / (2 * h)
+

@@ -53,9 +53,10 @@ def perturbed(monkeypatch):
 
     def scaled(*args, **kwargs):
         d = real(*args, **kwargs)
-        dc = d.dcorrection
+        dc, df = d.dcorrection, d.dflux
         return dataclasses.replace(d, dA=d.dA * 1.01, ds0=d.ds0 * 1.01,
-                                   dcorrection=None if dc is None else lambda y: 1.01 * dc(y))
+                                   dcorrection=None if dc is None else lambda y: 1.01 * dc(y),
+                                   dflux=None if df is None else 1.01 * df)
     monkeypatch.setattr(blocks, "derivative", scaled)
 
 
@@ -88,11 +89,13 @@ def test_other_linear_schemes(scheme):
 
 
 @pytest.mark.slow
-def test_limited_scheme():
-    """rational3 (the default): the limiter is differentiated along s, not frozen."""
+@pytest.mark.parametrize("scheme", ["rational3", "vanleer"])
+def test_limited_scheme(scheme):
+    """rational3 (the default) and vanleer: the limiter is differentiated along s (its
+    exact slope), not frozen."""
     names = ["diffusion.surface_axial", "flow.A[0]", "flow.B[1]",
              "geometry.surface_thickness", "initial.width"]
-    errors = _errors(_scene(duration=0.5), names, "rational3")
+    errors = _errors(_scene(duration=0.5), names, scheme)
     assert max(errors.values()) <= TOL, errors
 
 
