@@ -19,6 +19,7 @@ import warnings
 
 import numpy as np
 
+from .._checks import require_flag
 from ..model import paths as scene_paths
 from ..model.scene import Scene
 from ..numerics.blocks import batch_system, initial_blocks, sensitivity_system
@@ -31,7 +32,7 @@ from .observers import Observers, cross_section
 from .progress import as_progress
 from .solve import _use_half_domain, scene_and_grid, solver_of
 
-__all__ = ["solve_sensitivities", "solve_many", "SYMMETRIC_PATHS"]
+__all__ = ["solve_sensitivities", "solve_many", "SYMMETRIC_PATHS", "EXCLUDED_ATOL_FACTOR"]
 
 #: Path prefixes whose sensitivity keeps a mirror-symmetric scene symmetric (so the half
 #: drum serves): B_k and the pulse centres break the symmetry, and so does the length
@@ -40,8 +41,13 @@ SYMMETRIC_PATHS = ("diffusion.", "flow.A", "geometry.surface_thickness", "geomet
                    "initial.width", "initial.edge")
 
 
+#: The factor on atol that takes the sensitivities out of CVODE's error test when
+#: ``error_control=False``: their weights 1/(rtol |s| + atol) become ~0 against the state's.
+EXCLUDED_ATOL_FACTOR = 1e8
+
+
 def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method, *,
-                        symmetry=None, progress=None, memory_limit=None):
+                        symmetry=None, progress=None, memory_limit=None, error_control=True):
     """The solve of ``scene`` and its forward sensitivities (what ``solve(...,
     sensitivities=...)`` calls; the arguments are those of :func:`~mol_drum.run.solve.solve`
     after its defaults).
@@ -51,6 +57,13 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
     sensitivities : str or sequence of str
         Dotted paths (:mod:`mol_drum.model.paths`) of ``flow``, ``diffusion``, ``geometry``
         or ``initial``; a tuple field given whole (``"flow.A"``) stands for its entries.
+    error_control : bool
+        True (default): CVODE's error test covers the sensitivities as the state (CVODES'
+        ``errconS = True``), so they are as accurate as the state. False: only the state's
+        error chooses the steps (the sensitivities' atol times
+        :data:`EXCLUDED_ATOL_FACTOR`); with a limited scheme far fewer steps, the
+        sensitivities then about as accurate as forward differences of solves at the same
+        tolerances (docs/performance.md).
 
     Returns
     -------
@@ -66,6 +79,7 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
         block), or ``symmetry=True`` with a parameter that breaks the mirror symmetry.
     """
     names = scene_paths.scalar_paths(scene, sensitivities, what="a sensitivity needs")
+    error_control = require_flag("sensitivity_error_control", error_control)
     _check_method(method, "sensitivities")
     symmetric = all(n.startswith(SYMMETRIC_PATHS) for n in names)
     if symmetry and not symmetric:
@@ -86,7 +100,12 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
     y0 = initial_blocks(initial_field(mesh, scene.initial, scene.geometry.length), derivs)
     observers = [Observers(mesh, scene.observe, scene.duration, mirror=half)
                  for _ in range(system.n_blocks)]
-    stats = _integrate(system, y0, observers, method, solver, progress, start)
+    atol = solver.atol
+    if not error_control:
+        atol = np.full(system.n, float(solver.atol))
+        atol[mesh.n:] *= EXCLUDED_ATOL_FACTOR
+    stats = _integrate(system, y0, observers, method, solver, progress, start, atol)
+    stats["sensitivity_error_control"] = error_control
     result = observers[0].result(scene, grid, solver=solver, stats={**stats, "n": mesh.n})
     for d, obs in zip(derivs, observers[1:]):
         result.sensitivities[d.path] = obs.diagram / d.scale
@@ -168,14 +187,15 @@ def _check_run(scene, grid, method, half, blocks, memory_limit) -> None:
         warnings.warn(note, stacklevel=3)
 
 
-def _integrate(system, y0, observers, method, solver, progress, start) -> dict:
-    """Integrate the block system, each block recorded by its observers; the stats."""
+def _integrate(system, y0, observers, method, solver, progress, start, atol=None) -> dict:
+    """Integrate the block system, each block recorded by its observers; the stats.
+    ``atol``: the solver's (None) or one per unknown."""
     progress = as_progress(progress, unit="h")
     record = _BlockRecorder(system, observers)
     assembled = time.perf_counter()
     try:
         stats = method.integrate(system, y0, observers[0].times, record, progress,
-                                 solver.rtol, solver.atol)
+                                 solver.rtol, solver.atol if atol is None else atol)
     finally:
         progress.close()
     if not all(o.complete for o in observers):

@@ -28,7 +28,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
           scheme: str | None = None, integrator=None, rtol: float | None = None,
           atol: float | None = None, symmetry: bool | None = None,
           progress: Progress | None = None, memory_limit: float | None = None,
-          sensitivities=None, **integrator_options) -> Result:
+          sensitivities=None, sensitivity_error_control: bool = True,
+          **integrator_options) -> Result:
     """Solve the tracer equation (Eq. 1) of ``scene`` by the method of lines.
 
     Parameters
@@ -70,6 +71,11 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
         ``flow``, ``diffusion``, ``geometry``, ``initial``; ``"flow.A"`` for all its entries)
         in the same run (:mod:`mol_drum.run.blocks`): ``Result.sensitivities[path]``,
         d diagram / d p, shaped like ``Result.diagram``.
+    sensitivity_error_control : bool
+        True (default): the sensitivities are in CVODE's error test, as accurate as the
+        state; False: the state alone chooses the steps (much cheaper with a limited
+        scheme, the sensitivities then about as accurate as forward differences;
+        :mod:`mol_drum.numerics.sensitivity`).
     **integrator_options
         Options of the integrator's factory (e.g. ``krylov_dim=10``): a shorthand for
         ``Solver(options=...)``, added to ``solver.options``.
@@ -94,7 +100,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     if sensitivities is not None:
         from .blocks import solve_sensitivities
         return solve_sensitivities(scene, grid, sensitivities, solver, method, symmetry=symmetry,
-                                   progress=progress, memory_limit=memory_limit)
+                                   progress=progress, memory_limit=memory_limit,
+                                   error_control=sensitivity_error_control)
 
     half = _use_half_domain(scene, grid, symmetry)
     if memory_limit is not None and memory_limit != float("inf"):

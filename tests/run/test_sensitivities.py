@@ -158,3 +158,35 @@ def test_every_integrator_but_the_band_one(integrator):
     for n in names:
         assert np.linalg.norm(r.sensitivities[n] - ref.sensitivities[n]) \
             <= 1e-4 * np.linalg.norm(ref.sensitivities[n])
+
+
+@pytest.mark.parametrize("family", ["diffusion", "flow B", "thickness"])
+def test_out_of_the_error_test_linear_scheme(family):
+    """sensitivity_error_control=False: with a linear scheme the sensitivities are smooth
+    and stay within the target of central differences (2.3e-7 - 1.5e-5 at rtol 1e-6)."""
+    scene = _scene()
+    r = solve(scene, GRID, scheme="kappa", rtol=1e-6, atol=1e-9,
+              sensitivities=FAMILIES[family], sensitivity_error_control=False)
+    assert r.stats["sensitivity_error_control"] is False
+    for n in FAMILIES[family]:
+        ref = _reference(scene, n, "kappa")
+        assert np.linalg.norm(r.sensitivities[n] - ref) <= TOL * np.linalg.norm(ref), n
+
+
+def test_out_of_the_error_test_the_state_chooses_the_steps():
+    """With vanleer the sensitivities in the error test take several times the plain
+    solve's steps (the switches of the limiter), out of it about the plain solve's."""
+    scene = _scene(duration=0.5)
+    names = ["flow.A[0]", "flow.B[1]", "geometry.surface_thickness"]
+    tight = dict(scheme="vanleer", rtol=1e-6, atol=1e-9)
+    plain = solve(scene, GRID, symmetry=False, **tight).stats["steps"]
+    kept = solve(scene, GRID, sensitivities=names, **tight).stats["steps"]
+    out = solve(scene, GRID, sensitivities=names, sensitivity_error_control=False,
+                **tight).stats["steps"]
+    assert kept > 2 * plain and out <= 1.2 * plain, (plain, kept, out)
+
+
+def test_error_control_is_a_flag():
+    with pytest.raises(ValueError, match="sensitivity_error_control must be True or False"):
+        solve(_scene(duration=0.1), GRID, sensitivities="flow.A[0]",
+              sensitivity_error_control="no")

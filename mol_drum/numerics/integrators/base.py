@@ -80,6 +80,8 @@ class Integrator(abc.ABC):
             hands them over as ``record.block(times[1:], ys)`` after ``record(times[0], y0)``.
         progress : object with ``update(t, t_end)``
         rtol, atol : float
+            (``atol`` may also be one value per unknown: a sensitivity run out of the
+            error test, :func:`mol_drum.run.blocks.solve_sensitivities`)
 
         Returns
         -------
