@@ -15,6 +15,7 @@ Main names:
    ~mol_drum.batch.spec.plan_sweep
    ~mol_drum.batch.spec.SweepPlan
    ~mol_drum.batch.sweep.run_plan
+   ~mol_drum.batch.batched.map_points
    ~mol_drum.batch.spec.points_of
    ~mol_drum.batch.around.draw
    ~mol_drum.batch.executor.map_ordered

@@ -18,7 +18,8 @@ from ..numerics.method import Solver
 from ..run.result import Result
 from ..run.solve import solve
 from .around import fit_ties, vary_around
-from .executor import Failure, Outcome, map_ordered
+from .batched import map_points
+from .executor import Failure, Outcome
 from .spec import SweepPlan, plan_sweep, points_of
 from .store import PointStore, point_key
 from .table import Sweep
@@ -46,7 +47,7 @@ class _Point:
 def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
           tie: dict | None = None, measure=None, solver: Solver | None = None, executor=None,
           out=None, progress=None, observe=None, around=None, n: int | None = None,
-          seed=None, **solve_options) -> Sweep:
+          seed=None, batch: int | None = None, **solve_options) -> Sweep:
     """Solve ``scene`` at every point of ``vary`` and observe each run.
 
     Parameters
@@ -101,6 +102,10 @@ def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
         The number of points drawn with ``around``.
     seed : int, optional
         Of the draws with ``around``.
+    batch : int, optional
+        Solve up to this many points that share a grid in one run
+        (:mod:`mol_drum.batch.batched`: cheaper for small grids, values within the
+        tolerances of their own solves); default point by point.
     **solve_options
         Passed to :func:`mol_drum.solve` (the Solver shorthands, ``symmetry``, integrator
         options, ...).
@@ -122,14 +127,15 @@ def sweep(scene, vary: dict | None = None, grid=None, *, zip: bool = False,
         scene, vary, zip, tie = _around(scene, vary, tie, around, n, seed)
     plan = plan_sweep(scene, vary, grid, zip=zip, tie=tie, measure=measure, solver=solver,
                       executor=executor, out=out, progress=progress, **solve_options)
-    return run_plan(plan, start=start)
+    return run_plan(plan, start=start, batch=batch)
 
 
-def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
+def run_plan(plan: SweepPlan, *, start: float | None = None, batch: int | None = None) -> Sweep:
     """Execute a :class:`~mol_drum.batch.spec.SweepPlan`: reuse the points in its store,
     solve the others on its executor, and gather them into a :class:`Sweep`.
 
-    ``start`` is the :func:`time.perf_counter` the wall time is counted from (default now).
+    ``start`` is the :func:`time.perf_counter` the wall time is counted from (default now);
+    ``batch`` as for :func:`sweep`.
     A plan runs once: its progress is closed at the end (plan again to rerun).
     """
     start = time.perf_counter() if start is None else start
@@ -170,8 +176,8 @@ def run_plan(plan: SweepPlan, *, start: float | None = None) -> Sweep:
                 unstored.append(f"point {i}: {exc}")    # its value is kept all the same
 
     progress = _Offset(plan.progress, len(points) - len(todo), len(errors), len(points))
-    map_ordered(_Point(fn, plan.solve_options), [item for _, item in todo], plan.executor,
-                progress=progress, on_result=arrived)
+    map_points(_Point(fn, plan.solve_options), [item for _, item in todo], plan.executor,
+               batch=batch, progress=progress, on_result=arrived)
     stats = {"points": len(points), "solved": len(todo), "reused": len(keys) - len(todo),
              "failed": len(errors), "not_stored": len(unstored),
              "wall_s": time.perf_counter() - start}
