@@ -32,7 +32,7 @@ from .observers import Observers, cross_section
 from .progress import as_progress
 from .solve import _use_half_domain, scene_and_grid, solver_of
 
-__all__ = ["solve_sensitivities", "solve_many", "SYMMETRIC_PATHS", "EXCLUDED_ATOL_FACTOR"]
+__all__ = ["solve_sensitivities", "solve_many", "SYMMETRIC_PATHS", "SENSITIVITY_ATOL_FACTOR"]
 
 #: Path prefixes whose sensitivity keeps a mirror-symmetric scene symmetric (so the half
 #: drum serves): B_k and the pulse centres break the symmetry, and so does the length
@@ -41,9 +41,12 @@ SYMMETRIC_PATHS = ("diffusion.", "flow.A", "geometry.surface_thickness", "geomet
                    "initial.width", "initial.edge")
 
 
-#: The factor on atol that takes the sensitivities out of CVODE's error test when
-#: ``error_control=False``: their weights 1/(rtol |s| + atol) become ~0 against the state's.
-EXCLUDED_ATOL_FACTOR = 1e8
+#: The factor on the sensitivities' atol when ``error_control=False``. One weight vector
+#: serves CVODE's error test, its Newton convergence test and GMRES' residual, so weights
+#: of ~0 (atol x 1e8) left the sensitivities unconverged: on the fit-grade grid with
+#: rational3, 5 h, errors of 3e-2 - 1.2 against central differences (D_r worst), 158 steps;
+#: x 1e3: 2.9e-3 - 5.6e-3, 286 steps (in the error test: 0.8e-3 - 1.9e-3).
+SENSITIVITY_ATOL_FACTOR = 1e3
 
 
 def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method, *,
@@ -59,11 +62,11 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
         or ``initial``; a tuple field given whole (``"flow.A"``) stands for its entries.
     error_control : bool
         True (default): CVODE's error test covers the sensitivities as the state (CVODES'
-        ``errconS = True``), so they are as accurate as the state. False: only the state's
-        error chooses the steps (the sensitivities' atol times
-        :data:`EXCLUDED_ATOL_FACTOR`); with a limited scheme far fewer steps, the
-        sensitivities then about as accurate as forward differences of solves at the same
-        tolerances (docs/performance.md).
+        ``errconS = True``), so they are as accurate as the state. False: their atol times
+        :data:`SENSITIVITY_ATOL_FACTOR`, so that the state chooses the steps (CVODES'
+        ``errconS = False``, as far as one weight vector allows); with a limited scheme far
+        fewer steps, the sensitivities then about as accurate as forward differences of
+        solves at the same tolerances (docs/performance.md).
 
     Returns
     -------
@@ -103,7 +106,7 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
     atol = solver.atol
     if not error_control:
         atol = np.full(system.n, float(solver.atol))
-        atol[mesh.n:] *= EXCLUDED_ATOL_FACTOR
+        atol[mesh.n:] *= SENSITIVITY_ATOL_FACTOR
     stats = _integrate(system, y0, observers, method, solver, progress, start, atol)
     stats["sensitivity_error_control"] = error_control
     result = observers[0].result(scene, grid, solver=solver, stats={**stats, "n": mesh.n})

@@ -175,10 +175,11 @@ def test_out_of_the_error_test_linear_scheme(family):
 
 def test_out_of_the_error_test_the_state_chooses_the_steps():
     """With vanleer the sensitivities in the error test take several times the plain
-    solve's steps (the switches of the limiter), out of it about the plain solve's."""
+    solve's steps (the switches of the limiter), out of it about the plain solve's
+    (at rtol 1e-4: 47, 175 and 42 steps)."""
     scene = _scene(duration=0.5)
     names = ["flow.A[0]", "flow.B[1]", "geometry.surface_thickness"]
-    tight = dict(scheme="vanleer", rtol=1e-6, atol=1e-9)
+    tight = dict(scheme="vanleer", rtol=1e-4, atol=1e-7)
     plain = solve(scene, GRID, symmetry=False, **tight).stats["steps"]
     kept = solve(scene, GRID, sensitivities=names, **tight).stats["steps"]
     out = solve(scene, GRID, sensitivities=names, sensitivity_error_control=False,
