@@ -3,10 +3,12 @@ solved together by :func:`mol_drum.solve_many` (one block system, one CVODE run 
 the batches spread over an executor.
 
 ``sweep(..., batch=k)`` (:func:`map_points`) takes at most k points per batch; a batch pays
-one run's fixed Python cost for all its points, which is what a small solve costs
-(validation/benchmark/sweep_batches.py: on the fit-grade grid 172 x (6 + 4) a point in a
-batch of 8 costs 0.7 of a point solved alone; on the 1 mm grid 345 x (16 + 12) and larger,
-where CVODE's work per unknown dominates, 1.0-1.1, no gain). A batch's points differ from
+one run's fixed Python cost for all its points, which is what a small solve costs.
+validation/benchmark/sweep_batches.py (16 points, rational3, 5 h, medians of 2, load
+7-12): on the fit-grade grid 172 x (6 + 4) batches of 4-16 take 0.68-0.69 of the
+point-by-point sweep's CPU, 0.74 of its wall on a pool of 2 with batches of 8; on the 1 mm
+grid 345 x (16 + 12), where CVODE's work per unknown dominates and a batch steps as its
+hardest point, 1.15-1.27 (1.16 on the pool): slower. A batch's points differ from
 their own solves by up to the tolerances (the batch's steps are those of its hardest point),
 so a point's value depends on its batch: ``batch=None`` (default) solves point by point.
 A batch that fails is solved again point by point, so one failing point fails alone.

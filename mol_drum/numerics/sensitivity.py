@@ -40,13 +40,16 @@ fit-grade grid with vanleer). See docs/method.md.
 jumps wherever a face's limiter passes a kink (an extremum forms or vanishes: psi' jumps
 from 0 to 2) or its jump phi_D - phi_U changes sign (psi jumps between 0 and 2 for
 vanleer and rational3). CVODE, controlling the sensitivities' error as the state's,
-shortens its steps at every such switch somewhere on the grid: with 11 sensitivities on
-345 x (16 + 12) vanleer, 7 times the steps of the plain solve, where a linear scheme (kappa)
-takes about the plain solve's steps (docs/performance.md has the figures). Excluding the
-sensitivities from the error test (``sensitivity_error_control=False`` of
-:func:`~mol_drum.run.solve.solve`, CVODES' ``errconS = False``) lets the state choose the
-steps; the sensitivities are then about as accurate as forward differences of solves at
-the same tolerances, not as the state.
+retries and shortens its steps at such switches somewhere on the grid. With 11
+sensitivities, 5 h, rtol 1e-3 (validation/benchmark/limited_sensitivities.py, CPU ratios to
+the plain solve of the same round, load 8-14): on 345 x (16 + 12) vanleer 3670 steps
+against 278 and 151 plain solves; on the fit-grade grid with kappa (linear) 134 steps
+against 113 and 5.3 plain solves. Out of the error test (``sensitivity_error_control=False``
+of :func:`~mol_drum.run.solve.solve`: their atol x 1e3, as close to CVODES'
+``errconS = False`` as one weight vector allows) the state chooses the steps: vanleer 329
+steps and 11.7 plain solves, the sensitivities' error against central differences of tight
+solves 0.9e-3 - 7e-3 instead of 0.7e-3 - 1.9e-3 (fit-grade grid; the polish's forward
+differences: 1.6e-2 - 5e-2). docs/performance.md has the profile and the figures.
 
 Every derivative is scaled by the parameter's scale p_bar (:func:`parameter_scale`): the
 integrated quantity is p_bar s_p, of the size of phi, so one absolute tolerance serves the
