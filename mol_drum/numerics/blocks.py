@@ -197,9 +197,9 @@ class LimitedSensitivity:
     state's row and dc/dphi(phi) s_i + p_bar dc/dp_i to each sensitivity's, from one
     evaluation of the limiter and its slope at phi (:func:`~.schemes.limited_linearisation`)
     and one sparse product for all blocks. The central difference of the correction along
-    every s_i it replaces (:func:`directional_correction`, two corrections per sensitivity
-    and one more per dc/dp) agrees with it to 1e-9 and cost 33 corrections per right-hand
-    side with 11 sensitivities.
+    every s_i it replaces (:func:`~.sensitivity.directional_correction`, two corrections
+    per sensitivity and one more per dc/dp) agrees with it to 1e-9 and cost 33 corrections
+    per right-hand side with 11 sensitivities.
 
     Parameters
     ----------

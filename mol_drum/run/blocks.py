@@ -65,8 +65,8 @@ def solve_sensitivities(scene: Scene, grid: Grid, sensitivities, solver, method,
         ``errconS = True``), so they are as accurate as the state. False: their atol times
         :data:`SENSITIVITY_ATOL_FACTOR`, so that the state chooses the steps (CVODES'
         ``errconS = False``, as far as one weight vector allows); with a limited scheme far
-        fewer steps, the sensitivities then about as accurate as forward differences of
-        solves at the same tolerances (docs/performance.md).
+        fewer steps, the sensitivities then 3-4x less accurate (medians), still 5-6x more
+        than forward differences of solves at the same tolerances (docs/performance.md).
 
     Returns
     -------

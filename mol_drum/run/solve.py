@@ -74,7 +74,8 @@ def solve(scene: Scene | None = None, grid: Grid | None = None, *, solver: Solve
     sensitivity_error_control : bool
         True (default): the sensitivities are in CVODE's error test, as accurate as the
         state; False: the state alone chooses the steps (much cheaper with a limited
-        scheme, the sensitivities then about as accurate as forward differences;
+        scheme; the sensitivities then 3-4x less accurate, still 5-6x more than forward
+        differences;
         :mod:`mol_drum.numerics.sensitivity`).
     **integrator_options
         Options of the integrator's factory (e.g. ``krylov_dim=10``): a shorthand for
