@@ -124,6 +124,9 @@ class ParameterDerivative:
         when :attr:`dflux` is set."""
         out = self.dA @ y
         if self.dflux is not None:
+            if correction is None:
+                raise ValueError(f"forcing of {self.path!r}: a limited scheme's dF/dp needs "
+                                 "the operator's correction (correction=op.correction)")
             out += correction.scatter @ (self.dflux * correction.increments(y))
         if self.dcorrection is not None:
             out += self.dcorrection(y)

@@ -83,3 +83,25 @@ def test_block_limited_part_matches_central_differences(name):
     for i in (1, 2, 3):
         ref = directional_correction(op.correction, y, Y[i])
         assert np.max(np.abs(out[i] - ref)) < 1e-5 * np.max(np.abs(ref))
+
+
+def test_forcing_of_a_limited_scheme_is_its_block_rhs():
+    """ParameterDerivative.forcing (dA/dp y + dc/dp) equals what the block system adds to
+    the sensitivity's row at s = 0, and asks for the correction when it needs it."""
+    from mol_drum.numerics.blocks import sensitivity_system
+    from mol_drum.numerics.sensitivity import derivative
+
+    scene = Scene.paper().replace(**{"flow.B[0]": 0.5})
+    grid = Grid(40, 4, 3)
+    mesh = grid.build(scene.geometry)
+    op = assemble(mesh, scene, "vanleer")
+    d = derivative(op, scene, "flow.A[0]", lambda g: grid.build(g))
+    assert d.dflux is not None
+    y = 0.5 + 0.3 * np.sin(np.linspace(0, 6, op.n))
+    system = sensitivity_system(op, [d])
+    out = np.zeros(system.n)
+    system.rhs(np.concatenate([y, np.zeros(op.n)]), out)
+    np.testing.assert_allclose(out[op.n:], d.forcing(y, op.correction), rtol=1e-12,
+                               atol=1e-12 * np.abs(out[op.n:]).max())
+    with pytest.raises(ValueError, match="correction"):
+        d.forcing(y)
