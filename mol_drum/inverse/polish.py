@@ -22,9 +22,11 @@ __all__ = ["polish_fit", "polish_steps", "bounded_step", "grid_label", "MIN_POLI
 MIN_POLISH_GAIN = 0.25
 
 #: The polish grid's Jacobian by forward differences (one plain solve per scene parameter,
-#: over the executor): measured on the recovery scene (5 h, 11 scene parameters with the
-#: tie) one solve with 11 sensitivities on 345 x (16 + 12) vanleer took 198 s against
-#: 1.4 s for a plain solve (600 x (28 + 21) rational3: 1.8 s), load average 4-6.
+#: over the executor). With a limited scheme the sensitivities cost more than the
+#: differences (recovery scene, 5 h, 11 scene parameters, 600 x (28 + 21) rational3, in
+#: plain-solve units: 134 inside CVODE's error test, 13.7 outside it, against 11 for the
+#: differences, which also spread over workers; docs/performance.md, "Sensitivities with a
+#: limited scheme").
 POLISH_JACOBIAN = "fd"
 
 #: Why a polish stopped (the check's ``status``).

@@ -53,9 +53,10 @@ def perturbed(monkeypatch):
 
     def scaled(*args, **kwargs):
         d = real(*args, **kwargs)
-        dc = d.dcorrection
+        dc, df = d.dcorrection, d.dflux
         return dataclasses.replace(d, dA=d.dA * 1.01, ds0=d.ds0 * 1.01,
-                                   dcorrection=None if dc is None else lambda y: 1.01 * dc(y))
+                                   dcorrection=None if dc is None else lambda y: 1.01 * dc(y),
+                                   dflux=None if df is None else 1.01 * df)
     monkeypatch.setattr(blocks, "derivative", scaled)
 
 
@@ -88,11 +89,13 @@ def test_other_linear_schemes(scheme):
 
 
 @pytest.mark.slow
-def test_limited_scheme():
-    """rational3 (the default): the limiter is differentiated along s, not frozen."""
+@pytest.mark.parametrize("scheme", ["rational3", "vanleer"])
+def test_limited_scheme(scheme):
+    """rational3 (the default) and vanleer: the limiter is differentiated along s (its
+    exact slope), not frozen."""
     names = ["diffusion.surface_axial", "flow.A[0]", "flow.B[1]",
              "geometry.surface_thickness", "initial.width"]
-    errors = _errors(_scene(duration=0.5), names, "rational3")
+    errors = _errors(_scene(duration=0.5), names, scheme)
     assert max(errors.values()) <= TOL, errors
 
 
@@ -155,3 +158,36 @@ def test_every_integrator_but_the_band_one(integrator):
     for n in names:
         assert np.linalg.norm(r.sensitivities[n] - ref.sensitivities[n]) \
             <= 1e-4 * np.linalg.norm(ref.sensitivities[n])
+
+
+@pytest.mark.parametrize("family", ["diffusion", "flow B", "thickness"])
+def test_out_of_the_error_test_linear_scheme(family):
+    """sensitivity_error_control=False: with a linear scheme the sensitivities are smooth
+    and stay within the target of central differences (2.3e-7 - 1.5e-5 at rtol 1e-6)."""
+    scene = _scene()
+    r = solve(scene, GRID, scheme="kappa", rtol=1e-6, atol=1e-9,
+              sensitivities=FAMILIES[family], sensitivity_error_control=False)
+    assert r.stats["sensitivity_error_control"] is False
+    for n in FAMILIES[family]:
+        ref = _reference(scene, n, "kappa")
+        assert np.linalg.norm(r.sensitivities[n] - ref) <= TOL * np.linalg.norm(ref), n
+
+
+def test_out_of_the_error_test_the_state_chooses_the_steps():
+    """With vanleer the sensitivities in the error test take several times the plain
+    solve's steps (the switches of the limiter), out of it about the plain solve's
+    (at rtol 1e-4: 47, 175 and 42 steps)."""
+    scene = _scene(duration=0.5)
+    names = ["flow.A[0]", "flow.B[1]", "geometry.surface_thickness"]
+    tight = dict(scheme="vanleer", rtol=1e-4, atol=1e-7)
+    plain = solve(scene, GRID, symmetry=False, **tight).stats["steps"]
+    kept = solve(scene, GRID, sensitivities=names, **tight).stats["steps"]
+    out = solve(scene, GRID, sensitivities=names, sensitivity_error_control=False,
+                **tight).stats["steps"]
+    assert kept > 2 * plain and out <= 1.2 * plain, (plain, kept, out)
+
+
+def test_error_control_is_a_flag():
+    with pytest.raises(ValueError, match="sensitivity_error_control must be True or False"):
+        solve(_scene(duration=0.1), GRID, sensitivities="flow.A[0]",
+              sensitivity_error_control="no")
