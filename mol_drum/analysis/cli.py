@@ -248,7 +248,7 @@ def check_reading(args, memory_limit=None) -> MemoryEstimate:
     (:func:`mol_drum.analysis.memory.estimate_analysis`) from the frame count and the first
     frame's header (or the image's, the CSV's rows and columns), after the band, the crop and
     ``--rebin``. ``--rebin`` may not ask for more rows or columns than are read (it averages
-    onto coarser cells). ValueError naming the option (or the part of the memory and what
+    onto coarser cells), except from a published figure (it resamples onto the axis limits). ValueError naming the option (or the part of the memory and what
     sets it)."""
     kind, path = input_source(args)
     n = _numbers(args)
@@ -262,8 +262,8 @@ def check_reading(args, memory_limit=None) -> MemoryEstimate:
     if args.model and not Path(args.model).is_dir():
         raise ValueError(f"--model {args.model}: not a run folder")
     size = source_size(kind, path, args.input, cols=n["cols"], rows=n["rows"], crop=n["crop"])
-    if n["rebin"] is not None and size.rows:
-        nt, nx = n["rebin"]
+    if n["rebin"] is not None and size.rows and kind != "figure":
+        nt, nx = n["rebin"]     # a figure's --rebin is onto its axis limits, any cells
         require_number("--rebin NT", nt, 1, size.rows, integer=True)
         require_number("--rebin NX", nx, 1, size.cols, integer=True)
     estimate = estimate_analysis(size.rows, size.cols, read_pixels=size.pixels,
