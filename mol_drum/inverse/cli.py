@@ -2,7 +2,8 @@
 ``analyse``).
 
   python -m mol_drum fit INPUT [--scene S.toml] [--free D,A,B,h] [--tie T=S | --tie none]
-                               [--blur-mm B] [--affine fit|varpro|fixed] [--sigma S]
+                               [--photometry default|camera] [--blur-mm B]
+                               [--affine fit|varpro|fixed] [--sigma S]
                                [--grid NX,NI,NS] [--scheme S] [--polish NX,NI,NS|none]
                                [--workers N] [--max-nfev N] [--quiet] --out DIR
 
@@ -24,6 +25,7 @@ status; errors are mapped by :func:`mol_drum.io.cli.main`: 0 done, 1 failed, 2 b
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import sys
 import time
@@ -55,10 +57,12 @@ from .photometry import AFFINE_MODES, EXPOSURES, ILLUMINATIONS, Photometry
 from .result import write_fit_files
 from .settings import FitLimits, Polish
 
-__all__ = ["register", "main", "ALIASES", "read_diagram"]
+__all__ = ["register", "main", "ALIASES", "read_diagram", "PHOTOMETRY_PRESETS"]
 
 #: Short names accepted by --free and --tie: the ``alias`` of each parameter's metadata.
 ALIASES = {i.alias: i.path for i in scene_params() if i.alias}
+#: ``fit --photometry``: Photometry() built from the options, or Photometry.camera().
+PHOTOMETRY_PRESETS = ("default", "camera")
 
 
 def register(subparsers) -> None:
@@ -92,7 +96,13 @@ def _fit_options(p) -> None:
                        f"{k}={v}" for k, v in ALIASES.items()) + " (default D,A,B,h)")
     p.add_argument("--tie", action="append", default=None, metavar="TARGET=SOURCE",
                    help="keep TARGET equal to SOURCE (repeatable; default Dr=D; 'none')")
-    p.add_argument("--blur-mm", type=float, default=0.0, help="camera blur sd (mm)")
+    p.add_argument("--photometry", default="default", choices=PHOTOMETRY_PRESETS,
+                   help="camera model: Photometry() with the options below, or the camera "
+                        "preset Photometry.camera() (row exposure in the raw light, linear "
+                        "flat field, the blur free unless --blur-mm is given; --illumination "
+                        "and --exposure override its fields)")
+    p.add_argument("--blur-mm", type=float, default=None,
+                   help="camera blur sd (mm; default 0, with --photometry camera free)")
     p.add_argument("--affine", default="fit", choices=AFFINE_MODES,
                    help="offset and gain: fitted, projected out (varpro) or fixed 0 and 1")
     p.add_argument("--sigma", type=float, default=None,
@@ -106,10 +116,12 @@ def _fit_options(p) -> None:
     add_engine_options(p)       # --workers N | --dask ADDRESS|local: the Jacobian's solves
     p.add_argument("--polish-steps", type=int, default=2, metavar="N",
                    help="Gauss-Newton polish steps on the finer grid (default 2)")
-    p.add_argument("--illumination", default="uniform", choices=tuple(ILLUMINATIONS),
-                   help="flat field along x: offset and gain constant, linear or quadratic")
-    p.add_argument("--exposure", dest="row_exposure", default="uniform", choices=EXPOSURES,
-                   help="one exposure, or a factor per row (flicker, a drifting lamp)")
+    p.add_argument("--illumination", default=None, choices=tuple(ILLUMINATIONS),
+                   help="flat field along x: offset and gain constant (default), linear or "
+                        "quadratic")
+    p.add_argument("--exposure", dest="row_exposure", default=None, choices=EXPOSURES,
+                   help="one exposure (default), or a factor per row (flicker, a drifting "
+                        "lamp)")
     p.add_argument("--time-budget", type=float, default=TIME_BUDGET_S, metavar="S",
                    help=f"wall-time budget of the fit (s, default {TIME_BUDGET_S:g})")
     p.add_argument("--max-nfev", type=int, default=30, help="optimiser evaluations")
@@ -232,8 +244,7 @@ def _fit_records(args, diagram, section, out) -> int:
     cross_section = None if section is None else (
         section, _section_photometry(getattr(args, "section_photometry", None)))
     progress = None if args.quiet else _FitProgress()
-    photometry = Photometry(blur_mm=args.blur_mm, affine=args.affine,
-                            illumination=args.illumination, exposure=args.row_exposure)
+    photometry, free = _photometry(args, free)
     try:
         with engine as pool:
             res = fit(diagram, scene, free=free, photometry=photometry, grid=grid,
@@ -254,6 +265,21 @@ def _fit_records(args, diagram, section, out) -> int:
               "the last point reached", file=sys.stderr)
         return 1
     return 0
+
+
+def _photometry(args, free) -> tuple[Photometry, tuple]:
+    """The diagram's camera model of ``--photometry`` and its field options, and ``free``
+    with the blur added where the camera preset frees it."""
+    fields = {k: v for k, v in (("illumination", args.illumination),
+                                ("exposure", args.row_exposure)) if v is not None}
+    if getattr(args, "photometry", "default") == "camera":
+        if args.blur_mm is None:
+            free = tuple(dict.fromkeys(free + ("photometry.blur_mm",)))
+            base = Photometry.camera()
+        else:
+            base = Photometry.camera(blur_mm=args.blur_mm)
+        return dataclasses.replace(base, affine=args.affine, **fields), free
+    return Photometry(blur_mm=args.blur_mm or 0.0, affine=args.affine, **fields), free
 
 
 def _write_fit(res, spread, folder):

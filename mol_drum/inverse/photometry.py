@@ -106,6 +106,36 @@ class Photometry:
             raise ValueError("exposure='row' needs affine='fit' (the row factors are solved "
                              "given the fitted offset and gain)")
 
+    @classmethod
+    def camera(cls, blur_mm: float = 1.0) -> "Photometry":
+        """The camera model for diagrams read from camera frames (a preset).
+
+        A factor per row in the raw light (``exposure="row"``, ``flicker="raw"``), a linear
+        flat field (``illumination="linear"``), offset and gain fitted; free the blur with
+        ``free=(..., "photometry.blur_mm")`` (``fit --photometry camera`` does), ``blur_mm``
+        is then its start.
+
+        Parameters
+        ----------
+        blur_mm : float
+            The blur (mm, sd): the start value when it is freed, else the value used.
+
+        Returns
+        -------
+        Photometry
+
+        Notes
+        -----
+        Each field answers what a camera record holds (docs/inverse.md, "Coverage with
+        camera realism"): a lamp or shutter flicker scales the raw light (the raw-domain
+        row factor keeps D unbiased where the signal-domain one moved it by 5 % of D,
+        ``validation/flicker.py``), a lamp brighter on one side survives an imperfect
+        flat field (linear offset and gain along x), and a lens's blur is not known
+        beforehand (freed; the start 1 mm).
+        """
+        return cls(blur_mm=blur_mm, affine="fit", illumination="linear", exposure="row",
+                   flicker="raw")
+
     @property
     def degree(self) -> int:
         """Polynomial degree of offset(x) and gain(x)."""
