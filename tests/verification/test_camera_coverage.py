@@ -107,3 +107,26 @@ def test_the_row_judges_the_summary(monkeypatch, within2, dz, derr, herr, ok):
     value, threshold, passed, detail = cc.camera_coverage_check(4)
     assert passed is ok and value == within2
     assert ">= 90% within 2 total sd" in threshold and "4 camera-frame replicates" in detail
+
+
+@pytest.mark.parametrize("quick, camera_ok, row_ok", [
+    (True, False, True),            # the quick suite does not run the camera variant
+    (False, True, True),
+    (False, False, False),          # in the full suite its failure fails the row
+])
+def test_the_fit_coverage_row_has_the_camera_variant_in_full_mode(monkeypatch, quick,
+                                                                  camera_ok, row_ok):
+    from mol_drum.verification.validate import FULL, QUICK, Context
+    from mol_drum.verification.validate.cases import recovery
+
+    calls = []
+    monkeypatch.setattr(recovery, "coverage_check",
+                        lambda n: (0.7, "60%-76% within 1 sd", True, "JPEG replicates"))
+
+    def camera(n):
+        calls.append(n)
+        return 0.9, ">= 90% within 2 total sd", camera_ok, "camera-frame replicates"
+    monkeypatch.setattr(recovery, "camera_coverage_check", camera)
+    row = recovery.fit_coverage(Context(QUICK if quick else FULL))
+    assert row.passed is row_ok and calls == ([] if quick else [recovery.CAMERA_REPLICATES])
+    assert ("camera-frame replicates" in row.detail) is (not quick)

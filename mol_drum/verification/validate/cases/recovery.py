@@ -1,19 +1,24 @@
 """The inverse problem, end to end: fit the model to a synthetic camera diagram and compare
 the parameters found with those that made it (:mod:`mol_drum.verification.inverse_recovery`),
 and check that the fit's error bars cover the truth over replicate camera files
-(:mod:`mol_drum.verification.coverage`)."""
+(:mod:`mol_drum.verification.coverage`; in the full suite also over camera-frame records
+judged by the total error bars, :mod:`mol_drum.verification.camera_coverage`)."""
 
 from __future__ import annotations
 
+from ...camera_coverage import camera_coverage_check
 from ...coverage import coverage_check
 from ...inverse_recovery import recovery_check
 from .context import Context, Row
 
-__all__ = ["inverse_recovery", "fit_coverage", "COVERAGE_REPLICATES"]
+__all__ = ["inverse_recovery", "fit_coverage", "COVERAGE_REPLICATES", "CAMERA_REPLICATES"]
 
 #: Replicates of the coverage row: (quick, full). 4 fits take about 11 s on a quiet
 #: 2-core machine, 8 about 22 s.
 COVERAGE_REPLICATES = (4, 8)
+#: Camera-realism replicates of the full suite's coverage row (each a fit and its nine
+#: systematics refits: minutes, so not in the quick suite).
+CAMERA_REPLICATES = 4
 
 
 def inverse_recovery(ctx: Context) -> Row:
@@ -25,7 +30,13 @@ def inverse_recovery(ctx: Context) -> Row:
 
 def fit_coverage(ctx: Context) -> Row:
     """The share of fitted parameters within 1 and 2 reported sd of the truth over replicate
-    JPEG camera files made by a code path separate from the fit's: 60-76 % and >= 90 %."""
+    JPEG camera files made by a code path separate from the fit's: 60-76 % and >= 90 %; in
+    the full suite also the camera-realism variant (>= 90 % within 2 total sd, D's mean z
+    within +-0.5, D within 1 %, the thickness within 0.05 mm), which must pass as well."""
     n = COVERAGE_REPLICATES[0 if ctx.settings.quick else 1]
     value, threshold, passed, detail = coverage_check(n)
+    if not ctx.settings.quick:
+        _, cam_threshold, cam_passed, cam_detail = camera_coverage_check(CAMERA_REPLICATES)
+        threshold, detail = f"{threshold}; camera: {cam_threshold}", f"{detail}; {cam_detail}"
+        passed = passed and cam_passed
     return Row("fit-coverage", value, threshold, passed, detail)
