@@ -170,8 +170,9 @@ def read_frames(folder, *, dark: bool = True) -> Diagram:
 
 def camera_replicate(truth_run, seed: int, *, dark: bool = True, rig: Rig = Rig(),
                      executor=None, folder=None) -> dict:
-    """One replicate: per free physical parameter (true, fitted, sd, total sd), and the
-    fit's chi^2/dof, solves and wall time (fit and systematics)."""
+    """One replicate: per free physical parameter (true, fitted, sd, total sd, the variant
+    of the largest shift and each variant's shift, ``"shift:NAME"``), and the fit's
+    chi^2/dof, solves and wall time (fit and systematics)."""
     from ..inverse import Photometry, fit
     from ..inverse.fit import DEFAULT_FREE
     from ..model.scene import Scene
@@ -193,7 +194,8 @@ def camera_replicate(truth_run, seed: int, *, dark: bool = True, rig: Rig = Rig(
             continue
         rows[n] = {"true": float(paths.get(TRUTH, n)), "fitted": res.values[n],
                    "stderr": res.stderr[n], "total_stderr": spread.total_stderr[n],
-                   "largest": spread.largest.get(n, ("", float("nan")))[0]}
+                   "largest": spread.largest.get(n, ("", float("nan")))[0],
+                   **{f"shift:{k}": v.get(n, float("nan")) for k, v in spread.shifts.items()}}
     return {"rows": rows, "chi2_dof": res.chi2_dof, "n_solves": res.n_solves,
             "fit_s": fit_s, "wall_s": time.perf_counter() - start,
             "blur_mm": res.values["photometry.blur_mm"], "notes": spread.notes}
