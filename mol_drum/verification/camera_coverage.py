@@ -48,8 +48,8 @@ from ..model import paths
 from .inverse_recovery import TRUTH
 
 __all__ = ["Rig", "write_frames", "read_frames", "camera_replicate", "camera_coverage_study",
-           "summarise_total", "camera_coverage_check", "DRUM_COLS", "BAND", "FRAME_SHAPE",
-           "BEAD", "CREAM", "D_NAME", "H_NAME", "ACCEPT"]
+           "summarise_total", "camera_coverage_check", "passed", "PHOTOMETRIES", "DRUM_COLS",
+           "BAND", "FRAME_SHAPE", "BEAD", "CREAM", "D_NAME", "H_NAME", "ACCEPT"]
 
 FRAME_SHAPE = (40, 470)         # rows, columns
 DRUM_COLS = (10, 460)           # 450 pixels on 345 mm: 0.7667 mm a pixel
@@ -168,11 +168,19 @@ def read_frames(folder, *, dark: bool = True) -> Diagram:
                                dark=folder / "dark.jpg" if dark else None)
 
 
+#: The camera models a replicate can be fitted with: the preset, and Photometry() with only
+#: the blur freed (one exposure, uniform flat field).
+PHOTOMETRIES = ("camera", "plain")
+
+
 def camera_replicate(truth_run, seed: int, *, dark: bool = True, rig: Rig = Rig(),
-                     executor=None, folder=None) -> dict:
+                     executor=None, folder=None, photometry: str = "camera",
+                     systematics: bool = True) -> dict:
     """One replicate: per free physical parameter (true, fitted, sd, total sd, the variant
     of the largest shift and each variant's shift, ``"shift:NAME"``), and the fit's
-    chi^2/dof, solves and wall time (fit and systematics)."""
+    chi^2/dof, solves and wall time (fit and systematics). ``photometry``: one of
+    :data:`PHOTOMETRIES`; ``systematics`` False: the fit alone (total sd nan)."""
+    from .._checks import require_choice
     from ..inverse import Photometry, fit
     from ..inverse.fit import DEFAULT_FREE
     from ..model.scene import Scene
@@ -184,26 +192,34 @@ def camera_replicate(truth_run, seed: int, *, dark: bool = True, rig: Rig = Rig(
             warnings.filterwarnings("ignore", "the camera's clock")
             data = read_frames(where, dark=dark)
     start = time.perf_counter()
+    model = {"camera": Photometry.camera(), "plain": Photometry(blur_mm=1.0)}[
+        require_choice("photometry", photometry, PHOTOMETRIES)]
     res = fit(data, Scene.paper(), free=tuple(DEFAULT_FREE) + ("photometry.blur_mm",),
-              photometry=Photometry.camera(), executor=executor)
+              photometry=model, executor=executor)
     fit_s = time.perf_counter() - start
-    spread = res.systematics(executor=executor)
+    spread = res.systematics(executor=executor) if systematics else None
     rows = {}
     for n in res.settings.free:
         if n.startswith("photometry."):
             continue
         rows[n] = {"true": float(paths.get(TRUTH, n)), "fitted": res.values[n],
-                   "stderr": res.stderr[n], "total_stderr": spread.total_stderr[n],
-                   "largest": spread.largest.get(n, ("", float("nan")))[0],
-                   **{f"shift:{k}": v.get(n, float("nan")) for k, v in spread.shifts.items()}}
+                   "stderr": res.stderr[n], "total_stderr": float("nan"), "largest": ""}
+        if spread is not None:
+            rows[n].update(total_stderr=spread.total_stderr[n],
+                           largest=spread.largest.get(n, ("", float("nan")))[0],
+                           **{f"shift:{k}": v.get(n, float("nan"))
+                              for k, v in spread.shifts.items()})
     return {"rows": rows, "chi2_dof": res.chi2_dof, "n_solves": res.n_solves,
             "fit_s": fit_s, "wall_s": time.perf_counter() - start,
-            "blur_mm": res.values["photometry.blur_mm"], "notes": spread.notes}
+            "blur_mm": res.values["photometry.blur_mm"],
+            "notes": () if spread is None else spread.notes}
 
 
 def camera_coverage_study(seeds, *, dark: bool = True, rig: Rig = Rig(), executor=None,
-                          log=print, truth_run=None):
-    """The replicates of ``seeds``; returns (per-replicate rows, :func:`summarise_total`)."""
+                          log=print, truth_run=None, photometry: str = "camera",
+                          systematics: bool = True):
+    """The replicates of ``seeds`` (options of :func:`camera_replicate`); returns
+    (per-replicate rows, :func:`summarise_total`)."""
     from ..run.solve import solve
 
     if truth_run is None:
@@ -212,13 +228,15 @@ def camera_coverage_study(seeds, *, dark: bool = True, rig: Rig = Rig(), executo
         log(f"truth solved with the defaults in {time.perf_counter() - begin:.1f} s")
     table = []
     for seed in seeds:
-        rep = camera_replicate(truth_run, seed, dark=dark, rig=rig, executor=executor)
+        rep = camera_replicate(truth_run, seed, dark=dark, rig=rig, executor=executor,
+                               photometry=photometry, systematics=systematics)
         for name, row in rep["rows"].items():
-            table.append(dict(row, seed=seed, dark=dark, parameter=name,
+            table.append(dict(row, seed=seed, dark=dark, parameter=name, photometry=photometry,
                               z=(row["fitted"] - row["true"]) / row["stderr"],
                               z_total=(row["fitted"] - row["true"]) / row["total_stderr"]))
         d = rep["rows"][D_NAME]
-        log(f"replicate {seed} (dark frame {'given' if dark else 'not given'}): chi2/dof "
+        log(f"replicate {seed} ({photometry}, dark frame {'given' if dark else 'not given'}): "
+            f"chi2/dof "
             f"{rep['chi2_dof']:.3f}, blur {rep['blur_mm']:.3f} mm, D {d['fitted']:.3f} +- "
             f"{d['stderr']:.3f} (total {d['total_stderr']:.3f}), {rep['n_solves']} solves, "
             f"fit {rep['fit_s']:.0f} s, with systematics {rep['wall_s']:.0f} s")
@@ -227,20 +245,22 @@ def camera_coverage_study(seeds, *, dark: bool = True, rig: Rig = Rig(), executo
 
 def summarise_total(table) -> dict:
     """Shares within 1 and 2 sd (the fit's and the total), per parameter and over all, D's
-    mean z (total) and error (%), and the thickness's mean error (mm)."""
+    mean z (total) and error (%), and the thickness's mean error (mm); nan where the total
+    sd was not computed (fits without systematics)."""
     out = {}
     for name in list(dict.fromkeys(r["parameter"] for r in table)) + ["all"]:
         sel = [r for r in table if name in ("all", r["parameter"])]
         z = np.array([r["z"] for r in sel])
         zt = np.array([r["z_total"] for r in sel])
-        out[name] = {"n": int(z.size), "within1": float(np.mean(np.abs(z) <= 1)),
-                     "within2": float(np.mean(np.abs(z) <= 2)),
-                     "within1_total": float(np.mean(np.abs(zt) <= 1)),
-                     "within2_total": float(np.mean(np.abs(zt) <= 2)),
-                     "mean_z_total": float(np.mean(zt))}
+        share = (lambda a, k: float(np.mean(np.abs(a) <= k))  # noqa: E731
+                 if np.all(np.isfinite(a)) else np.nan)
+        out[name] = {"n": int(z.size), "within1": share(z, 1), "within2": share(z, 2),
+                     "within1_total": share(zt, 1), "within2_total": share(zt, 2),
+                     "mean_z": float(np.mean(z)), "mean_z_total": float(np.mean(zt))}
     d = [r for r in table if r["parameter"] == D_NAME]
     h = [r for r in table if r["parameter"] == H_NAME]
     out["all"]["D_mean_z"] = float(np.mean([r["z_total"] for r in d])) if d else np.nan
+    out["all"]["D_mean_z_statistical"] = float(np.mean([r["z"] for r in d])) if d else np.nan
     out["all"]["D_error_percent"] = (float(np.mean([100 * (r["fitted"] / r["true"] - 1)
                                                     for r in d])) if d else np.nan)
     out["all"]["D_max_error_percent"] = (float(np.max([abs(100 * (r["fitted"] / r["true"] - 1))
