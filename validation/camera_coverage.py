@@ -87,7 +87,7 @@ def _fit(seeds, dark, workers, table_path, photometry, systematics):
                 w = csv.DictWriter(f, fields, extrasaction="ignore")
                 if new:
                     w.writeheader()
-                w.writerows({k: r[k] for k in FIELDS} for r in rows)
+                w.writerows({k: r.get(k) for k in fields} for r in rows)
     finally:
         if pool is not None:
             pool.shutdown()
