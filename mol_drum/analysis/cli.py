@@ -248,8 +248,8 @@ def check_reading(args, memory_limit=None) -> MemoryEstimate:
     (:func:`mol_drum.analysis.memory.estimate_analysis`) from the frame count and the first
     frame's header (or the image's, the CSV's rows and columns), after the band, the crop and
     ``--rebin``. ``--rebin`` may not ask for more rows or columns than are read (it averages
-    onto coarser cells), except from a published figure (it resamples onto the axis limits). ValueError naming the option (or the part of the memory and what
-    sets it)."""
+    onto coarser cells), except from a published figure (it resamples onto the axis
+    limits). ValueError naming the option (or the part of the memory and what sets it)."""
     kind, path = input_source(args)
     n = _numbers(args)
     for option, given in (("--section", args.section), ("--flat", args.flat)):

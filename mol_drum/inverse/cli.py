@@ -277,14 +277,15 @@ def _fit_records(args, diagram, section, out) -> int:
     return 0
 
 
-def _photometry(args, free) -> tuple[Photometry, tuple]:
+def _photometry(args, free: Free) -> tuple[Photometry, Free]:
     """The diagram's camera model of ``--photometry`` and its field options, and ``free``
     with the blur added where the camera preset frees it."""
     fields = {k: v for k, v in (("illumination", args.illumination),
                                 ("exposure", args.row_exposure)) if v is not None}
     if getattr(args, "photometry", "default") == "camera":
         if args.blur_mm is None:
-            free = tuple(dict.fromkeys(free + ("photometry.blur_mm",)))
+            free = dataclasses.replace(free, paths=tuple(dict.fromkeys(
+                free.paths + ("photometry.blur_mm",))))
             base = Photometry.camera()
         else:
             base = Photometry.camera(blur_mm=args.blur_mm)

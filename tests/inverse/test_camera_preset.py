@@ -56,7 +56,7 @@ def test_the_cli_option_reaches_the_fit(tmp_path, run_folder, seen, extra, photo
                  "--quiet", *extra])
     assert code == 130                      # the fake fit's interruption, after the call
     assert seen["photometry"] == photometry
-    assert ("photometry.blur_mm" in seen["free"]) is blur_free
+    assert ("photometry.blur_mm" in seen["free"].paths) is blur_free
 
 
 def test_a_bad_preset_is_refused(tmp_path, run_folder, capsys):
