@@ -182,7 +182,7 @@ def camera_replicate(truth_run, seed: int, *, dark: bool = True, rig: Rig = Rig(
     :data:`PHOTOMETRIES`; ``systematics`` False: the fit alone (total sd nan)."""
     from .._checks import require_choice
     from ..inverse import Photometry, fit
-    from ..inverse.fit import DEFAULT_FREE
+    from ..inverse.settings import DEFAULT_FREE
     from ..model.scene import Scene
 
     with tempfile.TemporaryDirectory() as tmp:
