@@ -49,7 +49,7 @@ from .spec import SweepPlan, plan_sweep, points_of
 from .sweeping import run_plan, sweep
 from .table import Sweep
 
-# batch/sweep.py became batch/sweeping.py (issue 24) so that the function ``sweep`` no longer
+# batch/sweep.py became batch/sweeping.py so that the function ``sweep`` no longer
 # shadows its module; ``from mol_drum.batch.sweep import X`` still works, with a warning.
 moved_module(f"{__name__}.sweep", f"{__name__}.sweeping")
 

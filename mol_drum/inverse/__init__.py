@@ -85,7 +85,7 @@ from .study import Record, fit_study
 from .study_result import StudyResult, load_study
 from .synthetic import camera_diagram
 
-# inverse/fit.py became inverse/fitting.py (issue 24) so that the function ``fit`` no longer
+# inverse/fit.py became inverse/fitting.py so that the function ``fit`` no longer
 # shadows its module; ``from mol_drum.inverse.fit import X`` still works, with a warning.
 moved_module(f"{__name__}.fit", f"{__name__}.fitting")
 

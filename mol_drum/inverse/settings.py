@@ -35,7 +35,7 @@ DEFAULT_TIE = {"diffusion.surface_radial": "diffusion.surface_axial"}
 
 #: Measured fit-grade defaults (the feasibility study, ``studies/inverse-fit.md``): the fit
 #: on 172 x (6 + 4) cells with the linear ``kappa`` scheme; the check and polish on the
-#: default solve's grid and scheme, 600 x (28 + 21) ``rational3`` (issue 29: the former
+#: default solve's grid and scheme, 600 x (28 + 21) ``rational3`` (the former
 #: 345 x (16 + 12) ``vanleer`` left D 0.3 % low, 2 of its sd, on a camera-free record).
 FIT_GRID, FIT_SCHEME = Grid(172, 6, 4), "kappa"
 FIT_SOLVER = Solver(scheme=FIT_SCHEME, rtol=1e-3)
