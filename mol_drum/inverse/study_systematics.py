@@ -35,6 +35,7 @@ from .systematics import (
     inner_diffusion_scene,
     refit_variants,
     refit_with,
+    requests_of,
     scene_bounds,
 )
 
@@ -103,14 +104,9 @@ def study_variant_requests(study, variants=None) -> tuple[dict, list[str]]:
     allowed = study_variants(study)
     names = list(allowed) if variants is None else [require_choice("variants", v, allowed)
                                                    for v in variants]
-    base, out, notes = _base(study), {}, []
-    for name in names:
-        kw = _variant(study, name, {**base, "records": list(base["records"])})
-        if isinstance(kw, str):
-            notes.append(f"{name} skipped: {kw}")
-        else:
-            out[name] = kw
-    return out, notes
+    base = _base(study)
+    return requests_of(names, lambda name: _variant(
+        study, name, {**base, "records": list(base["records"])}))
 
 
 def _variant(study, name, kw):

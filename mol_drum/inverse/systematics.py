@@ -43,8 +43,9 @@ from ..numerics.grid import Grid
 from .settings import Free, Polish
 
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
-           "refit_variants", "scene_bounds", "camera_variant", "finer_polish",
-           "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA", "HALVES"]
+           "refit_variants", "refit_with", "requests_of", "scene_bounds", "camera_variant",
+           "finer_polish", "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA",
+           "HALVES"]
 
 #: The file :meth:`Systematics.save` writes into a fit folder.
 FILE = "systematics.csv"
@@ -190,9 +191,16 @@ def variant_requests(res, variants=None) -> tuple[dict, list[str]]:
 
     names = list(VARIANTS) if variants is None else [require_choice("variants", v, VARIANTS)
                                                     for v in variants]
-    base, out, notes = _base(res), {}, []
+    base = _base(res)
+    return requests_of(names, lambda name: _variant(res, name, dict(base)))
+
+
+def requests_of(names, make) -> tuple[dict, list[str]]:
+    """({variant: keywords}, notes) of ``make(name)`` for each of ``names``; a str that
+    ``make`` returns says why the variant does not apply (a fit's and a study's variants)."""
+    out, notes = {}, []
     for name in names:
-        kw = _variant(res, name, dict(base))
+        kw = make(name)
         if isinstance(kw, str):
             notes.append(f"{name} skipped: {kw}")
         else:
