@@ -45,7 +45,7 @@ from .settings import Free, Polish
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
            "refit_variants", "refit_with", "requests_of", "scene_bounds", "camera_variant",
            "finer_polish", "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA",
-           "HALVES"]
+           "HALVES", "SUBSET_MAX_WIDENING"]
 
 #: The file :meth:`Systematics.save` writes into a fit folder.
 FILE = "systematics.csv"
@@ -65,6 +65,14 @@ VARIANTS = {
     "right-half": "the right half of the diagram (by x) alone",
 }
 HALVES = ("left-half", "right-half")
+
+#: A subset refit (a half of the record) whose sd of a parameter exceeds this multiple of
+#: the fit's does not determine that parameter, and its shift is left out of the spread.
+#: Half the pixels widen a determined parameter's sd about 1.4 times (1.1-1.6 measured for
+#: D and the thickness on a camera record); the flow harmonics on one half of the drum came
+#: out 70-13,000 times wider (A_1 718 +- 177 mm/h for a fitted 21.0 +- 0.02), a shift that made
+#: their total sd cover anything (A_1: 228 mm/h).
+SUBSET_MAX_WIDENING = 10.0
 
 
 @dataclass(frozen=True)
@@ -348,7 +356,23 @@ def refit_variants(values, stderr, requests, notes, task, executor=None, progres
                 noise2 = max(errs[n] ** 2 - stderr[n] ** 2, 0.0)
                 s = math.copysign(math.sqrt(max(s * s - noise2, 0.0)), s)
             shifts[name][n] = s
+        if name in subsets:
+            _undetermined(name, shifts[name], errs, stderr, notes)
     return collect(values, stderr, shifts, notes)
+
+
+def _undetermined(name, shifts, errs, stderr, notes):
+    """Drop from a subset's ``shifts`` the parameters the subset does not determine: its
+    own sd above :data:`SUBSET_MAX_WIDENING` times the fit's, where half the data would
+    widen it about 1.4 times (a note names them)."""
+    lost = [n for n in shifts if n in errs and stderr.get(n, 0) > 0
+            and errs[n] > SUBSET_MAX_WIDENING * stderr[n]]
+    for n in lost:
+        shifts[n] = math.nan
+    if lost:
+        worst = max(lost, key=lambda n: errs[n] / stderr[n])
+        notes.append(f"{name} does not determine {', '.join(lost)} (its sd of {worst} is "
+                     f"{errs[worst] / stderr[worst]:.3g}x the fit's): left out of their spread")
 
 
 def collect(values, stderr, shifts, notes=()) -> Systematics:
