@@ -1,4 +1,4 @@
-"""Coverage of the fit's total error bars over replicate camera-frame records (issue 29 item 6).
+"""Coverage of the fit's total error bars over replicate camera-frame records.
 
 Usage: python validation/camera_coverage.py [OUT] [--seeds 1,2,3,4] [--no-dark] [--workers W]
                                             [--tag TAG]
