@@ -242,14 +242,15 @@ def _numbers(args) -> dict:
             "crop": parse_numbers("--crop", args.crop, 4, int) if args.crop else None}
 
 
-def check_reading(args, memory_limit=None) -> MemoryEstimate:
+def check_reading(args, memory_limit=None, what: str = "this analysis") -> MemoryEstimate:
     """Check every reading option of ``args`` (INPUT's, ``--rebin``, the section's,
     ``--model``) and the memory of the whole command before anything is read: the estimate
     (:func:`mol_drum.analysis.memory.estimate_analysis`) from the frame count and the first
     frame's header (or the image's, the CSV's rows and columns), after the band, the crop and
     ``--rebin``. ``--rebin`` may not ask for more rows or columns than are read (it averages
     onto coarser cells), except from a published figure (it resamples onto the axis
-    limits). ValueError naming the option (or the part of the memory and what sets it)."""
+    limits). ValueError naming the option (or the part of the memory and what sets it,
+    with ``what`` the command's words: ``fit`` checks its reading with it too)."""
     kind, path = input_source(args)
     n = _numbers(args)
     for option, given in (("--section", args.section), ("--flat", args.flat)):
@@ -269,7 +270,7 @@ def check_reading(args, memory_limit=None) -> MemoryEstimate:
     estimate = estimate_analysis(size.rows, size.cols, read_pixels=size.pixels,
                                  kept=size.rows * size.cols if kind == "frames" else 0,
                                  rebin=n["rebin"], source=size.source)
-    check_memory(estimate, memory_limit, what="this analysis")
+    check_memory(estimate, memory_limit, what=what)
     return estimate
 
 

@@ -177,11 +177,15 @@ def main(argv=None) -> int:
 
 def _read(args) -> Diagram:
     """The Diagram of ``args`` by :func:`mol_drum.analysis.cli.read_input` (the one reader of
-    INPUT); ``analyse``'s options that ``args`` lacks take their defaults."""
+    INPUT), its options and memory checked first (:func:`mol_drum.analysis.cli.check_reading`);
+    ``analyse``'s options that ``args`` lacks take their defaults."""
     parser = argparse.ArgumentParser(add_help=False)
     analysis_cli.input_options(parser)
     full = parser.parse_args([str(args.input)])
     vars(full).update(vars(args))
+    for name in ("section", "flat", "model"):     # analyse's own options, not fit's
+        vars(full).setdefault(name, None)
+    analysis_cli.check_reading(full, what="reading INPUT")   # before anything is read
     return analysis_cli.read_input(full)
 
 
