@@ -43,6 +43,8 @@ def test_batches_give_the_points_answers(scene, points, size):
 def test_batches_on_a_process_pool(scene, points):
     with cf.ProcessPoolExecutor(2) as pool:
         s = sweep(scene, VARY, GRID, batch=3, executor=pool, **TIGHT)
+    assert s.points_list == points.points_list and not s.errors
+    assert s.stats["solved"] == 6
     _close(s, points, 1e-4)
 
 
