@@ -8,9 +8,10 @@ import numpy as np
 
 from ..analysis.cross_section import CrossSection
 from .diagnose import conditioning
-from .uncertainty import correlated_covariance, grid_systematic, residual_correlation
+from .uncertainty import correlated_covariance, error_block, grid_systematic
 
-__all__ = ["build_result", "bound_flags", "grid_term", "CORRELATED_INFLATION", "GRID_WARN_SD"]
+__all__ = ["build_result", "record_blocks", "bound_flags", "grid_term", "CORRELATED_INFLATION",
+           "GRID_WARN_SD"]
 
 #: A variance inflation above this (sd x 1.1) is reported as correlated pixels.
 CORRELATED_INFLATION = 1.2
@@ -36,18 +37,7 @@ def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
     n = r.size
     p_rows = sum(rec.shape[0] - 1 for rec in fwd.records if rec.flicker)   # row factors
     chi2_dof = float(r @ r) / max(n - p - p_rows, 1)
-    per_record, blocks, rhos = {}, [], {}
-    for rec, sl in zip(fwd.records, fwd.slices):
-        rk = r[sl]
-        dof = max(rk.size - p * rk.size / n - (rec.shape[0] - 1 if rec.flicker else 0), 1)
-        per_record[rec.prefix] = float(rk @ rk) / dof
-        img = np.zeros(rec.shape)
-        img.ravel()[rec.valid.ravel()] = rk
-        rho, prof_t, prof_x = residual_correlation(img, rec.valid)
-        blocks.append((sl, rec.valid, rho, per_record[rec.prefix]))
-        rhos[rec.prefix] = {"lags": list(rho.shape), "rho_first": float(prof_t[1])
-                            if prof_t.size > 1 else 0.0,
-                            "rho_second": float(prof_x[1]) if prof_x.size > 1 else 0.0}
+    per_record, blocks, rhos = record_blocks(fwd, r, p)
     cov_total, se, corr = _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics,
                                       warnings)
     if bounds is not None:
@@ -79,6 +69,36 @@ def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
             section_residuals=CrossSection(cs.x, cs.r, e, t_h=cs.t_h, kind="model",
                                            valid=mask))
     return fields
+
+
+def record_blocks(fwd, r, p):
+    """Per record of ``fwd``: chi^2/dof at the residual ``r`` (``p`` parameters shared by
+    the records in proportion to their pixels), the block of
+    :func:`~.uncertainty.correlated_covariance` (:func:`~.uncertainty.error_block`; a
+    diagram's fixed pattern multiplies the light, c - I on an inverted record, I on one read
+    as is) and what the error model reports of it. -> (chi2_dof, blocks, info) by prefix."""
+    per_record, blocks, rhos, n = {}, [], {}, r.size
+    for rec, sl in zip(fwd.records, fwd.slices):
+        rk = r[sl]
+        dof = max(rk.size - p * rk.size / n - (rec.shape[0] - 1 if rec.flicker else 0), 1)
+        per_record[rec.prefix] = float(rk @ rk) / dof
+        img = np.zeros(rec.shape)
+        img.ravel()[rec.valid.ravel()] = rk
+        shape = None
+        if rec.kind == "diagram":
+            model = rec.d + rk / rec.w
+            level = getattr(rec.data, "inverted", None)
+            shape = np.zeros(rec.shape)
+            shape.ravel()[rec.valid.ravel()] = rec.w * (model if level is None
+                                                        else level - model)
+        block, info = error_block(sl, rec.valid, img, dof, shape)
+        blocks.append(block)
+        prof_t, prof_x = info["profile_t"], info["profile_x"]
+        rhos[rec.prefix] = {"lags": list(info["rho"].shape),
+                            "rho_first": float(prof_t[1]) if prof_t.size > 1 else 0.0,
+                            "rho_second": float(prof_x[1]) if prof_x.size > 1 else 0.0,
+                            "column_pattern_sd": info["pattern_sd"]}
+    return per_record, blocks, rhos
 
 
 def _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics, warnings):

@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from ..io.runfolder import OutputFolder
-from .assemble import bound_flags, build_result, grid_term
+from .assemble import bound_flags, build_result, grid_term, record_blocks
 from .result import FitResult
 from .study_folder import STUDY_FILES, load_study, write_study_files
 from .study_map import Law, law_entry, parse_law
-from .uncertainty import correlated_covariance, residual_correlation
+from .uncertainty import correlated_covariance
 
 __all__ = ["StudyResult", "load_study", "assemble_study", "write_study_files", "STUDY_FILES"]
 
@@ -235,8 +235,8 @@ def assemble_study(study, found, decl, clock) -> StudyResult:
     J = np.vstack([p["J"] for p in parts])
     blocks, row = [], 0
     for p in parts:
-        for sl, valid, rho, s2 in p["blocks"]:
-            blocks.append((slice(sl.start + row, sl.stop + row), valid, rho, s2))
+        for sl, *rest in p["blocks"]:
+            blocks.append((slice(sl.start + row, sl.stop + row), *rest))
         row += p["J"].shape[0]
     cov, _ = correlated_covariance(J, blocks)
     se_stat = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -312,12 +312,7 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
     diagnostics, warnings = {}, list(job.warnings)
     fields = build_result(fwd, m.theta(k, z_f), r_k, coefs, J_full, None, diagnostics,
                           warnings)
-    blocks = []
-    for sub, sl in zip(fwd.records, fwd.slices):
-        img = np.zeros(sub.shape)
-        img.ravel()[sub.valid.ravel()] = r_k[sl]
-        rho = residual_correlation(img, sub.valid)[0]
-        blocks.append((sl, sub.valid, rho, fields["chi2_dof_records"][sub.prefix]))
+    blocks = record_blocks(fwd, r_k, len(names))[1]
     result = FitResult(**fields, n_solves=fwd.n_solves, wall_s=0.0, settings=job.settings,
                        converged=found["status"] > 0, message=found["message"],
                        warnings=tuple(warnings), diagnostics=diagnostics)

@@ -14,6 +14,21 @@ lags where rho has decayed (a heteroscedasticity-and-autocorrelation-consistent 
 two dimensions: the "effective number of independent pixels" per parameter). For white
 noise P is the identity and C the usual s^2 H^-1, unchanged.
 
+A camera diagram has one more error that the lags cannot hold: a *fixed pattern* common to
+every row. The flat field is one noisy frame that divides every row, and a sensor's pixels
+differ in gain, so each column's light carries its own factor 1 + eps_x for the whole
+record. On an inverted record (I = c - R, :attr:`Diagram.inverted
+<mol_drum.analysis.diagram.Diagram.inverted>` = c) that moves the data by R(t, x) eps_x, on
+one read as is by I(t, x) eps_x: correlated along t over all rows, far beyond
+:data:`MAX_LAG`. (A camera-frame record with a flat field of 2 % grain, averaged over 20
+rows, had its harmonics 2-7 sd off without this term, ``validation/camera_coverage.py``.)
+:func:`column_pattern` measures it from the residuals: per column the least-squares
+amplitude b_x of the light's shape along t, and the pattern's variance, the mean over the
+columns of b_x^2 less its noise variance (so white noise adds nothing on average). The
+covariance gains var(eps) sum_x g_x g_x^T, g_x = sum_t J(t, x) R(t, x) w(t, x), the
+parameters' response to the pattern of one column; the lags' kernel P is measured on the
+residuals with the pattern taken out.
+
 The discretisation error is the second term: the finer-grid check moves the parameters by
 delta (coarse optimum -> polished), and a systematic sd |delta| / 3 is added in quadrature
 (the feasibility study measured the polish grid's own bias at 0.04-0.36 of that shift for
@@ -24,14 +39,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["residual_correlation", "correlated_covariance", "grid_systematic",
-           "CORRELATION_THRESHOLD", "MAX_LAG", "GRID_FRACTION"]
+__all__ = ["residual_correlation", "correlated_covariance", "column_pattern", "error_block",
+           "grid_systematic", "CORRELATION_THRESHOLD", "MAX_LAG", "GRID_FRACTION",
+           "PATTERN_MIN_ROWS", "PATTERN_SIGNIFICANCE"]
 
 #: |rho| below this is treated as no correlation (white-noise estimates of rho scatter by
 #: 1/sqrt(N), about 0.002 for a 5 h diagram, so 0.05 is far above the estimation noise).
 CORRELATION_THRESHOLD = 0.05
 #: The largest lag (pixels) included in either direction.
 MAX_LAG = 30
+#: A column needs this many valid rows for its fixed-pattern amplitude (a column seen in a
+#: few rows cannot tell a pattern from noise).
+PATTERN_MIN_ROWS = 10
+#: A fixed pattern enters the error bars when its variance exceeds this many sd of what
+#: noise alone gives (a white-noise record passes it about once in 700).
+PATTERN_SIGNIFICANCE = 3.0
 #: Share of the finer-grid shift kept as the polish grid's systematic sd.
 GRID_FRACTION = 1.0 / 3.0
 
@@ -82,6 +104,93 @@ def _extent(profile) -> int:
     return 0 if k == 0 else min(k + 1, profile.size - 1)
 
 
+def column_pattern(res: np.ndarray, valid: np.ndarray, shape: np.ndarray):
+    """The fixed pattern of a diagram's residuals, common to every row (module docstring).
+
+    Parameters
+    ----------
+    res : ndarray (n_t, n_x)
+        Residuals (noise units); invalid pixels are ignored.
+    valid : bool ndarray (n_t, n_x)
+    shape : ndarray (n_t, n_x)
+        The residual of a unit pattern (eps_x = 1) in noise units: w R, the weight times the
+        light the pattern multiplies.
+
+    Returns
+    -------
+    b : ndarray (n_x,)
+        Each column's amplitude (relative to the light; 0 for a column with fewer than
+        :data:`PATTERN_MIN_ROWS` valid rows).
+    var : float
+        The pattern's variance (eps^2): the mean over the columns of b_x^2 less the noise
+        variance of b_x, which the residuals' autocorrelation along t (measured with the
+        pattern taken out, :func:`residual_correlation`) sets; 0 unless it exceeds
+        :data:`PATTERN_SIGNIFICANCE` times the scatter noise alone gives it (white noise
+        keeps the least-squares error bars).
+    clean : ndarray (n_t, n_x)
+        The residuals with each column's pattern taken out (0 at invalid pixels).
+    """
+    r = np.where(valid, res, 0.0)
+    s = np.where(valid, shape, 0.0)
+    ss = np.einsum("tx,tx->x", s, s)
+    use = (valid.sum(axis=0) >= PATTERN_MIN_ROWS) & (ss > 0)
+    if not use.any():
+        return np.zeros(r.shape[1]), 0.0, r
+    b = np.where(use, np.einsum("tx,tx->x", r, s) / np.where(use, ss, 1.0), 0.0)
+    clean = r - s * b[None, :]
+    s2 = float(np.sum(clean ** 2)) / max(int(valid.sum()) - int(use.sum()), 1)
+    kernel = residual_correlation(clean, valid)[0]
+    kernel_t = kernel[kernel.shape[0] // 2:, kernel.shape[1] // 2]
+    noise = ss.copy()                   # sum_t,t' s_t s_t' rho(t - t'), column by column
+    for a, rho in enumerate(kernel_t[1:], start=1):
+        noise += 2 * rho * np.einsum("tx,tx->x", s[a:], s[:-a])
+    v = (s2 * noise / np.where(use, ss, 1.0) ** 2)[use]
+    var = float(np.mean(b[use] ** 2 - v))
+    # without a pattern, mean(b^2 - v) scatters about 0 with sd sqrt(2 sum v^2) / n
+    noise_sd = float(np.sqrt(2 * np.sum(v ** 2))) / v.size
+    return b, (var if var > PATTERN_SIGNIFICANCE * noise_sd else 0.0), clean
+
+
+def error_block(rows: slice, valid: np.ndarray, res_img: np.ndarray, dof: float,
+                shape: np.ndarray | None = None):
+    """One record's entry of :func:`correlated_covariance` from its residual image.
+
+    Parameters
+    ----------
+    rows : slice
+        The record's rows of the Jacobian.
+    valid : bool ndarray (2-D)
+    res_img : ndarray
+        Residuals (noise units) in the record's layout.
+    dof : float
+        The record's degrees of freedom.
+    shape : ndarray, optional
+        A diagram's unit pattern (:func:`column_pattern`); None (a cross-section): no
+        fixed pattern.
+
+    Returns
+    -------
+    block : tuple
+        (rows, valid, rho, s2, pattern): the kernel and s^2 = chi^2/dof of the residuals with
+        the pattern taken out, and pattern = (shape, var) or None.
+    info : dict
+        ``rho`` (the kernel), ``profile_t``, ``profile_x`` (:func:`residual_correlation`),
+        ``pattern_sd`` (sqrt(var); 0 without a pattern), ``s2``.
+    """
+    clean, pattern, var = np.where(valid, res_img, 0.0), None, 0.0
+    if shape is not None:
+        _, var, cleaned = column_pattern(res_img, valid, shape)
+        if var > 0:                     # the columns' amplitudes cost a degree of freedom each
+            n_cols = int((valid.sum(axis=0) >= PATTERN_MIN_ROWS).sum())
+            clean, dof = cleaned, max(dof - n_cols, 1.0)
+            pattern = (np.where(valid, shape, 0.0), var)
+    rho, prof_t, prof_x = residual_correlation(clean, valid)
+    s2 = float(np.sum(clean ** 2)) / max(dof, 1.0)
+    return (rows, valid, rho, s2, pattern), {"rho": rho, "profile_t": prof_t,
+                                              "profile_x": prof_x, "s2": s2,
+                                              "pattern_sd": float(np.sqrt(var))}
+
+
 def correlated_covariance(J: np.ndarray, blocks):
     """The sandwich covariance of the module docstring.
 
@@ -89,10 +198,11 @@ def correlated_covariance(J: np.ndarray, blocks):
     ----------
     J : ndarray (N, p)
         Jacobian of the residual vector (noise units) at the optimum.
-    blocks : list of (slice, valid, rho, s2)
+    blocks : list of (slice, valid, rho, s2) or (slice, valid, rho, s2, pattern)
         Per record: its rows of J, its valid-pixel mask (n_t, n_x) in the order of the
-        flattened rows, its correlation kernel from :func:`residual_correlation`, and its
-        residual variance s^2 (chi^2/dof of the record).
+        flattened rows, its correlation kernel from :func:`residual_correlation`, its
+        residual variance s^2 (chi^2/dof of the record), and optionally its fixed pattern
+        (shape image, variance) from :func:`error_block` (None: none).
 
     Returns
     -------
@@ -105,9 +215,16 @@ def correlated_covariance(J: np.ndarray, blocks):
     H_inv = np.linalg.pinv(J.T @ J)
     M = np.zeros_like(H_inv)
     W = np.zeros_like(H_inv)
-    for rows, valid, rho, s2 in blocks:
+    for rows, valid, rho, s2, *more in blocks:
         Jb = J[rows]
         W += s2 * (Jb.T @ Jb)
+        pattern = more[0] if more else None
+        if pattern is not None:             # var(eps) sum_x g_x g_x^T
+            shape, var = pattern
+            img = np.zeros((valid.size, Jb.shape[1]))
+            img[valid.ravel()] = Jb
+            g = np.einsum("txp,tx->xp", img.reshape(valid.shape + (Jb.shape[1],)), shape)
+            M += var * (g.T @ g)
         if rho.size == 1:
             M += s2 * (Jb.T @ Jb)
             continue

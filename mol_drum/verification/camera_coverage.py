@@ -13,7 +13,8 @@ back the way a user reads camera frames, by
    0.767 mm, so pixel columns align neither with 1 mm nor with the model's cells;
 3. the colour: blue beads on cream (the usability trial's record), reflectance
    phi * bead + (1 - phi) * cream per channel;
-4. the light: a lamp brighter on one side (gain 1 + slope * xi across the frame), scaled
+4. the light: the camera's exposure (:attr:`Rig.exposure`, set so that no pixel reaches
+   full scale), a lamp brighter on one side (gain 1 + slope * xi across the frame), scaled
    per frame by a drift and a flicker (:func:`mol_drum.inverse.synthetic.lamp_factors`'s
    form, drawn here) -- the flicker multiplies the *raw* light -- on a black level
    :attr:`Rig.black` under the image, with grain noise per pixel and channel;
@@ -84,6 +85,13 @@ class Rig:
         Noise sd per pixel and channel of the frames, the flat field and the dark frame.
     quality : int
         JPEG quality (4:2:0 subsampling).
+    exposure : float
+        The camera's exposure: the light of a white target at the lamp's mean. At 0.85 the
+        brightest band pixel (cream on the lamp's bright side at the record's start, the
+        mean flicker, plus 4 grain sd) is 0.04 + 0.85 * 0.90 * 1.06 * 1.015 + 0.12 = 0.98
+        of full scale. At 1.0, 1 % of the band's red values (7 % in the brightest tenth of
+        the columns) and 1.6 % of the flat's were clipped at 255, and the flow harmonics
+        came out 2-7 sd off with alternating signs in k (a bias near the bright end wall).
     drop : int or None
         The frame left out (its file missing).
     every_s : float
@@ -100,6 +108,7 @@ class Rig:
     dark_grain: float = 0.004
     quality: int = 90
     drop: int | None = 300
+    exposure: float = 0.85
     every_s: float = 30.0
 
 
@@ -145,13 +154,14 @@ def write_frames(result, folder, seed: int, rig: Rig = Rig()) -> dict:
     for i in range(t.size):
         refl = np.tile(STAND, (*FRAME_SHAPE, 1))
         refl[r0:r1, c0:c1] = (wall[i][:, None] * BEAD + (1 - wall[i][:, None]) * CREAM)[None]
-        light = rig.black + e[i] * lamp * refl + rig.grain * rng.standard_normal(refl.shape)
+        light = (rig.black + rig.exposure * e[i] * lamp * refl
+                 + rig.grain * rng.standard_normal(refl.shape))
         if i != rig.drop:
             _save(folder / "frames" / f"frame_{i:04d}.jpg", light, rig.quality,
                   START + timedelta(seconds=rig.every_s * i))
     refl = np.tile(STAND, (*FRAME_SHAPE, 1))
     refl[r0:r1, c0:c1] = SHEET
-    _save(folder / "flat.jpg", rig.black + lamp * refl
+    _save(folder / "flat.jpg", rig.black + rig.exposure * lamp * refl
           + rig.flat_grain * rng.standard_normal(refl.shape), 95)
     _save(folder / "dark.jpg", rig.black + rig.dark_grain * rng.standard_normal(refl.shape), 95)
     kept = np.array([i != rig.drop for i in range(t.size)])

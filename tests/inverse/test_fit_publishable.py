@@ -60,6 +60,21 @@ def test_white_noise_error_bars_are_the_least_squares_ones(run_1h):
     assert not any("correlated" in w for w in res.warnings)
 
 
+def test_a_flat_fields_fixed_pattern_is_measured_and_widens_the_error_bars(run_1h):
+    """A factor 1 + eps_x per column on every row (a flat field's grain, sd 2 %): the fit
+    measures the pattern's sd from its residuals and the error bars grow with it."""
+    clean = camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2)
+    eps = 0.02 * np.random.default_rng(4).standard_normal(clean.x.size)
+    patterned = clean.with_values(clean.values * (1 + eps[None, :]))
+    plain, res = _two(clean), _two(patterned)
+    found = res.diagnostics["error_model"]["pixel_correlation"]["photometry"]
+    assert found["column_pattern_sd"] == pytest.approx(0.02, rel=0.3)
+    assert plain.diagnostics["error_model"]["pixel_correlation"]["photometry"][
+        "column_pattern_sd"] == 0.0
+    D = "diffusion.surface_axial"
+    assert res.stderr[D] > 1.2 * plain.stderr[D]         # 1.38x measured
+
+
 @pytest.mark.slow
 def test_finer_grid_shift_is_reported_in_sd_and_enters_the_error_bars(run_1h):
     res = _two(camera_diagram(run_1h, blur_mm=1.5, noise=0.035, seed=2),

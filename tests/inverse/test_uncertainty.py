@@ -8,7 +8,12 @@ from scipy.ndimage import gaussian_filter
 from mol_drum.analysis.surface_flow import VelocityFit, eq3_basis
 from mol_drum.inverse.diagnose import residual_structure
 from mol_drum.inverse.start import plausible_velocity
-from mol_drum.inverse.uncertainty import correlated_covariance, residual_correlation
+from mol_drum.inverse.uncertainty import (
+    column_pattern,
+    correlated_covariance,
+    error_block,
+    residual_correlation,
+)
 
 
 def _linear_problem(n_t=160, n_x=120):
@@ -120,3 +125,61 @@ def test_start_from_structureless_samples_stays_small_and_too_few_are_refused():
                        v=v[:5], residual_rms=0.0, length=345.0)
     coef, how = plausible_velocity(wild, 4, 4)
     assert coef is None and "too few" in how
+
+
+# ---------------------------------------------------------------- a fixed pattern along t
+def _pattern_replicates(pattern_sd, n=150, seed=5):
+    """A linear model whose data carry, besides white noise, a factor 1 + eps_x per column
+    for every row (a noisy flat field): fitted values, and the sds with and without the
+    fixed-pattern term (:func:`error_block`)."""
+    J, valid = _linear_problem(n_t=120, n_x=80)
+    light = (0.4 + 0.6 * np.abs(np.sin(np.add.outer(np.linspace(0, 3, 120),
+                                                    np.linspace(0, 5, 80)))))
+    rng = np.random.default_rng(seed)
+    est, with_term, without, found = [], [], [], []
+    for _ in range(n):
+        eps = pattern_sd * rng.standard_normal(valid.shape[1])
+        e = rng.standard_normal(valid.shape) + light * eps[None, :]
+        theta, *_ = np.linalg.lstsq(J, e.ravel(), rcond=None)
+        r = (J @ theta - e.ravel()).reshape(valid.shape)
+        dof = r.size - J.shape[1]
+        block, info = error_block(slice(None), valid, r, dof, shape=light)
+        with_term.append(np.sqrt(np.diag(correlated_covariance(J, [block])[0])))
+        rho = residual_correlation(r, valid)[0]
+        old = correlated_covariance(J, [(slice(None), valid, rho, float(np.sum(r ** 2)) / dof)])
+        without.append(np.sqrt(np.diag(old[0])))
+        est.append(theta)
+        found.append(info["pattern_sd"])
+    return np.array(est), np.array(with_term), np.array(without), np.array(found)
+
+
+def test_a_fixed_pattern_along_t_enters_the_error_bars():
+    """eps_x of sd 0.3 noise sd on every row of 120: the scatter of the column-smooth
+    parameters is several times the lags' sd; with the term the sd matches it (150 draws:
+    the ratio's own sd is about 0.06) and the pattern's sd is found to 10 %."""
+    est, with_term, without, found = _pattern_replicates(0.3)
+    ratio = est.std(axis=0) / with_term.mean(axis=0)
+    assert np.all((ratio > 0.8) & (ratio < 1.2)), ratio
+    assert np.max(est.std(axis=0) / without.mean(axis=0)) > 2.0
+    assert np.median(found) == pytest.approx(0.3, rel=0.1)
+
+
+def test_white_noise_finds_no_fixed_pattern():
+    rng = np.random.default_rng(11)
+    valid = np.ones((200, 150), bool)
+    found = [column_pattern(rng.standard_normal(valid.shape), valid,
+                            0.3 + 0.7 * rng.random(valid.shape))[1] for _ in range(60)]
+    assert not np.any(found)
+
+
+def test_the_pattern_is_measured_against_the_noise_along_t():
+    """Noise correlated along t (lag-1 0.6) scatters the column amplitudes more than white
+    noise would: taken as a pattern it would widen the error bars of a record that has
+    none. The kernel measured along t takes it out."""
+    rng = np.random.default_rng(2)
+    valid = np.ones((300, 120), bool)
+    hits = 0
+    for _ in range(30):
+        e = gaussian_filter(rng.standard_normal(valid.shape), (1.0, 0.0))
+        hits += column_pattern(e / e.std(), valid, np.ones(valid.shape))[1] > 0
+    assert hits <= 1
