@@ -3,6 +3,7 @@ intervals, the chain's convergence, a summary and a corner-style figure."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,9 @@ class Posterior:
     fit_values, fit_stderr : dict name -> float
         The fit's values and statistical sd (no grid term), for comparison.
     warnings : tuple of str
+    widened : dict name -> float
+        The sd of the Gaussian added to every draw by :meth:`with_systematics` (empty: the
+        draws are the chain's own).
     """
 
     names: tuple
@@ -74,6 +78,58 @@ class Posterior:
     fit_values: dict = field(default_factory=dict)
     fit_stderr: dict = field(default_factory=dict)
     warnings: tuple = ()
+    widened: dict = field(default_factory=dict)
+
+    def with_systematics(self, systematics, seed=None) -> "Posterior":
+        """These draws widened by what the likelihood does not hold: the grid term and the
+        systematic spread of :meth:`FitResult.systematics
+        <mol_drum.inverse.result.FitResult.systematics>`.
+
+        The chain samples the fit's own likelihood, so its intervals are the *statistical*
+        ones (its sd matches the fit's statistical sd where the posterior is Gaussian). The
+        systematic variants are other camera models, grids and subsets of the record, not
+        other values of this likelihood's parameters: no chain of it can reach them. Each
+        draw here gains an independent Gaussian of sd sqrt(total_stderr^2 - fit_stderr^2)
+        per parameter (the grid term and the spread, in quadrature as ``total_stderr``
+        takes them), so that where the posterior is Gaussian its 68 % interval is the
+        total ± (marginals only: the systematic parts of different parameters are taken as
+        independent).
+
+        Parameters
+        ----------
+        systematics : Systematics
+            Of the fit this posterior was drawn from (its ``total_stderr``).
+        seed : int, optional
+            Of the added Gaussian draws.
+
+        Returns
+        -------
+        Posterior
+            With the widened chain and ``widened`` (the added sd per parameter; the
+            photometric coefficients, which have no total, are left as they are).
+
+        Raises
+        ------
+        ValueError
+            ``systematics`` has no total for any parameter of this posterior, or it is
+            already widened.
+        """
+        if self.widened:
+            raise ValueError("systematics: this posterior is already widened "
+                             "(with_systematics was applied to it)")
+        total = getattr(systematics, "total_stderr", None) or {}
+        add = {}
+        for n in self.names:
+            t, s = total.get(n, np.nan), self.fit_stderr.get(n, np.nan)
+            if np.isfinite(t) and np.isfinite(s):
+                add[n] = float(np.sqrt(max(t * t - s * s, 0.0)))
+        if not add:
+            raise ValueError("systematics holds no total_stderr of this posterior's "
+                             f"parameters ({', '.join(self.names)})")
+        sd = np.array([add.get(n, 0.0) for n in self.names])
+        rng = np.random.default_rng(seed)
+        chain = self.chain + rng.standard_normal(self.chain.shape) * sd
+        return dataclasses.replace(self, chain=chain, widened=add)
 
     @property
     def samples(self) -> np.ndarray:
@@ -132,6 +188,10 @@ class Posterior:
                          f"{ratio:8.3f}  {self.tau[n]:5.3g}")
         if any(abs(v) > 0 for v in self.shift.values()):
             lines.append("  draws moved by the polish's shift (sampled on the fit's grid)")
+        if self.widened:
+            lines.append("  draws widened by the grid term and the systematic spread "
+                         "(with_systematics), sd " + ", ".join(
+                             f"{n} {v:.3g}" for n, v in self.widened.items()))
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 

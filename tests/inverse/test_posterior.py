@@ -4,6 +4,7 @@ solves agree, the chain's bookkeeping, and on a Gaussian case the posterior sd a
 All on a tiny grid, 40 x (3 + 2) kappa, with a 30 min record of 5 mm pixels: one solve costs
 a few ms, so a chain of a few hundred steps runs in tens of seconds (the slow test)."""
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -97,6 +98,36 @@ def test_sample_mechanics(tiny):
     with pytest.warns(RuntimeWarning):
         again = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2)
     assert np.array_equal(again.chain, post.chain)    # seeded: the same draws
+
+
+def test_with_systematics_widens_the_draws_to_the_total(tiny):
+    """The chain holds the statistical part; with_systematics adds the rest per parameter,
+    sqrt(total^2 - stat^2), so a Gaussian posterior's sd becomes the total (the added
+    draws: 80 x 4 with a fixed seed, their sd within 15 % of the asked)."""
+    from mol_drum.inverse.systematics import Systematics
+
+    with pytest.warns(RuntimeWarning):
+        post = tiny.sample(n_walkers=8, n_steps=12, seed=4, burn=2)
+    stat = post.fit_stderr
+    total = {n: 3.0 * stat[n] for n in FREE}          # a systematic part 2.83 x the stat
+    spread = Systematics(values=dict(tiny.values), stderr=dict(stat), shifts={},
+                         systematic={n: np.sqrt(8.0) * stat[n] for n in FREE}, largest={},
+                         total_stderr=total)
+    wide = post.with_systematics(spread, seed=1)
+    for n in FREE:
+        assert wide.widened[n] == pytest.approx(np.sqrt(8.0) * stat[n], rel=1e-12)
+        added = wide.draws(n) - post.draws(n)
+        assert added.std() == pytest.approx(wide.widened[n], rel=0.15)
+    assert set(wide.widened) == set(FREE)             # photometric coefficients: no total
+    linear = [n for n in post.names if n not in FREE]
+    assert len(linear) == 2
+    for n in linear:
+        assert np.array_equal(wide.draws(n), post.draws(n))
+    assert "with_systematics" in wide.summary()
+    with pytest.raises(ValueError, match="already widened"):
+        wide.with_systematics(spread)
+    with pytest.raises(ValueError, match="no total_stderr"):
+        post.with_systematics(dataclasses.replace(spread, total_stderr={}))
 
 
 @pytest.mark.parametrize("kw, match", [
