@@ -1,7 +1,7 @@
 """Coverage of the fit's total error bars over replicate camera-frame records.
 
 Usage: python validation/camera_coverage.py [OUT] [--seeds 1,2,3,4] [--no-dark] [--workers W]
-                                            [--tag TAG]
+                                            [--tag TAG] [--rig FIELD=VALUE,...]
 
 Each replicate (:mod:`mol_drum.verification.camera_coverage`) is the recovery truth as 600
 JPEG frames (4:2:0, EXIF clock, one frame dropped) of blue beads on cream under a lamp
@@ -42,6 +42,10 @@ def main(argv=None) -> int:
                    help="the fit's camera model: the preset, or Photometry() (blur free)")
     p.add_argument("--no-systematics", action="store_true",
                    help="the fits alone (statistical sd; no total)")
+    p.add_argument("--rig", default="",
+                   help="fields of the camera rig to change, e.g. exposure=1.0,flat_grain=0 "
+                        "(mol_drum.verification.camera_coverage.Rig; drop=none keeps every "
+                        "frame)")
     p.add_argument("--summarise", action="store_true",
                    help="only summarise an existing CSV (no fits)")
     args = p.parse_args(argv)
@@ -52,7 +56,7 @@ def main(argv=None) -> int:
     if not args.summarise:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
         _fit(seeds, not args.no_dark, args.workers, table_path, args.photometry,
-             not args.no_systematics)
+             not args.no_systematics, _rig(args.rig))
     table = _read(table_path)
     summary = cc.summarise_total(table)
     _report(summary, out / f"{stem}_summary.csv")
@@ -62,7 +66,23 @@ def main(argv=None) -> int:
     return 0
 
 
-def _fit(seeds, dark, workers, table_path, photometry, systematics):
+def _rig(text):
+    """The Rig of ``--rig FIELD=VALUE,...`` (numbers; ``drop=none``)."""
+    import dataclasses
+
+    known = {f.name: f for f in dataclasses.fields(cc.Rig)}
+    changes = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        key, _, value = item.partition("=")
+        if key not in known or not value:
+            raise SystemExit(f"--rig: {item!r} is not FIELD=VALUE with FIELD one of "
+                             f"{', '.join(known)}")
+        changes[key] = (None if value.lower() == "none" else
+                        int(value) if key in ("quality", "drop") else float(value))
+    return cc.Rig(**changes)
+
+
+def _fit(seeds, dark, workers, table_path, photometry, systematics, rig):
     from concurrent.futures import ProcessPoolExecutor
 
     from mol_drum.run.solve import solve
@@ -74,7 +94,7 @@ def _fit(seeds, dark, workers, table_path, photometry, systematics):
     pool = ProcessPoolExecutor(workers) if workers > 0 else None
     try:
         for seed in seeds:
-            rows, _ = cc.camera_coverage_study([seed], dark=dark, executor=pool,
+            rows, _ = cc.camera_coverage_study([seed], dark=dark, executor=pool, rig=rig,
                                                truth_run=truth, photometry=photometry,
                                                systematics=systematics,
                                                log=lambda m: print(m, flush=True))
