@@ -34,7 +34,7 @@ runs side by side; also ``python -m mol_drum compare``). The camera's records:
 :mod:`~mol_drum.analysis.images` (the one image reader: alpha as the mask, sizes checked
 before decoding, channels), :mod:`~mol_drum.analysis.frames` (``Diagram.from_frames``),
 :mod:`~mol_drum.analysis.frame_files` (which files are frames, their order, the camera's
-clock),
+clock), :mod:`~mol_drum.analysis.saturation` (pixels at full scale: the readers' warning),
 :mod:`~mol_drum.analysis.figure` (``Diagram.from_figure``: a journal figure's axes found),
 :mod:`~mol_drum.analysis.cross_section` (the cut section, a photo or a model's),
 :mod:`~mol_drum.analysis.lattice` (the base the diagram and the section share: mask with

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -184,10 +185,22 @@ class CrossSection(Lattice):
         -------
         CrossSection
             ``kind="photo"``, r ascending (the image's rows flipped when the top is outside).
+
+        Warns
+        -----
+        UserWarning
+            More than :data:`~mol_drum.analysis.saturation.SATURATED_SHARE` of the kept
+            pixels at full scale (clipped: they read too dark).
         """
         x0, x1 = calibration("x_mm", x_mm)
         ra, rb = require_interval("r_mm", r_mm, 0.0, either_order=True, unit="mm")
-        values, valid = read_image(path, channel=channel, invert=invert, crop=crop, dark=dark)
+        info: dict = {}
+        values, valid = read_image(path, channel=channel, invert=invert, crop=crop, dark=dark,
+                                   info=info)
+        note = info["saturation"].note(f"section photo {Path(path).name}", invert,
+                                       region="image" if crop is None else "crop")
+        if note:
+            warnings.warn(note, stacklevel=2)
         n_r, n_x = values.shape
         x = x0 + (np.arange(n_x) + 0.5) * (x1 - x0) / n_x
         r = ra + (np.arange(n_r) + 0.5) * (rb - ra) / n_r

@@ -54,6 +54,7 @@ from .images import (
     sharp_channel_note,
 )
 from .lattice import calibration
+from .saturation import Saturation
 
 __all__ = ["diagram_from_frames", "EXPOSURES"]
 
@@ -131,7 +132,8 @@ def diagram_from_frames(frames, *, x_mm, cols, rows, every_h=None, times_h=None,
     -----
     UserWarning
         Skipped frames; a grey frame among colour frames; float frames outside 0..1; a colour
-        channel of chroma-subsampled JPEG frames; camera-clock intervals off the median.
+        channel of chroma-subsampled JPEG frames; camera-clock intervals off the median; the
+        band's or the flat's pixels at full scale (:mod:`~mol_drum.analysis.saturation`).
     """
     c0, c1 = _pair("cols", cols)
     r0, r1 = _pair("rows", rows)
@@ -208,6 +210,7 @@ class _Reading:
         self.shape, self.black, self.flat_ref, self.ready = None, 0.0, None, False
         self.kinds: dict = {}                     # ndim -> names of frames
         self.floats, self.subsampled = [], []
+        self.clipped, self.flat_note = Saturation(crop, channel), None
 
     def prepare(self, name, data):
         """Check the options against the frames' size and read the dark and flat frames."""
@@ -230,6 +233,8 @@ class _Reading:
                                    f"the frames {shape[1]} x {shape[0]}")
             self.flat_ref = _flat(flat_px, self.crop, self.channel, self.box,
                                   Path(self.flat).name, self.black)
+            self.flat_note = Saturation(self.crop, self.channel).add(*flat_px).note(
+                f"flat: {Path(self.flat).name}", self.invert, flat=True)
         self.ready = True
 
     def row(self, name, pixels):
@@ -245,8 +250,10 @@ class _Reading:
             self.floats.append(name)
         if len(pixels) > 3 and pixels[3]:
             self.subsampled.append(pixels[3])
-        return _row(data, alpha, scale, self.crop, self.channel, self.invert, self.box, name,
-                    self.flat_ref, self.black)
+        out = _row(data, alpha, scale, self.crop, self.channel, self.invert, self.box, name,
+                   self.flat_ref, self.black)
+        self.clipped.add(data, alpha, scale)              # a frame skipped is not counted
+        return out
 
     def warn(self, skipped):
         """One warning per kind of problem the frames showed."""
@@ -263,8 +270,8 @@ class _Reading:
                          f"as is; scale them to 0..1 first): {_names(self.floats)}")
         note = self.subsampled and sharp_channel_note(
             self.channel, self.subsampled[0], f"{len(self.subsampled)} frame(s)")
-        if note:
-            notes.append(note)
+        notes += [n for n in (note, self.clipped.note("frames", self.invert), self.flat_note)
+                  if n]
         for n in notes:
             warnings.warn(n, stacklevel=4)
 

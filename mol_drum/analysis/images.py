@@ -58,6 +58,7 @@ import numpy as np
 
 from .._checks import require_choice, require_number
 from .frame_files import not_a_file
+from .saturation import Saturation
 
 __all__ = ["read_image", "load_pixels", "image_size", "channel_of", "check_crop",
            "chroma_subsampling", "sharp_channel_note", "float_range_note", "dark_pixels",
@@ -125,7 +126,7 @@ def _check_size(path, img, max_pixels):
 
 
 def read_image(path, *, channel="luma", invert: bool = False, crop=None,
-               max_pixels: int = MAX_PIXELS, dark=None):
+               max_pixels: int = MAX_PIXELS, dark=None, info=None):
     """Read an image as intensities in [0, 1] (row 0 at the top) and a validity mask.
 
     Parameters
@@ -145,6 +146,9 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         The camera's black level, subtracted from the raw pixels before the channel (and
         ``invert``): a lens-cap frame of the same size (read by this reader), or a level in
         [0, 1) of full scale (see :func:`dark_pixels`).
+    info : dict, optional
+        Receives :func:`load_pixels`'s ``info`` and ``"saturation"``: the crop's raw pixels
+        at full scale, counted (:class:`~mol_drum.analysis.saturation.Saturation`).
 
     Returns
     -------
@@ -160,7 +164,7 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
         channel or crop.
     """
     _check_channel(channel)
-    info: dict = {}
+    info = {} if info is None else info
     data, alpha, scale = load_pixels(path, max_pixels, info=info)
     note = sharp_channel_note(channel, info.get("subsampling"), Path(path).name)
     if note and data.ndim == 3:
@@ -168,6 +172,8 @@ def read_image(path, *, channel="luma", invert: bool = False, crop=None,
     black = dark_pixels(dark, data.shape, max_pixels)
     if crop is not None:
         crop = check_crop(crop, data.shape[:2])
+    box = crop or (0, data.shape[0], 0, data.shape[1])
+    info["saturation"] = Saturation(box, channel).add(data, alpha, scale)
     if crop is not None:
         r0, r1, c0, c1 = crop
         data = data[r0:r1, c0:c1]
