@@ -28,16 +28,17 @@ print(result)
 # %%
 # The camera: one frame a minute (every second kept diagram row, 61 frames), each an
 # 8-pixel band of 360 columns (three per grid cell) spanning the drum from wall to wall.
-# A pixel is red where the tracer is, white where it is not: R = 255 and G = B =
-# 255 (1 - φ), so that the ``redness`` channel, R - (G + B)/2, reads φ back (to 8 bits).
+# A pixel is red where the tracer is, white where it is not: R = 250 and G = B =
+# 250 (1 - φ), so that the ``redness`` channel, R - (G + B)/2, reads 0.98 φ back (to 8
+# bits). 250, not 255: a camera's full scale clips, and the reader warns about pixels at it.
 phi = np.clip(result.diagram[::2], 0.0, 1.0)
 every_h = result.diagram_times[2] - result.diagram_times[0]
 H, W = 8, 3 * phi.shape[1]
 
 with tempfile.TemporaryDirectory() as folder:
     for i, row in enumerate(phi):
-        frame = np.full((H, W, 3), 255, dtype=np.uint8)
-        frame[..., 1] = frame[..., 2] = np.round(255 * (1 - np.repeat(row, 3)))
+        frame = np.full((H, W, 3), 250, dtype=np.uint8)
+        frame[..., 1] = frame[..., 2] = np.round(250 * (1 - np.repeat(row, 3)))
         Image.fromarray(frame).save(Path(folder) / f"frame_{i}.png")
     diagram = Diagram.from_frames(folder, x_mm=(0, 345), cols=(0, W), rows=(0, H),
                                   every_h=every_h, channel="redness")
