@@ -88,6 +88,22 @@ def test_the_flicker_is_in_the_raw_light(record):
     assert np.std(info["lamp"]) > 0.5 * rig.flicker
 
 
+def test_the_rig_keeps_every_pixel_under_full_scale(record, tmp_path):
+    """At the rig's exposure no band pixel of the frames or the flat is clipped (the reader
+    gives no saturation warning); at exposure 1 the lamp's bright side is, and it warns."""
+    folder, run, rig, _, _ = record
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        cc.read_frames(folder)
+    assert not [w for w in seen if "full scale" in str(w.message)]
+    cc.write_frames(run, tmp_path, seed=3, rig=cc.Rig(drop=4, exposure=1.0))
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        cc.read_frames(tmp_path)
+    clipped = [str(w.message) for w in seen if "full scale" in str(w.message)]
+    assert any(m.startswith("flat: flat.jpg") for m in clipped)
+
+
 def _summary(within2, dz, derr, herr):
     return {"all": {"n": 40, "within2_total": within2, "D_mean_z": dz,
                     "D_error_percent": derr, "D_max_error_percent": abs(derr),
