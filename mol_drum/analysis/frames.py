@@ -211,6 +211,8 @@ class _Reading:
         self.kinds: dict = {}                     # ndim -> names of frames
         self.floats, self.subsampled = [], []
         self.clipped, self.flat_note = Saturation(crop, channel), None
+        self.box_clipped = (Saturation(box, channel)
+                            if box is not None and not isinstance(box, str) else None)
 
     def prepare(self, name, data):
         """Check the options against the frames' size and read the dark and flat frames."""
@@ -253,6 +255,8 @@ class _Reading:
         out = _row(data, alpha, scale, self.crop, self.channel, self.invert, self.box, name,
                    self.flat_ref, self.black)
         self.clipped.add(data, alpha, scale)              # a frame skipped is not counted
+        if self.box_clipped is not None:
+            self.box_clipped.add(data, alpha, scale)
         return out
 
     def warn(self, skipped):
@@ -270,8 +274,10 @@ class _Reading:
                          f"as is; scale them to 0..1 first): {_names(self.floats)}")
         note = self.subsampled and sharp_channel_note(
             self.channel, self.subsampled[0], f"{len(self.subsampled)} frame(s)")
-        notes += [n for n in (note, self.clipped.note("frames", self.invert), self.flat_note)
-                  if n]
+        box = self.box_clipped and self.box_clipped.note(
+            f"exposure box {tuple(self.box)}", self.invert, box=True, region="box")
+        notes += [n for n in (note, self.clipped.note("frames", self.invert), self.flat_note,
+                              box) if n]
         for n in notes:
             warnings.warn(n, stacklevel=4)
 

@@ -106,11 +106,13 @@ class Saturation:
         j = int(ends[i])
         return self.crop[2] + i, self.crop[2] + j - 1, float(cum[j] - cum[i]) / cum[-1]
 
-    def note(self, what, invert=False, *, flat=False, region="band") -> str | None:
+    def note(self, what, invert=False, *, flat=False, box=False,
+             region="band") -> str | None:
         """The warning when more than :data:`SATURATED_SHARE` of the values are clipped, or
         None. ``what`` names the images (``"frames"``, ``"flat: flat.jpg"``); ``flat``: the
-        image is a flat field, which divides every row of the diagram; ``region`` names the
-        pixels counted (``"band"``, ``"crop"``)."""
+        image is a flat field, which divides every row of the diagram; ``box``: the pixels are
+        an exposure box, which divides its frame; ``region`` names the pixels counted
+        (``"band"``, ``"crop"``, ``"box"``)."""
         if self.share <= SATURATED_SHARE:
             return None
         first, last, held = self.window()
@@ -123,7 +125,12 @@ class Saturation:
                 f"{100 * held:.0f} % of them. ")
         dark, bright = (("too bright (invert=True)", "too dark (invert=True)") if invert
                         else ("too dark", "too bright"))
-        if flat:
+        if box:
+            text += ("A clipped exposure reference reads too dark, and each frame is divided "
+                     f"by it: the frames with some read {bright} by a factor that is not the "
+                     "light's. Use a grey card, not a white one, or lower the exposure until "
+                     "no pixel of the box reaches full scale.")
+        elif flat:
             text += (f"A clipped flat field reads too dark there and divides every row of the "
                      f"diagram: those columns read {bright} in every frame and bias the fit "
                      "near them. Lower the exposure or the light (the frames' and the flat's "

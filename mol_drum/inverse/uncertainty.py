@@ -20,8 +20,9 @@ differ in gain, so each column's light carries its own factor 1 + eps_x for the 
 record. On an inverted record (I = c - R, :attr:`Diagram.inverted
 <mol_drum.analysis.diagram.Diagram.inverted>` = c) that moves the data by R(t, x) eps_x, on
 one read as is by I(t, x) eps_x: correlated along t over all rows, far beyond
-:data:`MAX_LAG`. (A camera-frame record with a flat field of 2 % grain, averaged over 20
-rows, had its harmonics 2-7 sd off without this term, ``validation/camera_coverage.py``.)
+:data:`MAX_LAG`. (On 8 camera-frame replicates with a flat field of 2 % grain per pixel,
+``validation/camera_coverage.py``, the root-mean-square z of the fitted parameters was 1.10
+without this term and 0.91 with it; the thickness's 1.46 and 0.96.)
 :func:`column_pattern` measures it from the residuals: per column the least-squares
 amplitude b_x of the light's shape along t, and the pattern's variance, the mean over the
 columns of b_x^2 less its noise variance (so white noise adds nothing on average). The

@@ -146,3 +146,22 @@ def test_a_clipped_section_photo_warns(tmp_path):
         warnings.simplefilter("error")
         CrossSection.from_image(dim, **opts)
         CrossSection.from_image(bright, crop=(0, H, 0, W // 2), **opts)   # the dim half
+
+
+def test_a_clipped_exposure_box_warns_naming_the_box(tmp_path):
+    """A white card in the exposure box at full scale divides every frame by a reference that
+    reads too dark; a grey card under full scale does not warn."""
+    box = (0, 4, 0, 12)
+
+    def frames(card):
+        out = []
+        for i in range(N):
+            a = _uint8(_scene(i, gain=0.85))                 # the band well under full scale
+            a[box[0]:box[1], box[2]:box[3]] = card
+            out.append(a)
+        return out
+
+    white = _read(_write(tmp_path / "white", frames(255)), exposure=box)
+    assert len(white) == 1 and white[0].startswith(f"exposure box {box}")
+    assert "grey card" in white[0]
+    assert _read(_write(tmp_path / "grey", frames(180)), exposure=box) == []
