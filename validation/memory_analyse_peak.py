@@ -18,15 +18,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from peak_memory import peak_and_estimate
 from PIL import Image
-
-WRAPPER = """
-import resource, subprocess, sys
-p = subprocess.run(sys.argv[1:], capture_output=True, text=True)
-sys.stdout.write(p.stdout); sys.stderr.write(p.stderr)
-print("PEAK", resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
-sys.exit(p.returncode)
-"""
 
 #: name -> (kind, rows, columns, extra options)
 CASES = {
@@ -80,16 +73,9 @@ def _input(kind, rows, cols, work, phi):
 def measure(name, root, work, phi):
     kind, rows, cols, extra = CASES[name]
     out = work / re.sub(r"[^a-z0-9]+", "_", name)
-    cmd = [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "analyse",
-           *_input(kind, rows, cols, work, phi), "--x-mm", "0,345", "--invert", "--quiet",
-           "--out", str(out), *extra]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=root,
-                       env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
-    if p.returncode:
-        raise SystemExit(f"{name}: {p.stderr.strip()}")
-    peak = int(re.search(r"PEAK (\d+)", p.stdout).group(1))
-    value, unit = re.search(r"memory\s+estimated about ([\d.]+) (MiB|GiB)", p.stdout).groups()
-    estimate = float(value) * (2**30 if unit == "GiB" else 2**20)
+    peak, estimate = peak_and_estimate(name, [
+        "analyse", *_input(kind, rows, cols, work, phi), "--x-mm", "0,345", "--invert",
+        "--quiet", "--out", str(out), *extra], root)
     return {"case": name, "values": rows * cols, "peak_MiB": round(peak / 2**20, 1),
             "estimate_MiB": round(estimate / 2**20, 1),
             "estimate_over_peak": round(estimate / peak, 3)}

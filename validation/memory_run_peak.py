@@ -9,18 +9,11 @@ python validation/memory_run_peak.py [CASE ...]
 
 import csv
 import re
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-WRAPPER = """
-import resource, subprocess, sys
-p = subprocess.run(sys.argv[1:], capture_output=True, text=True)
-sys.stdout.write(p.stdout); sys.stderr.write(p.stderr)
-print("PEAK", resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
-sys.exit(p.returncode)
-"""
+from peak_memory import peak_and_estimate
 
 #: name -> (scene file text, grid, extra flags)
 CASES = {
@@ -58,15 +51,9 @@ def measure(name, root, work):
     scene = work / f"{re.sub(r'[^a-z0-9]+', '_', name)}.toml"
     scene.write_text(text, encoding="utf-8")
     out = work / scene.stem
-    cmd = [sys.executable, "-c", WRAPPER, sys.executable, "-m", "mol_drum", "run", str(scene),
-           "--grid", grid, "--quiet", "--memory-limit", "none", "--out", str(out), *flags]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=root,
-                       env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
-    if p.returncode:
-        raise SystemExit(f"{name}: {p.stderr.strip()}")
-    peak = int(re.search(r"PEAK (\d+)", p.stdout).group(1))
-    est = re.search(r"memory\s+estimated ([\d.]+) (MiB|GiB)", p.stdout)
-    estimate = float(est.group(1)) * (2**30 if est.group(2) == "GiB" else 2**20)
+    peak, estimate = peak_and_estimate(name, [
+        "run", str(scene), "--grid", grid, "--quiet", "--memory-limit", "none", "--out",
+        str(out), *flags], root)
     return {"case": name, "grid": grid, "peak_MiB": round(peak / 2**20, 1),
             "estimate_MiB": round(estimate / 2**20, 1),
             "estimate_over_peak": round(estimate / peak, 3)}
