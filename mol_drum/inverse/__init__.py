@@ -36,6 +36,7 @@ Main names:
    ~mol_drum.inverse.study_result.StudyResult
    ~mol_drum.inverse.study_result.load_study
    ~mol_drum.inverse.posterior.sample
+   ~mol_drum.inverse.importance.sample_importance
    ~mol_drum.inverse.posterior_result.Posterior
 
 Modules: :mod:`~mol_drum.inverse.parameters` (free, tied and bounded parameters by dotted
@@ -50,8 +51,10 @@ polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Free``, ``Polish`
 spread beside the statistical sd),
 :mod:`~mol_drum.inverse.predict` (an observable of the
 fitted scene with the fit's uncertainty: ``FitResult.predict``),
-:mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee) and
-:mod:`~mol_drum.inverse.posterior_result` (its draws, intervals, convergence, corner plot),
+:mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee),
+:mod:`~mol_drum.inverse.importance` (``method="importance"``: by importance sampling from the
+fit's Laplace approximation) and :mod:`~mol_drum.inverse.posterior_result` (its draws,
+intervals, convergence, corner plot),
 :mod:`~mol_drum.inverse.data_model` (the fit's records in phi, its figure),
 :mod:`~mol_drum.inverse.synthetic` (camera-like data from a run), :mod:`~mol_drum.inverse.planning`
 and :mod:`~mol_drum.inverse.plan_result` (an experiment planned: the error bars a fit would

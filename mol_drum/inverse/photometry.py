@@ -129,17 +129,18 @@ class Photometry:
         Chosen by measurement on camera-frame records (docs/inverse.md, "Coverage with
         camera realism"; :mod:`mol_drum.verification.camera_coverage`: 600 JPEG 4:2:0
         frames, a lamp that drifts 3 % and flickers 1.5 % per frame in the raw light,
-        brighter by +-6 % at the sides, a black level, a noisy flat field). Fitted alone on
-        seeds 2-4, with the blur free: this preset gives D -0.19 % from the truth (largest
-        0.31 %, mean z -0.56) and the thickness -0.002 mm (largest 0.017) at chi^2/dof 0.18;
-        ``Photometry()`` (one exposure, uniform flat field) gives D +3.1 % (+2.3 sd) and the
-        thickness -0.072 mm at chi^2/dof 1.27 (``python validation/camera_coverage.py OUT
-        --seeds 2,3,4 --no-systematics [--photometry plain]``; the row exposure and the
+        brighter by +-6 % at the sides, a black level, a noisy flat field). Fitted alone, with
+        the blur free: this preset gives D -0.08 % from the truth on average over seeds 1-8
+        (largest 0.55 %, mean z -0.20) and the thickness +0.001 mm (largest 0.023) at
+        chi^2/dof 0.22-0.27; ``Photometry()`` (one exposure, uniform flat field) gives D
+        +3.7 % (largest 4.5 %, mean z +2.5) and the thickness -0.077 mm at chi^2/dof
+        1.24-1.31 on seeds 1-4 (``python validation/camera_coverage.py OUT
+        --seeds 1,2,3,4 --no-systematics [--photometry plain]``; the row exposure and the
         linear flat field were switched together, not measured apart). The row factors act
         on the raw light because that is where a lamp's flicker acts (the signal-domain
         factor moved D by +5.7 % on such a record, ``validation/flicker.py``); the blur is
-        not known before a fit (fitted 1.20-1.21 mm for a 1.2 mm lens blur on 0.77 mm
-        pixels).
+        not known before a fit (fitted 1.18-1.23 mm for a 1.2 mm lens blur on 0.77 mm
+        pixels, seeds 1-8).
         """
         return cls(blur_mm=blur_mm, affine="fit", illumination="linear", exposure="row",
                    flicker="raw")

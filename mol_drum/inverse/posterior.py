@@ -43,18 +43,22 @@ from ..run.blocks import solve_many
 from ..run.progress import as_progress
 from .posterior_result import QUANTILES, Posterior
 
-__all__ = ["sample", "Posterior", "QUANTILES", "MIN_TAU_LENGTH", "BALL"]
+__all__ = ["sample", "posterior_of", "Posterior", "QUANTILES", "MIN_TAU_LENGTH", "BALL",
+           "METHODS"]
 
 #: A chain shorter than this many autocorrelation times is warned about (emcee's advice).
 MIN_TAU_LENGTH = 50
 #: Default radius of the walkers' start, in the fit's standard deviations.
 BALL = 0.1
 GRIDS = ("fit", "polish")
+#: The samplers of :func:`sample`.
+METHODS = ("emcee", "importance")
 
 
 def sample(res, n_walkers: int | None = None, n_steps: int = 2000, *, burn: int | None = None,
            executor=None, seed=None, progress=None, grid: str = "fit", ball: float = BALL,
-           batch: bool = True) -> Posterior:
+           batch: bool = True, method: str = "emcee", n_draws: int | None = None,
+           **importance) -> Posterior:
     """Draws from the posterior of the fit ``res`` (see the module docstring).
 
     Parameters
@@ -80,20 +84,50 @@ def sample(res, n_walkers: int | None = None, n_steps: int = 2000, *, burn: int 
     batch : bool
         Solve each half-ensemble in one :func:`~mol_drum.run.blocks.solve_many` run
         (default), or one scene at a time.
+    method : {"emcee", "importance"}
+        emcee's ensemble chain (default), or independent draws from the fit's Laplace
+        approximation weighted by the posterior
+        (:func:`mol_drum.inverse.importance.sample_importance`: ``n_draws`` solves, no
+        chain; for a posterior close to Gaussian). With ``"importance"`` the chain's options
+        (``n_walkers``, ``n_steps``, ``burn``, ``ball``) are refused.
+    n_draws : int, optional
+        ``method="importance"``: its main draws (default 4000).
+    **importance
+        ``method="importance"``: ``n_pilot``, ``dof`` of
+        :func:`~mol_drum.inverse.importance.sample_importance`.
 
     Returns
     -------
     Posterior
     """
+    method = require_choice("method", method, METHODS)
+    if method == "importance":
+        chain_opts = {k: v for k, v in (("n_walkers", n_walkers), ("burn", burn))
+                      if v is not None}
+        if n_steps != 2000:
+            chain_opts["n_steps"] = n_steps
+        if ball != BALL:
+            chain_opts["ball"] = ball
+        if chain_opts:
+            raise ValueError(f"{', '.join(chain_opts)}: options of method='emcee's chain; "
+                             "method='importance' takes n_draws, n_pilot and dof")
+        from .importance import sample_importance
+
+        grid = require_choice("grid", grid, GRIDS)
+        _check_grid(res, grid)
+        return sample_importance(res, 4000 if n_draws is None else n_draws,
+                                 executor=executor, seed=seed, progress=progress, grid=grid,
+                                 batch=require_flag("batch", batch), **importance)
+    if n_draws is not None or importance:
+        raise ValueError(f"{', '.join(['n_draws'] * (n_draws is not None) + list(importance))}"
+                         ": options of method='importance', not of method='emcee'")
     try:
         import emcee
     except ImportError:
         raise ImportError("FitResult.sample needs emcee: pip install 'mol_drum[bayes]'") \
             from None
     grid = require_choice("grid", grid, GRIDS)
-    if grid == "polish" and res.settings.polish is None:
-        raise ValueError("grid = 'polish' but the fit had no polish (polish=None): use "
-                         "grid='fit'")
+    _check_grid(res, grid)
     ndim = len(res.values)                  # every value is sampled
     n_walkers = require_number("n_walkers", 4 * ndim if n_walkers is None else n_walkers,
                                2 * ndim, integer=True)
@@ -114,6 +148,18 @@ def sample(res, n_walkers: int | None = None, n_steps: int = 2000, *, burn: int 
     return _posterior(res, like, sampler, burn, time.perf_counter() - t0)
 
 
+def _check_grid(res, grid):
+    if grid == "polish" and res.settings.polish is None:
+        raise ValueError("grid = 'polish' but the fit had no polish (polish=None): use "
+                         "grid='fit'")
+
+
+def _side_note(like) -> list[str]:
+    """The warning of draws whose solve failed (probability 0)."""
+    return ([f"{like.n_failed} draws whose solve failed were given probability 0"]
+            if like.n_failed else [])
+
+
 def _posterior(res, like, sampler, burn, wall_s) -> Posterior:
     """The frozen result of a finished run: the kept chain moved by the shift, emcee's
     autocorrelation times and acceptance, the warnings."""
@@ -132,15 +178,23 @@ def _posterior(res, like, sampler, burn, wall_s) -> Posterior:
     if acceptance < 0.1:
         notes.append(f"acceptance fraction {acceptance:.2g} is below 0.1: the walkers "
                      "hardly move (a multimodal or badly scaled posterior)")
-    if like.n_failed:
-        notes.append(f"{like.n_failed} draws whose solve failed were given probability 0")
+    notes += _side_note(like)
     for note in notes:
         warnings.warn(note, RuntimeWarning, stacklevel=3)
+    return posterior_of(res, like, chain=chain, log_prob=lp,
+                        tau=dict(zip(like.names, tau.tolist())), acceptance=acceptance,
+                        n_effective=float(n_kept * n_walkers / worst), burn=int(burn),
+                        wall_s=wall_s, notes=notes)
+
+
+def posterior_of(res, like, *, chain, log_prob, tau, acceptance, n_effective, burn, wall_s,
+                 notes, sampler="emcee", weights=None) -> Posterior:
+    """The :class:`Posterior` of draws ``chain`` of ``like`` (the fit ``res``'s likelihood)
+    with a sampler's own convergence figures."""
     em = res.diagnostics.get("error_model") or {}
     return Posterior(
-        names=tuple(like.names), chain=chain, log_prob=lp,
-        tau=dict(zip(like.names, tau.tolist())), acceptance=acceptance,
-        n_effective=float(n_kept * n_walkers / worst), burn=int(burn),
+        names=tuple(like.names), chain=chain, log_prob=log_prob, tau=tau,
+        acceptance=acceptance, n_effective=float(n_effective), burn=int(burn),
         temperature=dict(like.temperature), kappa=like.kappa,
         inflation=dict(like.inflation), shift=dict(zip(like.names, like.shift.tolist())),
         method=like.method, n_evaluations=like.n_evals, n_failed=like.n_failed,
@@ -148,7 +202,7 @@ def _posterior(res, like, sampler, burn, wall_s) -> Posterior:
         fit_values={n: res.values[n] for n in like.names},
         fit_stderr={n: float(em.get("stderr_statistical", res.stderr).get(n, res.stderr[n]))
                     for n in like.names},
-        warnings=tuple(notes))
+        warnings=tuple(notes), sampler=sampler, weights=weights)
 
 
 class _Likelihood:

@@ -56,6 +56,12 @@ class Posterior:
     widened : dict name -> float
         The sd of the Gaussian added to every draw by :meth:`with_systematics` (empty: the
         draws are the chain's own).
+    sampler : str
+        ``"emcee"`` (a chain: ``tau`` and ``acceptance`` are emcee's) or ``"importance"``
+        (:mod:`mol_drum.inverse.importance`: ``chain`` is (n_draws, 1, n_params) of draws
+        resampled by their weights, ``tau`` n_draws / n_effective, ``acceptance`` nan).
+    weights : ndarray or None
+        ``"importance"``: the normalised weights of the main draws.
     """
 
     names: tuple
@@ -79,6 +85,8 @@ class Posterior:
     fit_stderr: dict = field(default_factory=dict)
     warnings: tuple = ()
     widened: dict = field(default_factory=dict)
+    sampler: str = "emcee"
+    weights: np.ndarray | None = None
 
     def with_systematics(self, systematics, seed=None) -> "Posterior":
         """These draws widened by what the likelihood does not hold: the grid term and the
@@ -165,10 +173,16 @@ class Posterior:
         """A table of medians and credible intervals beside the fit's values ± sd, and the
         chain's convergence."""
         n_kept, n_walkers = self.chain.shape[:2]
-        lines = [f"mol_drum posterior: {len(self.names)} parameters, {n_walkers} walkers x "
-                 f"{n_kept} kept steps (burn {self.burn}), acceptance {self.acceptance:.2f}, "
-                 f"max tau {max(self.tau.values()):.3g} steps, {self.n_effective:.0f} "
-                 f"effective draws; {self.n_evaluations} evaluations on {self.method} "
+        if self.sampler == "importance":
+            how = (f"{n_kept} importance draws from the fit's Laplace approximation, "
+                   f"{self.n_effective:.0f} effective ({self.n_effective / n_kept:.0%}), "
+                   f"largest weight {np.max(self.weights):.2%}")
+        else:
+            how = (f"{n_walkers} walkers x {n_kept} kept steps (burn {self.burn}), "
+                   f"acceptance {self.acceptance:.2f}, max tau {max(self.tau.values()):.3g} "
+                   f"steps, {self.n_effective:.0f} effective draws")
+        lines = [f"mol_drum posterior: {len(self.names)} parameters, {how}; "
+                 f"{self.n_evaluations} evaluations on {self.method} "
                  f"({'batched' if self.batched else 'one by one'}), {self.wall_s:.1f} s "
                  f"({1e3 * self.seconds_per_evaluation:.3g} ms each)",
                  "  likelihood: chi2 / T per record, T = " + ", ".join(
@@ -234,6 +248,8 @@ class Posterior:
                     ax.set_ylabel(names[i], fontsize=7)
                 elif j > 0:
                     ax.set_yticklabels([])
-        fig.suptitle(f"posterior: {self.n_effective:.0f} effective draws, acceptance "
-                     f"{self.acceptance:.2f} (red: the fit)", fontsize=9)
+        how = ("importance sampling" if self.sampler == "importance"
+               else f"acceptance {self.acceptance:.2f}")
+        fig.suptitle(f"posterior: {self.n_effective:.0f} effective draws, {how} (red: the "
+                     "fit)", fontsize=9)
         return fig

@@ -130,6 +130,60 @@ def test_with_systematics_widens_the_draws_to_the_total(tiny):
         post.with_systematics(dataclasses.replace(spread, total_stderr={}))
 
 
+def test_importance_sampling_gives_the_fits_gaussian(tiny):
+    """Independent draws from the fit's Laplace approximation, weighted by the posterior: on
+    this nearly Gaussian case most draws count (measured 76 % of 800) and the sd and medians
+    are the fit's (sd ratios 0.99-1.05 measured with 800 draws; 300 here, whose own scatter
+    is about 6 %)."""
+    post = tiny.sample(method="importance", n_draws=300, seed=2)
+    assert post.sampler == "importance" and post.chain.shape == (300, 1, 4)
+    assert post.n_effective > 0.5 * 300
+    assert post.weights.shape == (300,) and post.weights.sum() == pytest.approx(1.0)
+    assert post.n_evaluations == 300 + max(300 // 8, 20 * 4)
+    for name in post.names:
+        assert post.sd[name] / post.fit_stderr[name] == pytest.approx(1.0, abs=0.2), name
+        assert abs(post.intervals[name][50.0] - tiny.values[name]) < 0.3 * post.fit_stderr[name]
+    assert "importance draws" in post.summary()
+
+
+def test_a_proposal_that_misses_the_posterior_warns(tiny, monkeypatch):
+    """A proposal 3x narrower than the posterior: few draws carry the weight, and it says
+    so (the effective draws and the largest weight)."""
+    import mol_drum.inverse.importance as imp
+
+    monkeypatch.setattr(imp, "PROPOSAL_SCALE", 0.3)
+    with pytest.warns(RuntimeWarning) as seen:
+        post = tiny.sample(method="importance", n_draws=200, seed=2)
+    notes = " ".join(str(w.message) for w in seen)
+    assert "effective draws of 200" in notes and "of the weight" in notes
+    assert post.n_effective < imp.MIN_EFFICIENCY * 200
+
+
+def test_the_t_proposals_density_is_scipys():
+    from scipy.stats import multivariate_t
+
+    from mol_drum.inverse.importance import _t_draws
+
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((3, 3))
+    cov, mean = A @ A.T + 0.1 * np.eye(3), np.array([1.0, -2.0, 0.5])
+    x, logq = _t_draws(rng, mean, cov, 7.0, 500)
+    np.testing.assert_allclose(logq, multivariate_t(mean, cov, df=7.0).logpdf(x), rtol=1e-10)
+    assert np.cov(x.T) == pytest.approx(cov * 7 / 5, rel=0.25)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(method="importance", n_walkers=8), "n_walkers"),
+    (dict(method="importance", burn=3), "burn"),
+    (dict(n_draws=100), "n_draws"), (dict(dof=5), "dof"),
+    (dict(method="gibbs"), "method"),
+    (dict(method="importance", n_draws=3), "n_draws"),
+    (dict(method="importance", dof=2), "dof")])
+def test_bad_sampler_options(tiny, kw, match):
+    with pytest.raises(ValueError, match=match):
+        tiny.sample(**kw)
+
+
 @pytest.mark.parametrize("kw, match", [
     (dict(n_walkers=6), "n_walkers"), (dict(n_steps=5), "n_steps"),
     (dict(burn=20, n_steps=20), "burn"), (dict(grid="fine"), "grid"),
