@@ -10,9 +10,13 @@ solves are independent, batched (:func:`~mol_drum.run.blocks.solve_many`) and sp
 executor.
 
 1. **Pilot.** ``n_pilot`` draws from a multivariate Student t (``dof`` degrees of freedom,
-   heavier tails than the Gaussian, so that a target wider than the fit's covariance in some
+   heavier tails than the Gaussian, so that a target wider than the approximation in some
    direction still gets draws there) centred on the optimum with PILOT_SCALE^2 times the
-   fit's covariance.
+   posterior's Gaussian approximation: the fit's statistical covariance (without the grid
+   term, which the likelihood does not hold), each sd moved from the fit's own variance
+   inflation to the posterior's single kappa. (The fit's total covariance as the pilot's
+   shape kept 3 % of 4,000 draws effective on the 12-parameter recovery fit, whose offset
+   and gain carry grid terms of 1.4-2x their statistical sd.)
 2. **Proposal.** Their weighted mean and covariance centre and shape the t of the
    ``n_draws`` main draws, widened by PROPOSAL_SCALE (population Monte Carlo's adaptation:
    the proposal follows the posterior, not the fit's sandwich covariance, whose per-parameter
@@ -42,12 +46,13 @@ from ..run.progress import as_progress
 __all__ = ["sample_importance", "PILOT_SCALE", "PROPOSAL_SCALE", "DOF", "MIN_EFFICIENCY",
            "MAX_WEIGHT", "BATCH"]
 
-#: The pilot's t scale, in the fit's sd.
-PILOT_SCALE = 1.5
+#: The pilot's t scale, in the sd of the posterior's Gaussian approximation.
+PILOT_SCALE = 1.1
 #: The main proposal's widening of the pilot's weighted covariance.
-PROPOSAL_SCALE = 1.2
-#: Degrees of freedom of the t proposals.
-DOF = 7.0
+PROPOSAL_SCALE = 1.1
+#: Degrees of freedom of the t proposals (a Gaussian target of 12 parameters keeps 78 % of
+#: t_15 draws at scale 1.1 as effective, 59 % of t_7 draws at 1.2).
+DOF = 15.0
 #: Effective draws below this share of the draws are warned about.
 MIN_EFFICIENCY = 0.2
 #: One draw carrying more than this share of the weight is warned about.
@@ -68,7 +73,8 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
     n_draws : int
         Main draws (default 4000), each one solve.
     n_pilot : int, optional
-        Pilot draws (default n_draws // 8, at least 20 times the parameters).
+        Pilot draws (default n_draws // 4, at least 40 times the parameters: the proposal's
+        covariance is estimated from them).
     executor, seed, progress, grid, batch
         As :func:`mol_drum.inverse.posterior.sample`; ``progress`` is told the draws solved.
     dof : float
@@ -85,7 +91,7 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
 
     ndim = len(res.values)
     n_draws = require_number("n_draws", n_draws, 4 * ndim, integer=True)
-    n_pilot = require_number("n_pilot", max(n_draws // 8, 20 * ndim) if n_pilot is None
+    n_pilot = require_number("n_pilot", max(n_draws // 4, 40 * ndim) if n_pilot is None
                              else n_pilot, 2 * ndim, integer=True)
     dof = require_number("dof", dof, 2, lo_open=True)
     like = _Likelihood(res, grid, executor, batch)
@@ -94,7 +100,7 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
     report = as_progress(progress)
     total = n_pilot + n_draws
     t0 = time.perf_counter()
-    cov = 0.5 * (like.cov + like.cov.T)
+    cov = _laplace(res, like)
     pilot, lq = _t_draws(rng, like.centre, PILOT_SCALE ** 2 * cov, dof, n_pilot)
     lp = _log_target(like, pilot, report, 0, total)
     w = _normalised(lp - lq)
@@ -132,6 +138,18 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
                         tau={n: tau for n in like.names}, acceptance=float("nan"),
                         n_effective=ess, burn=0, wall_s=time.perf_counter() - t0,
                         notes=notes, sampler="importance", weights=w)
+
+
+def _laplace(res, like):
+    """The posterior's Gaussian approximation at the optimum: the fit's statistical
+    covariance (its covariance less the grid term, which the likelihood does not hold), each
+    parameter's sd moved from the fit's inflation to the posterior's single kappa."""
+    em = res.diagnostics.get("error_model") or {}
+    grid = np.array([float((em.get("stderr_grid") or {}).get(n, 0.0)) for n in like.names])
+    stat = 0.5 * (like.cov + like.cov.T) - np.diag(grid ** 2)
+    infl = np.array([like.inflation[n] for n in like.names])
+    d = np.sqrt(like.kappa / np.clip(infl, 1e-12, None))
+    return stat * np.outer(d, d)
 
 
 def _t_draws(rng, mean, cov, dof, n):

@@ -139,7 +139,7 @@ def test_importance_sampling_gives_the_fits_gaussian(tiny):
     assert post.sampler == "importance" and post.chain.shape == (300, 1, 4)
     assert post.n_effective > 0.5 * 300
     assert post.weights.shape == (300,) and post.weights.sum() == pytest.approx(1.0)
-    assert post.n_evaluations == 300 + max(300 // 8, 20 * 4)
+    assert post.n_evaluations == 300 + max(300 // 4, 40 * 4)
     for name in post.names:
         assert post.sd[name] / post.fit_stderr[name] == pytest.approx(1.0, abs=0.2), name
         assert abs(post.intervals[name][50.0] - tiny.values[name]) < 0.3 * post.fit_stderr[name]
