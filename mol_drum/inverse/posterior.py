@@ -1,5 +1,7 @@
 """The posterior of a fit by Markov chain Monte Carlo: :meth:`FitResult.sample
-<mol_drum.inverse.result.FitResult.sample>` (emcee, the optional ``[bayes]`` extra).
+<mol_drum.inverse.result.FitResult.sample>` (emcee, the optional ``[bayes]`` extra; with
+``method="importance"``, independent weighted draws instead, :mod:`.importance`, which needs
+no emcee).
 
 The likelihood is the fit's own: the residual it minimised, r = w (model(theta) - data) on
 every record (:class:`~mol_drum.inverse.forward.Forward` rebuilt from the FitResult as

@@ -231,8 +231,10 @@ class FitResult:
 
     def sample(self, n_walkers=None, n_steps=2000, *, executor=None, seed=None,
                progress=None, **options):
-        """Draws from the fit's posterior with its own likelihood (emcee: the ``[bayes]``
-        extra); see :func:`mol_drum.inverse.posterior.sample` for the options.
+        """Draws from the fit's posterior with its own likelihood: emcee's chain (the
+        ``[bayes]`` extra), or ``method="importance"`` (independent draws from the fit's
+        Laplace approximation, weighted; :mod:`mol_drum.inverse.importance`); see
+        :func:`mol_drum.inverse.posterior.sample` for the options.
 
         Returns
         -------
