@@ -28,8 +28,8 @@ executor.
 
 It reports its own convergence: the effective draws, their share of the draws, and the
 largest weight's share (a few draws carrying the estimate mean the proposal misses the
-posterior: use emcee, ``method="emcee"``). Both are warned about below
-:data:`MIN_EFFICIENCY` and above :data:`MAX_WEIGHT`.
+posterior: use emcee, ``method="emcee"``). Both are warned about: below
+:data:`MIN_EFFICIENCY` of the draws, above :data:`MAX_WEIGHT` times the uniform share.
 """
 
 from __future__ import annotations
@@ -55,8 +55,10 @@ PROPOSAL_SCALE = 1.1
 DOF = 15.0
 #: Effective draws below this share of the draws are warned about.
 MIN_EFFICIENCY = 0.2
-#: One draw carrying more than this share of the weight is warned about.
-MAX_WEIGHT = 0.01
+#: One draw carrying more than this many times the uniform share 1 / n_draws is warned
+#: about (a proposal that matches: the largest weight was 3x uniform of 6,000 on the
+#: recovery fit; one that missed: 100x of 4,000).
+MAX_WEIGHT = 20.0
 #: Scenes per block-diagonal solve (measured to batch well at the fit grade,
 #: ``validation/benchmark/posterior_cost.py``).
 BATCH = 16
@@ -125,10 +127,10 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
         notes.append(f"importance sampling kept {ess:.0f} effective draws of {n_draws} "
                      f"({ess / n_draws:.0%}, below {MIN_EFFICIENCY:.0%}): the posterior is "
                      "far from the fit's Gaussian; sample it with method='emcee'")
-    if w.size and w.max() > MAX_WEIGHT:
-        notes.append(f"one draw carries {w.max():.1%} of the weight (above "
-                     f"{MAX_WEIGHT:.0%}): the intervals rest on a few draws; draw more, "
-                     "or use method='emcee'")
+    if w.size and w.max() * n_draws > MAX_WEIGHT:
+        notes.append(f"one draw carries {w.max():.1%} of the weight ({w.max() * n_draws:.3g}"
+                     f" times the uniform share, above {MAX_WEIGHT:g}): the intervals rest "
+                     "on a few draws; draw more, or use method='emcee'")
     notes += _side_note(like)
     for note in notes:
         warnings.warn(note, RuntimeWarning, stacklevel=3)

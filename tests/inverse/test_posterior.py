@@ -263,6 +263,8 @@ def test_a_joint_fit_weighs_each_record_by_its_own_temperature():
               photometry=Photometry(blur_mm=1.5), polish=None, grid=GRID, solver=SOLVER,
               limits=FitLimits(basins=False), cross_section=cs)
     like = _Likelihood(res, "fit", None, True)
+    post = res.sample(method="importance", n_draws=200, seed=3)     # both records' draws
+    assert post.names == tuple(res.values) and post.n_effective > 0.5 * 200
     assert set(like.temperature) == {"photometry", "cross_section"}
     assert list(like.names) == list(res.values)
     chi2 = [float(np.nansum((res.residuals.values[res.data.valid] / 0.02) ** 2)),
