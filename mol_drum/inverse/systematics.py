@@ -16,6 +16,20 @@ sqrt(sd_half^2 - sd^2) by itself, which is removed in quadrature before the shif
 the spread (a split-half consistency test measures only what the halves disagree on beyond
 their noise).
 
+A model variant with fewer fitted values than the fit (the row exposure off, a uniform flat
+field: :data:`JUDGED`) is the fit's model with some values fixed: the data judge it by
+the likelihood ratio, Lambda = (chi^2_variant - chi^2_fit) / T with T = chi^2/dof times the
+fit's pixel-correlation factor kappa (the posterior's temperature, :mod:`.posterior`), which
+is chi^2 with k degrees of freedom (k the values the variant fixes) where the variant holds.
+A variant rejected at p < :data:`REJECT_P` is a model the data rule out, not a plausible
+alternative: its shifts are left out of the spread, with a note (on camera frames whose lamp
+flickers 1.5 %, the row exposure off moved D by +4.1 %, 9.5 sd, and made D's total sd 3.4x
+its statistical one). The blur fixed at -/+ its sd is not judged: it probes the fit's own
+uncertainty, not another model, and where a fixed pattern dominates the blur's sd (on those
+frames its sd was about 6x its white-noise curvature) the ratio at +-1 sd is about 40 for a
+blur that is right. The halves (other data) and the finer polish (another grid, not a nested
+model) are not judged either, nor a study's refits (its chi^2 is not kept).
+
 A study (:meth:`mol_drum.inverse.study_result.StudyResult.systematics`,
 :mod:`.study_systematics`) is refitted under the same variants through
 :func:`refit_variants`, with each record left out in place of (beside) the halves.
@@ -45,7 +59,7 @@ from .settings import Free, Polish
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
            "refit_variants", "refit_with", "requests_of", "scene_bounds", "camera_variant",
            "finer_polish", "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA",
-           "HALVES", "SUBSET_MAX_WIDENING"]
+           "HALVES", "SUBSET_MAX_WIDENING", "REJECT_P", "JUDGED", "fit_chi2"]
 
 #: The file :meth:`Systematics.save` writes into a fit folder.
 FILE = "systematics.csv"
@@ -73,6 +87,12 @@ HALVES = ("left-half", "right-half")
 #: out 70-13,000 times wider (A_1 718 +- 177 mm/h for a fitted 21.0 +- 0.02), a shift that made
 #: their total sd cover anything (A_1: 228 mm/h).
 SUBSET_MAX_WIDENING = 10.0
+
+#: A nested variant whose likelihood ratio has a p-value below this is rejected by the data
+#: (module docstring); 1e-3: a right variant is rejected once in 1,000 refits.
+REJECT_P = 1e-3
+#: The variants the likelihood ratio judges: other models, nested in the fit's.
+JUDGED = ("exposure", "illumination")
 
 
 @dataclass(frozen=True)
@@ -313,7 +333,24 @@ def refit_with(fit_function, first: str, kw):
         res = fit_function(data, **kw)
     check = res.diagnostics.get("check") or {}
     return (dict(res.values), dict(res.stderr), bool(res.converged),
-            bool(check.get("converged", True)))
+            bool(check.get("converged", True)), fit_chi2(res))
+
+
+def fit_chi2(res):
+    """(chi^2, fitted values counted by the fit's degrees of freedom, temperature T) of a
+    FitResult: T = chi^2/dof times the geometric mean of the variance inflation; None for a
+    result without them (a study)."""
+    data = getattr(res, "data", None)
+    if data is None:                    # a StudyResult
+        return None
+    section = getattr(res, "section_data", None)
+    n = int(data.valid.sum()) + (0 if section is None else int(section.valid.sum()))
+    rows = data.values.shape[0] - 1 if res.settings.photometry.exposure == "row" else 0
+    p = len(res.values) + rows
+    infl = list(((res.diagnostics.get("error_model") or {}).get("variance_inflation")
+                 or {}).values()) or [1.0]
+    kappa = float(np.exp(np.mean(np.log(np.clip(infl, 1e-12, None)))))
+    return res.chi2_dof * max(n - p, 1), p, res.chi2_dof * kappa
 
 
 def systematics(res, variants=None, executor=None, progress=None) -> Systematics:
@@ -327,17 +364,19 @@ def systematics(res, variants=None, executor=None, progress=None) -> Systematics
     """
     requests, notes = variant_requests(res, variants)
     return refit_variants(res.values, res.stderr, requests, notes, refit_task, executor,
-                          progress, subsets=HALVES)
+                          progress, subsets=HALVES, base=fit_chi2(res), judged=JUDGED)
 
 
 def refit_variants(values, stderr, requests, notes, task, executor=None, progress=None,
-                   subsets=()) -> Systematics:
+                   subsets=(), base=None, judged=()) -> Systematics:
     """The :class:`Systematics` of ``task(request)`` (-> values, stderr, converged, polish
-    converged) for every ``requests`` {variant: request} around ``values``, over
-    ``executor``: a fit's refits (:func:`refit_task`) or a study's
+    converged, :func:`fit_chi2` or None) for every ``requests`` {variant: request} around
+    ``values``, over ``executor``: a fit's refits (:func:`refit_task`) or a study's
     (:func:`mol_drum.inverse.study_systematics.study_systematics`). A variant in
     ``subsets`` refits part of the data: its own noise, sqrt(sd_variant^2 - sd^2), is
-    removed from its shifts in quadrature (module docstring)."""
+    removed from its shifts in quadrature; one in ``judged`` with fewer fitted values than
+    ``base`` (the fit's :func:`fit_chi2`) is left out when the data reject it (module
+    docstring)."""
     notes = list(notes)
     outcomes = map_ordered(task, list(requests.values()), executor, progress=progress)
     shifts = {}
@@ -345,7 +384,7 @@ def refit_variants(values, stderr, requests, notes, task, executor=None, progres
         if not o.ok:
             notes.append(f"{name} failed: {o.error}")
             continue
-        got, errs, converged, polished = o.value
+        got, errs, converged, polished, stats = o.value
         if not (converged and polished):
             notes.append(f"{name}: the refit did not converge"
                          + ("" if polished else " (its polish)"))
@@ -358,7 +397,33 @@ def refit_variants(values, stderr, requests, notes, task, executor=None, progres
             shifts[name][n] = s
         if name in subsets:
             _undetermined(name, shifts[name], errs, stderr, notes)
+        if name in judged:
+            _rejected(name, shifts[name], stats, base, stderr, notes)
     return collect(values, stderr, shifts, notes)
+
+
+def _rejected(name, shifts, stats, base, stderr, notes):
+    """Leave out a nested variant the data reject (likelihood ratio, module docstring): all
+    its ``shifts`` become nan, and a note gives the ratio and its largest shift."""
+    from scipy.stats import chi2
+
+    if stats is None or base is None:
+        return
+    k = base[1] - stats[1]
+    if k <= 0 or not base[2] > 0:
+        return
+    ratio = (stats[0] - base[0]) / base[2]
+    p = float(chi2.sf(ratio, k))
+    if p >= REJECT_P:
+        return
+    moved = {n: abs(v) / stderr[n] for n, v in shifts.items()
+             if math.isfinite(v) and stderr.get(n, 0) > 0}
+    worst = max(moved, key=moved.get) if moved else None
+    for n in shifts:
+        shifts[n] = math.nan
+    notes.append(f"{name} is rejected by the data (likelihood ratio {ratio:.4g} for {k} "
+                 f"fewer fitted values, p = {p:.2g} < {REJECT_P:g}): left out of the spread"
+                 + (f" (it moved {worst} by {moved[worst]:.3g} sd)" if worst else ""))
 
 
 def _undetermined(name, shifts, errs, stderr, notes):

@@ -16,7 +16,7 @@ REFITS = {   # what each variant's refit gave: values, stderr (the camera record
 
 def _task(name):
     got, errs = REFITS[name]
-    return dict(got), dict(errs), True, True
+    return dict(got), dict(errs), True, True, None
 
 
 def test_a_half_that_does_not_determine_a_parameter_is_left_out():
