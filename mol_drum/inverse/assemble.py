@@ -20,7 +20,7 @@ GRID_WARN_SD = 0.5
 
 
 def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
-                 bounds=None) -> dict:
+                 bounds=None, blocks_out=None) -> dict:
     """The fields of a :class:`~mol_drum.inverse.result.FitResult` at ``theta`` with the
     final residual ``r``, linear coefficients ``coefs`` and Jacobian ``J_full``
     (:meth:`Forward.full_jacobian`; all on the polish grid when polished): values, error
@@ -28,7 +28,8 @@ def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
     ``diagnostics`` (and the check's shifts in sd to ``check``) and what it finds to
     ``warnings``; with ``bounds`` = (low, high, finite-difference steps) of the physical
     parameters, the parameters at a bound (``diagnostics["at_bound"]``,
-    :func:`bound_flags`)."""
+    :func:`bound_flags`). ``blocks_out``, a list, receives the records' blocks of
+    :func:`record_blocks` (a study's covariance takes them)."""
     names = fwd.full_names()
     p = len(names)
     full = np.r_[theta[:fwd.n_phys], np.concatenate(
@@ -38,6 +39,8 @@ def build_result(fwd, theta, r, coefs, J_full, check, diagnostics, warnings,
     p_rows = sum(rec.shape[0] - 1 for rec in fwd.records if rec.flicker)   # row factors
     chi2_dof = float(r @ r) / max(n - p - p_rows, 1)
     per_record, blocks, rhos = record_blocks(fwd, r, p)
+    if blocks_out is not None:
+        blocks_out.extend(blocks)
     cov_total, se, corr = _error_bars(fwd, names, J_full, blocks, rhos, check, diagnostics,
                                       warnings)
     if bounds is not None:

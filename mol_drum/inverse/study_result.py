@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.runfolder import OutputFolder
-from .assemble import bound_flags, build_result, grid_term, record_blocks
+from .assemble import bound_flags, build_result, grid_term
 from .result import FitResult
 from .study_folder import STUDY_FILES, load_study, write_study_files
 from .study_map import Law, law_entry, parse_law
@@ -310,9 +310,9 @@ def _record_part(study, k, z_c, z_f, found, full) -> dict:
         found["J_full"][k]                # the polish grid's, as a fit's error bars
     r_k, _, _, coefs = found["evals"][k]
     diagnostics, warnings = {}, list(job.warnings)
+    blocks = []
     fields = build_result(fwd, m.theta(k, z_f), r_k, coefs, J_full, None, diagnostics,
-                          warnings)
-    blocks = record_blocks(fwd, r_k, len(names))[1]
+                          warnings, blocks_out=blocks)
     result = FitResult(**fields, n_solves=fwd.n_solves, wall_s=0.0, settings=job.settings,
                        converged=found["status"] > 0, message=found["message"],
                        warnings=tuple(warnings), diagnostics=diagnostics)
