@@ -90,13 +90,15 @@ def test_the_estimate_grows_with_the_image_and_the_rebin():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["image 601 x 690", "300 frames of 80 x 690"])
-def test_the_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, case):
+def test_the_estimate_holds_within_one_and_a_half_of_the_peak(tmp_path, monkeypatch, case):
     """Peak RSS of a whole `analyse` in a child (validation/memory_analyse_peak.py's
     measurement) <= the estimate it prints <= 1.5 x the peak."""
     import runpy
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
+    # the script imports its sibling validation/peak_memory.py, as `python validation/...` allows
+    monkeypatch.syspath_prepend(str(root / "validation"))
     script = runpy.run_path(str(root / "validation" / "memory_analyse_peak.py"))
     row = script["measure"](case, root, tmp_path, script["_phi"](root))
     assert 1.0 <= row["estimate_over_peak"] <= 1.5
