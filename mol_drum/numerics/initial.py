@@ -32,15 +32,20 @@ def pulses(mesh: Mesh, p: Pulses, length: float) -> np.ndarray:
     dx = np.diff(xf)
     total = np.zeros(mesh.n_x)
     half = 0.5 * p.width
-    for c in p.centres_mm(length):
+    centres = p.centres_mm(length)
+    # pulses in blocks of (pulses x faces) arrays of at most 2^18 values (a few MiB
+    # of temporaries, inside the memory estimate's base): millions of pulses take seconds
+    step = max(1, 2**18 // xf.size)
+    for start in range(0, centres.size, step):
+        c = centres[start:start + step, None]
         a, b = c - half, c + half
         if p.edge < 1e-9 * dx.min():
             overlap = np.clip(np.minimum(xf[1:], b) - np.maximum(xf[:-1], a), 0.0, None)
-            total += overlap / dx
+            total += (overlap / dx).sum(axis=0)
         else:
             d = p.edge
             anti = 0.5 * d * (_logcosh((xf - a) / d) - _logcosh((xf - b) / d))
-            total += np.diff(anti) / dx
+            total += (np.diff(anti, axis=1) / dx).sum(axis=0)
     if not np.all(np.isfinite(total)):
         raise ValueError(f"initial pulses (width = {p.width!r} mm, edge = {p.edge!r} mm) give "
                          "a non-finite field on this grid")
