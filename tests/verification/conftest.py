@@ -3,6 +3,17 @@ import pytest
 
 from mol_drum.verification.validate import QUICK, Context, run
 
+#: the xdist group of every test that uses the session's quick suite (pyproject's addopts say
+#: ``--dist loadgroup``): a session fixture is built once per worker, so tests of the suite on
+#: two workers would run the whole quick suite (about 190 s on one core) twice
+QUICK_GROUP = "quick-suite"
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if {"quick_rows", "quick_context"} & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group(QUICK_GROUP))
+
 
 @pytest.fixture(scope="session")
 def quick_context():
