@@ -13,8 +13,8 @@ from .context import Context, Row
 
 __all__ = ["inverse_recovery", "fit_coverage", "COVERAGE_REPLICATES", "CAMERA_REPLICATES"]
 
-#: Replicates of the coverage row: (quick, full). 4 fits take about 11 s on a quiet
-#: 2-core machine, 8 about 22 s.
+#: Replicates of the coverage row: (quick, full). Each fit, its default polish on the default
+#: solve's grid included, takes about 33 s on one core (4 fits: 137 s in the quick suite).
 COVERAGE_REPLICATES = (4, 8)
 #: Camera-realism replicates of the full suite's coverage row (each a fit and its nine
 #: systematics refits: minutes, so not in the quick suite).
