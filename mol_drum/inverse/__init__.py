@@ -48,7 +48,7 @@ polish), :mod:`~mol_drum.inverse.settings` (the fit's parts: ``Free``, ``Polish`
 ``FitLimits``, and ``FitSettings``, the record of what was asked), :mod:`~mol_drum.inverse.result`,
 :mod:`~mol_drum.inverse.fit_folder` (``load_fit``: a fit folder read back),
 :mod:`~mol_drum.inverse.systematics` (refits under the usual alternatives: the systematic
-spread beside the statistical sd),
+spread beside the statistical sd; :mod:`~mol_drum.inverse.variants`, what each changes),
 :mod:`~mol_drum.inverse.predict` (an observable of the
 fitted scene with the fit's uncertainty: ``FitResult.predict``),
 :mod:`~mol_drum.inverse.posterior` (``FitResult.sample``: the posterior by MCMC, emcee),

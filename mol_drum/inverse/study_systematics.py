@@ -24,19 +24,21 @@ import dataclasses
 
 from .._checks import require_choice
 from .systematics import (
-    CAMERA,
-    HALVES,
-    INNER_TIE,
     VARIANTS,
     Systematics,
-    camera_variant,
-    finer_polish,
-    half_diagram,
-    inner_diffusion_scene,
     refit_variants,
     refit_with,
     requests_of,
     scene_bounds,
+)
+from .variants import (
+    CAMERA,
+    HALVES,
+    INNER_TIE,
+    camera_variant,
+    finer_polish,
+    half_diagram,
+    inner_diffusion_scene,
 )
 
 __all__ = ["study_variants", "study_variant_requests", "study_systematics",

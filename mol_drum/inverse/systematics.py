@@ -49,22 +49,27 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.diagram import Diagram
 from ..batch.executor import map_ordered
 from ..io.manifest import add_files
 from ..io.tables import read_rows, write_rows
-from ..numerics.grid import Grid
-from .settings import Free, Polish
+from .settings import Free
+from .variants import (
+    CAMERA,
+    FINER,
+    HALVES,
+    INNER_TIE,
+    camera_variant,
+    finer_polish,
+    half_diagram,
+    inner_diffusion_scene,
+)
 
 __all__ = ["Systematics", "VARIANTS", "variant_requests", "systematics", "read_systematics",
-           "refit_variants", "refit_with", "requests_of", "scene_bounds", "camera_variant",
-           "finer_polish", "inner_diffusion_scene", "half_diagram", "FILE", "FINER", "CAMERA",
-           "HALVES", "SUBSET_MAX_WIDENING", "REJECT_P", "JUDGED", "fit_chi2"]
+           "refit_variants", "refit_with", "requests_of", "scene_bounds", "FILE",
+           "SUBSET_MAX_WIDENING", "REJECT_P", "JUDGED", "fit_chi2"]
 
 #: The file :meth:`Systematics.save` writes into a fit folder.
 FILE = "systematics.csv"
-#: One step finer: every cell count of the polish grid times this.
-FINER = 1.5
 
 #: name -> what the variant tests (the order of the table and of the CSV's columns).
 VARIANTS = {
@@ -78,7 +83,6 @@ VARIANTS = {
     "left-half": "the left half of the diagram (by x) alone",
     "right-half": "the right half of the diagram (by x) alone",
 }
-HALVES = ("left-half", "right-half")
 
 #: A subset refit (a half of the record) whose sd of a parameter exceeds this multiple of
 #: the fit's does not determine that parameter, and its shift is left out of the spread.
@@ -263,54 +267,6 @@ def _variant(res, name, kw):
     elif name in HALVES:
         kw["diagram"] = half_diagram(kw["diagram"], name)
     return kw
-
-
-#: The variants that change a record's camera model (:func:`camera_variant`).
-CAMERA = ("exposure", "blur-", "blur+", "illumination")
-#: The inner layer's diffusion freed as one value (:func:`inner_diffusion_scene`).
-INNER_TIE = {"diffusion.inner_radial": "diffusion.inner_axial"}
-
-
-def camera_variant(name, ph, free, values, stderr, blur="photometry.blur_mm"):
-    """The Photometry ``ph`` of a record under the camera variant ``name`` (one of
-    :data:`CAMERA`), with its fitted ``values`` and ``stderr`` (the blur's under the name
-    ``blur``); or why it does not apply (a str)."""
-    if name == "exposure":
-        if ph.affine != "fit":
-            return "the row exposure needs affine='fit'"
-        return dataclasses.replace(ph, exposure="uniform" if ph.exposure == "row" else "row")
-    if name in ("blur-", "blur+"):
-        if blur not in free:
-            return "the blur is not fitted"
-        b = values[blur] + (stderr[blur] if name == "blur+" else -stderr[blur])
-        return dataclasses.replace(ph, blur_mm=max(b, 0.0))
-    return dataclasses.replace(
-        ph, illumination="uniform" if ph.illumination != "uniform" else "linear")
-
-
-def finer_polish(p):
-    """The Polish one step finer (x :data:`FINER` cells), or why not (a str)."""
-    if p is None:
-        return "the fit was not polished"
-    g = p.grid
-    return Polish(Grid(*(int(round(FINER * n)) for n in (g.nx, g.n_inner, g.n_surface))),
-                  p.solver, p.steps)
-
-
-def inner_diffusion_scene(scene, values):
-    """``scene`` with D_x^i = D_r^i = 0.01 of the fitted D_x^s: the start of a free inner
-    diffusion (the inner layer's is 0 in the paper's model)."""
-    d = values.get("diffusion.surface_axial", scene.diffusion.surface_axial)
-    return scene.replace(**{"diffusion.inner_axial": 0.01 * d,
-                            "diffusion.inner_radial": 0.01 * d})
-
-
-def half_diagram(d, name):
-    """The diagram ``d`` with only its left or right half (by x) valid."""
-    mid = 0.5 * (d.x_edges[0] + d.x_edges[-1])
-    keep = d.x < mid if name == "left-half" else d.x >= mid
-    return Diagram(d.x, d.t, d.values, kind=d.kind, sigma=d.sigma,
-                   valid=d.valid & keep[None, :], inverted=d.inverted)
 
 
 def refit_task(kw):
