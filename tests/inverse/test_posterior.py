@@ -5,6 +5,7 @@ All on a tiny grid, 40 x (3 + 2) kappa, with a 30 min record of 5 mm pixels: one
 a few ms, so a chain of a few hundred steps runs in tens of seconds (the slow test)."""
 
 import dataclasses
+import importlib.util
 import warnings
 
 import numpy as np
@@ -16,7 +17,10 @@ from mol_drum.inverse import FitLimits, Photometry, camera_diagram, fit
 from mol_drum.numerics.method import Solver
 from mol_drum.verification.inverse_recovery import TRUTH
 
-emcee = pytest.importorskip("emcee")
+#: The chain's tests need emcee (the [bayes] extra, in the test extra); importance sampling
+#: and the likelihood do not.
+needs_emcee = pytest.mark.skipif(importlib.util.find_spec("emcee") is None,
+                                 reason="emcee (the [bayes] extra) is not installed")
 
 from mol_drum.inverse.posterior import MIN_TAU_LENGTH, QUANTILES, _Likelihood  # noqa: E402
 
@@ -69,6 +73,7 @@ def test_batched_and_single_solves_agree_and_bounds_cost_nothing(tiny):
     assert batched.n_evals == before           # no solve for a draw outside the bounds
 
 
+@needs_emcee
 def test_sample_mechanics(tiny):
     calls = []
 
@@ -100,6 +105,7 @@ def test_sample_mechanics(tiny):
     assert np.array_equal(again.chain, post.chain)    # seeded: the same draws
 
 
+@needs_emcee
 def test_with_systematics_widens_the_draws_to_the_total(tiny):
     """The chain holds the statistical part; with_systematics adds the rest per parameter,
     sqrt(total^2 - stat^2), so a Gaussian posterior's sd becomes the total (the added
@@ -184,6 +190,7 @@ def test_bad_sampler_options(tiny, kw, match):
         tiny.sample(**kw)
 
 
+@needs_emcee
 @pytest.mark.parametrize("kw, match", [
     (dict(n_walkers=6), "n_walkers"), (dict(n_steps=5), "n_steps"),
     (dict(burn=20, n_steps=20), "burn"), (dict(grid="fine"), "grid"),
@@ -213,6 +220,7 @@ def test_correlated_pixels_raise_the_temperature(truth_run):
         res.chi2_dof_records["photometry"] * like.kappa)
 
 
+@needs_emcee
 @pytest.mark.slow
 def test_gaussian_posterior_sd_are_the_fits(tiny):
     """2 mm^2/h of D over a 30 min record at 2 % noise: the model is nearly linear over a
