@@ -140,8 +140,10 @@ def test_a_clipped_section_photo_warns(tmp_path):
     bright, dim = tmp_path / "bright.png", tmp_path / "dim.png"
     Image.fromarray(_uint8(_scene(0))).save(bright)
     Image.fromarray(_uint8(_scene(0, gain=0.85))).save(dim)
-    with pytest.warns(UserWarning, match="section photo bright.png: .* of the crop's values"):
+    with pytest.warns(UserWarning, match="section photo bright.png: .* of the crop's values") \
+            as seen:
         CrossSection.from_image(bright, crop=(0, H, 0, W), **opts)
+    assert sum("section photo" in str(w.message) for w in seen) == 1     # once per photo
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         CrossSection.from_image(dim, **opts)
