@@ -105,10 +105,7 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
     cov = _laplace(res, like)
     pilot, lq = _t_draws(rng, like.centre, PILOT_SCALE ** 2 * cov, dof, n_pilot)
     lp = _log_target(like, pilot, report, 0, total)
-    w = _normalised(lp - lq)
-    if not w.any():
-        raise ValueError("importance sampling: no pilot draw has a finite posterior (every "
-                         "draw outside the bounds, or every solve failed)")
+    w = _normalised(lp - lq, "pilot")
     if 1.0 / np.sum(w * w) >= 2 * ndim:     # enough effective pilot draws to shape it
         mean = w @ pilot
         dev = pilot - mean
@@ -118,8 +115,8 @@ def sample_importance(res, n_draws: int = 4000, *, n_pilot: int | None = None,
     draws, lq = _t_draws(rng, mean, shape, dof, n_draws)
     lp = _log_target(like, draws, report, n_pilot, total)
     report.close()
-    w = _normalised(lp - lq)
-    ess = float(1.0 / np.sum(w * w)) if np.isfinite(w).all() and w.sum() > 0 else 0.0
+    w = _normalised(lp - lq, "main")
+    ess = float(1.0 / np.sum(w * w))
     pick = np.searchsorted(np.cumsum(w), (rng.random() + np.arange(n_draws)) / n_draws)
     pick = np.minimum(pick, n_draws - 1)
     notes = []
@@ -181,11 +178,13 @@ def _log_target(like, thetas, report, done, total):
     return out
 
 
-def _normalised(logw):
-    """Self-normalised weights of the log weights (0 where the target is 0)."""
+def _normalised(logw, which):
+    """Self-normalised weights of the log weights (0 where the target is 0); a ValueError
+    when no ``which`` ("pilot" or "main") draw has a finite posterior."""
     finite = np.isfinite(logw)
+    if not finite.any():
+        raise ValueError(f"importance sampling: no {which} draw has a finite posterior "
+                         "(every draw outside the bounds, or every solve failed)")
     w = np.zeros(logw.size)
-    if finite.any():
-        w[finite] = np.exp(logw[finite] - logw[finite].max())
-        w /= w.sum()
-    return w
+    w[finite] = np.exp(logw[finite] - logw[finite].max())
+    return w / w.sum()

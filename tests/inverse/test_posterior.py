@@ -165,6 +165,26 @@ def test_a_proposal_that_misses_the_posterior_warns(tiny, monkeypatch):
     assert post.n_effective < imp.MIN_EFFICIENCY * 200
 
 
+@pytest.mark.parametrize("failing", ["pilot", "main"])
+def test_no_finite_draw_is_an_error_naming_the_stage(tiny, monkeypatch, failing):
+    """Every draw of a stage outside the posterior (bounds, failed solves): a ValueError,
+    not a Posterior resampled from zero weights."""
+    import mol_drum.inverse.importance as imp
+
+    real, calls = imp._log_target, []
+
+    def target(like, thetas, *args):
+        calls.append(len(thetas))
+        out = real(like, thetas, *args)
+        stage = "pilot" if len(calls) == 1 else "main"
+        return np.full_like(out, -np.inf) if stage == failing else out
+
+    monkeypatch.setattr(imp, "_log_target", target)
+    with pytest.raises(ValueError, match=f"no {failing} draw has a finite posterior"):
+        tiny.sample(method="importance", n_draws=40, seed=2)
+    assert len(calls) == (1 if failing == "pilot" else 2)
+
+
 def test_the_t_proposals_density_is_scipys():
     from scipy.stats import multivariate_t
 
